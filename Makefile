@@ -1,0 +1,85 @@
+# TAS-GS on the CPU: a pipeline of small tools over one library (see README.md).
+#   make            build bin/* (portable x86-64-v3; NATIVE=1 for -march=native)
+#   make demo       install deps, build, run the embedded synthetic scene end to end
+#   make test       install deps, build, run the test suite
+#   make bench      rasterizer/trainer benchmark -> results/bench/
+#   make llff       the real-data runs of the foundation issue -> results/llff/
+SHELL := /bin/bash
+CC ?= gcc
+CXX ?= g++
+ARCH := $(if $(NATIVE),-march=native,-march=x86-64-v3)
+OPT ?= -O3
+CFLAGS ?= $(OPT) $(ARCH) -g
+CFLAGS += -std=gnu11 -fopenmp -fno-math-errno -Wall -Wextra -Wno-unused-parameter -Wno-format-truncation -I/usr/include/OpenEXR -Ilib
+CXXFLAGS ?= $(OPT) $(ARCH) -g
+CXXFLAGS += -std=c++17 -fopenmp -Wall -Ilib
+LDLIBS := -lOpenImageIO -lOpenImageIO_Util -lOpenEXRCore-3_1 -lflann -lstdc++ -lm -fopenmp
+BUILD ?= build
+BIN := bin
+
+# data: ../shared when present (a user's machine may not have it)
+DATA ?= $(if $(wildcard ../shared/data),../shared/data,data)
+MODELS ?= $(if $(wildcard ../shared/models),../shared/models,models)
+THREADS ?= 2
+
+LIB_C := $(wildcard lib/*.c)
+LIB_CXX := $(wildcard lib/*.cpp)
+LIB_OBJ := $(LIB_C:lib/%.c=$(BUILD)/lib/%.o) $(LIB_CXX:lib/%.cpp=$(BUILD)/lib/%.o)
+TOOLS := colmap-import train eval-metrics export-ply
+TOOL_BIN := $(TOOLS:%=$(BIN)/%)
+# the differentiable pieces, again in double precision for gradient checks
+DBL_SRC := lib/core.c lib/render_project.c lib/render_raster.c lib/loss.c
+DBL_OBJ := $(DBL_SRC:lib/%.c=$(BUILD)/dbl/%.o)
+TEST_BIN := $(BUILD)/tests/gradcheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/bench
+
+.PHONY: all deps test demo bench llff clean
+all: $(TOOL_BIN)
+
+$(BUILD)/lib/%.o: lib/%.c $(wildcard lib/*.h)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -c $< -o $@
+$(BUILD)/lib/%.o: lib/%.cpp lib/image.h
+	@mkdir -p $(@D)
+	$(CXX) $(CXXFLAGS) -c $< -o $@
+$(BUILD)/dbl/%.o: lib/%.c $(wildcard lib/*.h)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -DTG_DOUBLE -c $< -o $@
+$(BUILD)/libtasgs.a: $(LIB_OBJ)
+	ar rcs $@ $^
+$(BIN)/%: cmd/%.c $(BUILD)/libtasgs.a
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $< $(BUILD)/libtasgs.a $(LDLIBS) -o $@
+$(BUILD)/tests/gradcheck: tests/gradcheck.c $(DBL_OBJ)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -DTG_DOUBLE $^ -lm -fopenmp -o $@
+$(BUILD)/tests/raster_dump: tests/raster_dump.c $(BUILD)/libtasgs.a
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $< $(BUILD)/libtasgs.a $(LDLIBS) -o $@
+$(BUILD)/tests/%: tests/%.c $(BUILD)/libtasgs.a
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $< $(BUILD)/libtasgs.a $(LDLIBS) -o $@
+
+# Debian 12 packages; installed only when missing (needs root)
+PKGS := gcc g++ make libopencv-dev libopenimageio-dev libflann-dev libopenexr-dev colmap \
+        python3-numpy python3-torch pkg-config
+deps:
+	@missing=$$(for p in $(PKGS); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	if [ -n "$$missing" ]; then echo "installing:$$missing"; \
+	  apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends $$missing; fi
+
+test: deps
+	$(MAKE) all $(TEST_BIN)
+	DATA=$(DATA) THREADS=$(THREADS) bash tests/run.sh
+
+demo: deps
+	$(MAKE) all
+	THREADS=$(THREADS) bash pipelines/demo.sh
+
+bench: all $(BUILD)/tests/bench
+	DATA=$(DATA) bash pipelines/bench.sh
+
+llff: all
+	DATA=$(DATA) THREADS=$(THREADS) bash pipelines/llff.sh
+
+clean:
+	rm -rf $(BUILD) $(BIN)

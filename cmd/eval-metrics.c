@@ -1,0 +1,150 @@
+/* eval-metrics - render the test views of a scene from a checkpoint and score them:
+ * PSNR per image on the 8-bit renders (averaged), SSIM (11x11 Gaussian, sigma 1.5, zero
+ * padding), render time and FPS, Gaussian count and model bytes. One JSON object on stdout. */
+#include "cli.h"
+#include "gauss.h"
+#include "image.h"
+#include "loss.h"
+#include "scene.h"
+#include "train.h"
+#include <omp.h>
+#include <errno.h>
+#include <sys/stat.h>
+
+static void help(void) {
+    printf("usage: eval-metrics --scene SCENE --ckpt CKPT [--renders DIR] [--exr] [--split test|train]\n"
+           "                    [--out FILE] [--threads T] [--repeat R]\n"
+           "Renders every view of the split (default test), writes 8-bit PNG renders (and with\n"
+           "--exr float EXR with R,G,B, A = alpha and Z = depth) to DIR, scores PSNR/SSIM on the\n"
+           "8-bit images and times rendering (median of R repeats per view).\n");
+}
+
+static int cmp_d(const void *a, const void *b) { double x = *(const double *)a, y = *(const double *)b; return (x > y) - (x < y); }
+
+int main(int argc, char **argv) {
+    cli_tool = "eval-metrics";
+    const char *scene_path = NULL, *ckpt = NULL, *renders = NULL, *out = NULL, *split_name = "test";
+    int threads = 0, exr = 0, repeat = 3;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) { help(); return 0; }
+        else if (!strcmp(a, "--scene")) scene_path = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--ckpt")) ckpt = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--renders")) renders = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--out")) out = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--split")) split_name = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--threads")) threads = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--repeat")) repeat = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--exr")) exr = 1;
+        else cli_usage_fail("unexpected argument '%s'", a);
+    }
+    if (!scene_path || !ckpt) cli_usage_fail("%s", "--scene and --ckpt are required");
+    int split = !strcmp(split_name, "test") ? SPLIT_TEST : !strcmp(split_name, "train") ? SPLIT_TRAIN : -1;
+    if (split < 0) cli_usage_fail("--split must be test or train, not '%s'", split_name);
+    if (repeat < 1) repeat = 1;
+    if (threads <= 0) threads = omp_get_max_threads();
+    Scene s;
+    if (scene_read(scene_path, &s) < 0) cli_fail();
+    Gaussians gs;
+    CkptMeta *meta = malloc(sizeof *meta);
+    if (!meta || ckpt_read(ckpt, &gs, meta) < 0) cli_fail();
+    char sid[9];
+    if (scene_id(scene_path, sid) < 0) cli_fail();
+    if (meta->scene_id[0] && strcmp(meta->scene_id, sid)) {
+        fprintf(stderr, "eval-metrics: '%s' was trained on another scene (id %s, '%s' is %s)\n", ckpt, meta->scene_id, scene_path, sid);
+        return 1;
+    }
+    TrainOpts to;
+    train_opts_default(&to);
+    train_opts_parse_text(&to, meta->opts);
+    free(meta);
+    if (renders && mkdir(renders, 0755) != 0 && errno != EEXIST) { fprintf(stderr, "eval-metrics: cannot create '%s'\n", renders); return 1; }
+    RenderCtx rc;
+    render_ctx_init(&rc, threads);
+    GaussIn gin = gs_view(&gs);
+    float bg[3] = {0, 0, 0};
+    if (to.white_bg) bg[0] = bg[1] = bg[2] = 1;
+    int nv = scene_count(&s, split), k = 0;
+    if (nv == 0) { fprintf(stderr, "eval-metrics: '%s' has no %s views\n", scene_path, split_name); return 1; }
+    double *times = calloc((size_t)nv * repeat, sizeof(double)), psnr_sum = 0, ssim_sum = 0, tsum = 0;
+    char *per = calloc((size_t)nv, 512);
+    if (!times || !per) { fprintf(stderr, "eval-metrics: out of memory\n"); return 1; }
+    size_t perlen = 0;
+    for (int i = 0; i < s.n_images; i++) {
+        const SceneImage *m = &s.img[i];
+        if (m->split != split) continue;
+        size_t np = (size_t)m->w * m->h;
+        float *gt = load_planar(m->path, m->w, m->h);
+        float *img = tg_alloc(3 * np * sizeof(float)), *dep = tg_alloc(np * sizeof(float)), *alp = tg_alloc(np * sizeof(float));
+        if (!gt || !img || !dep || !alp) cli_fail();
+        Cam cam = scene_cam(m);
+        RenderOut ro = {img, dep, alp};
+        double tv[64];
+        int rep = repeat > 64 ? 64 : repeat;
+        for (int r = 0; r < rep; r++) {
+            double t0 = tg_now();
+            if (render_forward(&rc, &gin, &cam, bg, &ro) < 0) cli_fail();
+            tv[r] = tg_now() - t0;
+        }
+        qsort(tv, rep, sizeof *tv, cmp_d);
+        double tmed = tv[rep / 2];
+        tsum += tmed;
+        /* 8-bit quantization as torchvision's save_image: clamp(255 x + 0.5) */
+        uint8_t *q = malloc(3 * np);
+        float *qf = tg_alloc(3 * np * sizeof(float)), *gq = tg_alloc(3 * np * sizeof(float));
+        if (!q || !qf || !gq) cli_fail();
+        double mse = 0;
+        for (size_t p = 0; p < np; p++)
+            for (int c = 0; c < 3; c++) {
+                float v = img[c * np + p] * 255.0f + 0.5f;
+                uint8_t b = v <= 0 ? 0 : v >= 255 ? 255 : (uint8_t)v;
+                q[3 * p + c] = b;
+                qf[c * np + p] = b / 255.0f;
+                float g = gt[c * np + p] * 255.0f + 0.5f;
+                gq[c * np + p] = (float)(g <= 0 ? 0 : g >= 255 ? 255 : (int)g) / 255.0f;
+                double d = qf[c * np + p] - gq[c * np + p];
+                mse += d * d;
+            }
+        mse /= 3.0 * np;
+        double psnr = mse > 0 ? -10 * log10(mse) : 100;
+        LossCtx lc;
+        if (loss_init(&lc, m->w, m->h, threads) < 0) cli_fail();
+        double ssim = ssim_forward_backward(&lc, qf, gq, NULL, NULL, NULL, 0);
+        loss_free(&lc);
+        psnr_sum += psnr; ssim_sum += ssim;
+        if (renders) {
+            char p[4096], base[300];
+            snprintf(base, sizeof base, "%s", m->name);
+            char *dot = strrchr(base, '.');
+            if (dot) *dot = 0;
+            snprintf(p, sizeof p, "%s/%s.png", renders, base);
+            if (image_write(p, m->w, m->h, 3, 8, q) < 0) cli_fail();
+            if (exr) {
+                for (size_t pp = 0; pp < np; pp++) dep[pp] = alp[pp] > 1e-6f ? dep[pp] / alp[pp] : 0;
+                const char *names[] = {"R", "G", "B", "A", "Z"};
+                const float *planes[] = {img, img + np, img + 2 * np, alp, dep};
+                snprintf(p, sizeof p, "%s/%s.exr", renders, base);
+                if (image_write_exr(p, m->w, m->h, 5, names, planes) < 0) cli_fail();
+            }
+        }
+        perlen += (size_t)snprintf(per + perlen, (size_t)nv * 512 - perlen, "%s{\"name\": \"%s\", \"psnr\": %.4f, \"ssim\": %.5f, \"render_ms\": %.3f}",
+                                   k ? ", " : "", m->name, psnr, ssim, tmed * 1e3);
+        k++;
+        free(q); tg_free(qf); tg_free(gq); tg_free(gt); tg_free(img); tg_free(dep); tg_free(alp);
+    }
+    size_t model_bytes = (size_t)gs.n * (3 + 3 + 4 + 1 + 3 * (gs.sh_max + 1) * (gs.sh_max + 1)) * sizeof(float);
+    char json[1 << 16];
+    snprintf(json, sizeof json,
+             "{\"scene\": \"%s\", \"ckpt\": \"%s\", \"split\": \"%s\", \"views\": %d, \"psnr\": %.4f, \"ssim\": %.5f, "
+             "\"render_ms\": %.3f, \"fps\": %.2f, \"n_gaussians\": %d, \"model_bytes\": %zu, \"sh_degree\": %d, "
+             "\"threads\": %d, \"per_view\": [%s]}\n",
+             scene_path, ckpt, split_name, k, psnr_sum / k, ssim_sum / k, 1e3 * tsum / k, k / tsum, gs.n, model_bytes,
+             gs.sh_degree, threads, per);
+    fputs(json, stdout);
+    if (out && tg_write_atomic(out, json, strlen(json)) < 0) cli_fail();
+    render_ctx_free(&rc);
+    gs_free(&gs);
+    scene_free(&s);
+    free(times); free(per);
+    return 0;
+}

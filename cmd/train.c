@@ -1,0 +1,79 @@
+/* train - reference 3DGS training on the CPU: scene file in, checkpoint out. */
+#include "cli.h"
+#include "train.h"
+#include <signal.h>
+
+static volatile int stop_flag = 0;
+static void on_signal(int sig) { (void)sig; stop_flag = 1; }
+
+static void help(void) {
+    printf("usage: train --scene SCENE --out CKPT [--resume CKPT] [--iters N] [--save-every K]\n"
+           "             [--seed S] [--threads T] [--quiet] [--OPTION VALUE ...]\n"
+           "Trains 3D Gaussians on the training views of SCENE (from colmap-import) and writes\n"
+           "a checkpoint. SIGINT/SIGTERM save a checkpoint and exit. --resume continues a\n"
+           "checkpoint with the options stored in it (flags given here override them).\n"
+           "Progress goes to stderr; stdout gets one JSON line at the end.\nOptions:\n");
+    for (int i = 0; i < train_noptdefs; i++) {
+        char flag[64];
+        snprintf(flag, sizeof flag, "%s", train_optdefs[i].name);
+        for (char *c = flag; *c; c++) if (*c == '_') *c = '-';
+        printf("  --%-20s %s (default %g)\n", flag, train_optdefs[i].help, train_optdefs[i].def);
+    }
+}
+
+int main(int argc, char **argv) {
+    cli_tool = "train";
+    const char *scene = NULL, *out = NULL, *resume = NULL;
+    int save_every = 0, threads = 0, quiet = 0;
+    TrainOpts o;
+    train_opts_default(&o);
+    char override[4096] = "";
+    size_t olen = 0;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) { help(); return 0; }
+        else if (!strcmp(a, "--scene")) scene = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--out")) out = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--resume")) resume = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--save-every")) save_every = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--threads")) threads = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--quiet")) quiet = 1;
+        else if (!strncmp(a, "--", 2)) {
+            char name[64];
+            snprintf(name, sizeof name, "%s", a + 2);
+            for (char *c = name; *c; c++) if (*c == '-') *c = '_';
+            const char *v = cli_arg(argc, argv, &i);
+            int rc = train_opts_set(&o, name, v);
+            if (rc == -1) cli_usage_fail("unknown option '%s'", a);
+            if (rc == -2) cli_usage_fail("bad value for '%s'", a);
+            int w = snprintf(override + olen, sizeof override - olen, "%s=%s\n", name, v);
+            if (w > 0 && (size_t)w < sizeof override - olen) olen += (size_t)w;
+        } else cli_usage_fail("unexpected argument '%s'", a);
+    }
+    if (!scene || !out) cli_usage_fail("%s", "--scene and --out are required");
+    Trainer *t = calloc(1, sizeof *t);
+    if (!t) { fprintf(stderr, "train: out of memory\n"); return 1; }
+    int rc = resume ? trainer_resume(t, scene, resume, override, threads) : trainer_init(t, scene, &o, threads);
+    if (rc < 0) cli_fail();
+    t->verbose = !quiet;
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    if (!quiet)
+        fprintf(stderr, "train: %d Gaussians, %d training views, extent %.4f, %d threads, from iteration %d to %d\n",
+                t->gs.n, t->n_train, t->extent, t->threads, t->iter, t->o.iters);
+    double t0 = tg_now();
+    int start = t->iter;
+    rc = trainer_run(t, out, save_every, &stop_flag);
+    double secs = tg_now() - t0;
+    if (rc < 0) cli_fail();
+    int done = t->iter - start;
+    printf("{\"checkpoint\": \"%s\", \"iter\": %d, \"n_gaussians\": %d, \"train_seconds\": %.3f, "
+           "\"ms_per_iter\": %.3f, \"ms_forward\": %.3f, \"ms_loss\": %.3f, \"ms_backward\": %.3f, \"ms_densify\": %.3f, "
+           "\"ms_adam\": %.3f, \"last_loss\": %.6f, \"last_train_psnr\": %.4f, \"interrupted\": %s}\n",
+           out, t->iter, t->gs.n, secs, done ? 1e3 * secs / done : 0, done ? 1e3 * t->t_forward / done : 0,
+           done ? 1e3 * t->t_loss / done : 0, done ? 1e3 * t->t_backward / done : 0, done ? 1e3 * t->t_densify / done : 0,
+           done ? 1e3 * t->t_adam / done : 0, t->last_loss, t->last_psnr, rc == 1 ? "true" : "false");
+    trainer_free(t);
+    free(t);
+    return rc == 1 ? 130 : 0;
+}

@@ -1,0 +1,246 @@
+/* gauss.c - Gaussian storage, compaction, initialization from points, checkpoints. */
+#include "gauss.h"
+#include <flann/flann.h>
+#include <stdlib.h>
+#include <string.h>
+
+const int gs_dim[P_GROUPS] = {3, 3, 4, 1, SH_STRIDE};
+const char *const gs_group_name[P_GROUPS] = {"xyz", "scaling", "rotation", "opacity", "sh"};
+
+/* every per-Gaussian float array with its width, in one table */
+typedef struct { float **ptr; int dim; } Arr;
+static int gs_arrays(Gaussians *gs, Arr *a) {
+    int k = 0;
+    for (int g = 0; g < P_GROUPS; g++) {
+        a[k++] = (Arr){&gs->p[g], gs_dim[g]};
+        a[k++] = (Arr){&gs->g[g], gs_dim[g]};
+        a[k++] = (Arr){&gs->m[g], gs_dim[g]};
+        a[k++] = (Arr){&gs->v[g], gs_dim[g]};
+    }
+    a[k++] = (Arr){&gs->grad2d, 2};
+    a[k++] = (Arr){&gs->accum, 1};
+    a[k++] = (Arr){&gs->denom, 1};
+    a[k++] = (Arr){&gs->max_radii, 1};
+    a[k++] = (Arr){(float **)&gs->protect_until, 1};   /* int32, same width as float */
+    return k;
+}
+
+int gs_reserve(Gaussians *gs, int cap) {
+    if (cap <= gs->cap) return 0;
+    Arr a[32];
+    int na = gs_arrays(gs, a);
+    for (int i = 0; i < na; i++) {
+        float *q = tg_alloc((size_t)cap * a[i].dim * sizeof(float));
+        if (!q) return -1;
+        if (*a[i].ptr) memcpy(q, *a[i].ptr, (size_t)gs->n * a[i].dim * sizeof(float));
+        tg_free(*a[i].ptr);
+        *a[i].ptr = q;
+    }
+    gs->cap = cap;
+    return 0;
+}
+
+void gs_free(Gaussians *gs) {
+    Arr a[32];
+    int na = gs_arrays(gs, a);
+    for (int i = 0; i < na; i++) tg_free(*a[i].ptr);
+    memset(gs, 0, sizeof *gs);
+}
+
+void gs_compact(Gaussians *gs, const uint8_t *keep) {
+    Arr a[32];
+    int na = gs_arrays(gs, a), j = 0;
+    for (int i = 0; i < gs->n; i++) {
+        if (!keep[i]) continue;
+        if (i != j)
+            for (int k = 0; k < na; k++)
+                memcpy(*a[k].ptr + (size_t)j * a[k].dim, *a[k].ptr + (size_t)i * a[k].dim, a[k].dim * sizeof(float));
+        j++;
+    }
+    gs->n = j;
+}
+
+int gs_append_copy(Gaussians *gs, int src) {
+    if (gs->n == gs->cap && gs_reserve(gs, gs->cap + gs->cap / 2 + 1024) < 0) return -1;
+    Arr a[32];
+    int na = gs_arrays(gs, a), d = gs->n++;
+    for (int k = 0; k < na; k++) memset(*a[k].ptr + (size_t)d * a[k].dim, 0, a[k].dim * sizeof(float));
+    for (int g = 0; g < P_GROUPS; g++)
+        memcpy(gs->p[g] + (size_t)d * gs_dim[g], gs->p[g] + (size_t)src * gs_dim[g], gs_dim[g] * sizeof(float));
+    return d;
+}
+
+void gs_zero_grad(Gaussians *gs) {
+    for (int g = 0; g < P_GROUPS; g++) memset(gs->g[g], 0, (size_t)gs->n * gs_dim[g] * sizeof(float));
+    memset(gs->grad2d, 0, (size_t)gs->n * 2 * sizeof(float));
+}
+
+#ifndef TG_DOUBLE
+GaussIn gs_view(const Gaussians *gs) {
+    return (GaussIn){gs->n, gs->sh_degree, gs->p[P_MEAN], gs->p[P_SCALE], gs->p[P_ROT], gs->p[P_OPAC], gs->p[P_SH]};
+}
+GaussGrad gs_grad(Gaussians *gs) {
+    return (GaussGrad){gs->g[P_MEAN], gs->g[P_SCALE], gs->g[P_ROT], gs->g[P_OPAC], gs->g[P_SH], gs->grad2d};
+}
+#endif
+
+int knn_sqdist(const float *xyz, int n, int k, float *out) {
+    if (n <= k) {   /* too few points: brute force with what there is, pad with the last */
+        for (int i = 0; i < n; i++) {
+            float best[16];
+            int nb = 0;
+            for (int j = 0; j < n; j++) {
+                if (j == i) continue;
+                float dx = xyz[3 * j] - xyz[3 * i], dy = xyz[3 * j + 1] - xyz[3 * i + 1], dz = xyz[3 * j + 2] - xyz[3 * i + 2];
+                float d = dx * dx + dy * dy + dz * dz;
+                int p = nb < k ? nb++ : k;
+                if (p == k && d >= best[k - 1]) continue;
+                if (p == k) p = k - 1;
+                while (p > 0 && best[p - 1] > d) { best[p] = best[p - 1]; p--; }
+                best[p] = d;
+            }
+            for (int j = 0; j < k; j++) out[(size_t)i * k + j] = nb ? best[j < nb ? j : nb - 1] : 1e-7f;
+        }
+        return 0;
+    }
+    struct FLANNParameters p = DEFAULT_FLANN_PARAMETERS;
+    p.algorithm = FLANN_INDEX_KDTREE_SINGLE;
+    p.leaf_max_size = 10;
+    p.checks = FLANN_CHECKS_UNLIMITED;
+    p.cores = 1;
+    float speedup;
+    flann_index_t idx = flann_build_index((float *)xyz, n, 3, &speedup, &p);
+    if (!idx) return tg_err("flann: cannot build kd-tree over %d points", n);
+    int *ids = malloc((size_t)n * (k + 1) * sizeof(int));
+    float *d = malloc((size_t)n * (k + 1) * sizeof(float));
+    if (!ids || !d) { free(ids); free(d); flann_free_index(idx, &p); return tg_err("out of memory"); }
+    int rc = flann_find_nearest_neighbors_index(idx, (float *)xyz, n, ids, d, k + 1, &p);
+    flann_free_index(idx, &p);
+    if (rc < 0) { free(ids); free(d); return tg_err("flann: nearest-neighbour search failed"); }
+    for (int i = 0; i < n; i++) {
+        int o = 0;
+        for (int j = 0; j <= k && o < k; j++) {
+            if (ids[(size_t)i * (k + 1) + j] == i && o == 0 && j == 0) continue;   /* self */
+            out[(size_t)i * k + o++] = d[(size_t)i * (k + 1) + j];
+        }
+        while (o < k) { out[(size_t)i * k + o] = out[(size_t)i * k + o - 1]; o++; }
+    }
+    free(ids); free(d);
+    return 0;
+}
+
+int gs_init_points(Gaussians *gs, int n, const float *xyz, const uint8_t *rgb, int sh_max) {
+    if (n <= 0) return tg_err("no initial points");
+    if (gs_reserve(gs, n) < 0) return -1;
+    float *d2 = malloc((size_t)n * 3 * sizeof(float));
+    if (!d2) return tg_err("out of memory");
+    if (knn_sqdist(xyz, n, 3, d2) < 0) { free(d2); return -1; }
+    gs->n = n;
+    gs->sh_max = sh_max;
+    gs->sh_degree = 0;
+    const float C0 = 0.28209479177387814f;
+    for (int i = 0; i < n; i++) {
+        float m = (d2[3 * i] + d2[3 * i + 1] + d2[3 * i + 2]) / 3;
+        if (!(m > 1e-7f)) m = 1e-7f;
+        float ls = logf(sqrtf(m));
+        for (int k = 0; k < 3; k++) {
+            gs->p[P_MEAN][3 * i + k] = xyz[3 * i + k];
+            gs->p[P_SCALE][3 * i + k] = ls;
+        }
+        float *q = gs->p[P_ROT] + 4 * i;
+        q[0] = 1; q[1] = q[2] = q[3] = 0;
+        gs->p[P_OPAC][i] = logf(0.1f / 0.9f);
+        float *sh = gs->p[P_SH] + (size_t)SH_STRIDE * i;
+        memset(sh, 0, SH_STRIDE * sizeof(float));
+        for (int c = 0; c < 3; c++) sh[c] = (rgb[3 * i + c] / 255.0f - 0.5f) / C0;
+    }
+    free(d2);
+    return 0;
+}
+
+/* ---- checkpoint.
+ * payload: u32 n, u32 sh_degree, u32 sh_max, u32 iter, u32 rng[4], u64 adam_step[5],
+ *          u32 n_stack, i32 stack[n_stack], u32 len + opts text, u32 len + scene id,
+ *          then per group: params, m, v (f32 [n,dim]); accum, denom, max_radii (f32 [n]);
+ *          protect_until (i32 [n]) */
+static const char CKPT_MAGIC[8] = {'T', 'G', 'S', 'C', 'K', 'P', 'T', '1'};
+#define CKPT_VERSION 1
+
+static void put_str(tg_buf *b, const char *s) {
+    uint32_t n = (uint32_t)strlen(s);
+    tg_buf_u32(b, n);
+    tg_buf_put(b, s, n);
+}
+static int get_str(tg_rd *r, char *dst, size_t cap) {
+    uint32_t n = tg_rd_u32(r);
+    if (r->fail || n >= cap) { r->fail = 1; return -1; }
+    tg_rd_get(r, dst, n);
+    dst[n] = 0;
+    return r->fail ? -1 : 0;
+}
+
+int ckpt_write(const char *path, const Gaussians *gs, const CkptMeta *meta) {
+    tg_buf b = {0};
+    tg_buf_u32(&b, gs->n); tg_buf_u32(&b, gs->sh_degree); tg_buf_u32(&b, gs->sh_max);
+    tg_buf_u32(&b, meta->iter);
+    for (int i = 0; i < 4; i++) tg_buf_u32(&b, meta->rng.s[i]);
+    for (int g = 0; g < P_GROUPS; g++) tg_buf_u64(&b, gs->adam_step[g]);
+    tg_buf_u32(&b, meta->n_stack);
+    for (int i = 0; i < meta->n_stack; i++) tg_buf_u32(&b, (uint32_t)meta->stack[i]);
+    put_str(&b, meta->opts);
+    put_str(&b, meta->scene_id);
+    for (int g = 0; g < P_GROUPS; g++) {
+        size_t m = (size_t)gs->n * gs_dim[g];
+        tg_buf_f32s(&b, gs->p[g], m);
+        tg_buf_f32s(&b, gs->m[g], m);
+        tg_buf_f32s(&b, gs->v[g], m);
+    }
+    tg_buf_f32s(&b, gs->accum, gs->n);
+    tg_buf_f32s(&b, gs->denom, gs->n);
+    tg_buf_f32s(&b, gs->max_radii, gs->n);
+    for (int i = 0; i < gs->n; i++) tg_buf_u32(&b, (uint32_t)gs->protect_until[i]);
+    int rc = tg_write_framed(path, CKPT_MAGIC, CKPT_VERSION, &b);
+    tg_buf_free(&b);
+    return rc;
+}
+
+int ckpt_read(const char *path, Gaussians *gs, CkptMeta *meta) {
+    uint8_t *data;
+    tg_rd r;
+    if (tg_read_framed(path, CKPT_MAGIC, CKPT_VERSION, &data, &r, NULL) < 0) return -1;
+    memset(meta, 0, sizeof *meta);
+    memset(gs, 0, sizeof *gs);
+    uint32_t n = tg_rd_u32(&r), deg = tg_rd_u32(&r), dmax = tg_rd_u32(&r);
+    meta->iter = tg_rd_u32(&r);
+    for (int i = 0; i < 4; i++) meta->rng.s[i] = tg_rd_u32(&r);
+    for (int g = 0; g < P_GROUPS; g++) gs->adam_step[g] = tg_rd_u64(&r);
+    uint32_t ns = tg_rd_u32(&r);
+    if (r.fail) goto trunc;
+    if (ns > 4096 || deg > 3 || dmax > 3 || deg > dmax || n > 100000000u ||
+        (size_t)n * 4 * 70 > r.n) {
+        free(data);
+        return tg_err("'%s': corrupt checkpoint header (n=%u, sh=%u/%u, stack=%u)", path, n, deg, dmax, ns);
+    }
+    meta->n_stack = (int)ns;
+    for (uint32_t i = 0; i < ns; i++) meta->stack[i] = (int32_t)tg_rd_u32(&r);
+    if (get_str(&r, meta->opts, sizeof meta->opts) < 0 || get_str(&r, meta->scene_id, sizeof meta->scene_id) < 0) goto trunc;
+    if (gs_reserve(gs, n > 0 ? (int)n : 1) < 0) { free(data); return -1; }
+    gs->n = (int)n; gs->sh_degree = (int)deg; gs->sh_max = (int)dmax;
+    for (int g = 0; g < P_GROUPS; g++) {
+        size_t m = (size_t)n * gs_dim[g];
+        tg_rd_f32s(&r, gs->p[g], m);
+        tg_rd_f32s(&r, gs->m[g], m);
+        tg_rd_f32s(&r, gs->v[g], m);
+    }
+    tg_rd_f32s(&r, gs->accum, n);
+    tg_rd_f32s(&r, gs->denom, n);
+    tg_rd_f32s(&r, gs->max_radii, n);
+    for (uint32_t i = 0; i < n; i++) gs->protect_until[i] = (int32_t)tg_rd_u32(&r);
+    if (r.fail) { gs_free(gs); goto trunc; }
+    if (r.off != r.n) { gs_free(gs); free(data); return tg_err("'%s': %zu trailing bytes after the checkpoint payload", path, r.n - r.off); }
+    free(data);
+    return 0;
+trunc:
+    free(data);
+    return tg_err("'%s': truncated checkpoint payload", path);
+}

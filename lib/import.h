@@ -1,0 +1,37 @@
+/* import.h - building a Scene from an LLFF folder or a COLMAP model, the sparse-view
+ * split, undistortion/resizing, and the initial point cloud (COLMAP triangulation with
+ * known poses, random box, or the model's points). Used by cmd/colmap-import.c. */
+#ifndef TG_IMPORT_H
+#define TG_IMPORT_H
+#include "scene.h"
+#include "colmap.h"
+
+/* .npy reader: 2-D little-endian float64 or float32, C order; *out [rows,cols], caller frees */
+int npy_read_f64(const char *path, double **out, int *rows, int *cols);
+
+typedef struct {
+    const char *llff;           /* LLFF folder (poses_bounds.npy + images_N/) or NULL */
+    const char *colmap;         /* COLMAP folder (sparse/0 + images/) or NULL */
+    const char *work;           /* folder for resized images and COLMAP runs */
+    int views;                  /* training views, 0 = all non-test */
+    int downsample;             /* 1, 2, 4, 8, ... */
+    const char *init;           /* "colmap", "random", "sparse", "none" */
+    int init_points;            /* random init: number of points */
+    uint64_t seed;
+    int threads;
+    const char *colmap_exe;     /* "colmap" */
+} ImportOpts;
+
+int import_scene(const ImportOpts *o, Scene *s);
+
+/* run argv with stdout/stderr appended to log; returns the exit status or -1 */
+int run_logged(const char *log, char *const argv[]);
+
+/* COLMAP triangulation of the training views with their known poses (feature_extractor,
+ * exhaustive_matcher, point_triangulator; GPU off); the model lands in work/triangulated */
+int triangulate_train_views(const ImportOpts *o, Scene *s);
+
+/* pose helpers */
+void quat_to_R(const double q[4], double R[9]);
+void R_to_quat(const double R[9], double q[4]);
+#endif

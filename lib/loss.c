@@ -1,0 +1,142 @@
+/* loss.c - L1 and SSIM forward and backward (see loss.h).
+ *
+ * SSIM map s = (2 m1 m2 + C1)(2 s12 + C2) / ((m1^2 + m2^2 + C1)(s11 + s22 + C2)) with
+ * m = G*x, s11 = G*x^2 - m1^2, s12 = G*xy - m1 m2. With a = ds/dm1 - 2 m1 ds/ds11 - m2 ds/ds12,
+ * dmean(s)/dx = [G*a + 2x G*(ds/ds11) + y G*(ds/ds12)] / N, G self-adjoint (symmetric window,
+ * zero padding). */
+#include "loss.h"
+#include <string.h>
+
+int loss_init(LossCtx *l, int w, int h, int threads) {
+    memset(l, 0, sizeof *l);
+    l->w = w; l->h = h; l->threads = threads;
+    double sum = 0, g[SSIM_WIN];
+    for (int i = 0; i < SSIM_WIN; i++) {
+        double x = i - SSIM_WIN / 2;
+        g[i] = exp(-x * x / (2 * 1.5 * 1.5));
+        sum += g[i];
+    }
+    for (int i = 0; i < SSIM_WIN; i++) l->win[i] = (real)(g[i] / sum);
+    size_t n = (size_t)3 * w * h * sizeof(real);
+    real **bufs[] = {&l->mu1, &l->mu2, &l->e11, &l->e22, &l->e12, &l->tmp, &l->da, &l->db, &l->dc};
+    for (size_t i = 0; i < sizeof bufs / sizeof *bufs; i++)
+        if (!(*bufs[i] = tg_alloc(n))) { loss_free(l); return -1; }
+    return 0;
+}
+void loss_free(LossCtx *l) {
+    tg_free(l->mu1); tg_free(l->mu2); tg_free(l->e11); tg_free(l->e22); tg_free(l->e12);
+    tg_free(l->tmp); tg_free(l->da); tg_free(l->db); tg_free(l->dc);
+    memset(l, 0, sizeof *l);
+}
+
+/* separable blur; the horizontal pass goes to l->tmp, so `out` may be any other buffer */
+void ssim_blur(const LossCtx *l, const real *in, real *out, int nch) {
+    const int W = l->w, H = l->h, R = SSIM_WIN / 2;
+    const real *g = l->win;
+    real *hb = l->tmp;   /* horizontal result, [nch,h,w] */
+#pragma omp parallel num_threads(l->threads)
+    {
+#pragma omp for schedule(static)
+        for (int row = 0; row < nch * H; row++) {
+            const real *src = in + (size_t)row * W;
+            real *dst = hb + (size_t)row * W;
+            for (int x = 0; x < W; x++) {
+                real s = 0;
+                if (x >= R && x < W - R) {
+                    for (int k = 0; k < SSIM_WIN; k++) s += g[k] * src[x + k - R];
+                } else {
+                    for (int k = 0; k < SSIM_WIN; k++) {
+                        int xx = x + k - R;
+                        if (xx >= 0 && xx < W) s += g[k] * src[xx];
+                    }
+                }
+                dst[x] = s;
+            }
+        }
+#pragma omp for schedule(static)
+        for (int row = 0; row < nch * H; row++) {
+            int c = row / H, y = row % H;
+            real *dst = out + (size_t)row * W;
+            for (int x = 0; x < W; x++) dst[x] = 0;
+            for (int k = 0; k < SSIM_WIN; k++) {
+                int yy = y + k - R;
+                if (yy < 0 || yy >= H) continue;
+                const real *src = hb + ((size_t)c * H + yy) * W;
+                real gk = g[k];
+                for (int x = 0; x < W; x++) dst[x] += gk * src[x];
+            }
+        }
+    }
+}
+
+void ssim_target_stats(LossCtx *l, const real *gt, real *mu2, real *e22) {
+    size_t n = (size_t)3 * l->w * l->h;
+    ssim_blur(l, gt, mu2, 3);
+    for (size_t i = 0; i < n; i++) l->da[i] = gt[i] * gt[i];
+    ssim_blur(l, l->da, e22, 3);
+}
+
+double ssim_forward_backward(LossCtx *l, const real *x, const real *y, const real *gt_mu,
+                             const real *gt_e2, real *d_img, real scale) {
+    const size_t n = (size_t)3 * l->w * l->h;
+    const real C1 = (real)(0.01 * 0.01), C2 = (real)(0.03 * 0.03);
+    const real *mu2 = gt_mu, *e22 = gt_e2;
+    if (!mu2 || !e22) { ssim_target_stats(l, y, l->mu2, l->e22); mu2 = l->mu2; e22 = l->e22; }
+    ssim_blur(l, x, l->mu1, 3);
+    for (size_t i = 0; i < n; i++) { l->da[i] = x[i] * x[i]; l->db[i] = x[i] * y[i]; }
+    ssim_blur(l, l->da, l->e11, 3);
+    ssim_blur(l, l->db, l->e12, 3);
+    double total = 0;
+    real inv = (real)(1.0 / (double)n);
+#pragma omp parallel for schedule(static) num_threads(l->threads) reduction(+ : total)
+    for (int row = 0; row < 3 * l->h; row++) {
+        double rowsum = 0;
+        for (size_t i = (size_t)row * l->w; i < (size_t)(row + 1) * l->w; i++) {
+            real m1 = l->mu1[i], m2 = mu2[i];
+            real s11 = l->e11[i] - m1 * m1, s22 = e22[i] - m2 * m2, s12 = l->e12[i] - m1 * m2;
+            real A1 = 2 * m1 * m2 + C1, A2 = 2 * s12 + C2;
+            real B1 = m1 * m1 + m2 * m2 + C1, B2 = s11 + s22 + C2;
+            real s = (A1 * A2) / (B1 * B2);
+            rowsum += s;
+            if (d_img) {
+                real d_m1 = (2 * m2 * A2) / (B1 * B2) - s * 2 * m1 / B1;
+                real d_s11 = -s / B2;
+                real d_s12 = 2 * A1 / (B1 * B2);
+                l->da[i] = (d_m1 - 2 * m1 * d_s11 - m2 * d_s12) * scale * inv;
+                l->db[i] = d_s11 * scale * inv;
+                l->dc[i] = d_s12 * scale * inv;
+            }
+        }
+        total += rowsum;
+    }
+    if (d_img) {
+        ssim_blur(l, l->da, l->mu1, 3);   /* mu1/e11/e12 are free now */
+        ssim_blur(l, l->db, l->e11, 3);
+        ssim_blur(l, l->dc, l->e12, 3);
+#pragma omp parallel for schedule(static) num_threads(l->threads)
+        for (size_t i = 0; i < n; i++) d_img[i] += l->mu1[i] + 2 * x[i] * l->e11[i] + y[i] * l->e12[i];
+    }
+    return total / (double)n;
+}
+
+double l1_forward_backward(int n, const real *x, const real *y, real *d_img, real scale) {
+    double s = 0;
+    real g = scale / (real)n;
+    for (int i = 0; i < n; i++) {
+        real d = x[i] - y[i];
+        s += d < 0 ? -d : d;
+        if (d_img) d_img[i] += d > 0 ? g : d < 0 ? -g : 0;
+    }
+    return s / n;
+}
+
+double photometric_loss(LossCtx *l, const real *img, const real *gt, const real *gt_mu,
+                        const real *gt_e2, real lambda, real *d_img, double *l1, double *ssim) {
+    int n = 3 * l->w * l->h;
+    if (d_img) memset(d_img, 0, (size_t)n * sizeof(real));
+    double a = l1_forward_backward(n, img, gt, d_img, 1 - lambda);
+    double b = ssim_forward_backward(l, img, gt, gt_mu, gt_e2, d_img, -lambda);
+    if (l1) *l1 = a;
+    if (ssim) *ssim = b;
+    return (1 - lambda) * a + lambda * (1 - b);
+}

@@ -1,0 +1,37 @@
+/* loss.h - photometric loss of 3DGS: (1 - l) L1 + l (1 - SSIM), l = 0.2, with its gradient.
+ * SSIM (Wang et al. 2004) as the reference computes it: 11x11 Gaussian window, sigma 1.5,
+ * zero padding ("same" convolution), C1 = 0.01^2, C2 = 0.03^2, mean over channels and pixels.
+ * Images are planar [3,h,w] `real`. */
+#ifndef TG_LOSS_H
+#define TG_LOSS_H
+#include "core.h"
+
+#define SSIM_WIN 11
+
+typedef struct {
+    int w, h, threads;
+    real win[SSIM_WIN];
+    real *mu1, *mu2, *e11, *e22, *e12, *tmp, *da, *db, *dc;  /* [3,h,w] scratch */
+} LossCtx;
+
+int loss_init(LossCtx *l, int w, int h, int threads);
+void loss_free(LossCtx *l);
+
+/* Blur with the normalized separable Gaussian window, zero padding; nch planes [h,w]. */
+void ssim_blur(const LossCtx *l, const real *in, real *out, int nch);
+
+/* Precomputable statistics of the target image: mu2 = G*y, e22 = G*(y^2); each [3,h,w]. */
+void ssim_target_stats(LossCtx *l, const real *gt, real *mu2, real *e22);
+
+/* Mean SSIM of img against gt. If d_img != NULL, ADDS scale * dSSIM/dimg to it.
+ * gt_mu/gt_e2 may be NULL (computed here). */
+double ssim_forward_backward(LossCtx *l, const real *img, const real *gt, const real *gt_mu,
+                             const real *gt_e2, real *d_img, real scale);
+
+/* L1 mean; if d_img != NULL ADDS scale * dL1/dimg (sign / N) */
+double l1_forward_backward(int n, const real *img, const real *gt, real *d_img, real scale);
+
+/* The training loss (1-lambda) L1 + lambda (1 - SSIM); writes (not adds) d_img. */
+double photometric_loss(LossCtx *l, const real *img, const real *gt, const real *gt_mu,
+                        const real *gt_e2, real lambda, real *d_img, double *l1, double *ssim);
+#endif

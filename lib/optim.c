@@ -1,0 +1,217 @@
+/* optim.c - Adam, learning-rate schedule, densification, opacity reset (see optim.h). */
+#include "optim.h"
+#include <omp.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define O(f) offsetof(TrainOpts, f)
+const OptDef train_optdefs[] = {
+    {"iters", 'i', O(iters), 30000, "training iterations"},
+    {"seed", 'i', O(seed), 0, "random seed (camera order, splits)"},
+    {"sh_degree", 'i', O(sh_degree), 3, "maximum SH degree"},
+    {"sh_interval", 'i', O(sh_interval), 1000, "raise the active SH degree every N iterations"},
+    {"lr_pos_init", 'd', O(lr_pos_init), 0.00016, "position learning rate at the start (x scene extent)"},
+    {"lr_pos_final", 'd', O(lr_pos_final), 0.0000016, "position learning rate at the end (x scene extent)"},
+    {"lr_pos_delay_mult", 'd', O(lr_pos_delay_mult), 0.01, "position lr delay multiplier (no delay steps)"},
+    {"lr_pos_steps", 'i', O(lr_pos_steps), 30000, "length of the position schedule"},
+    {"lr_feature", 'd', O(lr_feature), 0.0025, "SH DC learning rate (rest: /20)"},
+    {"lr_opacity", 'd', O(lr_opacity), 0.05, "opacity learning rate"},
+    {"lr_scaling", 'd', O(lr_scaling), 0.005, "scale learning rate"},
+    {"lr_rotation", 'd', O(lr_rotation), 0.001, "rotation learning rate"},
+    {"lambda_dssim", 'd', O(lambda_dssim), 0.2, "weight of (1 - SSIM) in the loss"},
+    {"densify_from", 'i', O(densify_from), 500, "densify after this iteration"},
+    {"densify_until", 'i', O(densify_until), 15000, "densify before this iteration"},
+    {"densify_interval", 'i', O(densify_interval), 100, "densify every N iterations"},
+    {"densify_grad", 'd', O(densify_grad), 0.0002, "view-space gradient threshold (NDC units)"},
+    {"percent_dense", 'd', O(percent_dense), 0.01, "clone/split size boundary (x extent)"},
+    {"opacity_reset", 'i', O(opacity_reset), 3000, "reset opacities every N iterations"},
+    {"prune_opacity", 'd', O(prune_opacity), 0.005, "prune below this opacity"},
+    {"prune_screen", 'd', O(prune_screen), 20, "prune screen radius above this (px), after the first reset"},
+    {"prune_world", 'd', O(prune_world), 0.1, "prune world scale above this (x extent), after the first reset"},
+    {"prune_screen_live", 'i', O(prune_screen_live), 0, "1: screen-size pruning sees the radii since the last densification (the reference zeroes them first, which makes the rule inert)"},
+    {"split_n", 'i', O(split_n), 2, "Gaussians a split makes"},
+    {"white_bg", 'i', O(white_bg), 0, "1: white background"},
+};
+#undef O
+const int train_noptdefs = sizeof train_optdefs / sizeof *train_optdefs;
+
+void train_opts_default(TrainOpts *o) {
+    memset(o, 0, sizeof *o);
+    for (int i = 0; i < train_noptdefs; i++) {
+        const OptDef *d = &train_optdefs[i];
+        if (d->type == 'i') *(int *)((char *)o + d->off) = (int)d->def;
+        else *(double *)((char *)o + d->off) = d->def;
+    }
+}
+
+int train_opts_set(TrainOpts *o, const char *name, const char *value) {
+    for (int i = 0; i < train_noptdefs; i++) {
+        const OptDef *d = &train_optdefs[i];
+        if (strcmp(d->name, name)) continue;
+        char *e;
+        if (d->type == 'i') {
+            long v = strtol(value, &e, 10);
+            if (e == value || *e || v < -2147483647L || v > 2147483647L) return -2;
+            *(int *)((char *)o + d->off) = (int)v;
+        } else {
+            double v = strtod(value, &e);
+            if (e == value || *e || !isfinite(v)) return -2;
+            *(double *)((char *)o + d->off) = v;
+        }
+        return 0;
+    }
+    return -1;
+}
+
+int train_opts_format(const TrainOpts *o, char *buf, size_t cap) {
+    size_t k = 0;
+    for (int i = 0; i < train_noptdefs; i++) {
+        const OptDef *d = &train_optdefs[i];
+        int w = d->type == 'i' ? snprintf(buf + k, cap - k, "%s=%d\n", d->name, *(const int *)((const char *)o + d->off))
+                               : snprintf(buf + k, cap - k, "%s=%.17g\n", d->name, *(const double *)((const char *)o + d->off));
+        if (w < 0 || (size_t)w >= cap - k) return tg_err("options text too long");
+        k += (size_t)w;
+    }
+    return 0;
+}
+
+int train_opts_parse_text(TrainOpts *o, const char *text) {
+    char line[512];
+    while (*text) {
+        size_t n = strcspn(text, "\n");
+        if (n >= sizeof line) return tg_err("option line too long");
+        memcpy(line, text, n); line[n] = 0;
+        text += n + (text[n] == '\n');
+        if (!line[0]) continue;
+        char *eq = strchr(line, '=');
+        if (!eq) return tg_err("malformed option line '%s'", line);
+        *eq = 0;
+        int rc = train_opts_set(o, line, eq + 1);
+        if (rc == -2) return tg_err("bad value for option '%s': '%s'", line, eq + 1);
+        /* unknown names are ignored: newer checkpoints may carry more options */
+    }
+    return 0;
+}
+
+double lr_expon(double init, double final, double delay_mult, int max_steps, int step) {
+    (void)delay_mult;   /* only acts with delay steps > 0, which the reference leaves at 0 */
+    if (step < 0 || (init == 0 && final == 0)) return 0;
+    double t = max_steps > 0 ? (double)step / max_steps : 1;
+    t = t < 0 ? 0 : t > 1 ? 1 : t;
+    return exp(log(init) * (1 - t) + log(final) * t);
+}
+
+void adam_step(Gaussians *gs, const AdamLr *lr, int threads) {
+    const float b1 = 0.9f, b2 = 0.999f, eps = 1e-15f;
+    for (int g = 0; g < P_GROUPS; g++) {
+        if (lr->skip[g]) continue;
+        uint64_t t = ++gs->adam_step[g];
+        double bc1 = 1 - pow(0.9, (double)t), bc2 = 1 - pow(0.999, (double)t);
+        float sq2 = (float)sqrt(bc2);
+        int dim = gs_dim[g];
+        float s0 = (float)(lr->lr[g] / bc1), s1 = (float)((g == P_SH ? lr->lr_sh_rest : lr->lr[g]) / bc1);
+        float *p = gs->p[g], *gr = gs->g[g], *m = gs->m[g], *v = gs->v[g];
+        size_t n = (size_t)gs->n * dim;
+#pragma omp parallel for schedule(static) num_threads(threads)
+        for (size_t i = 0; i < n; i++) {
+            float gi = gr[i];
+            float mi = b1 * m[i] + (1 - b1) * gi;
+            float vi = b2 * v[i] + (1 - b2) * gi * gi;
+            m[i] = mi; v[i] = vi;
+            float step = (g == P_SH && (i % dim) >= 3) ? s1 : s0;
+            p[i] -= step * mi / (sqrtf(vi) / sq2 + eps);
+        }
+    }
+}
+
+void densify_stats(Gaussians *gs, const int *radius, int w, int h) {
+    for (int i = 0; i < gs->n; i++) {
+        if (radius[i] <= 0) continue;
+        if ((float)radius[i] > gs->max_radii[i]) gs->max_radii[i] = (float)radius[i];
+        float gx = gs->grad2d[2 * i] * 0.5f * w, gy = gs->grad2d[2 * i + 1] * 0.5f * h;
+        gs->accum[i] += sqrtf(gx * gx + gy * gy);
+        gs->denom[i] += 1;
+    }
+}
+
+static float max_scale(const Gaussians *gs, int i) {
+    const float *s = gs->p[P_SCALE] + 3 * i;
+    float m = s[0] > s[1] ? s[0] : s[1];
+    return expf(m > s[2] ? m : s[2]);
+}
+
+int densify_and_prune(Gaussians *gs, const TrainOpts *o, double extent, double size_threshold,
+                      int iter, tg_rng *rng, DensifyReport *rep) {
+    int n0 = gs->n;
+    float *grad = malloc(sizeof(float) * (n0 ? n0 : 1));
+    if (!grad) return tg_err("out of memory");
+    for (int i = 0; i < n0; i++) {
+        float v = gs->accum[i] / gs->denom[i];
+        grad[i] = isfinite(v) ? v : 0;
+    }
+    float thr = (float)o->densify_grad, bound = (float)(o->percent_dense * extent);
+    memset(rep, 0, sizeof *rep);
+    /* clone: large gradient, small Gaussian -> a copy in place */
+    for (int i = 0; i < n0; i++)
+        if (grad[i] >= thr && max_scale(gs, i) <= bound) {
+            if (gs_append_copy(gs, i) < 0) { free(grad); return -1; }
+            rep->cloned++;
+        }
+    /* split: large gradient, large Gaussian -> N samples from it, scale / (0.8 N) */
+    int n1 = gs->n, N = o->split_n > 0 ? o->split_n : 2;
+    uint8_t *keep = malloc((size_t)n1 * (N + 2) + 1);
+    int *sel = malloc(sizeof(int) * (n1 ? n1 : 1));
+    if (!keep || !sel) { free(grad); free(keep); free(sel); return tg_err("out of memory"); }
+    int ns = 0;
+    for (int i = 0; i < n1; i++) {
+        float gi = i < n0 ? grad[i] : 0;
+        keep[i] = 1;
+        if (gi >= thr && max_scale(gs, i) > bound) sel[ns++] = i;
+    }
+    float shrink = logf(0.8f * N);
+    for (int r = 0; r < N; r++)
+        for (int k = 0; k < ns; k++) {
+            int i = sel[k];
+            int d = gs_append_copy(gs, i);
+            if (d < 0) { free(grad); free(keep); free(sel); return -1; }
+            float R[9], s[3], smp[3];
+            quat_to_rotmat(gs->p[P_ROT] + 4 * i, R);
+            for (int a = 0; a < 3; a++) { s[a] = expf(gs->p[P_SCALE][3 * i + a]); smp[a] = tg_rng_normal(rng) * s[a]; }
+            for (int a = 0; a < 3; a++) {
+                gs->p[P_MEAN][3 * d + a] = R[3 * a] * smp[0] + R[3 * a + 1] * smp[1] + R[3 * a + 2] * smp[2] + gs->p[P_MEAN][3 * i + a];
+                gs->p[P_SCALE][3 * d + a] = logf(s[a]) - shrink;
+            }
+        }
+    rep->split = ns;
+    for (int k = 0; k < ns; k++) keep[sel[k]] = 0;
+    for (int i = n1; i < gs->n; i++) keep[i] = 1;
+    int before = gs->n;
+    gs_compact(gs, keep);
+    rep->pruned = 0;
+    /* prune: transparent, and (after the first reset) too big on screen or in the world */
+    if (!o->prune_screen_live) memset(gs->max_radii, 0, sizeof(float) * gs->n);   /* reference: zeroed by the postfix */
+    uint8_t *keep2 = keep;
+    float minlogit = logf((float)o->prune_opacity / (1 - (float)o->prune_opacity));
+    for (int i = 0; i < gs->n; i++) {
+        int pr = gs->p[P_OPAC][i] < minlogit;
+        if (size_threshold > 0)
+            pr |= gs->max_radii[i] > size_threshold || max_scale(gs, i) > o->prune_world * extent;
+        if (gs->protect_until[i] > iter) pr = 0;
+        keep2[i] = !pr;
+    }
+    gs_compact(gs, keep2);
+    rep->pruned = before - gs->n + ns;   /* includes the split originals */
+    rep->pruned -= ns;
+    memset(gs->accum, 0, sizeof(float) * gs->n);
+    memset(gs->denom, 0, sizeof(float) * gs->n);
+    memset(gs->max_radii, 0, sizeof(float) * gs->n);
+    free(grad); free(keep); free(sel);
+    return 0;
+}
+
+void reset_opacity(Gaussians *gs) {
+    const float cap = logf(0.01f / 0.99f);
+    for (int i = 0; i < gs->n; i++) if (gs->p[P_OPAC][i] > cap) gs->p[P_OPAC][i] = cap;
+    memset(gs->m[P_OPAC], 0, sizeof(float) * gs->n);
+    memset(gs->v[P_OPAC], 0, sizeof(float) * gs->n);
+}

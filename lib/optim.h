@@ -1,0 +1,51 @@
+/* optim.h - the 3DGS optimizer: Adam, the position learning-rate schedule, adaptive
+ * density control (clone / split / prune) and opacity reset, as in the reference
+ * (gaussian_model.py of graphdeco-inria/gaussian-splatting). */
+#ifndef TG_OPTIM_H
+#define TG_OPTIM_H
+#include "gauss.h"
+
+/* One option: name (flag is --name with '_' -> '-'), type, offset in TrainOpts, default, help. */
+typedef struct { const char *name; char type; size_t off; double def; const char *help; } OptDef;
+
+typedef struct {
+    int iters, seed, sh_degree, sh_interval;
+    double lr_pos_init, lr_pos_final, lr_pos_delay_mult; int lr_pos_steps;
+    double lr_feature, lr_opacity, lr_scaling, lr_rotation;
+    double lambda_dssim;
+    int densify_from, densify_until, densify_interval;
+    double densify_grad, percent_dense;
+    int opacity_reset;
+    double prune_opacity, prune_screen, prune_world;
+    int prune_screen_live;
+    int split_n;
+    int white_bg;
+} TrainOpts;
+
+extern const OptDef train_optdefs[];
+extern const int train_noptdefs;
+void train_opts_default(TrainOpts *o);
+/* "name=value\n" lines */
+int train_opts_format(const TrainOpts *o, char *buf, size_t cap);
+int train_opts_parse_text(TrainOpts *o, const char *text);
+/* sets one option from its name and value string; -1 unknown, -2 bad value */
+int train_opts_set(TrainOpts *o, const char *name, const char *value);
+
+/* log-linear schedule of the reference (get_expon_lr_func, no delay steps) */
+double lr_expon(double init, double final, double delay_mult, int max_steps, int step);
+
+typedef struct { double lr[P_GROUPS]; double lr_sh_rest; int skip[P_GROUPS]; } AdamLr;
+/* torch.optim.Adam (betas 0.9/0.999, eps 1e-15) over all Gaussians, one step counter per group */
+void adam_step(Gaussians *gs, const AdamLr *lr, int threads);
+
+/* accumulate densification statistics of one view (reference add_densification_stats) */
+void densify_stats(Gaussians *gs, const int *radius, int w, int h);
+
+typedef struct { int cloned, split, pruned; } DensifyReport;
+/* densify_and_prune: clone small, split large (N = split_n, scale / (0.8 N)), prune by opacity
+ * (and by size when size_threshold > 0); statistics reset afterwards. */
+int densify_and_prune(Gaussians *gs, const TrainOpts *o, double extent, double size_threshold,
+                      int iter, tg_rng *rng, DensifyReport *rep);
+/* opacity <- min(opacity, 0.01), its Adam moments zeroed */
+void reset_opacity(Gaussians *gs);
+#endif

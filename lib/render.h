@@ -1,0 +1,122 @@
+/* render.h - the 3DGS rasterizer on the CPU, forward beside backward.
+ *
+ * Stages (names match diff-gaussian-rasterization; backward runs them in reverse):
+ *   project   world Gaussians -> screen ellipses, colours from SH   (render_project.c)
+ *   bin       ellipses -> per-tile lists sorted by depth (16x16 tiles)
+ *   blend     front-to-back alpha compositing per pixel              (render_raster.c)
+ * Forward saves what backward needs: per pixel the final T and the index of the
+ * last contributor; per Gaussian the screen record and the SH clamp flags.
+ * Backward recomputes alpha per pixel-Gaussian pair from the saved records.
+ *
+ * Everything is `real` (float, or double under -DTG_DOUBLE for gradient checks). */
+#ifndef TG_RENDER_H
+#define TG_RENDER_H
+#include "core.h"
+
+#define TILE 16
+#define SH_COEFFS 16            /* degree 3: 16 coefficients per colour channel */
+#define SH_STRIDE (SH_COEFFS * 3)
+
+/* A pinhole camera: p_cam = R p_world + t, pixel centres at integer coordinates
+ * (u = fx x/z + cx - 0.5, the reference's ndc2Pix with the principal point). */
+typedef struct {
+    int w, h;
+    real fx, fy, cx, cy;
+    real R[9], t[3];            /* world -> camera, row-major */
+    real campos[3];             /* camera centre in world = -R^T t */
+} Cam;
+void cam_finish(Cam *c);        /* fills campos from R, t */
+
+/* Gaussian parameters as the optimizer stores them (activations applied inside). */
+typedef struct {
+    int n;
+    int sh_degree;              /* active degree 0..3 */
+    const real *mean;           /* [n,3] world position */
+    const real *scale;          /* [n,3] log of the axis scales */
+    const real *rot;            /* [n,4] quaternion (w,x,y,z), not necessarily unit */
+    const real *opac;           /* [n] logit of opacity */
+    const real *sh;             /* [n,16,3] SH coefficients, coefficient-major */
+} GaussIn;
+
+/* Gradients, accumulated (+=) into buffers the caller zeroes. */
+typedef struct {
+    real *mean, *scale, *rot, *opac, *sh;   /* shapes as GaussIn */
+    real *mean2d;               /* [n,2] dL/d(screen position) in pixels, for densification */
+} GaussGrad;
+
+/* Per-Gaussian screen record written by project, read by bin/blend. */
+typedef struct {
+    real x, y;                  /* screen position, pixels */
+    real ca, cb, cc;            /* conic: power = -0.5 (ca dx^2 + cc dy^2) - cb dx dy */
+    real o;                     /* opacity (after sigmoid) */
+    real r, g, b;               /* colour (after SH, +0.5, clamp at 0) */
+    real depth;                 /* view-space z */
+} Splat;
+
+typedef struct {
+    int threads;
+    /* per Gaussian (capacity ncap) */
+    int ncap;
+    Splat *splat;               /* [n] */
+    int *radius;                /* [n] 0 = culled */
+    int *rect;                  /* [n,4] tile rect x0,y0,x1,y1 (exclusive) */
+    uint8_t *clamped;           /* [n,3] colour clamped at 0 (gradient blocked) */
+    /* tile lists */
+    int tw, th, tcap;           /* tiles in x, y */
+    uint32_t *tile_start;       /* [tw*th+1] */
+    uint32_t *list;             /* [npairs] Gaussian indices, per tile sorted by depth */
+    uint64_t *keys;             /* [npairs] (depth bits << 32 | index) while sorting */
+    uint32_t *cursor;           /* [tiles] fill cursor */
+    size_t npairs, pcap, kcap, ccap;
+    /* per pixel (capacity pxcap) */
+    int w, h;
+    size_t pxcap;
+    real *T_final;              /* [h*w] */
+    uint32_t *n_contrib;        /* [h*w] last contributor, 1-based position in the tile list */
+    /* backward per-thread accumulators [threads][ncap][9]: x y ca cb cc o r g b */
+    real *dsplat;
+    /* scratch for sorting, per thread */
+    uint64_t *sort_tmp;
+    size_t sort_cap;
+    uint64_t pairs_blended;     /* statistic: Gaussian-pixel evaluations in the last forward */
+} RenderCtx;
+
+int render_ctx_init(RenderCtx *c, int threads);
+void render_ctx_free(RenderCtx *c);
+
+/* Outputs of a forward pass: planar images [3,h,w]; depth and alpha optional (NULL). */
+typedef struct {
+    real *rgb;                  /* [3,h,w] */
+    real *depth;                /* [h,w] or NULL: sum of w_i z_i (not normalized) */
+    real *alpha;                /* [h,w] or NULL: 1 - T_final */
+} RenderOut;
+
+/* Full forward: project, bin, blend. bg = background colour [3]. */
+int render_forward(RenderCtx *c, const GaussIn *g, const Cam *cam, const real bg[3], RenderOut *out);
+/* Full backward from dL/drgb [3,h,w]; needs the ctx state of the matching forward. */
+int render_backward(RenderCtx *c, const GaussIn *g, const Cam *cam, const real bg[3],
+                    const real *d_rgb, GaussGrad *d);
+
+/* The stages, exposed for tests and benchmarks. */
+void project_forward(RenderCtx *c, const GaussIn *g, const Cam *cam);
+void project_backward(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad *d);
+int bin_tiles(RenderCtx *c, int n);
+void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out);
+void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb);
+
+/* Small differentiable helpers, each beside its vector-Jacobian product. */
+void quat_to_rotmat(const real q[4], real R[9]);                 /* q normalized inside */
+void quat_to_rotmat_vjp(const real q[4], const real dR[9], real dq[4]);
+void cov3d_forward(const real logscale[3], const real q[4], real S[9]);
+void cov3d_vjp(const real logscale[3], const real q[4], const real dS[9], real dlogscale[3], real dq[4]);
+/* screen covariance with the EWA Jacobian, tan-fov clamp and +0.3 dilation */
+void cov2d_forward(const Cam *cam, const real tview[3], const real S[9], real cov[3]);
+void cov2d_vjp(const Cam *cam, const real tview[3], const real S[9], const real dcov[3],
+               real dtview[3], real dS[9]);
+void conic_forward(const real cov[3], real conic[3]);
+void conic_vjp(const real cov[3], const real dconic[3], real dcov[3]);
+/* SH colour: returns rgb (+0.5, clamped at 0), sets clamped flags */
+void sh_forward(int deg, const real *sh, const real dir_unnorm[3], real rgb[3], uint8_t clamped[3]);
+void sh_vjp(int deg, const real *sh, const real dir_unnorm[3], const uint8_t clamped[3],
+            const real drgb[3], real *dsh, real ddir[3]);
+#endif

@@ -1,0 +1,331 @@
+/* render_raster.c - bin and blend stages of the 3DGS rasterizer, forward and backward.
+ *
+ * bin: every splat is listed in each 16x16 tile its 3-sigma rectangle touches, per tile
+ * sorted by (depth, index), the order of the reference's (tile|depth) radix sort.
+ * blend: front-to-back compositing C = sum_i c_i a_i T_i, T_{i+1} = T_i (1 - a_i),
+ * a_i = min(0.99, o_i exp(power_i)), skipped when power > 0 or a_i < 1/255, and the pixel
+ * stops when T (1 - a_i) < 1e-4 (Eq. 2-3 of Kerbl et al.). Backward walks each pixel's
+ * list back to front from its last contributor, recovering T_i = T_{i+1} / (1 - a_i).
+ *
+ * CPU layout: a thread owns a tile; the 256 pixels of a tile are the vector lanes (inner
+ * loops run over the 16 columns of a row, branch-free, so they vectorize). Rows a splat
+ * cannot reach with alpha >= 1/255 are skipped; this is exact, not an approximation.
+ * Backward accumulates per thread (static tile assignment: deterministic for a given
+ * thread count) and reduces the thread slots in a fixed order. */
+#include "render.h"
+#include <omp.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define NPIX (TILE * TILE)
+
+static int grow(void **p, size_t *cap, size_t need, size_t elem) {
+    if (need <= *cap) return 0;
+    size_t nc = need + need / 2 + 1024;
+    void *q = tg_alloc(nc * elem);
+    if (!q) return -1;
+    tg_free(*p);
+    *p = q; *cap = nc;
+    return 0;
+}
+
+int render_ctx_init(RenderCtx *c, int threads) {
+    memset(c, 0, sizeof *c);
+    c->threads = threads > 0 ? threads : omp_get_max_threads();
+    return 0;
+}
+void render_ctx_free(RenderCtx *c) {
+    tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->clamped);
+    tg_free(c->tile_start); tg_free(c->list); tg_free(c->T_final); tg_free(c->n_contrib);
+    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor);
+    memset(c, 0, sizeof *c);
+}
+
+static int ctx_reserve(RenderCtx *c, int n, int w, int h) {
+    if ((size_t)n > (size_t)c->ncap) {
+        size_t nc = (size_t)n + n / 4 + 256;
+        tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->clamped); tg_free(c->dsplat);
+        c->splat = tg_alloc(nc * sizeof(Splat));
+        c->radius = tg_alloc(nc * sizeof(int));
+        c->rect = tg_alloc(nc * 4 * sizeof(int));
+        c->clamped = tg_alloc(nc * 3);
+        c->dsplat = tg_alloc(nc * 9 * sizeof(real) * (size_t)c->threads);
+        if (!c->splat || !c->radius || !c->rect || !c->clamped || !c->dsplat) { c->ncap = 0; return -1; }
+        c->ncap = (int)nc;
+    }
+    c->w = w; c->h = h;
+    c->tw = (w + TILE - 1) / TILE; c->th = (h + TILE - 1) / TILE;
+    size_t tcap = (size_t)c->tcap;
+    if (grow((void **)&c->tile_start, &tcap, (size_t)c->tw * c->th + 1, sizeof(uint32_t)) < 0) return -1;
+    c->tcap = (int)tcap;
+    size_t px = (size_t)w * h, pc = c->pxcap;
+    if (px > pc) {
+        tg_free(c->T_final); tg_free(c->n_contrib);
+        c->T_final = tg_alloc(px * sizeof(real));
+        c->n_contrib = tg_alloc(px * sizeof(uint32_t));
+        if (!c->T_final || !c->n_contrib) { c->pxcap = 0; return -1; }
+        c->pxcap = px;
+    }
+    return 0;
+}
+
+/* ---- bin: per-tile lists sorted by (depth, index) */
+static void sort_keys(uint64_t *a, uint64_t *tmp, size_t n) {
+    if (n < 48) {                                   /* insertion sort on the full key */
+        for (size_t i = 1; i < n; i++) {
+            uint64_t v = a[i];
+            size_t j = i;
+            while (j > 0 && a[j - 1] > v) { a[j] = a[j - 1]; j--; }
+            a[j] = v;
+        }
+        return;
+    }
+    /* LSD radix on the 32 depth bits; the index bits are already ascending (stable) */
+    for (int shift = 32; shift < 64; shift += 8) {
+        size_t cnt[256] = {0};
+        for (size_t i = 0; i < n; i++) cnt[(a[i] >> shift) & 255]++;
+        if (cnt[(a[0] >> shift) & 255] == n) continue;
+        size_t s = 0;
+        for (int b = 0; b < 256; b++) { size_t t = cnt[b]; cnt[b] = s; s += t; }
+        for (size_t i = 0; i < n; i++) tmp[cnt[(a[i] >> shift) & 255]++] = a[i];
+        memcpy(a, tmp, n * sizeof *a);
+    }
+}
+
+static inline uint32_t depth_bits(float z) { uint32_t u; memcpy(&u, &z, 4); return u; }
+
+int bin_tiles(RenderCtx *c, int n) {
+    int ntiles = c->tw * c->th;
+    uint32_t *start = c->tile_start;
+    memset(start, 0, (ntiles + 1) * sizeof *start);
+    size_t total = 0;
+    for (int i = 0; i < n; i++) {
+        if (!c->radius[i]) continue;
+        const int *r = c->rect + 4 * i;
+        for (int ty = r[1]; ty < r[3]; ty++)
+            for (int tx = r[0]; tx < r[2]; tx++) start[ty * c->tw + tx + 1]++;
+        total += (size_t)(r[2] - r[0]) * (r[3] - r[1]);
+    }
+    if (total > 0xffffffffu) return tg_err("too many Gaussian-tile pairs (%zu)", total);
+    size_t maxlen = 0;
+    for (int t = 0; t < ntiles; t++) {
+        if (start[t + 1] > maxlen) maxlen = start[t + 1];
+        start[t + 1] += start[t];
+    }
+    c->npairs = total;
+    if (grow((void **)&c->list, &c->pcap, total + 1, sizeof(uint32_t)) < 0 ||
+        grow((void **)&c->keys, &c->kcap, total + 1, sizeof(uint64_t)) < 0 ||
+        grow((void **)&c->cursor, &c->ccap, ntiles, sizeof(uint32_t)) < 0 ||
+        grow((void **)&c->sort_tmp, &c->sort_cap, maxlen * (size_t)c->threads + 1, sizeof(uint64_t)) < 0)
+        return -1;
+    uint64_t *keys = c->keys;
+    uint32_t *cur = c->cursor;
+    memcpy(cur, start, ntiles * sizeof *cur);
+    for (int i = 0; i < n; i++) {
+        if (!c->radius[i]) continue;
+        const int *r = c->rect + 4 * i;
+        uint64_t key = (uint64_t)depth_bits((float)c->splat[i].depth) << 32 | (uint32_t)i;
+        for (int ty = r[1]; ty < r[3]; ty++)
+            for (int tx = r[0]; tx < r[2]; tx++) keys[cur[ty * c->tw + tx]++] = key;
+    }
+#pragma omp parallel for schedule(dynamic, 4) num_threads(c->threads)
+    for (int t = 0; t < ntiles; t++) {
+        uint64_t *tmp = c->sort_tmp + (size_t)omp_get_thread_num() * maxlen;
+        sort_keys(keys + start[t], tmp, start[t + 1] - start[t]);
+    }
+    for (size_t i = 0; i < total; i++) c->list[i] = (uint32_t)keys[i];
+    return 0;
+}
+
+/* y (or x) half extent of the ellipse where o exp(power) >= 1/255, +1 px margin;
+ * returns a negative value when the splat can never reach 1/255 */
+static inline void reach(const Splat *s, real *ex, real *ey) {
+    real L = log(255 * s->o);
+    if (!(L > 0)) { *ex = *ey = -1; return; }
+    real det = s->ca * s->cc - s->cb * s->cb;
+    real yy = s->ca / det, xx = s->cc / det;
+    *ey = (det > 0 && yy > 0) ? sqrt(2 * L * yy) + 1 : 1e30;
+    *ex = (det > 0 && xx > 0) ? sqrt(2 * L * xx) + 1 : 1e30;
+}
+static inline int row_range(const Splat *s, int oy, int *r0, int *r1) {
+    real ex, ey;
+    reach(s, &ex, &ey);
+    if (ey < 0) return 0;
+    real lo = s->y - ey - oy, hi = s->y + ey - oy;
+    *r0 = lo <= 0 ? 0 : lo >= TILE ? TILE : (int)lo;
+    *r1 = hi >= TILE - 1 ? TILE - 1 : hi < 0 ? -1 : (int)ceil(hi);
+    (void)ex;
+    return *r0 <= *r1;
+}
+
+/* ---- blend forward */
+void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
+    int W = c->w, H = c->h, ntiles = c->tw * c->th;
+    uint64_t pairs = 0;
+#pragma omp parallel for schedule(dynamic, 1) num_threads(c->threads) reduction(+ : pairs)
+    for (int t = 0; t < ntiles; t++) {
+        int ox = (t % c->tw) * TILE, oy = (t / c->tw) * TILE;
+        real T[NPIX], C0[NPIX], C1[NPIX], C2[NPIX], D[NPIX], act[NPIX], last[NPIX], fin[TILE];
+        real px[TILE];
+        int nact = 0;
+        for (int p = 0; p < NPIX; p++) {
+            int x = ox + p % TILE, y = oy + p / TILE;
+            act[p] = (x < W && y < H) ? 1 : 0;
+            nact += x < W && y < H;
+            T[p] = 1; C0[p] = C1[p] = C2[p] = D[p] = 0; last[p] = 0;
+        }
+        for (int k = 0; k < TILE; k++) px[k] = (real)(ox + k);
+        uint32_t s0 = c->tile_start[t], s1 = c->tile_start[t + 1];
+        for (uint32_t k = s0; k < s1 && nact > 0; k++) {
+            const Splat *s = &c->splat[c->list[k]];
+            int r0, r1;
+            if (!row_range(s, oy, &r0, &r1)) continue;
+            const real gx = s->x, gy = s->y, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
+            const real cr = s->r, cg = s->g, cb = s->b, z = s->depth, kk = (real)(k - s0 + 1);
+            for (int q = 0; q < TILE; q++) fin[q] = 0;
+            for (int r = r0; r <= r1; r++) {
+                real dy = gy - (real)(oy + r);
+                real *Tr = T + r * TILE, *ar = act + r * TILE;
+                real *c0 = C0 + r * TILE, *c1 = C1 + r * TILE, *c2 = C2 + r * TILE, *dr = D + r * TILE, *lr = last + r * TILE;
+                for (int q = 0; q < TILE; q++) {
+                    real dx = gx - px[q];
+                    real power = (real)-0.5 * (A * dx * dx + Cc * dy * dy) - B * dx * dy;
+                    real al = o * R_EXP(power);
+                    al = al < (real)0.99 ? al : (real)0.99;
+                    int ok = (power <= 0) & (al >= (real)(1.0 / 255.0)) & (ar[q] != 0);
+                    real tT = Tr[q] * (1 - al);
+                    int f = ok & (tT < (real)1e-4);
+                    int acc = ok & !f;
+                    real wgt = acc ? al * Tr[q] : 0;
+                    c0[q] += wgt * cr; c1[q] += wgt * cg; c2[q] += wgt * cb; dr[q] += wgt * z;
+                    Tr[q] = acc ? tT : Tr[q];
+                    lr[q] = acc ? kk : lr[q];
+                    ar[q] = f ? 0 : ar[q];
+                    fin[q] += f ? 1 : 0;
+                }
+            }
+            pairs += (uint64_t)(r1 - r0 + 1) * TILE;
+            real nf = 0;
+            for (int q = 0; q < TILE; q++) nf += fin[q];
+            nact -= (int)nf;
+        }
+        for (int p = 0; p < NPIX; p++) {
+            int x = ox + p % TILE, y = oy + p / TILE;
+            if (x >= W || y >= H) continue;
+            size_t i = (size_t)y * W + x;
+            c->T_final[i] = T[p];
+            c->n_contrib[i] = (uint32_t)last[p];
+            out->rgb[i] = C0[p] + T[p] * bg[0];
+            out->rgb[(size_t)W * H + i] = C1[p] + T[p] * bg[1];
+            out->rgb[2 * (size_t)W * H + i] = C2[p] + T[p] * bg[2];
+            if (out->depth) out->depth[i] = D[p];
+            if (out->alpha) out->alpha[i] = 1 - T[p];
+        }
+    }
+    c->pairs_blended = pairs;
+}
+
+/* ---- blend backward: per-thread dsplat slots, reduced into slot 0 */
+void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
+    int W = c->w, H = c->h, ntiles = c->tw * c->th, nth = c->threads;
+    size_t slot = (size_t)c->ncap * 9;
+    memset(c->dsplat, 0, slot * nth * sizeof(real));
+#pragma omp parallel num_threads(nth)
+    {
+        real *dsp = c->dsplat + slot * omp_get_thread_num();
+#pragma omp for schedule(static, 1)
+        for (int t = 0; t < ntiles; t++) {
+            int ox = (t % c->tw) * TILE, oy = (t / c->tw) * TILE;
+            real T[NPIX], Tf[NPIX], a0[NPIX], a1[NPIX], a2[NPIX], la[NPIX], l0[NPIX], l1[NPIX], l2[NPIX];
+            real g0[NPIX], g1[NPIX], g2[NPIX], bgd[NPIX], last[NPIX];
+            real acc[9][TILE], px[TILE];
+            uint32_t maxlast = 0;
+            for (int p = 0; p < NPIX; p++) {
+                int x = ox + p % TILE, y = oy + p / TILE;
+                int in = x < W && y < H;
+                size_t i = (size_t)y * W + x;
+                T[p] = Tf[p] = in ? c->T_final[i] : 1;
+                last[p] = in ? (real)c->n_contrib[i] : 0;
+                if (in && c->n_contrib[i] > maxlast) maxlast = c->n_contrib[i];
+                g0[p] = in ? d_rgb[i] : 0;
+                g1[p] = in ? d_rgb[(size_t)W * H + i] : 0;
+                g2[p] = in ? d_rgb[2 * (size_t)W * H + i] : 0;
+                bgd[p] = bg[0] * g0[p] + bg[1] * g1[p] + bg[2] * g2[p];
+                a0[p] = a1[p] = a2[p] = la[p] = l0[p] = l1[p] = l2[p] = 0;
+            }
+            for (int k = 0; k < TILE; k++) px[k] = (real)(ox + k);
+            uint32_t s0 = c->tile_start[t];
+            for (int64_t k = (int64_t)maxlast - 1; k >= 0; k--) {
+                uint32_t gi = c->list[s0 + k];
+                const Splat *s = &c->splat[gi];
+                int r0, r1;
+                if (!row_range(s, oy, &r0, &r1)) continue;
+                const real gx = s->x, gy = s->y, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
+                const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k;
+                memset(acc, 0, sizeof acc);
+                for (int r = r0; r <= r1; r++) {
+                    real dy = gy - (real)(oy + r);
+                    int b = r * TILE;
+                    for (int q = 0; q < TILE; q++) {
+                        int p = b + q;
+                        real dx = gx - px[q];
+                        real power = (real)-0.5 * (A * dx * dx + Cc * dy * dy) - B * dx * dy;
+                        real G = R_EXP(power);
+                        real al = o * G;
+                        al = al < (real)0.99 ? al : (real)0.99;
+                        int ok = (kf < last[p]) & (power <= 0) & (al >= (real)(1.0 / 255.0));
+                        real om = 1 - al;
+                        real Tn = T[p] / om;
+                        real w = al * Tn;
+                        real n0 = la[p] * l0[p] + (1 - la[p]) * a0[p];
+                        real n1 = la[p] * l1[p] + (1 - la[p]) * a1[p];
+                        real n2 = la[p] * l2[p] + (1 - la[p]) * a2[p];
+                        real dal = ((cr - n0) * g0[p] + (cg - n1) * g1[p] + (cb - n2) * g2[p]) * Tn;
+                        dal += -Tf[p] / om * bgd[p];
+                        real dG = o * dal, gdx = G * dx, gdy = G * dy;
+                        real m = ok ? 1 : 0;
+                        acc[0][q] += m * dG * (-gdx * A - gdy * B);
+                        acc[1][q] += m * dG * (-gdy * Cc - gdx * B);
+                        acc[2][q] += m * (real)-0.5 * gdx * dx * dG;
+                        acc[3][q] += m * -gdx * dy * dG;
+                        acc[4][q] += m * (real)-0.5 * gdy * dy * dG;
+                        acc[5][q] += m * G * dal;
+                        acc[6][q] += m * w * g0[p];
+                        acc[7][q] += m * w * g1[p];
+                        acc[8][q] += m * w * g2[p];
+                        a0[p] = ok ? n0 : a0[p]; a1[p] = ok ? n1 : a1[p]; a2[p] = ok ? n2 : a2[p];
+                        l0[p] = ok ? cr : l0[p]; l1[p] = ok ? cg : l1[p]; l2[p] = ok ? cb : l2[p];
+                        la[p] = ok ? al : la[p];
+                        T[p] = ok ? Tn : T[p];
+                    }
+                }
+                real *d = dsp + 9 * (size_t)gi;
+                for (int j = 0; j < 9; j++) {
+                    real sum = 0;
+                    for (int q = 0; q < TILE; q++) sum += acc[j][q];
+                    d[j] += sum;
+                }
+            }
+        }
+        /* reduce the thread slots into slot 0, fixed order */
+#pragma omp for schedule(static)
+        for (int i = 0; i < n; i++)
+            for (int tt = 1; tt < nth; tt++)
+                for (int j = 0; j < 9; j++) c->dsplat[9 * (size_t)i + j] += c->dsplat[slot * tt + 9 * (size_t)i + j];
+    }
+}
+
+int render_forward(RenderCtx *c, const GaussIn *g, const Cam *cam, const real bg[3], RenderOut *out) {
+    if (ctx_reserve(c, g->n, cam->w, cam->h) < 0) return -1;
+    project_forward(c, g, cam);
+    if (bin_tiles(c, g->n) < 0) return -1;
+    blend_forward(c, bg, out);
+    return 0;
+}
+
+int render_backward(RenderCtx *c, const GaussIn *g, const Cam *cam, const real bg[3],
+                    const real *d_rgb, GaussGrad *d) {
+    blend_backward(c, g->n, bg, d_rgb);
+    project_backward(c, g, cam, d);
+    return 0;
+}

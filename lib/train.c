@@ -1,0 +1,220 @@
+/* train.c - reference 3DGS training (Kerbl et al. 2023, train.py) on the CPU.
+ *
+ * Per iteration: pick a camera from the shuffled stack, render, loss 0.8 L1 + 0.2 (1 - SSIM),
+ * backward, densification statistics, densify/prune and opacity reset on their schedule,
+ * Adam. As in the reference, the Adam step of a densification iteration is skipped (the
+ * optimizer's tensors were replaced and hold no gradient), and so is the opacity step of
+ * a reset iteration. */
+#include "train.h"
+#include "image.h"
+#include <omp.h>
+#include <stdlib.h>
+#include <string.h>
+
+float *load_planar(const char *path, int w, int h) {
+    int iw, ih;
+    float *px = image_read_rgb(path, &iw, &ih);
+    if (!px) return NULL;
+    if (iw != w || ih != h) {
+        free(px);
+        tg_err("'%s' is %dx%d but the scene says %dx%d", path, iw, ih, w, h);
+        return NULL;
+    }
+    float *out = tg_alloc((size_t)3 * w * h * sizeof(float));
+    if (!out) { free(px); return NULL; }
+    size_t n = (size_t)w * h;
+    for (size_t i = 0; i < n; i++)
+        for (int c = 0; c < 3; c++) out[c * n + i] = px[3 * i + c];
+    free(px);
+    return out;
+}
+
+static void refill_stack(Trainer *t) {
+    t->n_stack = t->n_train;
+    for (int i = 0; i < t->n_train; i++) t->stack[i] = i;
+}
+
+static int trainer_common(Trainer *t, const char *scene_path, int threads) {
+    if (scene_read(scene_path, &t->scene) < 0) return -1;
+    if (scene_id(scene_path, t->scene_id) < 0) return -1;
+    t->threads = threads > 0 ? threads : omp_get_max_threads();
+    t->extent = scene_extent(&t->scene);
+    if (!(t->extent > 1e-9)) t->extent = 1;
+    t->n_train = scene_count(&t->scene, SPLIT_TRAIN);
+    if (t->n_train == 0) return tg_err("'%s': the scene has no training views", scene_path);
+    if (t->n_train > 4096) return tg_err("'%s': too many training views (%d)", scene_path, t->n_train);
+    t->train_idx = calloc(t->n_train, sizeof(int));
+    t->img = calloc(t->n_train, sizeof(TrainImage));
+    if (!t->train_idx || !t->img) return tg_err("out of memory");
+    int maxw = 0, maxh = 0;
+    for (int i = 0, k = 0; i < t->scene.n_images; i++) {
+        if (t->scene.img[i].split != SPLIT_TRAIN) continue;
+        t->train_idx[k++] = i;
+        if (t->scene.img[i].w > maxw) maxw = t->scene.img[i].w;
+        if (t->scene.img[i].h > maxh) maxh = t->scene.img[i].h;
+    }
+    if (loss_init(&t->lc, maxw, maxh, t->threads) < 0) return -1;
+    for (int k = 0; k < t->n_train; k++) {
+        const SceneImage *m = &t->scene.img[t->train_idx[k]];
+        TrainImage *ti = &t->img[k];
+        ti->w = m->w; ti->h = m->h;
+        if (!(ti->rgb = load_planar(m->path, m->w, m->h))) return -1;
+        size_t n = (size_t)3 * m->w * m->h * sizeof(float);
+        if (!(ti->mu = tg_alloc(n)) || !(ti->e2 = tg_alloc(n))) return -1;
+        t->lc.w = m->w; t->lc.h = m->h;
+        ssim_target_stats(&t->lc, ti->rgb, ti->mu, ti->e2);
+    }
+    size_t n = (size_t)3 * maxw * maxh * sizeof(float);
+    if (!(t->render = tg_alloc(n)) || !(t->d_render = tg_alloc(n))) return -1;
+    render_ctx_init(&t->rc, t->threads);
+    return 0;
+}
+
+int trainer_init(Trainer *t, const char *scene_path, const TrainOpts *o, int threads) {
+    memset(t, 0, sizeof *t);
+    t->o = *o;
+    if (o->sh_degree < 0 || o->sh_degree > 3) return tg_err("--sh-degree must be 0..3");
+    if (trainer_common(t, scene_path, threads) < 0) return -1;
+    if (t->scene.n_points == 0) return tg_err("'%s': the scene has no initial points (import it with --init)", scene_path);
+    if (gs_init_points(&t->gs, t->scene.n_points, t->scene.xyz, t->scene.rgb, o->sh_degree) < 0) return -1;
+    tg_rng_seed(&t->rng, (uint64_t)o->seed);
+    refill_stack(t);
+    return 0;
+}
+
+int trainer_resume(Trainer *t, const char *scene_path, const char *ckpt, const char *override, int threads) {
+    memset(t, 0, sizeof *t);
+    CkptMeta *meta = malloc(sizeof *meta);
+    if (!meta) return tg_err("out of memory");
+    if (ckpt_read(ckpt, &t->gs, meta) < 0) { free(meta); return -1; }
+    train_opts_default(&t->o);
+    if (train_opts_parse_text(&t->o, meta->opts) < 0 || (override && train_opts_parse_text(&t->o, override) < 0)) {
+        free(meta);
+        return tg_err("'%s': %s", ckpt, tg_errmsg());
+    }
+    if (trainer_common(t, scene_path, threads) < 0) { free(meta); return -1; }
+    if (meta->scene_id[0] && strcmp(meta->scene_id, t->scene_id)) {
+        int rc = tg_err("'%s' was trained on another scene (id %s, '%s' is %s)", ckpt, meta->scene_id, scene_path, t->scene_id);
+        free(meta);
+        return rc;
+    }
+    t->iter = (int)meta->iter;
+    t->rng = meta->rng;
+    t->n_stack = meta->n_stack;
+    memcpy(t->stack, meta->stack, sizeof(int32_t) * meta->n_stack);
+    for (int i = 0; i < t->n_stack; i++)
+        if (t->stack[i] < 0 || t->stack[i] >= t->n_train) { free(meta); return tg_err("'%s': camera stack does not fit the scene", ckpt); }
+    free(meta);
+    return 0;
+}
+
+int trainer_save(Trainer *t, const char *path) {
+    CkptMeta *meta = calloc(1, sizeof *meta);
+    if (!meta) return tg_err("out of memory");
+    meta->iter = (uint32_t)t->iter;
+    meta->rng = t->rng;
+    meta->n_stack = t->n_stack;
+    memcpy(meta->stack, t->stack, sizeof(int32_t) * t->n_stack);
+    snprintf(meta->scene_id, sizeof meta->scene_id, "%s", t->scene_id);
+    int rc = train_opts_format(&t->o, meta->opts, sizeof meta->opts);
+    if (rc == 0) rc = ckpt_write(path, &t->gs, meta);
+    free(meta);
+    return rc;
+}
+
+int trainer_step(Trainer *t) {
+    const TrainOpts *o = &t->o;
+    int it = t->iter + 1;
+    double t0 = tg_now();
+    if (o->sh_interval > 0 && it % o->sh_interval == 0 && t->gs.sh_degree < t->gs.sh_max) t->gs.sh_degree++;
+    if (t->n_stack == 0) refill_stack(t);
+    int k = (int)(tg_rng_u32(&t->rng) % (uint32_t)t->n_stack);
+    int view = t->stack[k];
+    memmove(t->stack + k, t->stack + k + 1, sizeof(int32_t) * (t->n_stack - k - 1));
+    t->n_stack--;
+    const SceneImage *m = &t->scene.img[t->train_idx[view]];
+    TrainImage *ti = &t->img[view];
+    Cam cam = scene_cam(m);
+    float bg[3] = {0, 0, 0};
+    if (o->white_bg) bg[0] = bg[1] = bg[2] = 1;
+    GaussIn gin = gs_view(&t->gs);
+    RenderOut out = {t->render, NULL, NULL};
+    if (render_forward(&t->rc, &gin, &cam, bg, &out) < 0) return -1;
+    double t1 = tg_now();
+    t->lc.w = m->w; t->lc.h = m->h;
+    double l1, ssim;
+    double loss = photometric_loss(&t->lc, t->render, ti->rgb, ti->mu, ti->e2, (real)o->lambda_dssim, t->d_render, &l1, &ssim);
+    double t2 = tg_now();
+    gs_zero_grad(&t->gs);
+    GaussGrad gg = gs_grad(&t->gs);
+    render_backward(&t->rc, &gin, &cam, bg, t->d_render, &gg);
+    double t3 = tg_now();
+    AdamLr lr = {{0}, 0, {0}};
+    if (!isfinite(loss)) {
+        fprintf(stderr, "train: warning: non-finite loss at iteration %d, step skipped\n", it);
+        for (int g = 0; g < P_GROUPS; g++) lr.skip[g] = 1;
+    }
+    /* densification */
+    if (it < o->densify_until && isfinite(loss)) {
+        densify_stats(&t->gs, t->rc.radius, m->w, m->h);
+        if (it > o->densify_from && o->densify_interval > 0 && it % o->densify_interval == 0) {
+            double size_thr = (o->opacity_reset > 0 && it > o->opacity_reset) ? o->prune_screen : 0;
+            DensifyReport rep;
+            if (densify_and_prune(&t->gs, o, t->extent, size_thr, it, &t->rng, &rep) < 0) return -1;
+            for (int g = 0; g < P_GROUPS; g++) lr.skip[g] = 1;
+        }
+        if (o->opacity_reset > 0 && it % o->opacity_reset == 0) { reset_opacity(&t->gs); lr.skip[P_OPAC] = 1; }
+    }
+    double t4 = tg_now();
+    lr.lr[P_MEAN] = lr_expon(o->lr_pos_init * t->extent, o->lr_pos_final * t->extent, o->lr_pos_delay_mult, o->lr_pos_steps, it);
+    lr.lr[P_SCALE] = o->lr_scaling;
+    lr.lr[P_ROT] = o->lr_rotation;
+    lr.lr[P_OPAC] = o->lr_opacity;
+    lr.lr[P_SH] = o->lr_feature;
+    lr.lr_sh_rest = o->lr_feature / 20;
+    adam_step(&t->gs, &lr, t->threads);
+    double t5 = tg_now();
+    t->t_forward += t1 - t0; t->t_loss += t2 - t1; t->t_backward += t3 - t2;
+    t->t_densify += t4 - t3; t->t_adam += t5 - t4;
+    t->last_loss = loss;
+    double mse = 0;
+    size_t n = (size_t)3 * m->w * m->h;
+    for (size_t i = 0; i < n; i++) { double d = t->render[i] - ti->rgb[i]; mse += d * d; }
+    t->last_psnr = -10 * log10(mse / n + 1e-20);
+    t->iter = it;
+    return 0;
+}
+
+int trainer_run(Trainer *t, const char *out, int save_every, volatile int *stop) {
+    double start = tg_now(), last = start;
+    int first = t->iter;
+    while (t->iter < t->o.iters) {
+        if (stop && *stop) {
+            if (out && trainer_save(t, out) < 0) return -1;
+            return 1;
+        }
+        if (trainer_step(t) < 0) return -1;
+        double now = tg_now();
+        if (t->verbose && (now - last > 2 || t->iter == t->o.iters || t->iter % 1000 == 0)) {
+            double ips = (t->iter - first) / (now - start);
+            double eta = (t->o.iters - t->iter) / (ips > 0 ? ips : 1);
+            fprintf(stderr, "iter %6d/%d  loss %.4f  psnr %5.2f  n %7d  %.1f it/s  eta %dm%02ds\n", t->iter, t->o.iters,
+                    t->last_loss, t->last_psnr, t->gs.n, ips, (int)eta / 60, (int)eta % 60);
+            last = now;
+        }
+        if (out && save_every > 0 && t->iter % save_every == 0 && t->iter < t->o.iters)
+            if (trainer_save(t, out) < 0) return -1;
+    }
+    return out ? trainer_save(t, out) : 0;
+}
+
+void trainer_free(Trainer *t) {
+    for (int k = 0; t->img && k < t->n_train; k++) { tg_free(t->img[k].rgb); tg_free(t->img[k].mu); tg_free(t->img[k].e2); }
+    free(t->img); free(t->train_idx);
+    tg_free(t->render); tg_free(t->d_render);
+    loss_free(&t->lc);
+    render_ctx_free(&t->rc);
+    gs_free(&t->gs);
+    scene_free(&t->scene);
+    memset(t, 0, sizeof *t);
+}

@@ -1,0 +1,50 @@
+/* train.h - the training loop of reference 3DGS over a scene, with checkpoints. */
+#ifndef TG_TRAIN_H
+#define TG_TRAIN_H
+#include "optim.h"
+#include "scene.h"
+#include "loss.h"
+
+typedef struct {
+    int w, h;
+    float *rgb;                 /* [3,h,w] */
+    float *mu, *e2;             /* SSIM target statistics, [3,h,w] */
+} TrainImage;
+
+typedef struct {
+    TrainOpts o;
+    Scene scene;
+    char scene_id[9];
+    double extent;
+    int threads;
+    Gaussians gs;
+    RenderCtx rc;
+    LossCtx lc;
+    int n_train;
+    int *train_idx;             /* scene image index of each training view */
+    TrainImage *img;            /* [n_train] */
+    float *render, *d_render;   /* [3,h,w] at the largest training size */
+    tg_rng rng;
+    int n_stack;
+    int32_t stack[4096];
+    int iter;                   /* completed iterations */
+    /* timing, seconds, accumulated over the run */
+    double t_forward, t_loss, t_backward, t_adam, t_densify;
+    double last_loss, last_psnr;
+    int verbose;
+} Trainer;
+
+/* from a scene: initial Gaussians from its points */
+int trainer_init(Trainer *t, const char *scene_path, const TrainOpts *o, int threads);
+/* from a checkpoint (the options stored in it, then `override` lines applied) */
+int trainer_resume(Trainer *t, const char *scene_path, const char *ckpt, const char *override, int threads);
+/* run until o.iters; saves to `out` every save_every iterations and at the end */
+int trainer_run(Trainer *t, const char *out, int save_every, volatile int *stop);
+int trainer_save(Trainer *t, const char *path);
+/* one iteration (exposed for benchmarks) */
+int trainer_step(Trainer *t);
+void trainer_free(Trainer *t);
+
+/* load an image file as planar [3,h,w] floats; checks its size */
+float *load_planar(const char *path, int w, int h);
+#endif

@@ -1,0 +1,219 @@
+/* gradcheck - every differentiable piece against central differences, in double precision.
+ * Built from the library sources with -DTG_DOUBLE (see Makefile). For each piece: a random
+ * point, a random cotangent u, f(x) = <u, F(x)>; the VJP is compared with
+ * (f(x + h e_i) - f(x - h e_i)) / 2h for every input coordinate. The rasterizer test draws
+ * its scene so that no pixel-Gaussian pair sits within a margin of a cutoff (alpha = 1/255,
+ * the 0.99 clamp, T = 1e-4, an integer radius, a tile edge): draws that do are redrawn and
+ * counted, not skipped. Prints the worst relative error per piece; exits 1 above tolerance. */
+#include "render.h"
+#include "loss.h"
+#include <stdlib.h>
+#include <string.h>
+
+static tg_rng R;
+static double U(double a, double b) { return a + (b - a) * (tg_rng_u32(&R) / 4294967296.0); }
+static int failures = 0;
+static const double TOL = 2e-5;
+
+/* |a - n| / max(|a|, |n|, floor); floor = 1e-4 x the largest analytic entry of the check,
+ * so entries that are ~0 relative to the rest are judged against the gradient's scale,
+ * not against finite-difference round-off */
+static double relerr(double a, double n, double floor) {
+    double d = fabs(a - n), s = fmax(fmax(fabs(a), fabs(n)), floor);
+    return d / s;
+}
+static void report(const char *name, double worst, int count) {
+    int ok = worst < TOL;
+    printf("%-28s %4d coords  worst rel err %.2e  %s\n", name, count, worst, ok ? "ok" : "FAIL");
+    if (!ok) failures++;
+}
+
+/* ---- generic check over a function x[n] -> y[m] with vjp */
+typedef void (*fwd_fn)(const double *x, double *y, void *ctx);
+typedef void (*vjp_fn)(const double *x, const double *u, double *dx, void *ctx);
+static double H = 1e-5;
+static void check(const char *name, int n, int m, fwd_fn f, vjp_fn v, const double *x0, void *ctx) {
+    double *x = malloc(n * sizeof *x), *y = malloc(m * sizeof *y), *u = malloc(m * sizeof *u), *dx = calloc(n, sizeof *dx);
+    memcpy(x, x0, n * sizeof *x);
+    for (int j = 0; j < m; j++) u[j] = U(-1, 1);
+    v(x, u, dx, ctx);
+    double worst = 0, h = H, gmax = 0;
+    for (int i = 0; i < n; i++) gmax = fmax(gmax, fabs(dx[i]));
+    int wi = -1;
+    for (int i = 0; i < n; i++) {
+        double s = x[i], fp = 0, fm = 0;
+        x[i] = s + h; f(x, y, ctx); for (int j = 0; j < m; j++) fp += u[j] * y[j];
+        x[i] = s - h; f(x, y, ctx); for (int j = 0; j < m; j++) fm += u[j] * y[j];
+        x[i] = s;
+        double e = relerr(dx[i], (fp - fm) / (2 * h), 1e-4 * gmax + 1e-300);
+        if (e > worst) { worst = e; wi = i; }
+    }
+    if (getenv("GRADCHECK_VERBOSE") && wi >= 0) printf("  worst at coord %d: analytic %.10e\n", wi, dx[wi]);
+    report(name, worst, n);
+    free(x); free(y); free(u); free(dx);
+}
+
+/* quaternion -> R */
+static void f_quat(const double *x, double *y, void *c) { quat_to_rotmat(x, y); }
+static void v_quat(const double *x, const double *u, double *dx, void *c) { quat_to_rotmat_vjp(x, u, dx); }
+/* (logscale, q) -> Sigma */
+static void f_cov3(const double *x, double *y, void *c) { cov3d_forward(x, x + 3, y); }
+static void v_cov3(const double *x, const double *u, double *dx, void *c) { cov3d_vjp(x, x + 3, u, dx, dx + 3); }
+/* (t, Sigma) -> cov2d */
+static Cam CAM;
+static void f_cov2(const double *x, double *y, void *c) { cov2d_forward(&CAM, x, x + 3, y); }
+static void v_cov2(const double *x, const double *u, double *dx, void *c) {
+    memset(dx, 0, 12 * sizeof *dx);
+    cov2d_vjp(&CAM, x, x + 3, u, dx, dx + 3);
+}
+static void f_conic(const double *x, double *y, void *c) { conic_forward(x, y); }
+static void v_conic(const double *x, const double *u, double *dx, void *c) { conic_vjp(x, u, dx); }
+/* (sh[48], dir[3]) -> rgb */
+static int SHDEG = 3;
+static void f_sh(const double *x, double *y, void *c) { uint8_t cl[3]; sh_forward(SHDEG, x, x + 48, y, cl); }
+static void v_sh(const double *x, const double *u, double *dx, void *c) {
+    uint8_t cl[3]; double y[3];
+    sh_forward(SHDEG, x, x + 48, y, cl);
+    memset(dx, 0, 51 * sizeof *dx);
+    sh_vjp(SHDEG, x, x + 48, cl, u, dx, dx + 48);
+}
+
+/* ---- full rasterizer: params of all Gaussians -> image */
+#define NG 12
+#define IW 64
+#define IH 48
+static RenderCtx RC;
+static const double BG[3] = {0.1, 0.2, 0.3};
+static GaussIn unpack(const double *x) {
+    GaussIn g = {NG, 3, x, x + 3 * NG, x + 6 * NG, x + 10 * NG, x + 11 * NG};
+    return g;
+}
+static void f_render(const double *x, double *y, void *c) {
+    GaussIn g = unpack(x);
+    RenderOut o = {y, NULL, NULL};
+    render_forward(&RC, &g, &CAM, BG, &o);
+}
+static void v_render(const double *x, const double *u, double *dx, void *c) {
+    GaussIn g = unpack(x);
+    double *img = malloc(3 * IW * IH * sizeof(double));
+    RenderOut o = {img, NULL, NULL};
+    render_forward(&RC, &g, &CAM, BG, &o);
+    memset(dx, 0, NG * 59 * sizeof(double));
+    GaussGrad d = {dx, dx + 3 * NG, dx + 6 * NG, dx + 10 * NG, dx + 11 * NG, NULL};
+    render_backward(&RC, &g, &CAM, BG, u, &d);
+    free(img);
+}
+/* margin test: does any pair sit near a cutoff? */
+static int near_cutoff(const double *x) {
+    GaussIn g = unpack(x);
+    double *img = malloc(3 * IW * IH * sizeof(double));
+    RenderOut o = {img, NULL, NULL};
+    render_forward(&RC, &g, &CAM, BG, &o);
+    free(img);
+    const double m = 1e-4;
+    for (int i = 0; i < NG; i++) {
+        if (!RC.radius[i]) return 1;      /* every Gaussian must be on screen */
+        const Splat *s = &RC.splat[i];
+        double S[9], cov[3];
+        cov3d_forward(g.scale + 3 * i, g.rot + 4 * i, S);
+        double t[3];
+        for (int k = 0; k < 3; k++) t[k] = CAM.R[3 * k] * g.mean[3 * i] + CAM.R[3 * k + 1] * g.mean[3 * i + 1] + CAM.R[3 * k + 2] * g.mean[3 * i + 2] + CAM.t[k];
+        cov2d_forward(&CAM, t, S, cov);
+        double mid = 0.5 * (cov[0] + cov[2]), det = cov[0] * cov[2] - cov[1] * cov[1];
+        double r = 3 * sqrt(mid + sqrt(fmax(0.1, mid * mid - det)));
+        if (fabs(r - rint(r)) < m) return 1;
+        double edges[4] = {s->x - RC.radius[i], s->x + RC.radius[i] + TILE - 1, s->y - RC.radius[i], s->y + RC.radius[i] + TILE - 1};
+        for (int k = 0; k < 4; k++) if (fabs(edges[k] / TILE - rint(edges[k] / TILE)) < m) return 1;
+        for (int py = 0; py < IH; py++)
+            for (int px = 0; px < IW; px++) {
+                double dx = s->x - px, dy = s->y - py;
+                double p = -0.5 * (s->ca * dx * dx + s->cc * dy * dy) - s->cb * dx * dy;
+                double a = s->o * exp(p);
+                if (fabs(a - 1.0 / 255) < 1e-6 || fabs(a - 0.99) < 1e-6) return 1;
+            }
+    }
+    for (int p = 0; p < IW * IH; p++) if (fabs(RC.T_final[p] - 1e-4) < 1e-5) return 1;
+    return 0;
+}
+
+/* ---- losses on small images */
+#define LW 20
+#define LH 14
+static LossCtx LC;
+static double GT[3 * LW * LH];
+static void f_l1(const double *x, double *y, void *c) { y[0] = l1_forward_backward(3 * LW * LH, x, GT, NULL, 1); }
+static void v_l1(const double *x, const double *u, double *dx, void *c) { memset(dx, 0, sizeof(double) * 3 * LW * LH); l1_forward_backward(3 * LW * LH, x, GT, dx, u[0]); }
+static void f_ssim(const double *x, double *y, void *c) { y[0] = ssim_forward_backward(&LC, x, GT, NULL, NULL, NULL, 0); }
+static void v_ssim(const double *x, const double *u, double *dx, void *c) { memset(dx, 0, sizeof(double) * 3 * LW * LH); ssim_forward_backward(&LC, x, GT, NULL, NULL, dx, u[0]); }
+
+int main(void) {
+    if (getenv("GRADCHECK_H")) H = atof(getenv("GRADCHECK_H"));
+    tg_rng_seed(&R, 7);
+    /* camera looking down +z from the origin, slightly rotated */
+    CAM.w = IW; CAM.h = IH; CAM.fx = 60; CAM.fy = 58; CAM.cx = IW / 2.0 + 0.7; CAM.cy = IH / 2.0 - 0.4;
+    double q[4] = {1, 0.05, -0.03, 0.02};
+    double Rm[9];
+    quat_to_rotmat(q, Rm);
+    memcpy(CAM.R, Rm, sizeof Rm);
+    CAM.t[0] = 0.1; CAM.t[1] = -0.05; CAM.t[2] = 0.2;
+    cam_finish(&CAM);
+
+    double x[64];
+    for (int i = 0; i < 4; i++) x[i] = U(-1, 1);
+    check("quat_to_rotmat", 4, 9, f_quat, v_quat, x, NULL);
+    for (int i = 0; i < 3; i++) x[i] = U(-2, 0);
+    for (int i = 3; i < 7; i++) x[i] = U(-1, 1);
+    check("cov3d (scale, rotation)", 7, 9, f_cov3, v_cov3, x, NULL);
+    x[0] = U(-0.5, 0.5); x[1] = U(-0.5, 0.5); x[2] = U(2, 4);
+    double A[9]; for (int i = 0; i < 9; i++) A[i] = U(-0.3, 0.3);
+    for (int i = 0; i < 3; i++) for (int j = 0; j < 3; j++) { double s = 0; for (int k = 0; k < 3; k++) s += A[i * 3 + k] * A[j * 3 + k]; x[3 + i * 3 + j] = s + (i == j) * 0.01; }
+    check("cov2d (EWA, inside clamp)", 12, 3, f_cov2, v_cov2, x, NULL);
+    x[0] = 5; x[1] = 0.3; x[2] = 2.2; x[0] = U(5, 6);   /* t outside the 1.3 tan(fov) clamp in x */
+    {
+        /* clamp: x/y gradient must be zero there, as the reference; check z and Sigma only */
+        x[0] = 3.0; x[2] = 1.5;
+        double u[3] = {U(-1, 1), U(-1, 1), U(-1, 1)}, dx[12] = {0};
+        cov2d_vjp(&CAM, x, x + 3, u, dx, dx + 3);
+        int ok = dx[0] == 0;
+        printf("%-28s x-gradient zero outside the clamp: %s\n", "cov2d clamp", ok ? "ok" : "FAIL");
+        if (!ok) failures++;
+    }
+    x[0] = U(1, 2); x[1] = U(-0.3, 0.3); x[2] = U(1, 2);
+    check("conic (2x2 inverse)", 3, 3, f_conic, v_conic, x, NULL);
+    for (SHDEG = 0; SHDEG <= 3; SHDEG++) {
+        double shx[51];
+        for (int i = 0; i < 48; i++) shx[i] = U(-0.3, 0.3);
+        for (int c = 0; c < 3; c++) shx[c] = U(0.5, 1.0);   /* colour well above 0: no clamp */
+        for (int i = 48; i < 51; i++) shx[i] = U(-1, 1);
+        char name[64];
+        snprintf(name, sizeof name, "sh degree %d (coeffs, dir)", SHDEG);
+        check(name, 51, 3, f_sh, v_sh, shx, NULL);
+    }
+
+    /* full rasterizer */
+    render_ctx_init(&RC, 2);
+    double *p = malloc(NG * 59 * sizeof(double));
+    int redraws = 0;
+    for (;;) {
+        for (int i = 0; i < NG; i++) {
+            p[3 * i] = U(-0.6, 0.6); p[3 * i + 1] = U(-0.5, 0.5); p[3 * i + 2] = U(1.8, 3.0);
+            for (int k = 0; k < 3; k++) p[3 * NG + 3 * i + k] = log(U(0.05, 0.25));
+            for (int k = 0; k < 4; k++) p[6 * NG + 4 * i + k] = U(-1, 1);
+            p[10 * NG + i] = U(-1.2, 1.2);
+            for (int k = 0; k < 48; k++) p[11 * NG + 48 * i + k] = U(-0.2, 0.2);
+            for (int c = 0; c < 3; c++) p[11 * NG + 48 * i + c] = U(0.3, 1.2);
+        }
+        if (!near_cutoff(p)) break;
+        redraws++;
+    }
+    printf("rasterizer scene: %d Gaussians, %dx%d, redrawn %d times to stay away from cutoffs (alpha 1e-6, radius/tile 1e-4)\n", NG, IW, IH, redraws);
+    check("render (all parameters)", NG * 59, 3 * IW * IH, f_render, v_render, p, NULL);
+
+    loss_init(&LC, LW, LH, 1);
+    double img[3 * LW * LH];
+    for (int i = 0; i < 3 * LW * LH; i++) { GT[i] = U(0, 1); img[i] = GT[i] + U(0.02, 0.2) * (U(0, 1) < 0.5 ? -1 : 1); }
+    check("L1", 3 * LW * LH, 1, f_l1, v_l1, img, NULL);
+    check("SSIM (11x11, zero padding)", 3 * LW * LH, 1, f_ssim, v_ssim, img, NULL);
+    printf("%d passed, %d failed\n", failures ? 0 : 1, failures ? 1 : 0);
+    return failures ? 1 : 0;
+}
