@@ -40,17 +40,12 @@ void ssim_blur(const LossCtx *l, const real *in, real *out, int nch) {
         for (int row = 0; row < nch * H; row++) {
             const real *src = in + (size_t)row * W;
             real *dst = hb + (size_t)row * W;
-            for (int x = 0; x < W; x++) {
-                real s = 0;
-                if (x >= R && x < W - R) {
-                    for (int k = 0; k < SSIM_WIN; k++) s += g[k] * src[x + k - R];
-                } else {
-                    for (int k = 0; k < SSIM_WIN; k++) {
-                        int xx = x + k - R;
-                        if (xx >= 0 && xx < W) s += g[k] * src[xx];
-                    }
-                }
-                dst[x] = s;
+            for (int x = 0; x < W; x++) dst[x] = 0;
+            for (int k = 0; k < SSIM_WIN; k++) {      /* x + k - R must lie in [0, W) */
+                int x0 = R - k > 0 ? R - k : 0, x1 = W + R - k < W ? W + R - k : W;
+                real gk = g[k];
+                const real *sk = src + k - R;
+                for (int x = x0; x < x1; x++) dst[x] += gk * sk[x];
             }
         }
 #pragma omp for schedule(static)

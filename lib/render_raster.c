@@ -137,25 +137,65 @@ int bin_tiles(RenderCtx *c, int n) {
     return 0;
 }
 
-/* y (or x) half extent of the ellipse where o exp(power) >= 1/255, +1 px margin;
- * returns a negative value when the splat can never reach 1/255 */
-static inline void reach(const Splat *s, real *ex, real *ey) {
-    real L = log(255 * s->o);
-    if (!(L > 0)) { *ex = *ey = -1; return; }
-    real det = s->ca * s->cc - s->cb * s->cb;
-    real yy = s->ca / det, xx = s->cc / det;
-    *ey = (det > 0 && yy > 0) ? sqrt(2 * L * yy) + 1 : 1e30;
-    *ex = (det > 0 && xx > 0) ? sqrt(2 * L * xx) + 1 : 1e30;
-}
+/* Rows of the tile the splat can reach with alpha >= 1/255 (s->reach_y from project:
+ * the ellipse o exp(power) = 1/255 plus a 1 px margin); exact, since the skipped pixels
+ * would have been skipped by the alpha test anyway. */
 static inline int row_range(const Splat *s, int oy, int *r0, int *r1) {
-    real ex, ey;
-    reach(s, &ex, &ey);
+    real ey = s->reach_y;
     if (ey < 0) return 0;
     real lo = s->y - ey - oy, hi = s->y + ey - oy;
     *r0 = lo <= 0 ? 0 : lo >= TILE ? TILE : (int)lo;
     *r1 = hi >= TILE - 1 ? TILE - 1 : hi < 0 ? -1 : (int)ceil(hi);
-    (void)ex;
     return *r0 <= *r1;
+}
+
+/* ---- explicit SIMD over the pixels of a row: GCC vector extensions, 32-byte vectors
+ * (AVX2: 8 floats, AVX-512: 16; the double-precision test build: 4 doubles) */
+#if defined(__AVX512F__) && !defined(TG_DOUBLE)
+#define VB 64                    /* NATIVE=1 on AVX-512 machines: one vector per tile row */
+#else
+#define VB 32
+#endif
+#define VW (VB / (int)sizeof(real))
+#define NVR (TILE / VW)          /* vectors per tile row */
+#define NVT (NPIX / VW)          /* vectors per tile */
+typedef real vf __attribute__((vector_size(VB), aligned(VB)));
+#ifdef TG_DOUBLE
+typedef int64_t vi __attribute__((vector_size(VB), aligned(VB)));
+#else
+typedef int32_t vi __attribute__((vector_size(VB), aligned(VB)));
+#endif
+static inline vf vsel(vi m, vf a, vf b) { return (vf)(((vi)a & m) | ((vi)b & ~m)); }
+static inline vf vmin(vf a, vf b) { return vsel(a < b, a, b); }
+static inline vf vexp(vf x) {
+#ifdef TG_DOUBLE
+    vf r;
+    for (int i = 0; i < VW; i++) r[i] = exp(x[i]);
+    return r;
+#else
+    /* the same steps as tg_expf, lane-wise */
+    x = vsel(x < -87.0f, x - x - 87.0f, x);
+    vf n = x * 1.44269504f + 0.5f;
+    vi ki = __builtin_convertvector(n, vi);
+    vf k = __builtin_convertvector(ki, vf);
+    vi adj = k > n;                 /* trunc -> floor for negative n */
+    ki += adj;
+    k = __builtin_convertvector(ki, vf);
+    vf r = x - k * 0.693359375f + k * 2.12194440e-4f;
+    vf p = r * 1.9875691500e-4f + 1.3981999507e-3f;
+    p = p * r + 8.3334519073e-3f;
+    p = p * r + 4.1665795894e-2f;
+    p = p * r + 1.6666665459e-1f;
+    p = p * r + 5.0000001201e-1f;
+    p = p * r * r + r + 1.0f;
+    vi e = (ki + 127) << 23;
+    return p * (vf)e;
+#endif
+}
+static inline real hsum(vf v) {
+    real s = 0;
+    for (int i = 0; i < VW; i++) s += v[i];
+    return s;
 }
 
 /* ---- blend forward */
@@ -165,61 +205,62 @@ void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
 #pragma omp parallel for schedule(dynamic, 1) num_threads(c->threads) reduction(+ : pairs)
     for (int t = 0; t < ntiles; t++) {
         int ox = (t % c->tw) * TILE, oy = (t / c->tw) * TILE;
-        real T[NPIX], C0[NPIX], C1[NPIX], C2[NPIX], D[NPIX], act[NPIX], last[NPIX], fin[TILE];
-        real px[TILE];
+        vf T[NVT], C0[NVT], C1[NVT], C2[NVT], D[NVT], last[NVT], px[NVR];
+        vi act[NVT];
         int nact = 0;
-        for (int p = 0; p < NPIX; p++) {
-            int x = ox + p % TILE, y = oy + p / TILE;
-            act[p] = (x < W && y < H) ? 1 : 0;
-            nact += x < W && y < H;
-            T[p] = 1; C0[p] = C1[p] = C2[p] = D[p] = 0; last[p] = 0;
+        for (int v = 0; v < NVT; v++) {
+            for (int l = 0; l < VW; l++) {
+                int p = v * VW + l, x = ox + p % TILE, y = oy + p / TILE, in = x < W && y < H;
+                act[v][l] = in ? -1 : 0;
+                nact += in;
+            }
+            T[v] = (vf){0} + 1; C0[v] = C1[v] = C2[v] = D[v] = last[v] = (vf){0};
         }
-        for (int k = 0; k < TILE; k++) px[k] = (real)(ox + k);
+        for (int v = 0; v < NVR; v++)
+            for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
         uint32_t s0 = c->tile_start[t], s1 = c->tile_start[t + 1];
         for (uint32_t k = s0; k < s1 && nact > 0; k++) {
             const Splat *s = &c->splat[c->list[k]];
             int r0, r1;
             if (!row_range(s, oy, &r0, &r1)) continue;
-            const real gx = s->x, gy = s->y, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
+            const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
             const real cr = s->r, cg = s->g, cb = s->b, z = s->depth, kk = (real)(k - s0 + 1);
-            for (int q = 0; q < TILE; q++) fin[q] = 0;
+            vi fin = {0};
             for (int r = r0; r <= r1; r++) {
-                real dy = gy - (real)(oy + r);
-                real *Tr = T + r * TILE, *ar = act + r * TILE;
-                real *c0 = C0 + r * TILE, *c1 = C1 + r * TILE, *c2 = C2 + r * TILE, *dr = D + r * TILE, *lr = last + r * TILE;
-                for (int q = 0; q < TILE; q++) {
-                    real dx = gx - px[q];
-                    real power = (real)-0.5 * (A * dx * dx + Cc * dy * dy) - B * dx * dy;
-                    real al = o * R_EXP(power);
-                    al = al < (real)0.99 ? al : (real)0.99;
-                    int ok = (power <= 0) & (al >= (real)(1.0 / 255.0)) & (ar[q] != 0);
-                    real tT = Tr[q] * (1 - al);
-                    int f = ok & (tT < (real)1e-4);
-                    int acc = ok & !f;
-                    real wgt = acc ? al * Tr[q] : 0;
-                    c0[q] += wgt * cr; c1[q] += wgt * cg; c2[q] += wgt * cb; dr[q] += wgt * z;
-                    Tr[q] = acc ? tT : Tr[q];
-                    lr[q] = acc ? kk : lr[q];
-                    ar[q] = f ? 0 : ar[q];
-                    fin[q] += f ? 1 : 0;
+                real dy = s->y - (real)(oy + r);
+                for (int v = 0; v < NVR; v++) {
+                    int p = r * NVR + v;
+                    vf dx = gx - px[v];
+                    vf power = (real)-0.5 * (A * dx * dx + Cc * dy * dy) - B * dx * dy;
+                    vf al = vmin(o * vexp(power), (vf){0} + (real)0.99);
+                    vi ok = (power <= 0) & (al >= (real)(1.0 / 255.0)) & act[p];
+                    vf tT = T[p] * (1 - al);
+                    vi f = ok & (tT < (real)1e-4);
+                    vi acc = ok & ~f;
+                    vf w = vsel(acc, al * T[p], (vf){0});
+                    C0[p] += w * cr; C1[p] += w * cg; C2[p] += w * cb; D[p] += w * z;
+                    T[p] = vsel(acc, tT, T[p]);
+                    last[p] = vsel(acc, (vf){0} + kk, last[p]);
+                    act[p] &= ~f;
+                    fin -= f;
                 }
             }
             pairs += (uint64_t)(r1 - r0 + 1) * TILE;
-            real nf = 0;
-            for (int q = 0; q < TILE; q++) nf += fin[q];
-            nact -= (int)nf;
+            for (int l = 0; l < VW; l++) nact -= (int)fin[l];
         }
         for (int p = 0; p < NPIX; p++) {
             int x = ox + p % TILE, y = oy + p / TILE;
             if (x >= W || y >= H) continue;
+            int v = p / VW, l = p % VW;
             size_t i = (size_t)y * W + x;
-            c->T_final[i] = T[p];
-            c->n_contrib[i] = (uint32_t)last[p];
-            out->rgb[i] = C0[p] + T[p] * bg[0];
-            out->rgb[(size_t)W * H + i] = C1[p] + T[p] * bg[1];
-            out->rgb[2 * (size_t)W * H + i] = C2[p] + T[p] * bg[2];
-            if (out->depth) out->depth[i] = D[p];
-            if (out->alpha) out->alpha[i] = 1 - T[p];
+            real Tp = T[v][l];
+            c->T_final[i] = Tp;
+            c->n_contrib[i] = (uint32_t)last[v][l];
+            out->rgb[i] = C0[v][l] + Tp * bg[0];
+            out->rgb[(size_t)W * H + i] = C1[v][l] + Tp * bg[1];
+            out->rgb[2 * (size_t)W * H + i] = C2[v][l] + Tp * bg[2];
+            if (out->depth) out->depth[i] = D[v][l];
+            if (out->alpha) out->alpha[i] = 1 - Tp;
         }
     }
     c->pairs_blended = pairs;
@@ -236,75 +277,71 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
 #pragma omp for schedule(static, 1)
         for (int t = 0; t < ntiles; t++) {
             int ox = (t % c->tw) * TILE, oy = (t / c->tw) * TILE;
-            real T[NPIX], Tf[NPIX], a0[NPIX], a1[NPIX], a2[NPIX], la[NPIX], l0[NPIX], l1[NPIX], l2[NPIX];
-            real g0[NPIX], g1[NPIX], g2[NPIX], bgd[NPIX], last[NPIX];
-            real acc[9][TILE], px[TILE];
+            vf T[NVT], Tf[NVT], a0[NVT], a1[NVT], a2[NVT], la[NVT], l0[NVT], l1[NVT], l2[NVT];
+            vf g0[NVT], g1[NVT], g2[NVT], bgd[NVT], last[NVT], px[NVR];
             uint32_t maxlast = 0;
-            for (int p = 0; p < NPIX; p++) {
-                int x = ox + p % TILE, y = oy + p / TILE;
-                int in = x < W && y < H;
-                size_t i = (size_t)y * W + x;
-                T[p] = Tf[p] = in ? c->T_final[i] : 1;
-                last[p] = in ? (real)c->n_contrib[i] : 0;
-                if (in && c->n_contrib[i] > maxlast) maxlast = c->n_contrib[i];
-                g0[p] = in ? d_rgb[i] : 0;
-                g1[p] = in ? d_rgb[(size_t)W * H + i] : 0;
-                g2[p] = in ? d_rgb[2 * (size_t)W * H + i] : 0;
-                bgd[p] = bg[0] * g0[p] + bg[1] * g1[p] + bg[2] * g2[p];
-                a0[p] = a1[p] = a2[p] = la[p] = l0[p] = l1[p] = l2[p] = 0;
+            for (int v = 0; v < NVT; v++) {
+                for (int l = 0; l < VW; l++) {
+                    int p = v * VW + l, x = ox + p % TILE, y = oy + p / TILE, in = x < W && y < H;
+                    size_t i = in ? (size_t)y * W + x : 0;
+                    T[v][l] = Tf[v][l] = in ? c->T_final[i] : 1;
+                    last[v][l] = in ? (real)c->n_contrib[i] : 0;
+                    if (in && c->n_contrib[i] > maxlast) maxlast = c->n_contrib[i];
+                    g0[v][l] = in ? d_rgb[i] : 0;
+                    g1[v][l] = in ? d_rgb[(size_t)W * H + i] : 0;
+                    g2[v][l] = in ? d_rgb[2 * (size_t)W * H + i] : 0;
+                }
+                bgd[v] = bg[0] * g0[v] + bg[1] * g1[v] + bg[2] * g2[v];
+                a0[v] = a1[v] = a2[v] = la[v] = l0[v] = l1[v] = l2[v] = (vf){0};
             }
-            for (int k = 0; k < TILE; k++) px[k] = (real)(ox + k);
+            for (int v = 0; v < NVR; v++)
+                for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
             uint32_t s0 = c->tile_start[t];
             for (int64_t k = (int64_t)maxlast - 1; k >= 0; k--) {
                 uint32_t gi = c->list[s0 + k];
                 const Splat *s = &c->splat[gi];
                 int r0, r1;
                 if (!row_range(s, oy, &r0, &r1)) continue;
-                const real gx = s->x, gy = s->y, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
+                const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
                 const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k;
-                memset(acc, 0, sizeof acc);
+                vf acc[9];
+                for (int j = 0; j < 9; j++) acc[j] = (vf){0};
                 for (int r = r0; r <= r1; r++) {
-                    real dy = gy - (real)(oy + r);
-                    int b = r * TILE;
-                    for (int q = 0; q < TILE; q++) {
-                        int p = b + q;
-                        real dx = gx - px[q];
-                        real power = (real)-0.5 * (A * dx * dx + Cc * dy * dy) - B * dx * dy;
-                        real G = R_EXP(power);
-                        real al = o * G;
-                        al = al < (real)0.99 ? al : (real)0.99;
-                        int ok = (kf < last[p]) & (power <= 0) & (al >= (real)(1.0 / 255.0));
-                        real om = 1 - al;
-                        real Tn = T[p] / om;
-                        real w = al * Tn;
-                        real n0 = la[p] * l0[p] + (1 - la[p]) * a0[p];
-                        real n1 = la[p] * l1[p] + (1 - la[p]) * a1[p];
-                        real n2 = la[p] * l2[p] + (1 - la[p]) * a2[p];
-                        real dal = ((cr - n0) * g0[p] + (cg - n1) * g1[p] + (cb - n2) * g2[p]) * Tn;
+                    real dy = s->y - (real)(oy + r);
+                    for (int v = 0; v < NVR; v++) {
+                        int p = r * NVR + v;
+                        vf dx = gx - px[v];
+                        vf power = (real)-0.5 * (A * dx * dx + Cc * dy * dy) - B * dx * dy;
+                        vf G = vexp(power);
+                        vf al = vmin(o * G, (vf){0} + (real)0.99);
+                        vi ok = (kf < last[p]) & (power <= 0) & (al >= (real)(1.0 / 255.0));
+                        vf m = vsel(ok, (vf){0} + 1, (vf){0});
+                        vf om = 1 - al;
+                        vf Tn = T[p] / om;
+                        vf w = al * Tn;
+                        vf n0 = la[p] * l0[p] + (1 - la[p]) * a0[p];
+                        vf n1 = la[p] * l1[p] + (1 - la[p]) * a1[p];
+                        vf n2 = la[p] * l2[p] + (1 - la[p]) * a2[p];
+                        vf dal = ((cr - n0) * g0[p] + (cg - n1) * g1[p] + (cb - n2) * g2[p]) * Tn;
                         dal += -Tf[p] / om * bgd[p];
-                        real dG = o * dal, gdx = G * dx, gdy = G * dy;
-                        real m = ok ? 1 : 0;
-                        acc[0][q] += m * dG * (-gdx * A - gdy * B);
-                        acc[1][q] += m * dG * (-gdy * Cc - gdx * B);
-                        acc[2][q] += m * (real)-0.5 * gdx * dx * dG;
-                        acc[3][q] += m * -gdx * dy * dG;
-                        acc[4][q] += m * (real)-0.5 * gdy * dy * dG;
-                        acc[5][q] += m * G * dal;
-                        acc[6][q] += m * w * g0[p];
-                        acc[7][q] += m * w * g1[p];
-                        acc[8][q] += m * w * g2[p];
-                        a0[p] = ok ? n0 : a0[p]; a1[p] = ok ? n1 : a1[p]; a2[p] = ok ? n2 : a2[p];
-                        l0[p] = ok ? cr : l0[p]; l1[p] = ok ? cg : l1[p]; l2[p] = ok ? cb : l2[p];
-                        la[p] = ok ? al : la[p];
-                        T[p] = ok ? Tn : T[p];
+                        vf dG = m * o * dal, gdx = G * dx, gdy = G * dy;
+                        acc[0] += dG * (-gdx * A - gdy * B);
+                        acc[1] += dG * (-gdy * Cc - gdx * B);
+                        acc[2] += (real)-0.5 * gdx * dx * dG;
+                        acc[3] += -gdx * dy * dG;
+                        acc[4] += (real)-0.5 * gdy * dy * dG;
+                        acc[5] += m * G * dal;
+                        acc[6] += m * w * g0[p];
+                        acc[7] += m * w * g1[p];
+                        acc[8] += m * w * g2[p];
+                        a0[p] = vsel(ok, n0, a0[p]); a1[p] = vsel(ok, n1, a1[p]); a2[p] = vsel(ok, n2, a2[p]);
+                        l0[p] = vsel(ok, (vf){0} + cr, l0[p]); l1[p] = vsel(ok, (vf){0} + cg, l1[p]); l2[p] = vsel(ok, (vf){0} + cb, l2[p]);
+                        la[p] = vsel(ok, al, la[p]);
+                        T[p] = vsel(ok, Tn, T[p]);
                     }
                 }
                 real *d = dsp + 9 * (size_t)gi;
-                for (int j = 0; j < 9; j++) {
-                    real sum = 0;
-                    for (int q = 0; q < TILE; q++) sum += acc[j][q];
-                    d[j] += sum;
-                }
+                for (int j = 0; j < 9; j++) d[j] += hsum(acc[j]);
             }
         }
         /* reduce the thread slots into slot 0, fixed order */

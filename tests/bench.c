@@ -1,1 +1,86 @@
-int main(void){return 0;}
+/* bench - per-stage timing of one training iteration on a real scene and checkpoint:
+ * project, bin (sort), blend forward, loss, blend backward, project backward, Adam.
+ * Prints one JSON object (medians over the repeats, ms). Not a test: `make bench` runs it. */
+#include "train.h"
+#include <omp.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+
+static int cmp_d(const void *a, const void *b) { double x = *(const double *)a, y = *(const double *)b; return (x > y) - (x < y); }
+static double median(double *v, int n) { qsort(v, n, sizeof *v, cmp_d); return v[n / 2]; }
+
+int main(int argc, char **argv) {
+    if (argc < 5) { fprintf(stderr, "usage: bench SCENE CKPT THREADS REPEATS [TARGET_N]\n"); return 2; }
+    int threads = atoi(argv[3]), reps = atoi(argv[4]), target = argc > 5 ? atoi(argv[5]) : 0;
+    Trainer *t = calloc(1, sizeof *t);
+    if (trainer_resume(t, argv[1], argv[2], NULL, threads) < 0) { fprintf(stderr, "bench: %s\n", tg_errmsg()); return 1; }
+    /* grow or shrink to TARGET_N Gaussians: duplicate with jitter, or drop a stride */
+    if (target > 0 && target != t->gs.n) {
+        int n0 = t->gs.n;
+        if (target > n0) {
+            tg_rng r; tg_rng_seed(&r, 1);
+            while (t->gs.n < target) {
+                int src = (int)(tg_rng_u32(&r) % (uint32_t)n0), d = gs_append_copy(&t->gs, src);
+                for (int k = 0; k < 3; k++) t->gs.p[P_MEAN][3 * d + k] += 0.01f * expf(t->gs.p[P_SCALE][3 * src + k]) * tg_rng_normal(&r);
+            }
+        } else {
+            uint8_t *keep = calloc(n0, 1);
+            for (int i = 0; i < n0; i++) keep[i] = (uint64_t)i * target / n0 != (uint64_t)(i + 1) * target / n0;
+            gs_compact(&t->gs, keep);
+            free(keep);
+        }
+    }
+    double *tp = calloc(reps, sizeof(double)), *tb = calloc(reps, sizeof(double)), *tf = calloc(reps, sizeof(double));
+    double *tl = calloc(reps, sizeof(double)), *tbb = calloc(reps, sizeof(double)), *tpb = calloc(reps, sizeof(double));
+    double *ta = calloc(reps, sizeof(double)), *tt = calloc(reps, sizeof(double));
+    uint64_t pairs = 0;
+    for (int r = 0; r < reps; r++) {
+        int view = r % t->n_train;
+        const SceneImage *m = &t->scene.img[t->train_idx[view]];
+        Cam cam = scene_cam(m);
+        float bg[3] = {0, 0, 0};
+        GaussIn gin = gs_view(&t->gs);
+        RenderOut out = {t->render, NULL, NULL};
+        double a = tg_now();
+        /* render_forward, stage by stage */
+        render_forward(&t->rc, &gin, &cam, bg, &out);   /* ensures buffers; timed below */
+        double b = tg_now();
+        project_forward(&t->rc, &gin, &cam);
+        double c = tg_now();
+        bin_tiles(&t->rc, gin.n);
+        double d = tg_now();
+        blend_forward(&t->rc, bg, &out);
+        double e = tg_now();
+        t->lc.w = m->w; t->lc.h = m->h;
+        photometric_loss(&t->lc, t->render, t->img[view].rgb, t->img[view].mu, t->img[view].e2, 0.2f, t->d_render, NULL, NULL);
+        double f = tg_now();
+        gs_zero_grad(&t->gs);
+        GaussGrad gg = gs_grad(&t->gs);
+        blend_backward(&t->rc, gin.n, bg, t->d_render);
+        double g = tg_now();
+        project_backward(&t->rc, &gin, &cam, &gg);
+        double h = tg_now();
+        AdamLr lr = {{1e-6, 1e-6, 1e-6, 1e-6, 1e-6}, 1e-7, {0}};
+        adam_step(&t->gs, &lr, t->threads);
+        double i = tg_now();
+        (void)a;
+        tp[r] = 1e3 * (c - b); tb[r] = 1e3 * (d - c); tf[r] = 1e3 * (e - d); tl[r] = 1e3 * (f - e);
+        tbb[r] = 1e3 * (g - f); tpb[r] = 1e3 * (h - g); ta[r] = 1e3 * (i - h); tt[r] = 1e3 * (i - b);
+        pairs += t->rc.pairs_blended;
+    }
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    double fw = median(tp, reps) + median(tb, reps) + median(tf, reps);
+    double bw = median(tbb, reps) + median(tpb, reps);
+    printf("{\"n_gaussians\": %d, \"threads\": %d, \"repeats\": %d, \"width\": %d, \"height\": %d, "
+           "\"ms_project\": %.3f, \"ms_bin_sort\": %.3f, \"ms_blend_fwd\": %.3f, \"ms_forward\": %.3f, \"ms_loss\": %.3f, "
+           "\"ms_blend_bwd\": %.3f, \"ms_project_bwd\": %.3f, \"ms_backward\": %.3f, \"ms_adam\": %.3f, \"ms_iter\": %.3f, "
+           "\"tile_pairs\": %zu, \"pixel_evals_per_iter\": %.0f, \"gauss_pixel_evals_per_s\": %.4g, \"peak_rss_mb\": %.1f}\n",
+           t->gs.n, t->threads, reps, t->scene.img[t->train_idx[0]].w, t->scene.img[t->train_idx[0]].h,
+           median(tp, reps), median(tb, reps), median(tf, reps), fw, median(tl, reps), median(tbb, reps), median(tpb, reps), bw,
+           median(ta, reps), median(tt, reps), t->rc.npairs, (double)pairs / reps,
+           (double)pairs / reps / (median(tf, reps) * 1e-3), ru.ru_maxrss / 1024.0);
+    trainer_free(t);
+    return 0;
+}
