@@ -25,7 +25,7 @@ THREADS ?= 2
 LIB_C := $(wildcard lib/*.c)
 LIB_CXX := $(wildcard lib/*.cpp)
 LIB_OBJ := $(LIB_C:lib/%.c=$(BUILD)/lib/%.o) $(LIB_CXX:lib/%.cpp=$(BUILD)/lib/%.o)
-TOOLS := colmap-import train eval-metrics export-ply
+TOOLS := colmap-import train eval-metrics export-ply synth-scene
 TOOL_BIN := $(TOOLS:%=$(BIN)/%)
 # the differentiable pieces, again in double precision for gradient checks
 DBL_SRC := lib/core.c lib/render_project.c lib/render_raster.c lib/loss.c
@@ -35,13 +35,16 @@ TEST_BIN := $(BUILD)/tests/gradcheck $(BUILD)/tests/unit $(BUILD)/tests/raster_d
 .PHONY: all deps test demo bench llff clean
 all: $(TOOL_BIN)
 
-$(BUILD)/lib/%.o: lib/%.c $(wildcard lib/*.h)
+# rebuild everything when the flags change (NATIVE=1 vs the portable default)
+FLAGS_NOW := $(CC) $(CFLAGS) | $(CXX) $(CXXFLAGS)
+$(shell mkdir -p $(BUILD); [ "$$(cat $(BUILD)/flags.txt 2>/dev/null)" = '$(FLAGS_NOW)' ] || echo '$(FLAGS_NOW)' > $(BUILD)/flags.txt)
+$(BUILD)/lib/%.o: lib/%.c $(wildcard lib/*.h) $(BUILD)/flags.txt
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -c $< -o $@
-$(BUILD)/lib/%.o: lib/%.cpp lib/image.h
+$(BUILD)/lib/%.o: lib/%.cpp lib/image.h $(BUILD)/flags.txt
 	@mkdir -p $(@D)
 	$(CXX) $(CXXFLAGS) -c $< -o $@
-$(BUILD)/dbl/%.o: lib/%.c $(wildcard lib/*.h)
+$(BUILD)/dbl/%.o: lib/%.c $(wildcard lib/*.h) $(BUILD)/flags.txt
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -DTG_DOUBLE -c $< -o $@
 $(BUILD)/libtasgs.a: $(LIB_OBJ)

@@ -18,11 +18,11 @@ static void cli_fail(void) {
     exit(1);
 }
 /* value of an option that takes one */
-static const char *cli_arg(int argc, char **argv, int *i) {
+static inline const char *cli_arg(int argc, char **argv, int *i) {
     if (*i + 1 >= argc) cli_usage_fail("option '%s' needs a value", argv[*i]);
     return argv[++*i];
 }
-static long cli_int(int argc, char **argv, int *i) {
+static inline long cli_int(int argc, char **argv, int *i) {
     const char *name = argv[*i], *v = cli_arg(argc, argv, i);
     char *e;
     long x = strtol(v, &e, 10);

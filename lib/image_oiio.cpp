@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <string>
+#include <vector>
 #include <unistd.h>
 
 extern "C" int tg_err(const char *fmt, ...);
@@ -98,12 +99,9 @@ extern "C" int image_resize_file(const char *src, const char *dst, int w, int h)
         std::string e = out.geterror();
         return tg_err("cannot resize '%s': %s", src, e.c_str());
     }
-    std::string tmp = tmp_name(dst);
-    out.set_write_format(in.spec().format == TypeDesc::UINT16 ? TypeDesc::UINT16 : TypeDesc::UINT8);
-    if (!out.write(tmp, TypeUnknown, OIIO::Filesystem::extension(dst))) {
-        std::string e = out.geterror();
-        unlink(tmp.c_str());
-        return tg_err("cannot write '%s': %s", dst, e.c_str());
-    }
-    return finish(tmp, dst);
+    int nc = out.nchannels();
+    std::vector<unsigned char> px((size_t)w * h * nc);
+    if (!out.get_pixels(roi, TypeDesc::UINT8, px.data()))
+        return tg_err("cannot resize '%s': %s", src, out.geterror().c_str());
+    return image_write(dst, w, h, nc, 8, px.data());
 }

@@ -52,6 +52,7 @@ typedef struct {
     real r, g, b;               /* colour (after SH, +0.5, clamp at 0) */
     real depth;                 /* view-space z */
     real reach_y;               /* rows reachable with alpha >= 1/255 (+1 px), < 0: none */
+    real lnr;                   /* log(255 o): alpha >= 1/255 needs power >= -lnr */
 } Splat;
 
 typedef struct {
@@ -67,8 +68,9 @@ typedef struct {
     uint32_t *tile_start;       /* [tw*th+1] */
     uint32_t *list;             /* [npairs] Gaussian indices, per tile sorted by depth */
     uint64_t *keys;             /* [npairs] (depth bits << 32 | index) while sorting */
+    Splat *psplat;              /* [npairs] the splat of each list entry, gathered in tile order */
     uint32_t *cursor;           /* [tiles] fill cursor */
-    size_t npairs, pcap, kcap, ccap;
+    size_t npairs, pcap, kcap, ccap, pscap;
     /* per pixel (capacity pxcap) */
     int w, h;
     size_t pxcap;
@@ -79,7 +81,7 @@ typedef struct {
     /* scratch for sorting, per thread */
     uint64_t *sort_tmp;
     size_t sort_cap;
-    uint64_t pairs_blended;     /* statistic: Gaussian-pixel evaluations in the last forward */
+    uint64_t pairs_blended;     /* statistic: Gaussian-pixel (lane) evaluations in the last forward */
 } RenderCtx;
 
 int render_ctx_init(RenderCtx *c, int threads);

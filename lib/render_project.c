@@ -272,6 +272,7 @@ void project_forward(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         s->o = sigmoid(g->opac[i]);
         /* y half-extent of {o exp(power) >= 1/255}: power >= -L, L = log(255 o) */
         real L = log(255 * s->o), cdet = s->ca * s->cc - s->cb * s->cb;
+        s->lnr = L;
         s->reach_y = !(L > 0) ? -1 : (cdet > 0 && s->ca > 0) ? sqrt(2 * L * s->ca / cdet) + 1 : (real)1e30;
         s->depth = t[2];
         c->radius[i] = radius;

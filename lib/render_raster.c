@@ -37,7 +37,7 @@ int render_ctx_init(RenderCtx *c, int threads) {
 void render_ctx_free(RenderCtx *c) {
     tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->clamped);
     tg_free(c->tile_start); tg_free(c->list); tg_free(c->T_final); tg_free(c->n_contrib);
-    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor);
+    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat);
     memset(c, 0, sizeof *c);
 }
 
@@ -115,6 +115,7 @@ int bin_tiles(RenderCtx *c, int n) {
     c->npairs = total;
     if (grow((void **)&c->list, &c->pcap, total + 1, sizeof(uint32_t)) < 0 ||
         grow((void **)&c->keys, &c->kcap, total + 1, sizeof(uint64_t)) < 0 ||
+        grow((void **)&c->psplat, &c->pscap, total + 1, sizeof(Splat)) < 0 ||
         grow((void **)&c->cursor, &c->ccap, ntiles, sizeof(uint32_t)) < 0 ||
         grow((void **)&c->sort_tmp, &c->sort_cap, maxlen * (size_t)c->threads + 1, sizeof(uint64_t)) < 0)
         return -1;
@@ -133,7 +134,13 @@ int bin_tiles(RenderCtx *c, int n) {
         uint64_t *tmp = c->sort_tmp + (size_t)omp_get_thread_num() * maxlen;
         sort_keys(keys + start[t], tmp, start[t + 1] - start[t]);
     }
-    for (size_t i = 0; i < total; i++) c->list[i] = (uint32_t)keys[i];
+    /* gather the splats in tile order: blend then streams them instead of chasing indices */
+#pragma omp parallel for schedule(static) num_threads(c->threads)
+    for (size_t i = 0; i < total; i++) {
+        uint32_t g = (uint32_t)keys[i];
+        c->list[i] = g;
+        c->psplat[i] = c->splat[g];
+    }
     return 0;
 }
 
@@ -198,6 +205,33 @@ static inline real hsum(vf v) {
     return s;
 }
 
+/* Vectors [v0, v1] of a tile row that the splat can reach with alpha >= 1/255: the ellipse
+ * A dx^2 + 2 B dx dy + C dy^2 <= 2 L (L = log(255 o), inflated by 1e-3 so float rounding
+ * cannot hide a pixel) solved for dx at this row, +1 px margin. Returns 0 when the row
+ * misses it. Exact like row_range: skipped pixels fail the alpha test anyway. */
+typedef struct { real k1, k2, inv_a, b_a; int all; } Span;
+static inline Span span_setup(const Splat *s) {
+    Span q;
+    real L2 = 2 * (s->lnr * (real)1.001 + (real)1e-3);
+    q.all = !(s->ca > 0);
+    q.inv_a = 1 / s->ca;
+    q.b_a = s->cb * q.inv_a;
+    q.k1 = s->cb * s->cb - s->ca * s->cc;      /* disc(dy) = k1 dy^2 + k2 */
+    q.k2 = s->ca * L2;
+    return q;
+}
+static inline int row_span(const Span *q, const Splat *s, real dy, int ox, int *v0, int *v1) {
+    if (q->all) { *v0 = 0; *v1 = NVR - 1; return 1; }
+    real disc = q->k1 * dy * dy + q->k2;
+    if (disc < 0) return 0;
+    real sq = sqrt(disc) * q->inv_a, c = s->x + q->b_a * dy;   /* px = x - dx, dx = -b_a dy +- sq */
+    real lo = c - sq - 1 - ox, hi = c + sq + 1 - ox;
+    if (hi < 0 || lo > TILE - 1) return 0;
+    int c0 = lo <= 0 ? 0 : (int)lo, c1 = hi >= TILE - 1 ? TILE - 1 : (int)hi;
+    *v0 = c0 / VW; *v1 = c1 / VW;
+    return 1;
+}
+
 /* ---- blend forward */
 void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
     int W = c->w, H = c->h, ntiles = c->tw * c->th;
@@ -220,15 +254,19 @@ void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
             for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
         uint32_t s0 = c->tile_start[t], s1 = c->tile_start[t + 1];
         for (uint32_t k = s0; k < s1 && nact > 0; k++) {
-            const Splat *s = &c->splat[c->list[k]];
+            const Splat *s = &c->psplat[k];
             int r0, r1;
             if (!row_range(s, oy, &r0, &r1)) continue;
             const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
             const real cr = s->r, cg = s->g, cb = s->b, z = s->depth, kk = (real)(k - s0 + 1);
             vi fin = {0};
+            const Span sp = span_setup(s);
             for (int r = r0; r <= r1; r++) {
                 real dy = s->y - (real)(oy + r);
-                for (int v = 0; v < NVR; v++) {
+                int v0, v1;
+                if (!row_span(&sp, s, dy, ox, &v0, &v1)) continue;
+                pairs += (uint64_t)(v1 - v0 + 1) * VW;
+                for (int v = v0; v <= v1; v++) {
                     int p = r * NVR + v;
                     vf dx = gx - px[v];
                     vf power = (real)-0.5 * (A * dx * dx + Cc * dy * dy) - B * dx * dy;
@@ -245,7 +283,6 @@ void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
                     fin -= f;
                 }
             }
-            pairs += (uint64_t)(r1 - r0 + 1) * TILE;
             for (int l = 0; l < VW; l++) nact -= (int)fin[l];
         }
         for (int p = 0; p < NPIX; p++) {
@@ -299,16 +336,19 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
             uint32_t s0 = c->tile_start[t];
             for (int64_t k = (int64_t)maxlast - 1; k >= 0; k--) {
                 uint32_t gi = c->list[s0 + k];
-                const Splat *s = &c->splat[gi];
+                const Splat *s = &c->psplat[s0 + k];
                 int r0, r1;
                 if (!row_range(s, oy, &r0, &r1)) continue;
                 const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
                 const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k;
                 vf acc[9];
                 for (int j = 0; j < 9; j++) acc[j] = (vf){0};
+                const Span sp = span_setup(s);
                 for (int r = r0; r <= r1; r++) {
                     real dy = s->y - (real)(oy + r);
-                    for (int v = 0; v < NVR; v++) {
+                    int v0, v1;
+                    if (!row_span(&sp, s, dy, ox, &v0, &v1)) continue;
+                    for (int v = v0; v <= v1; v++) {
                         int p = r * NVR + v;
                         vf dx = gx - px[v];
                         vf power = (real)-0.5 * (A * dx * dx + Cc * dy * dy) - B * dx * dy;

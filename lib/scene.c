@@ -95,7 +95,9 @@ void scene_free(Scene *s) {
 int scene_id(const char *path, char out[9]) {
     uint8_t *p; size_t n;
     if (tg_read_file(path, &p, &n) < 0) return -1;
-    snprintf(out, 9, "%08x", tg_crc32(0, p, n));
+    /* the CRC of everything before the stored checksum (the CRC of a whole framed file,
+     * checksum included, is CRC-32's constant residue 0x2144df1c) */
+    snprintf(out, 9, "%08x", tg_crc32(0, p, n >= 4 ? n - 4 : n));
     free(p);
     return 0;
 }

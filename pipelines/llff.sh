@@ -10,7 +10,7 @@ out=results/llff
 mkdir -p "$out" runs/llff
 chain() {
     local scene=$1
-    for spec in "3 colmap" "9 colmap" "3 random"; do
+    for spec in ${SPECS:-"9 colmap" "3 colmap" "3 random"}; do
         set -- $spec
         local views=$1 init=$2 name="3dgs_${scene}_${1}v_${2}"
         [ -f "$out/$name.json" ] && continue

@@ -33,10 +33,12 @@ m = json.load(open(f"{rundir}/metrics.json"))
 t = json.load(open(f"{rundir}/train.json"))
 imp = json.load(open(f"{rundir}/import.json"))
 cmds = open(f"{rundir}/commands.txt").read().strip().split("\n")
-try:
-    rev = subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True, text=True).stdout.strip()
-except Exception:
-    rev = "unknown"
+import os
+binrev = os.path.join(os.environ.get("BIN", "bin"), "REV")
+if os.path.exists(binrev):
+    rev = open(binrev).read().strip()
+else:
+    rev = subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True, text=True).stdout.strip() or "unknown"
 out = {"method": method, "scene": scene, "views": int(views), "init": init, "iters": int(iters), "seed": int(seed),
        "threads": int(threads), "psnr": m["psnr"], "ssim": m["ssim"], "n_gaussians": m["n_gaussians"],
        "init_points": imp["points"], "train_seconds": t["train_seconds"], "ms_per_iter": t["ms_per_iter"],

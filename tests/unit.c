@@ -1,1 +1,311 @@
-int main(void){return 0;}
+/* unit - library unit tests, one subcommand each (tests/run.sh drives them):
+ *   split                       print the sparse-view split for the 8 LLFF sizes x 3/6/9
+ *   colmap [MODEL_DIR]          bin/txt writers and readers round-trip exactly (random model,
+ *                               and a real model when given)
+ *   files DIR                   scene and checkpoint round-trip; every truncation and a bit
+ *                               flip are rejected with a message naming the file
+ *   ply DIR                     PLY header layout is the reference's; PLY round trip exact
+ *   scenediff A B               two scene files describe the same cameras
+ *   reproj SCENE TRI_DIR        points triangulated by --init colmap reproject onto their
+ *                               2-D observations in the training views
+ * Each prints "ok ..." or "FAIL ..." lines; exit 1 on any failure. */
+#include "colmap.h"
+#include "gauss.h"
+#include "import.h"
+#include "ply.h"
+#include "scene.h"
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+static int fails = 0;
+#define CHECK(cond, ...) do { if (cond) { printf("ok   "); } else { printf("FAIL "); fails++; } printf(__VA_ARGS__); printf("\n"); } while (0)
+
+static int test_split(void) {
+    int sizes[] = {20, 34, 42, 62, 26, 25, 41, 55}, views[] = {3, 6, 9};
+    for (int a = 0; a < 8; a++)
+        for (int b = 0; b < 3; b++) {
+            int sp[64];
+            if (split_views(sizes[a], views[b], sp) < 0) { printf("FAIL split %d %d: %s\n", sizes[a], views[b], tg_errmsg()); fails++; continue; }
+            printf("%d %d:", sizes[a], views[b]);
+            for (int i = 0; i < sizes[a]; i++) if (sp[i] == SPLIT_TRAIN) printf(" %d", i);
+            printf(" | test:");
+            for (int i = 0; i < sizes[a]; i++) if (sp[i] == SPLIT_TEST) printf(" %d", i);
+            printf("\n");
+        }
+    return 0;
+}
+
+static int model_equal(const ColmapModel *a, const ColmapModel *b) {
+    if (a->n_cameras != b->n_cameras || a->n_images != b->n_images || a->n_points != b->n_points) return 0;
+    for (int i = 0; i < a->n_cameras; i++) {
+        const ColmapCamera *x = &a->cameras[i], *y = &b->cameras[i];
+        if (x->id != y->id || x->model != y->model || x->w != y->w || x->h != y->h) return 0;
+        for (int k = 0; k < colmap_model_nparams(x->model); k++) if (x->params[k] != y->params[k]) return 0;
+    }
+    for (int i = 0; i < a->n_images; i++) {
+        const ColmapImage *x = &a->images[i], *y = &b->images[i];
+        if (x->id != y->id || x->camera_id != y->camera_id || strcmp(x->name, y->name) || x->n_obs != y->n_obs) return 0;
+        for (int k = 0; k < 4; k++) if (x->q[k] != y->q[k]) return 0;
+        for (int k = 0; k < 3; k++) if (x->t[k] != y->t[k]) return 0;
+        for (uint64_t k = 0; k < x->n_obs; k++)
+            if (x->obs[k].x != y->obs[k].x || x->obs[k].y != y->obs[k].y || x->obs[k].point3d != y->obs[k].point3d) return 0;
+    }
+    for (int i = 0; i < a->n_points; i++) {
+        const ColmapPoint *x = &a->points[i], *y = &b->points[i];
+        if (x->id != y->id || x->error != y->error || x->track_len != y->track_len || memcmp(x->rgb, y->rgb, 3)) return 0;
+        for (int k = 0; k < 3; k++) if (x->xyz[k] != y->xyz[k]) return 0;
+        for (uint64_t k = 0; k < x->track_len; k++)
+            if (x->track[k].image_id != y->track[k].image_id || x->track[k].point2d != y->track[k].point2d) return 0;
+    }
+    return 1;
+}
+
+static void roundtrip(const char *tag, const ColmapModel *m, const char *dir) {
+    ColmapModel b, t;
+    int ok = colmap_write_bin(dir, m) == 0 && colmap_read_bin(dir, &b) == 0;
+    CHECK(ok && model_equal(m, &b), "colmap %s: binary write/read round trip exact", tag);
+    ok = ok && colmap_write_txt(dir, &b) == 0 && colmap_read_txt(dir, &t) == 0;
+    CHECK(ok && model_equal(m, &t), "colmap %s: text write/read round trip exact", tag);
+    if (ok) { colmap_free(&b); colmap_free(&t); }
+}
+
+static int test_colmap(const char *real, const char *tmp) {
+    tg_rng r;
+    tg_rng_seed(&r, 3);
+    ColmapModel m = {0};
+    m.n_cameras = 5; m.n_images = 5; m.n_points = 40;
+    m.cameras = calloc(5, sizeof *m.cameras); m.images = calloc(5, sizeof *m.images); m.points = calloc(40, sizeof *m.points);
+    for (int i = 0; i < 5; i++) {
+        ColmapCamera *c = &m.cameras[i];
+        c->id = (uint32_t)(i + 1); c->model = i; c->w = 640 + i; c->h = 480 - i;
+        for (int k = 0; k < colmap_model_nparams(i); k++) c->params[k] = 100 * tg_rng_uniform(&r) + 1e-3 / 3;
+        ColmapImage *im = &m.images[i];
+        im->id = (uint32_t)(10 + i); im->camera_id = c->id;
+        for (int k = 0; k < 4; k++) im->q[k] = tg_rng_normal(&r);
+        for (int k = 0; k < 3; k++) im->t[k] = tg_rng_normal(&r) / 7;
+        snprintf(im->name, sizeof im->name, "dir/img_%02d.JPG", i);
+        im->n_obs = (uint64_t)i * 3;
+        im->obs = calloc(i * 3 + 1, sizeof *im->obs);
+        for (int k = 0; k < i * 3; k++) im->obs[k] = (ColmapObs){tg_rng_uniform(&r) * 640, tg_rng_uniform(&r) * 480, k % 2 ? -1 : k};
+    }
+    for (int i = 0; i < 40; i++) {
+        ColmapPoint *p = &m.points[i];
+        p->id = (uint64_t)i * 7 + 1;
+        for (int k = 0; k < 3; k++) { p->xyz[k] = tg_rng_normal(&r) * 1e3 / 3; p->rgb[k] = (uint8_t)(tg_rng_u32(&r) >> 24); }
+        p->error = tg_rng_uniform(&r);
+        p->track_len = (uint64_t)i % 4;
+        p->track = calloc(4, sizeof *p->track);
+        for (uint64_t k = 0; k < p->track_len; k++) p->track[k] = (ColmapTrackEl){10 + (uint32_t)k, (uint32_t)(k * 2)};
+    }
+    roundtrip("random model (all 5 camera models)", &m, tmp);
+    colmap_free(&m);
+    if (real) {
+        ColmapModel rm;
+        int ok = colmap_read(real, &rm) == 0;
+        CHECK(ok, "colmap: reads real model '%s' (%d cameras, %d images, %d points)", real, ok ? rm.n_cameras : 0, ok ? rm.n_images : 0, ok ? rm.n_points : 0);
+        if (ok) { roundtrip("real model", &rm, tmp); colmap_free(&rm); }
+    }
+    return 0;
+}
+
+/* truncations at every byte boundary of the header region and at a stride, plus a bit flip */
+static void corrupt_checks(const char *tag, const char *path, const char *dir, int (*reader)(const char *)) {
+    uint8_t *d; size_t n;
+    if (tg_read_file(path, &d, &n) < 0) { printf("FAIL %s: %s\n", tag, tg_errmsg()); fails++; return; }
+    char bad[4096];
+    snprintf(bad, sizeof bad, "%s/corrupt.bin", dir);
+    int all = 1, named = 1, tried = 0;
+    for (size_t cut = 0; cut < n; cut += cut < 256 ? 1 : n / 97 + 1) {
+        tg_write_atomic(bad, d, cut);
+        tried++;
+        if (reader(bad) == 0) all = 0;
+        else if (!strstr(tg_errmsg(), bad)) named = 0;
+    }
+    CHECK(all && named, "%s: %d truncations rejected, each message names the file", tag, tried);
+    d[n / 2] ^= 0x10;
+    tg_write_atomic(bad, d, n);
+    int rej = reader(bad) != 0 && strstr(tg_errmsg(), "checksum");
+    CHECK(rej, "%s: a flipped bit is rejected (checksum): %s", tag, tg_errmsg());
+    memcpy(d, "XXXXXXXX", 8);
+    tg_write_atomic(bad, d, n);
+    CHECK(reader(bad) != 0 && strstr(tg_errmsg(), "magic"), "%s: wrong magic rejected: %s", tag, tg_errmsg());
+    free(d);
+    unlink(bad);
+}
+static int read_scene_only(const char *p) { Scene s; int rc = scene_read(p, &s); if (!rc) scene_free(&s); return rc; }
+static int read_ckpt_only(const char *p) {
+    Gaussians g; CkptMeta *m = malloc(sizeof *m);
+    int rc = ckpt_read(p, &g, m);
+    if (!rc) gs_free(&g);
+    free(m);
+    return rc;
+}
+
+static void make_gaussians(Gaussians *gs, int n) {
+    memset(gs, 0, sizeof *gs);
+    gs_reserve(gs, n);
+    gs->n = n; gs->sh_max = 3; gs->sh_degree = 2;
+    tg_rng r; tg_rng_seed(&r, 9);
+    for (int g = 0; g < P_GROUPS; g++)
+        for (size_t i = 0; i < (size_t)n * gs_dim[g]; i++) { gs->p[g][i] = tg_rng_normal(&r); gs->m[g][i] = tg_rng_normal(&r); gs->v[g][i] = tg_rng_uniform(&r); }
+    for (int i = 0; i < n; i++) { gs->accum[i] = tg_rng_uniform(&r); gs->denom[i] = (float)i; gs->max_radii[i] = (float)(i % 7); gs->protect_until[i] = i % 3; }
+    for (int g = 0; g < P_GROUPS; g++) gs->adam_step[g] = 100 + g;
+}
+static int gs_equal(const Gaussians *a, const Gaussians *b, int moments) {
+    if (a->n != b->n || a->sh_max != b->sh_max) return 0;
+    for (int g = 0; g < P_GROUPS; g++) {
+        size_t k = (size_t)a->n * gs_dim[g] * sizeof(float);
+        if (memcmp(a->p[g], b->p[g], k)) return 0;
+        if (moments && (memcmp(a->m[g], b->m[g], k) || memcmp(a->v[g], b->v[g], k) || a->adam_step[g] != b->adam_step[g])) return 0;
+    }
+    return 1;
+}
+
+static int test_files(const char *dir) {
+    char p[4096];
+    Scene s = {0};
+    s.n_images = 3;
+    s.img = calloc(3, sizeof *s.img);
+    for (int i = 0; i < 3; i++) {
+        SceneImage *m = &s.img[i];
+        snprintf(m->name, sizeof m->name, "im%d.png", i);
+        snprintf(m->path, sizeof m->path, "/data/im%d.png", i);
+        m->w = 64; m->h = 48; m->fx = 50.5; m->fy = 51.25; m->cx = 32.1; m->cy = 23.9;
+        m->R[0] = m->R[4] = m->R[8] = 1; m->t[2] = i; m->split = i % 3;
+    }
+    s.n_points = 5;
+    s.xyz = calloc(15, sizeof(float)); s.rgb = calloc(15, 1);
+    for (int i = 0; i < 15; i++) { s.xyz[i] = i * 0.5f; s.rgb[i] = (uint8_t)(i * 17); }
+    snprintf(s.source, sizeof s.source, "unit");
+    snprintf(p, sizeof p, "%s/scene.bin", dir);
+    Scene t;
+    int ok = scene_write(p, &s) == 0 && scene_read(p, &t) == 0;
+    ok = ok && t.n_images == 3 && t.n_points == 5 && !memcmp(t.xyz, s.xyz, 60) && !memcmp(t.rgb, s.rgb, 15) &&
+         !strcmp(t.img[2].path, "/data/im2.png") && t.img[1].fx == 50.5 && t.img[2].split == 2;
+    CHECK(ok, "scene: write/read round trip");
+    corrupt_checks("scene", p, dir, read_scene_only);
+    scene_free(&s); if (ok) scene_free(&t);
+
+    Gaussians gs, g2;
+    make_gaussians(&gs, 257);
+    CkptMeta *m = calloc(1, sizeof *m), *m2 = calloc(1, sizeof *m2);
+    m->iter = 1234; m->n_stack = 2; m->stack[0] = 1; m->stack[1] = 0;
+    tg_rng_seed(&m->rng, 5);
+    snprintf(m->opts, sizeof m->opts, "iters=10\n");
+    snprintf(m->scene_id, sizeof m->scene_id, "deadbeef");
+    snprintf(p, sizeof p, "%s/model.ckpt", dir);
+    ok = ckpt_write(p, &gs, m) == 0 && ckpt_read(p, &g2, m2) == 0;
+    ok = ok && gs_equal(&gs, &g2, 1) && m2->iter == 1234 && m2->n_stack == 2 && m2->stack[0] == 1 &&
+         !memcmp(&m->rng, &m2->rng, sizeof m->rng) && !strcmp(m2->opts, "iters=10\n") && g2.sh_degree == 2 &&
+         !memcmp(gs.protect_until, g2.protect_until, 257 * 4) && !memcmp(gs.accum, g2.accum, 257 * 4);
+    CHECK(ok, "checkpoint: write/read round trip (parameters, Adam, statistics, RNG, stack, options)");
+    corrupt_checks("checkpoint", p, dir, read_ckpt_only);
+    char tmpname[4200];
+    snprintf(tmpname, sizeof tmpname, "%s.tmp.%d", p, (int)getpid());
+    CHECK(access(tmpname, F_OK) != 0, "checkpoint: no temporary file left behind");
+    gs_free(&gs); if (ok) gs_free(&g2);
+    free(m); free(m2);
+    return 0;
+}
+
+static int test_ply(const char *dir) {
+    char p[4096];
+    Gaussians gs, g2;
+    make_gaussians(&gs, 100);
+    snprintf(p, sizeof p, "%s/model.ply", dir);
+    int ok = ply_write(p, &gs) == 0;
+    uint8_t *d; size_t n;
+    ok = ok && tg_read_file(p, &d, &n) == 0;
+    /* the reference writes exactly this header (construct_list_of_attributes) */
+    char want[8192];
+    int k = snprintf(want, sizeof want, "ply\nformat binary_little_endian 1.0\nelement vertex 100\n");
+    const char *names[] = {"x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2"};
+    for (int i = 0; i < 9; i++) k += snprintf(want + k, sizeof want - k, "property float %s\n", names[i]);
+    for (int i = 0; i < 45; i++) k += snprintf(want + k, sizeof want - k, "property float f_rest_%d\n", i);
+    k += snprintf(want + k, sizeof want - k, "property float opacity\n");
+    for (int i = 0; i < 3; i++) k += snprintf(want + k, sizeof want - k, "property float scale_%d\n", i);
+    for (int i = 0; i < 4; i++) k += snprintf(want + k, sizeof want - k, "property float rot_%d\n", i);
+    k += snprintf(want + k, sizeof want - k, "end_header\n");
+    CHECK(ok && n == (size_t)k + 100 * 62 * 4 && !memcmp(d, want, k), "ply: header is the reference layout, 62 floats per vertex");
+    /* channel-major f_rest: vertex 0, f_rest_15 = coefficient 1 of channel 1 */
+    if (ok) {
+        float v; memcpy(&v, d + k + (9 + 15) * 4, 4);
+        CHECK(v == gs.p[P_SH][1 * 3 + 1], "ply: f_rest is channel-major (f_rest_15 = SH coefficient 1, green)");
+        free(d);
+    }
+    ok = ok && ply_read(p, &g2) == 0;
+    CHECK(ok && gs_equal(&gs, &g2, 0), "ply: checkpoint -> PLY -> Gaussians is bit-exact");
+    gs_free(&gs); if (ok) gs_free(&g2);
+    return 0;
+}
+
+static int test_reproj(const char *scene_path, const char *tri) {
+    Scene s;
+    ColmapModel m;
+    if (scene_read(scene_path, &s) < 0 || colmap_read(tri, &m) < 0) { printf("FAIL reproj: %s\n", tg_errmsg()); fails++; return 0; }
+    double *errs = malloc(sizeof(double) * 1000000);
+    size_t ne = 0;
+    int infront = 1;
+    for (int i = 0; i < m.n_images; i++) {
+        const ColmapImage *im = &m.images[i];
+        const SceneImage *si = NULL;
+        for (int k = 0; k < s.n_images; k++) if (!strcmp(s.img[k].name, im->name)) si = &s.img[k];
+        if (!si || si->split != SPLIT_TRAIN) { printf("FAIL reproj: '%s' is not a training view of the scene\n", im->name); fails++; continue; }
+        for (uint64_t j = 0; j < im->n_obs; j++) {
+            int64_t pid = im->obs[j].point3d;
+            if (pid < 0) continue;
+            const ColmapPoint *pt = NULL;
+            for (int k = 0; k < m.n_points; k++) if ((int64_t)m.points[k].id == pid) { pt = &m.points[k]; break; }
+            if (!pt) continue;
+            /* project with the scene's own camera (not COLMAP's) */
+            double t[3];
+            for (int a = 0; a < 3; a++) t[a] = si->R[3 * a] * pt->xyz[0] + si->R[3 * a + 1] * pt->xyz[1] + si->R[3 * a + 2] * pt->xyz[2] + si->t[a];
+            if (t[2] <= 0) infront = 0;
+            double u = si->fx * t[0] / t[2] + si->cx, v = si->fy * t[1] / t[2] + si->cy;
+            if (ne < 1000000) errs[ne++] = hypot(u - im->obs[j].x, v - im->obs[j].y);
+        }
+    }
+    double med = 0, p90 = 0;
+    if (ne) {
+        for (size_t a = 1; a < ne; a++) { double x = errs[a]; size_t b = a; while (b > 0 && errs[b - 1] > x) { errs[b] = errs[b - 1]; b--; } errs[b] = x; }
+        med = errs[ne / 2]; p90 = errs[ne * 9 / 10];
+    }
+    CHECK(ne > 0 && infront && med < 1.0 && p90 < 2.0,
+          "reproj: %d points, %zu observations in front of their cameras, reprojection error median %.3f px, 90%% %.3f px",
+          m.n_points, ne, med, p90);
+    free(errs);
+    colmap_free(&m);
+    scene_free(&s);
+    return 0;
+}
+
+static int test_scenediff(const char *pa, const char *pb) {
+    Scene a, b;
+    if (scene_read(pa, &a) < 0 || scene_read(pb, &b) < 0) { printf("FAIL scenediff: %s\n", tg_errmsg()); fails++; return 0; }
+    double worst = 0;
+    int same = a.n_images == b.n_images;
+    for (int i = 0; same && i < a.n_images; i++) {
+        const SceneImage *x = &a.img[i], *y = &b.img[i];
+        same &= !strcmp(x->name, y->name) && x->w == y->w && x->h == y->h && x->split == y->split;
+        double d[4] = {x->fx - y->fx, x->fy - y->fy, x->cx - y->cx, x->cy - y->cy};
+        for (int k = 0; k < 4; k++) worst = fmax(worst, fabs(d[k]));
+        for (int k = 0; k < 9; k++) worst = fmax(worst, fabs(x->R[k] - y->R[k]));
+        for (int k = 0; k < 3; k++) worst = fmax(worst, fabs(x->t[k] - y->t[k]));
+    }
+    CHECK(same && worst < 1e-9, "scenediff: %d images, names/sizes/splits equal, worst pose/intrinsics difference %.2e", a.n_images, worst);
+    scene_free(&a); scene_free(&b);
+    return 0;
+}
+
+int main(int argc, char **argv) {
+    if (argc < 2) { fprintf(stderr, "usage: unit split|colmap|files|ply|reproj ...\n"); return 2; }
+    if (!strcmp(argv[1], "split")) test_split();
+    else if (!strcmp(argv[1], "colmap") && argc >= 3) test_colmap(argc > 3 ? argv[3] : NULL, argv[2]);
+    else if (!strcmp(argv[1], "files") && argc == 3) test_files(argv[2]);
+    else if (!strcmp(argv[1], "ply") && argc == 3) test_ply(argv[2]);
+    else if (!strcmp(argv[1], "reproj") && argc == 4) test_reproj(argv[2], argv[3]);
+    else if (!strcmp(argv[1], "scenediff") && argc == 4) test_scenediff(argv[2], argv[3]);
+    else { fprintf(stderr, "unit: bad arguments\n"); return 2; }
+    return fails ? 1 : 0;
+}

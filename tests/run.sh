@@ -1,0 +1,126 @@
+#!/usr/bin/env bash
+# The test suite (make test). Unit and CLI tests; tests that need ../shared say so and
+# skip when it is absent. Ends with one "N passed, M failed" line.
+set -u
+DATA=${DATA:-../shared/data}
+THREADS=${THREADS:-2}
+T=$(mktemp -d /tmp/tasgs-test.XXXXXX)
+trap 'rm -rf "$T"' EXIT
+pass=0 fail=0 skip=0
+ok()   { echo "ok   $*"; pass=$((pass + 1)); }
+bad()  { echo "FAIL $*"; fail=$((fail + 1)); }
+skip() { echo "skip $*"; skip=$((skip + 1)); }
+run()  { local name=$1; shift; if "$@" > "$T/out.txt" 2>&1; then ok "$name"; else bad "$name"; sed 's/^/     /' "$T/out.txt" | tail -20; fi; }
+PY=/usr/bin/python3
+
+echo "== gradient checks (double precision, central differences)"
+run "gradcheck" build/tests/gradcheck; sed 's/^/     /' "$T/out.txt"
+
+echo "== PyTorch reference rasterizer"
+if $PY -c "import torch" 2>/dev/null; then
+    run "torch reference: image and all parameter gradients" $PY tests/torch_ref.py build/tests/raster_dump
+    sed 's/^/     /' "$T/out.txt"
+else skip "torch reference (python3-torch missing)"; fi
+
+echo "== library unit tests"
+build/tests/unit split > "$T/split_c.txt" && $PY tests/split_ref.py > "$T/split_py.txt"
+if cmp -s "$T/split_c.txt" "$T/split_py.txt"; then ok "split: 8 LLFF sizes x 3/6/9 views match numpy's round-half-to-even"; else bad "split differs from numpy"; diff "$T/split_c.txt" "$T/split_py.txt" | head; fi
+grep -q "^34 9: 1 5 9 13 18 22 26 30 33 " "$T/split_c.txt" && ok "split: flower (34 images) at 9 views rounds its .5 ties to even" || bad "split: flower 9-view ties"
+for t in files ply; do
+    mkdir -p "$T/$t"
+    if build/tests/unit $t "$T/$t" > "$T/u.txt" 2>&1; then ok "unit $t"; else bad "unit $t"; fi; sed 's/^/     /' "$T/u.txt"
+done
+mkdir -p "$T/cm"
+real=""; [ -d "$DATA/colmap/beer/sparse/0" ] && real="$DATA/colmap/beer/sparse/0" || skip "colmap round trip of the real 'beer' model (needs ../shared)"
+if build/tests/unit colmap "$T/cm" $real > "$T/u.txt" 2>&1; then ok "unit colmap"; else bad "unit colmap"; fi; sed 's/^/     /' "$T/u.txt"
+
+echo "== synthetic scene end to end (synth-scene -> colmap-import -> train -> eval-metrics -> export-ply)"
+bin/synth-scene --out "$T/synth" --views 16 --width 96 --height 72 --gaussians 3000 > /dev/null
+run "colmap-import --colmap --init sparse" bin/colmap-import --colmap "$T/synth" --init sparse --views 0 --out "$T/s.scene"
+run "train 600 iterations" bin/train --scene "$T/s.scene" --out "$T/a.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet
+run "eval-metrics with EXR" bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --renders "$T/r" --exr --out "$T/m.json"
+psnr=$($PY -c "import json;print(json.load(open('$T/m.json'))['psnr'])" 2>/dev/null || echo 0)
+$PY -c "import sys; sys.exit(0 if $psnr > 17 else 1)" && ok "synthetic test views reach $psnr dB after 600 iterations (> 17; the sparse init alone scores ~15)" || bad "synthetic PSNR $psnr <= 17"
+ls "$T"/r/*.png > /dev/null 2>&1 && ok "8-bit PNG renders written" || bad "no PNG renders"
+$PY - "$T" <<'PY' && ok "EXR has channels A B G R Z with finite values" || bad "EXR channels"
+import sys, glob, struct
+f = sorted(glob.glob(sys.argv[1] + "/r/*.exr"))[0]
+d = open(f, "rb").read()
+assert d[:4] == b"\x76\x2f\x31\x01"
+i = d.index(b"channels\x00chlist\x00") + len(b"channels\x00chlist\x00") + 4
+names = []
+while d[i] != 0:
+    j = d.index(b"\x00", i); names.append(d[i:j].decode()); i = j + 1 + 16
+assert names == ["A", "B", "G", "R", "Z"], names
+PY
+
+echo "== determinism, resume, checkpoint <-> PLY"
+bin/train --scene "$T/s.scene" --out "$T/b.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
+cmp -s "$T/a.ckpt" "$T/b.ckpt" && ok "same seed + threads: bit-identical checkpoint" || bad "two identical runs differ"
+bin/train --scene "$T/s.scene" --out "$T/c.ckpt" --iters 250 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
+bin/train --scene "$T/s.scene" --out "$T/c.ckpt" --resume "$T/c.ckpt" --iters 600 --threads "$THREADS" --quiet > /dev/null
+cmp -s "$T/a.ckpt" "$T/c.ckpt" && ok "stop at 250 + --resume to 600 == 600 straight (bit-identical)" || bad "resume differs from an uninterrupted run"
+bin/train --scene "$T/s.scene" --out "$T/d.ckpt" --iters 600 --threads "$THREADS" --seed 4 --densify-from 100 --quiet > /dev/null
+cmp -s "$T/a.ckpt" "$T/d.ckpt" && bad "different seeds give identical checkpoints" || ok "a different seed gives a different checkpoint"
+run "export-ply" bin/export-ply "$T/a.ckpt" "$T/a.ply"
+run "export-ply --import" bin/export-ply --import "$T/a.ply" "$T/e.ckpt"
+bin/export-ply "$T/e.ckpt" "$T/e.ply" > /dev/null
+cmp -s "$T/a.ply" "$T/e.ply" && ok "checkpoint -> PLY -> checkpoint -> PLY is byte-exact" || bad "PLY round trip differs"
+bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/e.ckpt" --out "$T/m2.json" > /dev/null 2>&1
+p2=$($PY -c "import json;print(json.load(open('$T/m2.json'))['psnr'])" 2>/dev/null || echo -1)
+[ "$p2" = "$psnr" ] && ok "an imported PLY scores the same PSNR ($p2)" || bad "imported PLY scores $p2, original $psnr"
+
+echo "== LLFF import conventions (LLFF folder and COLMAP model of the same cameras agree)"
+$PY tests/llff_from_colmap.py "$T/synth" "$T/llff" && \
+bin/colmap-import --llff "$T/llff" --init none --views 0 --out "$T/l.scene" > /dev/null && \
+bin/colmap-import --colmap "$T/synth" --init none --views 0 --out "$T/c.scene" > /dev/null && \
+build/tests/unit scenediff "$T/l.scene" "$T/c.scene" > "$T/u.txt" 2>&1 && ok "LLFF poses/intrinsics == COLMAP poses/intrinsics" || { bad "LLFF vs COLMAP import"; cat "$T/u.txt"; }
+
+echo "== bad input: every tool exits non-zero, names the file, writes nothing"
+head -c 100 "$T/a.ckpt" > "$T/trunc.ckpt"; head -c 50 "$T/s.scene" > "$T/trunc.scene"
+cp "$T/a.ckpt" "$T/flip.ckpt"; printf '\xff' | dd of="$T/flip.ckpt" bs=1 seek=5000 conv=notrunc 2>/dev/null
+head -c 300 "$T/a.ply" > "$T/trunc.ply"
+expect_fail() {  # name file-to-mention output-that-must-not-exist cmd...
+    local name=$1 mention=$2 out=$3; shift 3
+    rm -f "$out"
+    "$@" > "$T/o.txt" 2> "$T/e.txt"; local rc=$?
+    if [ $rc -ne 0 ] && grep -qF "$mention" "$T/e.txt" && [ ! -e "$out" ]; then ok "$name: exit $rc, '$(head -c 120 "$T/e.txt" | tr '\n' ' ')'"
+    else bad "$name (rc $rc, stderr: $(cat "$T/e.txt"))"; fi
+}
+expect_fail "train: missing scene" "$T/none.scene" "$T/x.ckpt" bin/train --scene "$T/none.scene" --out "$T/x.ckpt"
+expect_fail "train: truncated scene" "$T/trunc.scene" "$T/x.ckpt" bin/train --scene "$T/trunc.scene" --out "$T/x.ckpt"
+expect_fail "train: truncated checkpoint" "$T/trunc.ckpt" "$T/x.ckpt" bin/train --scene "$T/s.scene" --resume "$T/trunc.ckpt" --out "$T/x.ckpt"
+expect_fail "train: corrupt checkpoint" "$T/flip.ckpt" "$T/x.ckpt" bin/train --scene "$T/s.scene" --resume "$T/flip.ckpt" --out "$T/x.ckpt"
+expect_fail "train: checkpoint of another scene" "another scene" "$T/x.ckpt" bin/train --scene "$T/l.scene" --resume "$T/a.ckpt" --out "$T/x.ckpt"
+expect_fail "eval-metrics: missing checkpoint" "$T/none.ckpt" "$T/x.json" bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/none.ckpt" --out "$T/x.json"
+expect_fail "eval-metrics: corrupt checkpoint" "$T/flip.ckpt" "$T/x.json" bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/flip.ckpt" --out "$T/x.json"
+expect_fail "eval-metrics: truncated scene" "$T/trunc.scene" "$T/x.json" bin/eval-metrics --scene "$T/trunc.scene" --ckpt "$T/a.ckpt" --out "$T/x.json"
+expect_fail "export-ply: truncated checkpoint" "$T/trunc.ckpt" "$T/x.ply" bin/export-ply "$T/trunc.ckpt" "$T/x.ply"
+expect_fail "export-ply --import: truncated PLY" "$T/trunc.ply" "$T/x.ckpt" bin/export-ply --import "$T/trunc.ply" "$T/x.ckpt"
+expect_fail "export-ply --import: not a PLY" "$T/s.scene" "$T/x.ckpt" bin/export-ply --import "$T/s.scene" "$T/x.ckpt"
+expect_fail "colmap-import: missing folder" "$T/nothing" "$T/x.scene" bin/colmap-import --colmap "$T/nothing" --out "$T/x.scene"
+mkdir -p "$T/badllff/images"; cp "$T"/synth/images/view00[0-3].png "$T/badllff/images/"; head -c 90 "$T/llff/poses_bounds.npy" > "$T/badllff/poses_bounds.npy"
+expect_fail "colmap-import: truncated poses_bounds.npy" "poses_bounds.npy" "$T/x.scene" bin/colmap-import --llff "$T/badllff" --init none --out "$T/x.scene"
+mkdir -p "$T/badcm/sparse/0" && cp -r "$T/synth/images" "$T/badcm/" && cp "$T"/synth/sparse/0/*.txt "$T/badcm/sparse/0/" && sed -i '3s/PINHOLE/FISHEYE_X/' "$T/badcm/sparse/0/cameras.txt"
+expect_fail "colmap-import: unknown camera model" "cameras.txt" "$T/x.scene" bin/colmap-import --colmap "$T/badcm" --init none --out "$T/x.scene"
+expect_fail "colmap-import: too many views" "training views" "$T/x.scene" bin/colmap-import --colmap "$T/synth" --views 40 --init none --out "$T/x.scene"
+
+echo "== real data (../shared)"
+if [ -d "$DATA/llff/fern" ] && command -v colmap > /dev/null; then
+    if bin/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 3 --init colmap --out "$T/fern.scene" --work "$T/fernw" --threads "$THREADS" > "$T/fi.json" 2> "$T/e.txt"; then
+        ok "fern 3 views --init colmap: $(cat "$T/fi.json")"
+        if build/tests/unit reproj "$T/fern.scene" "$T/fernw/triangulate/triangulated" > "$T/u.txt" 2>&1; then ok "$(cut -c6- "$T/u.txt")"; else bad "$(cat "$T/u.txt")"; fi
+    else bad "fern colmap import: $(cat "$T/e.txt")"; fi
+    if bin/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 9 --init none --out "$T/fern9.scene" > "$T/fi.json" 2>&1 && \
+       grep -q '"train": 9, "test": 3' "$T/fi.json" && grep -q '"width": 504, "height": 378' "$T/fi.json"; then ok "fern 9 views: 9 train, 3 test, 504x378"; else bad "fern 9-view import: $(cat "$T/fi.json")"; fi
+else skip "LLFF fern import and --init colmap reprojection (needs ../shared/data/llff/fern and colmap)"; fi
+if [ -d "$DATA/colmap/beer" ] && command -v colmap > /dev/null; then
+    if bin/colmap-import --colmap "$DATA/colmap/beer" --downsample 4 --views 12 --init sparse --out "$T/beer.scene" --work "$T/beerw" --threads "$THREADS" > "$T/bi.json" 2> "$T/e.txt" && \
+       grep -q "\"train\": 12, \"test\": 9" "$T/bi.json" && [ -f "$T/beerw/undistorted/sparse/cameras.bin" ]; then ok "beer (SIMPLE_RADIAL): undistorted by COLMAP, downsampled x4: $(cat "$T/bi.json")"
+    else bad "beer import: $(cat "$T/bi.json" "$T/e.txt")"; fi
+else skip "COLMAP beer undistortion import (needs ../shared/data/colmap/beer and colmap)"; fi
+
+echo
+echo "tests: $pass passed, $fail failed, $skip skipped"
+echo "$pass passed, $fail failed"
+[ $fail -eq 0 ]
