@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# make bench: ms per training iteration (stages separately) at 504x378 on fern with ~100k
+# and ~300k Gaussians, at 1 and 2 threads; Gaussian-pixel evaluations per second; peak RSS.
+# The Gaussian set is a trained fern model, resampled to the target count (bench TARGET_N).
+set -euo pipefail
+DATA=${DATA:-../shared/data}
+REPS=${REPS:-7}
+out=results/bench
+mkdir -p "$out" runs/bench
+if [ ! -d "$DATA/llff/fern" ]; then echo "bench: needs $DATA/llff/fern"; exit 1; fi
+scene=runs/bench/fern9.scene
+[ -f "$scene" ] || bin/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 9 --init colmap --out "$scene" --work runs/bench/work > /dev/null
+ckpt=runs/bench/fern9.ckpt
+if [ ! -f "$ckpt" ]; then
+    echo "bench: training a fern model (2000 iterations) to benchmark on"
+    bin/train --scene "$scene" --out "$ckpt" --iters 2000 --quiet > /dev/null
+fi
+: > "$out/bench.jsonl"
+for n in 100000 300000; do
+    for t in 1 2; do
+        build/tests/bench "$scene" "$ckpt" "$t" "$REPS" "$n" | tee -a "$out/bench.jsonl"
+    done
+done
+/usr/bin/python3 - "$out" <<'PY'
+import json, sys, platform, subprocess
+out = sys.argv[1]
+rows = [json.loads(l) for l in open(f"{out}/bench.jsonl")]
+cpu = subprocess.run("lscpu | grep 'Model name' | cut -d: -f2", shell=True, capture_output=True, text=True).stdout.strip()
+L = ["# Training-iteration benchmark (fern, 504x378)", "",
+     f"CPU: {cpu}; medians over the repeats of one run; all numbers from `make bench`.", "",
+     "| Gaussians | threads | project | bin+sort | blend fwd | loss | blend bwd | project bwd | Adam | **iteration** | lane evals/iter | evals/s (fwd) | peak RSS MB |",
+     "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+for r in rows:
+    L.append(f"| {r['n_gaussians']} | {r['threads']} | {r['ms_project']:.1f} | {r['ms_bin_sort']:.1f} | {r['ms_blend_fwd']:.1f} | "
+             f"{r['ms_loss']:.1f} | {r['ms_blend_bwd']:.1f} | {r['ms_project_bwd']:.1f} | {r['ms_adam']:.1f} | **{r['ms_iter']:.1f}** | "
+             f"{r['pixel_evals_per_iter']/1e6:.1f} M | {r['gauss_pixel_evals_per_s']/1e9:.2f} G | {r['peak_rss_mb']:.0f} |")
+by = {(r['n_gaussians'], r['threads']): r for r in rows}
+L += ["", "Speed-up from 1 to 2 threads (iteration): " + ", ".join(
+    f"{n}: {by[(n,1)]['ms_iter']/by[(n,2)]['ms_iter']:.2f}x" for n in sorted({r['n_gaussians'] for r in rows}) if (n,1) in by and (n,2) in by)]
+open(f"{out}/README.md", "w").write("\n".join(L) + "\n")
+print("\n".join(L))
+PY
