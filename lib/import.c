@@ -120,6 +120,7 @@ int run_logged(const char *log, char *const argv[]) {
     if (pid == 0) {
         int fd = open(log, O_WRONLY | O_CREAT | O_APPEND, 0644);
         if (fd >= 0) { dup2(fd, 1); dup2(fd, 2); close(fd); }
+        setenv("GLOG_logtostderr", "1", 1);   /* COLMAP's glog: into our log, not /tmp */
         int nul = open("/dev/null", O_RDONLY);
         if (nul >= 0) { dup2(nul, 0); close(nul); }
         execvp(argv[0], argv);

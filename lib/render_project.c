@@ -271,9 +271,9 @@ void project_forward(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         s->r = rgb[0]; s->g = rgb[1]; s->b = rgb[2];
         s->o = sigmoid(g->opac[i]);
         /* y half-extent of {o exp(power) >= 1/255}: power >= -L, L = log(255 o) */
-        real L = log(255 * s->o), cdet = s->ca * s->cc - s->cb * s->cb;
+        real L = R_LOG(255 * s->o), cdet = s->ca * s->cc - s->cb * s->cb;
         s->lnr = L;
-        s->reach_y = !(L > 0) ? -1 : (cdet > 0 && s->ca > 0) ? sqrt(2 * L * s->ca / cdet) + 1 : (real)1e30;
+        s->reach_y = !(L > 0) ? -1 : (cdet > 0 && s->ca > 0) ? R_SQRT(2 * L * s->ca / cdet) + 1 : (real)1e30;
         s->depth = t[2];
         c->radius[i] = radius;
         rect[0] = x0; rect[1] = y0; rect[2] = x1; rect[3] = y1;

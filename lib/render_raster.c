@@ -152,7 +152,7 @@ static inline int row_range(const Splat *s, int oy, int *r0, int *r1) {
     if (ey < 0) return 0;
     real lo = s->y - ey - oy, hi = s->y + ey - oy;
     *r0 = lo <= 0 ? 0 : lo >= TILE ? TILE : (int)lo;
-    *r1 = hi >= TILE - 1 ? TILE - 1 : hi < 0 ? -1 : (int)ceil(hi);
+    *r1 = hi >= TILE - 1 ? TILE - 1 : hi < 0 ? -1 : (int)R_CEIL(hi);
     return *r0 <= *r1;
 }
 
@@ -224,7 +224,7 @@ static inline int row_span(const Span *q, const Splat *s, real dy, int ox, int *
     if (q->all) { *v0 = 0; *v1 = NVR - 1; return 1; }
     real disc = q->k1 * dy * dy + q->k2;
     if (disc < 0) return 0;
-    real sq = sqrt(disc) * q->inv_a, c = s->x + q->b_a * dy;   /* px = x - dx, dx = -b_a dy +- sq */
+    real sq = R_SQRT(disc) * q->inv_a, c = s->x + q->b_a * dy;   /* px = x - dx, dx = -b_a dy +- sq */
     real lo = c - sq - 1 - ox, hi = c + sq + 1 - ox;
     if (hi < 0 || lo > TILE - 1) return 0;
     int c0 = lo <= 0 ? 0 : (int)lo, c1 = hi >= TILE - 1 ? TILE - 1 : (int)hi;

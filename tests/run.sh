@@ -25,7 +25,7 @@ else skip "torch reference (python3-torch missing)"; fi
 echo "== library unit tests"
 build/tests/unit split > "$T/split_c.txt" && $PY tests/split_ref.py > "$T/split_py.txt"
 if cmp -s "$T/split_c.txt" "$T/split_py.txt"; then ok "split: 8 LLFF sizes x 3/6/9 views match numpy's round-half-to-even"; else bad "split differs from numpy"; diff "$T/split_c.txt" "$T/split_py.txt" | head; fi
-grep -q "^34 9: 1 5 9 13 18 22 26 30 33 " "$T/split_c.txt" && ok "split: flower (34 images) at 9 views rounds its .5 ties to even" || bad "split: flower 9-view ties"
+grep -q "^34 9: 1 5 9 12 17 21 25 28 33 |" "$T/split_c.txt" && ok "split: flower (34 images) at 9 views: linspace hits 14.5, rounded to 14 (image 17, not 18)" || bad "split: flower 9-view ties"
 for t in files ply; do
     mkdir -p "$T/$t"
     if build/tests/unit $t "$T/$t" > "$T/u.txt" 2>&1; then ok "unit $t"; else bad "unit $t"; fi; sed 's/^/     /' "$T/u.txt"
