@@ -199,16 +199,24 @@ static inline vf vexp(vf x) {
     return p * (vf)e;
 #endif
 }
+/* horizontal sums by halving (fixed order: deterministic) */
 static inline real hsum(vf v) {
-    real s = 0;
-    for (int i = 0; i < VW; i++) s += v[i];
-    return s;
+    for (int h = VW / 2; h >= 1; h /= 2) {
+        vi idx;
+        for (int l = 0; l < VW; l++) idx[l] = (l + h) % VW;
+        v += __builtin_shuffle(v, idx);
+    }
+    return v[0];
+}
+static inline int hsum_i(vi v) {
+    for (int h = VW / 2; h >= 1; h /= 2) {
+        vi idx;
+        for (int l = 0; l < VW; l++) idx[l] = (l + h) % VW;
+        v += __builtin_shuffle(v, idx);
+    }
+    return (int)v[0];
 }
 
-/* Vectors [v0, v1] of a tile row that the splat can reach with alpha >= 1/255: the ellipse
- * A dx^2 + 2 B dx dy + C dy^2 <= 2 L (L = log(255 o), inflated by 1e-3 so float rounding
- * cannot hide a pixel) solved for dx at this row, +1 px margin. Returns 0 when the row
- * misses it. Exact like row_range: skipped pixels fail the alpha test anyway. */
 typedef struct { real k1, k2, inv_a, b_a; int all; } Span;
 static inline Span span_setup(const Splat *s) {
     Span q;
@@ -283,7 +291,7 @@ void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
                     fin -= f;
                 }
             }
-            for (int l = 0; l < VW; l++) nact -= (int)fin[l];
+            nact -= hsum_i(fin);
         }
         for (int p = 0; p < NPIX; p++) {
             int x = ox + p % TILE, y = oy + p / TILE;
@@ -356,14 +364,14 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                         vf al = vmin(o * G, (vf){0} + (real)0.99);
                         vi ok = (kf < last[p]) & (power <= 0) & (al >= (real)(1.0 / 255.0));
                         vf m = vsel(ok, (vf){0} + 1, (vf){0});
-                        vf om = 1 - al;
-                        vf Tn = T[p] / om;
+                        vf iom = 1 / (1 - al);
+                        vf Tn = T[p] * iom;
                         vf w = al * Tn;
                         vf n0 = la[p] * l0[p] + (1 - la[p]) * a0[p];
                         vf n1 = la[p] * l1[p] + (1 - la[p]) * a1[p];
                         vf n2 = la[p] * l2[p] + (1 - la[p]) * a2[p];
                         vf dal = ((cr - n0) * g0[p] + (cg - n1) * g1[p] + (cb - n2) * g2[p]) * Tn;
-                        dal += -Tf[p] / om * bgd[p];
+                        dal += -Tf[p] * iom * bgd[p];
                         vf dG = m * o * dal, gdx = G * dx, gdy = G * dy;
                         acc[0] += dG * (-gdx * A - gdy * B);
                         acc[1] += dG * (-gdy * Cc - gdx * B);
