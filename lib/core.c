@@ -101,6 +101,11 @@ void tg_buf_f32s(tg_buf *b, const float *v, size_t n) {
     for (size_t i = 0; i < n; i++) tg_buf_f32(b, v[i]);
 #endif
 }
+void tg_buf_str(tg_buf *b, const char *s) {
+    uint32_t n = (uint32_t)strlen(s);
+    tg_buf_u32(b, n);
+    tg_buf_put(b, s, n);
+}
 void tg_buf_free(tg_buf *b) { free(b->p); b->p = NULL; b->n = b->cap = 0; }
 
 /* ---- reader */
@@ -130,6 +135,15 @@ int tg_rd_f32s(tg_rd *r, float *dst, size_t n) {
     for (size_t i = 0; i < n; i++) dst[i] = tg_rd_f32(r);
 #endif
     return 0;
+}
+
+int tg_rd_str(tg_rd *r, char *dst, size_t cap) {
+    uint32_t n = tg_rd_u32(r);
+    dst[0] = 0;
+    if (r->fail || n >= cap) { r->fail = 1; return -1; }
+    tg_rd_get(r, dst, n);
+    dst[n] = 0;
+    return r->fail ? -1 : 0;
 }
 
 /* ---- files */

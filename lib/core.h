@@ -71,6 +71,7 @@ void tg_buf_u64(tg_buf *b, uint64_t v);
 void tg_buf_f32(tg_buf *b, float v);
 void tg_buf_f64(tg_buf *b, double v);
 void tg_buf_f32s(tg_buf *b, const float *v, size_t n);
+void tg_buf_str(tg_buf *b, const char *s);   /* u32 length + bytes */
 void tg_buf_free(tg_buf *b);
 
 /* ---- reader over a byte range; every read checks bounds and sets fail */
@@ -85,6 +86,7 @@ int64_t tg_rd_i64(tg_rd *r);
 float tg_rd_f32(tg_rd *r);
 double tg_rd_f64(tg_rd *r);
 int tg_rd_f32s(tg_rd *r, float *dst, size_t n);
+int tg_rd_str(tg_rd *r, char *dst, size_t cap);   /* u32 length + bytes, NUL-terminated; -1 if it does not fit */
 
 /* ---- files */
 int tg_read_file(const char *path, uint8_t **data, size_t *n);  /* caller frees */

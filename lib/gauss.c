@@ -166,18 +166,6 @@ int gs_init_points(Gaussians *gs, int n, const float *xyz, const uint8_t *rgb, i
 static const char CKPT_MAGIC[8] = {'T', 'G', 'S', 'C', 'K', 'P', 'T', '1'};
 #define CKPT_VERSION 1
 
-static void put_str(tg_buf *b, const char *s) {
-    uint32_t n = (uint32_t)strlen(s);
-    tg_buf_u32(b, n);
-    tg_buf_put(b, s, n);
-}
-static int get_str(tg_rd *r, char *dst, size_t cap) {
-    uint32_t n = tg_rd_u32(r);
-    if (r->fail || n >= cap) { r->fail = 1; return -1; }
-    tg_rd_get(r, dst, n);
-    dst[n] = 0;
-    return r->fail ? -1 : 0;
-}
 
 int ckpt_write(const char *path, const Gaussians *gs, const CkptMeta *meta) {
     tg_buf b = {0};
@@ -187,8 +175,8 @@ int ckpt_write(const char *path, const Gaussians *gs, const CkptMeta *meta) {
     for (int g = 0; g < P_GROUPS; g++) tg_buf_u64(&b, gs->adam_step[g]);
     tg_buf_u32(&b, meta->n_stack);
     for (int i = 0; i < meta->n_stack; i++) tg_buf_u32(&b, (uint32_t)meta->stack[i]);
-    put_str(&b, meta->opts);
-    put_str(&b, meta->scene_id);
+    tg_buf_str(&b, meta->opts);
+    tg_buf_str(&b, meta->scene_id);
     for (int g = 0; g < P_GROUPS; g++) {
         size_t m = (size_t)gs->n * gs_dim[g];
         tg_buf_f32s(&b, gs->p[g], m);
@@ -223,7 +211,7 @@ int ckpt_read(const char *path, Gaussians *gs, CkptMeta *meta) {
     }
     meta->n_stack = (int)ns;
     for (uint32_t i = 0; i < ns; i++) meta->stack[i] = (int32_t)tg_rd_u32(&r);
-    if (get_str(&r, meta->opts, sizeof meta->opts) < 0 || get_str(&r, meta->scene_id, sizeof meta->scene_id) < 0) goto trunc;
+    if (tg_rd_str(&r, meta->opts, sizeof meta->opts) < 0 || tg_rd_str(&r, meta->scene_id, sizeof meta->scene_id) < 0) goto trunc;
     if (gs_reserve(gs, n > 0 ? (int)n : 1) < 0) { free(data); return -1; }
     gs->n = (int)n; gs->sh_degree = (int)deg; gs->sh_max = (int)dmax;
     for (int g = 0; g < P_GROUPS; g++) {

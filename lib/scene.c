@@ -6,27 +6,15 @@
 static const char SCENE_MAGIC[8] = {'T', 'G', 'S', 'S', 'C', 'E', 'N', '1'};
 #define SCENE_VERSION 1
 
-static void put_str(tg_buf *b, const char *s) {
-    uint32_t n = (uint32_t)strlen(s);
-    tg_buf_u32(b, n);
-    tg_buf_put(b, s, n);
-}
-static int get_str(tg_rd *r, char *dst, size_t cap) {
-    uint32_t n = tg_rd_u32(r);
-    if (r->fail || n >= cap) { r->fail = 1; dst[0] = 0; return -1; }
-    tg_rd_get(r, dst, n);
-    dst[n] = 0;
-    return r->fail ? -1 : 0;
-}
 
 int scene_write(const char *path, const Scene *s) {
     tg_buf b = {0};
-    put_str(&b, s->source);
+    tg_buf_str(&b, s->source);
     tg_buf_u32(&b, s->n_images);
     for (int i = 0; i < s->n_images; i++) {
         const SceneImage *m = &s->img[i];
-        put_str(&b, m->name);
-        put_str(&b, m->path);
+        tg_buf_str(&b, m->name);
+        tg_buf_str(&b, m->path);
         tg_buf_u32(&b, m->w); tg_buf_u32(&b, m->h);
         tg_buf_f64(&b, m->fx); tg_buf_f64(&b, m->fy); tg_buf_f64(&b, m->cx); tg_buf_f64(&b, m->cy);
         for (int k = 0; k < 9; k++) tg_buf_f64(&b, m->R[k]);
@@ -46,7 +34,7 @@ int scene_read(const char *path, Scene *s) {
     tg_rd r;
     memset(s, 0, sizeof *s);
     if (tg_read_framed(path, SCENE_MAGIC, SCENE_VERSION, &data, &r, NULL) < 0) return -1;
-    if (get_str(&r, s->source, sizeof s->source) < 0) goto trunc;
+    if (tg_rd_str(&r, s->source, sizeof s->source) < 0) goto trunc;
     uint32_t n = tg_rd_u32(&r);
     if (r.fail) goto trunc;
     if (n > 1000000 || (size_t)n * 100 > r.n) { free(data); return tg_err("'%s': corrupt scene (%u images)", path, n); }
@@ -55,7 +43,7 @@ int scene_read(const char *path, Scene *s) {
     s->n_images = (int)n;
     for (uint32_t i = 0; i < n; i++) {
         SceneImage *m = &s->img[i];
-        if (get_str(&r, m->name, sizeof m->name) < 0 || get_str(&r, m->path, sizeof m->path) < 0) goto trunc;
+        if (tg_rd_str(&r, m->name, sizeof m->name) < 0 || tg_rd_str(&r, m->path, sizeof m->path) < 0) goto trunc;
         m->w = (int)tg_rd_u32(&r); m->h = (int)tg_rd_u32(&r);
         m->fx = tg_rd_f64(&r); m->fy = tg_rd_f64(&r); m->cx = tg_rd_f64(&r); m->cy = tg_rd_f64(&r);
         for (int k = 0; k < 9; k++) m->R[k] = tg_rd_f64(&r);
