@@ -69,8 +69,9 @@ typedef struct {
     uint32_t *list;             /* [npairs] Gaussian indices, per tile sorted by depth */
     uint64_t *keys;             /* [npairs] (depth bits << 32 | index) while sorting */
     Splat *psplat;              /* [npairs] the splat of each list entry, gathered in tile order */
+    uint8_t *pused;             /* [npairs] forward: did the entry colour any pixel (backward skips it if not) */
     uint32_t *cursor;           /* [tiles] fill cursor */
-    size_t npairs, pcap, kcap, ccap, pscap;
+    size_t npairs, pcap, kcap, ccap, pscap, pucap;
     /* per pixel (capacity pxcap) */
     int w, h;
     size_t pxcap;
@@ -82,6 +83,7 @@ typedef struct {
     uint64_t *sort_tmp;
     size_t sort_cap;
     uint64_t pairs_blended;     /* statistic: Gaussian-pixel (lane) evaluations in the last forward */
+    uint64_t pairs_backward;    /* statistic: lane evaluations in the last backward */
 } RenderCtx;
 
 int render_ctx_init(RenderCtx *c, int threads);

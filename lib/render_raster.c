@@ -37,7 +37,7 @@ int render_ctx_init(RenderCtx *c, int threads) {
 void render_ctx_free(RenderCtx *c) {
     tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->clamped);
     tg_free(c->tile_start); tg_free(c->list); tg_free(c->T_final); tg_free(c->n_contrib);
-    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat);
+    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat); tg_free(c->pused);
     memset(c, 0, sizeof *c);
 }
 
@@ -116,6 +116,7 @@ int bin_tiles(RenderCtx *c, int n) {
     if (grow((void **)&c->list, &c->pcap, total + 1, sizeof(uint32_t)) < 0 ||
         grow((void **)&c->keys, &c->kcap, total + 1, sizeof(uint64_t)) < 0 ||
         grow((void **)&c->psplat, &c->pscap, total + 1, sizeof(Splat)) < 0 ||
+        grow((void **)&c->pused, &c->pucap, total + 1, 1) < 0 ||
         grow((void **)&c->cursor, &c->ccap, ntiles, sizeof(uint32_t)) < 0 ||
         grow((void **)&c->sort_tmp, &c->sort_cap, maxlen * (size_t)c->threads + 1, sizeof(uint64_t)) < 0)
         return -1;
@@ -261,10 +262,12 @@ void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
         for (int v = 0; v < NVR; v++)
             for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
         uint32_t s0 = c->tile_start[t], s1 = c->tile_start[t + 1];
+        memset(c->pused + s0, 0, s1 - s0);
         for (uint32_t k = s0; k < s1 && nact > 0; k++) {
             const Splat *s = &c->psplat[k];
             int r0, r1;
             if (!row_range(s, oy, &r0, &r1)) continue;
+            vi used = {0};
             const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
             const real cr = s->r, cg = s->g, cb = s->b, z = s->depth, kk = (real)(k - s0 + 1);
             vi fin = {0};
@@ -289,8 +292,10 @@ void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
                     last[p] = vsel(acc, (vf){0} + kk, last[p]);
                     act[p] &= ~f;
                     fin -= f;
+                    used |= acc;
                 }
             }
+            c->pused[k] = hsum_i(used) != 0;
             nact -= hsum_i(fin);
         }
         for (int p = 0; p < NPIX; p++) {
@@ -316,7 +321,8 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
     int W = c->w, H = c->h, ntiles = c->tw * c->th, nth = c->threads;
     size_t slot = (size_t)c->ncap * 9;
     memset(c->dsplat, 0, slot * nth * sizeof(real));
-#pragma omp parallel num_threads(nth)
+    uint64_t bpairs = 0;
+#pragma omp parallel num_threads(nth) reduction(+ : bpairs)
     {
         real *dsp = c->dsplat + slot * omp_get_thread_num();
 #pragma omp for schedule(static, 1)
@@ -343,6 +349,8 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                 for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
             uint32_t s0 = c->tile_start[t];
             for (int64_t k = (int64_t)maxlast - 1; k >= 0; k--) {
+                /* an entry that coloured no pixel in the forward has no gradient: skip (exact) */
+                if (!c->pused[s0 + k]) continue;
                 uint32_t gi = c->list[s0 + k];
                 const Splat *s = &c->psplat[s0 + k];
                 int r0, r1;
@@ -356,6 +364,7 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                     real dy = s->y - (real)(oy + r);
                     int v0, v1;
                     if (!row_span(&sp, s, dy, ox, &v0, &v1)) continue;
+                    bpairs += (uint64_t)(v1 - v0 + 1) * VW;
                     for (int v = v0; v <= v1; v++) {
                         int p = r * NVR + v;
                         vf dx = gx - px[v];
@@ -398,6 +407,7 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
             for (int tt = 1; tt < nth; tt++)
                 for (int j = 0; j < 9; j++) c->dsplat[9 * (size_t)i + j] += c->dsplat[slot * tt + 9 * (size_t)i + j];
     }
+    c->pairs_backward = bpairs;
 }
 
 int render_forward(RenderCtx *c, const GaussIn *g, const Cam *cam, const real bg[3], RenderOut *out) {

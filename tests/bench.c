@@ -34,7 +34,7 @@ int main(int argc, char **argv) {
     double *tp = calloc(reps, sizeof(double)), *tb = calloc(reps, sizeof(double)), *tf = calloc(reps, sizeof(double));
     double *tl = calloc(reps, sizeof(double)), *tbb = calloc(reps, sizeof(double)), *tpb = calloc(reps, sizeof(double));
     double *ta = calloc(reps, sizeof(double)), *tt = calloc(reps, sizeof(double));
-    uint64_t pairs = 0;
+    uint64_t pairs = 0, bpairs = 0;
     for (int r = 0; r < reps; r++) {
         int view = r % t->n_train;
         const SceneImage *m = &t->scene.img[t->train_idx[view]];
@@ -68,6 +68,7 @@ int main(int argc, char **argv) {
         tp[r] = 1e3 * (c - b); tb[r] = 1e3 * (d - c); tf[r] = 1e3 * (e - d); tl[r] = 1e3 * (f - e);
         tbb[r] = 1e3 * (g - f); tpb[r] = 1e3 * (h - g); ta[r] = 1e3 * (i - h); tt[r] = 1e3 * (i - b);
         pairs += t->rc.pairs_blended;
+        bpairs += t->rc.pairs_backward;
     }
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
@@ -76,10 +77,10 @@ int main(int argc, char **argv) {
     printf("{\"n_gaussians\": %d, \"threads\": %d, \"repeats\": %d, \"width\": %d, \"height\": %d, "
            "\"ms_project\": %.3f, \"ms_bin_sort\": %.3f, \"ms_blend_fwd\": %.3f, \"ms_forward\": %.3f, \"ms_loss\": %.3f, "
            "\"ms_blend_bwd\": %.3f, \"ms_project_bwd\": %.3f, \"ms_backward\": %.3f, \"ms_adam\": %.3f, \"ms_iter\": %.3f, "
-           "\"tile_pairs\": %zu, \"pixel_evals_per_iter\": %.0f, \"gauss_pixel_evals_per_s\": %.4g, \"peak_rss_mb\": %.1f}\n",
+           "\"tile_pairs\": %zu, \"pixel_evals_per_iter\": %.0f, \"pixel_evals_backward\": %.0f, \"gauss_pixel_evals_per_s\": %.4g, \"peak_rss_mb\": %.1f}\n",
            t->gs.n, t->threads, reps, t->scene.img[t->train_idx[0]].w, t->scene.img[t->train_idx[0]].h,
            median(tp, reps), median(tb, reps), median(tf, reps), fw, median(tl, reps), median(tbb, reps), median(tpb, reps), bw,
-           median(ta, reps), median(tt, reps), t->rc.npairs, (double)pairs / reps,
+           median(ta, reps), median(tt, reps), t->rc.npairs, (double)pairs / reps, (double)bpairs / reps,
            (double)pairs / reps / (median(tf, reps) * 1e-3), ru.ru_maxrss / 1024.0);
     trainer_free(t);
     return 0;
