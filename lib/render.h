@@ -51,8 +51,7 @@ typedef struct {
     real o;                     /* opacity (after sigmoid) */
     real r, g, b;               /* colour (after SH, +0.5, clamp at 0) */
     real depth;                 /* view-space z */
-    real reach_y;               /* rows reachable with alpha >= 1/255 (+1 px), < 0: none */
-    real lnr;                   /* log(255 o): alpha >= 1/255 needs power >= -lnr */
+    real reach_x, reach_y;      /* half-extents of {alpha >= 1/255} (+1 px), < 0: none */
 } Splat;
 
 typedef struct {

@@ -270,10 +270,11 @@ void project_forward(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         sh_forward(g->sh_degree, g->sh + SH_STRIDE * (size_t)i, dir, rgb, c->clamped + 3 * i);
         s->r = rgb[0]; s->g = rgb[1]; s->b = rgb[2];
         s->o = sigmoid(g->opac[i]);
-        /* y half-extent of {o exp(power) >= 1/255}: power >= -L, L = log(255 o) */
+        /* half-extents of {o exp(power) >= 1/255}: power >= -L, L = log(255 o); the ellipse
+         * d^T Q d <= 2L has |dy| <= sqrt(2L Q^-1_yy), |dx| <= sqrt(2L Q^-1_xx) */
         real L = R_LOG(255 * s->o), cdet = s->ca * s->cc - s->cb * s->cb;
-        s->lnr = L;
         s->reach_y = !(L > 0) ? -1 : (cdet > 0 && s->ca > 0) ? R_SQRT(2 * L * s->ca / cdet) + 1 : (real)1e30;
+        s->reach_x = !(L > 0) ? -1 : (cdet > 0 && s->cc > 0) ? R_SQRT(2 * L * s->cc / cdet) + 1 : (real)1e30;
         s->depth = t[2];
         c->radius[i] = radius;
         rect[0] = x0; rect[1] = y0; rect[2] = x1; rect[3] = y1;

@@ -145,18 +145,6 @@ int bin_tiles(RenderCtx *c, int n) {
     return 0;
 }
 
-/* Rows of the tile the splat can reach with alpha >= 1/255 (s->reach_y from project:
- * the ellipse o exp(power) = 1/255 plus a 1 px margin); exact, since the skipped pixels
- * would have been skipped by the alpha test anyway. */
-static inline int row_range(const Splat *s, int oy, int *r0, int *r1) {
-    real ey = s->reach_y;
-    if (ey < 0) return 0;
-    real lo = s->y - ey - oy, hi = s->y + ey - oy;
-    *r0 = lo <= 0 ? 0 : lo >= TILE ? TILE : (int)lo;
-    *r1 = hi >= TILE - 1 ? TILE - 1 : hi < 0 ? -1 : (int)R_CEIL(hi);
-    return *r0 <= *r1;
-}
-
 /* ---- explicit SIMD over the pixels of a row: GCC vector extensions, 32-byte vectors
  * (AVX2: 8 floats, AVX-512: 16; the double-precision test build: 4 doubles) */
 #if defined(__AVX512F__) && !defined(TG_DOUBLE)
@@ -218,27 +206,20 @@ static inline int hsum_i(vi v) {
     return (int)v[0];
 }
 
-typedef struct { real k1, k2, inv_a, b_a; int all; } Span;
-static inline Span span_setup(const Splat *s) {
-    Span q;
-    real L2 = 2 * (s->lnr * (real)1.001 + (real)1e-3);
-    q.all = !(s->ca > 0);
-    q.inv_a = 1 / s->ca;
-    q.b_a = s->cb * q.inv_a;
-    q.k1 = s->cb * s->cb - s->ca * s->cc;      /* disc(dy) = k1 dy^2 + k2 */
-    q.k2 = s->ca * L2;
-    return q;
-}
-static inline int row_span(const Span *q, const Splat *s, real dy, int ox, int *v0, int *v1) {
-    if (q->all) { *v0 = 0; *v1 = NVR - 1; return 1; }
-    real disc = q->k1 * dy * dy + q->k2;
-    if (disc < 0) return 0;
-    real sq = R_SQRT(disc) * q->inv_a, c = s->x + q->b_a * dy;   /* px = x - dx, dx = -b_a dy +- sq */
-    real lo = c - sq - 1 - ox, hi = c + sq + 1 - ox;
-    if (hi < 0 || lo > TILE - 1) return 0;
-    int c0 = lo <= 0 ? 0 : (int)lo, c1 = hi >= TILE - 1 ? TILE - 1 : (int)hi;
+/* The part of the tile the splat can reach with alpha >= 1/255: its ellipse
+ * o exp(power) = 1/255 has half-extents reach_x, reach_y (from project, +1 px margin), so
+ * rows [r0, r1] and lane vectors [v0, v1] cover every pixel that could pass the alpha test.
+ * Exact: the skipped pixels would be skipped by the alpha test anyway. */
+static inline int pair_box(const Splat *s, int ox, int oy, int *r0, int *r1, int *v0, int *v1) {
+    real ex = s->reach_x, ey = s->reach_y;
+    if (ey < 0) return 0;
+    real ylo = s->y - ey - oy, yhi = s->y + ey - oy, xlo = s->x - ex - ox, xhi = s->x + ex - ox;
+    if (yhi < 0 || ylo > TILE - 1 || xhi < 0 || xlo > TILE - 1) return 0;
+    *r0 = ylo <= 0 ? 0 : (int)R_CEIL(ylo);
+    *r1 = yhi >= TILE - 1 ? TILE - 1 : (int)yhi;
+    int c0 = xlo <= 0 ? 0 : (int)R_CEIL(xlo), c1 = xhi >= TILE - 1 ? TILE - 1 : (int)xhi;
     *v0 = c0 / VW; *v1 = c1 / VW;
-    return 1;
+    return *r0 <= *r1 && c0 <= c1;
 }
 
 /* ---- blend forward */
@@ -265,17 +246,14 @@ void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
         memset(c->pused + s0, 0, s1 - s0);
         for (uint32_t k = s0; k < s1 && nact > 0; k++) {
             const Splat *s = &c->psplat[k];
-            int r0, r1;
-            if (!row_range(s, oy, &r0, &r1)) continue;
+            int r0, r1, v0, v1;
+            if (!pair_box(s, ox, oy, &r0, &r1, &v0, &v1)) continue;
             vi used = {0};
             const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
             const real cr = s->r, cg = s->g, cb = s->b, z = s->depth, kk = (real)(k - s0 + 1);
             vi fin = {0};
-            const Span sp = span_setup(s);
-            for (int r = r0; r <= r1; r++) {
+                        for (int r = r0; r <= r1; r++) {
                 real dy = s->y - (real)(oy + r);
-                int v0, v1;
-                if (!row_span(&sp, s, dy, ox, &v0, &v1)) continue;
                 pairs += (uint64_t)(v1 - v0 + 1) * VW;
                 for (int v = v0; v <= v1; v++) {
                     int p = r * NVR + v;
@@ -353,17 +331,14 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                 if (!c->pused[s0 + k]) continue;
                 uint32_t gi = c->list[s0 + k];
                 const Splat *s = &c->psplat[s0 + k];
-                int r0, r1;
-                if (!row_range(s, oy, &r0, &r1)) continue;
+                int r0, r1, v0, v1;
+                if (!pair_box(s, ox, oy, &r0, &r1, &v0, &v1)) continue;
                 const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
                 const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k;
                 vf acc[9];
                 for (int j = 0; j < 9; j++) acc[j] = (vf){0};
-                const Span sp = span_setup(s);
-                for (int r = r0; r <= r1; r++) {
+                                for (int r = r0; r <= r1; r++) {
                     real dy = s->y - (real)(oy + r);
-                    int v0, v1;
-                    if (!row_span(&sp, s, dy, ox, &v0, &v1)) continue;
                     bpairs += (uint64_t)(v1 - v0 + 1) * VW;
                     for (int v = v0; v <= v1; v++) {
                         int p = r * NVR + v;

@@ -8,14 +8,19 @@ REPS=${REPS:-7}
 out=results/bench
 mkdir -p "$out" runs/bench
 if [ ! -d "$DATA/llff/fern" ]; then echo "bench: needs $DATA/llff/fern"; exit 1; fi
+# a trained fern model: the 9-view run of `make llff` when present, else trained here
 scene=runs/bench/fern9.scene
-[ -f "$scene" ] || bin/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 9 --init colmap --out "$scene" --work runs/bench/work > /dev/null
 ckpt=runs/bench/fern9.ckpt
+if [ -f runs/llff/3dgs_fern_9v_colmap/model.ckpt ]; then
+    scene=runs/llff/3dgs_fern_9v_colmap/scene.bin; ckpt=runs/llff/3dgs_fern_9v_colmap/model.ckpt
+fi
+[ -f "$scene" ] || bin/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 9 --init colmap --out "$scene" --work runs/bench/work > /dev/null
 if [ ! -f "$ckpt" ]; then
     echo "bench: training a fern model (2000 iterations) to benchmark on"
     bin/train --scene "$scene" --out "$ckpt" --iters 2000 --quiet > /dev/null
 fi
 : > "$out/bench.jsonl"
+echo "$(head -c 300 build/flags.txt)" > "$out/build.txt"
 for n in 100000 300000; do
     for t in 1 2; do
         build/tests/bench "$scene" "$ckpt" "$t" "$REPS" "$n" | tee -a "$out/bench.jsonl"
@@ -27,7 +32,7 @@ out = sys.argv[1]
 rows = [json.loads(l) for l in open(f"{out}/bench.jsonl")]
 cpu = subprocess.run("lscpu | grep 'Model name' | cut -d: -f2", shell=True, capture_output=True, text=True).stdout.strip()
 L = ["# Training-iteration benchmark (fern, 504x378)", "",
-     f"CPU: {cpu}; medians over the repeats of one run; all numbers from `make bench`.", "",
+     f"CPU: {cpu}; build: {open(out + '/build.txt').read().strip()}; medians over the repeats of one run; all numbers from `make bench`.", "",
      "| Gaussians | threads | project | bin+sort | blend fwd | loss | blend bwd | project bwd | Adam | **iteration** | lane evals/iter | evals/s (fwd) | peak RSS MB |",
      "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 for r in rows:
