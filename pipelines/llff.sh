@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Real-data runs of the foundation issue: vanilla 3DGS on LLFF fern and flower (504x378),
 # 9 and 3 training views, 10k iterations, --init colmap (and --init random at 3 views).
-# Two chains run side by side (one per scene, THREADS_PER_RUN threads each).
+# Two chains run side by side (one per scene, THREADS_PER_RUN threads each); SPECS picks
+# the runs (views:init, space separated). A run whose JSON exists is skipped.
 set -euo pipefail
 DATA=${DATA:-../shared/data}
 ITERS=${ITERS:-10000}
@@ -10,8 +11,9 @@ out=results/llff
 mkdir -p "$out" runs/llff
 chain() {
     local scene=$1
-    for spec in ${SPECS:-"9 colmap" "3 colmap" "3 random"}; do
-        set -- $spec
+    for spec in ${SPECS:-9:colmap 3:colmap 3:random}; do
+        IFS=: read -r v i <<< "$spec"
+        set -- "$v" "$i"
         local views=$1 init=$2 name="3dgs_${scene}_${1}v_${2}"
         [ -f "$out/$name.json" ] && continue
         bash pipelines/run_one.sh 3dgs "$DATA/llff/$scene" "$views" "$init" "$ITERS" 0 "$TPR" "runs/llff/$name" "$out/$name.json"
