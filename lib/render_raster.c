@@ -7,11 +7,13 @@
  * stops when T (1 - a_i) < 1e-4 (Eq. 2-3 of Kerbl et al.). Backward walks each pixel's
  * list back to front from its last contributor, recovering T_i = T_{i+1} / (1 - a_i).
  *
- * CPU layout: a thread owns a tile; the 256 pixels of a tile are the vector lanes (inner
- * loops run over the 16 columns of a row, branch-free, so they vectorize). Rows a splat
- * cannot reach with alpha >= 1/255 are skipped; this is exact, not an approximation.
- * Backward accumulates per thread (static tile assignment: deterministic for a given
- * thread count) and reduces the thread slots in a fixed order. */
+ * CPU layout: a thread owns a tile; the pixels of a tile row are vector lanes (GCC vector
+ * extensions, branch-free selects). Per list entry only the rows and lane groups inside the
+ * box where alpha >= 1/255 is possible are evaluated, and the backward skips entries that
+ * coloured no pixel in the forward; both are exact (the skipped work contributes nothing).
+ * The forward gathers the splats in tile order so the blend streams them. Backward
+ * accumulates per thread (static tile assignment: deterministic for a given thread count)
+ * and reduces the thread slots in a fixed order. */
 #include "render.h"
 #include <omp.h>
 #include <stdlib.h>
