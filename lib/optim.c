@@ -111,16 +111,17 @@ void adam_step(Gaussians *gs, const AdamLr *lr, int threads) {
         int dim = gs_dim[g];
         float s0 = (float)(lr->lr[g] / bc1), s1 = (float)((g == P_SH ? lr->lr_sh_rest : lr->lr[g]) / bc1);
         float *p = gs->p[g], *gr = gs->g[g], *m = gs->m[g], *v = gs->v[g];
-        size_t n = (size_t)gs->n * dim;
+        int split = g == P_SH ? 3 : dim;     /* SH: the DC columns [0,3) take s0, the rest s1 */
 #pragma omp parallel for schedule(static) num_threads(threads)
-        for (size_t i = 0; i < n; i++) {
-            float gi = gr[i];
-            float mi = b1 * m[i] + (1 - b1) * gi;
-            float vi = b2 * v[i] + (1 - b2) * gi * gi;
-            m[i] = mi; v[i] = vi;
-            float step = (g == P_SH && (i % dim) >= 3) ? s1 : s0;
-            p[i] -= step * mi / (sqrtf(vi) / sq2 + eps);
-        }
+        for (int i = 0; i < gs->n; i++)
+            for (int j = 0; j < dim; j++) {
+                size_t k = (size_t)i * dim + j;
+                float gi = gr[k];
+                float mi = b1 * m[k] + (1 - b1) * gi;
+                float vi = b2 * v[k] + (1 - b2) * gi * gi;
+                m[k] = mi; v[k] = vi;
+                p[k] -= (j < split ? s0 : s1) * mi / (sqrtf(vi) / sq2 + eps);
+            }
     }
 }
 
