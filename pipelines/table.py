@@ -4,18 +4,19 @@ import json, sys, glob, os, collections
 folder = sys.argv[1]
 rows = [json.load(open(f)) for f in sorted(glob.glob(os.path.join(folder, "*.json")))]
 rows.sort(key=lambda r: (r["method"], r.get("init", ""), r["views"], r["scene"]))
-out = ["| method | init | scene | views | iters | seed | PSNR | SSIM | Gaussians | init points | train s | ms/iter |",
-       "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+out = ["| method | init | scene | views | iters | seed | PSNR | SSIM | Gaussians | init points | train s | ms/iter | note |",
+       "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+fmt = lambda v, f: "-" if v is None else format(v, f)
 for r in rows:
     out.append(f"| {r['method']} | {r.get('init','')} | {r['scene']} | {r['views']} | {r['iters']} | {r['seed']} | "
                f"{r['psnr']:.2f} | {r['ssim']:.3f} | {r['n_gaussians']} | {r.get('init_points','')} | "
-               f"{r['train_seconds']:.0f} | {r['ms_per_iter']:.1f} |")
+               f"{fmt(r['train_seconds'], '.0f')} | {fmt(r['ms_per_iter'], '.1f')} | {r.get('status', '')} |")
 groups = collections.defaultdict(list)
 for r in rows:
-    groups[(r["method"], r.get("init", ""), r["views"])].append(r)
-out += ["", "Means over the scenes present:", "", "| method | init | views | scenes | mean PSNR | mean SSIM |", "|---|---|---|---|---|---|"]
-for (m, i, v), g in sorted(groups.items()):
-    out.append(f"| {m} | {i} | {v} | {', '.join(x['scene'] for x in g)} | {sum(x['psnr'] for x in g)/len(g):.2f} | "
+    groups[(r["method"], r.get("init", ""), r["views"], "partial" if "status" in r else "complete")].append(r)
+out += ["", "Means over the scenes present:", "", "| method | init | views | runs | scenes | mean PSNR | mean SSIM |", "|---|---|---|---|---|---|---|"]
+for (m, i, v, c), g in sorted(groups.items()):
+    out.append(f"| {m} | {i} | {v} | {c} | {', '.join(x['scene'] + ' @' + str(x['iters']) for x in g)} | {sum(x['psnr'] for x in g)/len(g):.2f} | "
                f"{sum(x['ssim'] for x in g)/len(g):.3f} |")
 open(os.path.join(folder, "table.md"), "w").write("\n".join(out) + "\n")
 print("\n".join(out))
