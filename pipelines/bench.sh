@@ -5,7 +5,9 @@
 set -euo pipefail
 DATA=${DATA:-../shared/data}
 REPS=${REPS:-7}
-out=results/bench
+out=${OUT:-results/bench}
+BENCH=${BENCH_BIN:-build/tests/bench}
+FLAGS=${BENCH_FLAGS:-build/flags.txt}
 mkdir -p "$out" runs/bench
 if [ ! -d "$DATA/llff/fern" ]; then echo "bench: needs $DATA/llff/fern"; exit 1; fi
 # a trained fern model: the 9-view run of `make llff` when present, else trained here
@@ -20,10 +22,10 @@ if [ ! -f "$ckpt" ]; then
     bin/train --scene "$scene" --out "$ckpt" --iters 2000 --quiet > /dev/null
 fi
 : > "$out/bench.jsonl"
-echo "$(head -c 300 build/flags.txt)" > "$out/build.txt"
+echo "$(head -c 300 "$FLAGS")" > "$out/build.txt"
 for n in 100000 300000; do
     for t in 1 2; do
-        build/tests/bench "$scene" "$ckpt" "$t" "$REPS" "$n" | tee -a "$out/bench.jsonl"
+        "$BENCH" "$scene" "$ckpt" "$t" "$REPS" "$n" | tee -a "$out/bench.jsonl"
     done
 done
 /usr/bin/python3 - "$out" <<'PY'
