@@ -3,7 +3,7 @@
 # synth-scene -> colmap-import -> train -> eval-metrics -> export-ply
 set -euo pipefail
 THREADS=${THREADS:-2}
-ITERS=${ITERS:-3000}
+ITERS=${ITERS:-2500}   # below the first opacity reset (3000), which leaves every opacity at 0.01
 out=${OUT:-runs/demo}
 mkdir -p "$out"
 echo "demo: writing a synthetic scene (24 views, 160x120) to $out/synth"
