@@ -66,9 +66,9 @@ int main(int argc, char **argv) {
     if (to.white_bg) bg[0] = bg[1] = bg[2] = 1;
     int nv = scene_count(&s, split), k = 0;
     if (nv == 0) { fprintf(stderr, "eval-metrics: '%s' has no %s views\n", scene_path, split_name); return 1; }
-    double *times = calloc((size_t)nv * repeat, sizeof(double)), psnr_sum = 0, ssim_sum = 0, tsum = 0;
+    double psnr_sum = 0, ssim_sum = 0, tsum = 0;
     char *per = calloc((size_t)nv, 512);
-    if (!times || !per) { fprintf(stderr, "eval-metrics: out of memory\n"); return 1; }
+    if (!per) { fprintf(stderr, "eval-metrics: out of memory\n"); return 1; }
     size_t perlen = 0;
     for (int i = 0; i < s.n_images; i++) {
         const SceneImage *m = &s.img[i];
@@ -145,6 +145,6 @@ int main(int argc, char **argv) {
     render_ctx_free(&rc);
     gs_free(&gs);
     scene_free(&s);
-    free(times); free(per);
+    free(per);
     return 0;
 }
