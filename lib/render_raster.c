@@ -224,6 +224,13 @@ static inline int pair_box(const Splat *s, int ox, int oy, int *r0, int *r1, int
     return *r0 <= *r1 && c0 <= c1;
 }
 
+/* The Gaussian falloff of one splat at a row of lanes, and its clamped alpha: the one
+ * place forward and backward compute them, so both passes see the same alpha bits. */
+static inline vf splat_power(vf dx, real dy, real A, real B, real C) {
+    return (real)-0.5 * (A * dx * dx + C * dy * dy) - B * dx * dy;
+}
+static inline vf splat_alpha(vf G, real o) { return vmin(o * G, (vf){0} + (real)0.99); }
+
 /* ---- blend forward */
 void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
     int W = c->w, H = c->h, ntiles = c->tw * c->th;
@@ -254,14 +261,14 @@ void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
             const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
             const real cr = s->r, cg = s->g, cb = s->b, z = s->depth, kk = (real)(k - s0 + 1);
             vi fin = {0};
-                        for (int r = r0; r <= r1; r++) {
+            for (int r = r0; r <= r1; r++) {
                 real dy = s->y - (real)(oy + r);
                 pairs += (uint64_t)(v1 - v0 + 1) * VW;
                 for (int v = v0; v <= v1; v++) {
                     int p = r * NVR + v;
                     vf dx = gx - px[v];
-                    vf power = (real)-0.5 * (A * dx * dx + Cc * dy * dy) - B * dx * dy;
-                    vf al = vmin(o * vexp(power), (vf){0} + (real)0.99);
+                    vf power = splat_power(dx, dy, A, B, Cc);
+                    vf al = splat_alpha(vexp(power), o);
                     vi ok = (power <= 0) & (al >= (real)(1.0 / 255.0)) & act[p];
                     vf tT = T[p] * (1 - al);
                     vi f = ok & (tT < (real)1e-4);
@@ -339,15 +346,15 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                 const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k;
                 vf acc[9];
                 for (int j = 0; j < 9; j++) acc[j] = (vf){0};
-                                for (int r = r0; r <= r1; r++) {
+                for (int r = r0; r <= r1; r++) {
                     real dy = s->y - (real)(oy + r);
                     bpairs += (uint64_t)(v1 - v0 + 1) * VW;
                     for (int v = v0; v <= v1; v++) {
                         int p = r * NVR + v;
                         vf dx = gx - px[v];
-                        vf power = (real)-0.5 * (A * dx * dx + Cc * dy * dy) - B * dx * dy;
+                        vf power = splat_power(dx, dy, A, B, Cc);
                         vf G = vexp(power);
-                        vf al = vmin(o * G, (vf){0} + (real)0.99);
+                        vf al = splat_alpha(G, o);
                         vi ok = (kf < last[p]) & (power <= 0) & (al >= (real)(1.0 / 255.0));
                         vf m = vsel(ok, (vf){0} + 1, (vf){0});
                         vf iom = 1 / (1 - al);
