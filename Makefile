@@ -12,8 +12,8 @@ OPT ?= -O3
 CFLAGS ?= $(OPT) $(ARCH) -g
 CFLAGS += -std=gnu11 -fopenmp -fno-math-errno -Wall -Wextra -Wno-unused-parameter -Wno-format-truncation -I/usr/include/OpenEXR -Ilib
 CXXFLAGS ?= $(OPT) $(ARCH) -g
-CXXFLAGS += -std=c++17 -fopenmp -Wall -Ilib
-LDLIBS := -lOpenImageIO -lOpenImageIO_Util -lOpenEXRCore-3_1 -lflann -lstdc++ -lm -fopenmp
+CXXFLAGS += -std=c++17 -fopenmp -Wall -Ilib -I/usr/include/opencv4
+LDLIBS := -lopencv_video -lopencv_imgproc -lopencv_core -lOpenImageIO -lOpenImageIO_Util -lOpenEXRCore-3_1 -lflann -lstdc++ -lm -fopenmp
 BUILD ?= build
 BIN := bin
 
@@ -30,7 +30,7 @@ TOOL_BIN := $(TOOLS:%=$(BIN)/%)
 # the differentiable pieces, again in double precision for gradient checks
 DBL_SRC := lib/core.c lib/render_project.c lib/render_raster.c lib/loss.c
 DBL_OBJ := $(DBL_SRC:lib/%.c=$(BUILD)/dbl/%.o)
-TEST_BIN := $(BUILD)/tests/gradcheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/bench
+TEST_BIN := $(BUILD)/tests/gradcheck $(BUILD)/tests/flowcheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/bench
 
 .PHONY: all deps test demo bench llff clean
 all: $(TOOL_BIN)
@@ -41,7 +41,7 @@ $(shell mkdir -p $(BUILD); [ "$$(cat $(BUILD)/flags.txt 2>/dev/null)" = '$(FLAGS
 $(BUILD)/lib/%.o: lib/%.c $(wildcard lib/*.h) $(BUILD)/flags.txt
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -c $< -o $@
-$(BUILD)/lib/%.o: lib/%.cpp lib/image.h $(BUILD)/flags.txt
+$(BUILD)/lib/%.o: lib/%.cpp $(wildcard lib/*.h) $(BUILD)/flags.txt
 	@mkdir -p $(@D)
 	$(CXX) $(CXXFLAGS) -c $< -o $@
 $(BUILD)/dbl/%.o: lib/%.c $(wildcard lib/*.h) $(BUILD)/flags.txt

@@ -4,8 +4,9 @@
 
 static void help(void) {
     printf("usage: colmap-import (--llff DIR | --colmap DIR) --out SCENE [--work DIR]\n"
-           "                     [--views N] [--downsample F] [--init colmap|random|sparse|none]\n"
+           "                     [--views N] [--downsample F] [--init colmap|random|sparse|flow|none]\n"
            "                     [--init-points N] [--seed S] [--threads T] [--colmap-exe PATH]\n"
+           "                     [--flow-near K] [--flow-epi PX] [--flow-preset P]\n"
            "LLFF: DIR/poses_bounds.npy + DIR/images_F/ (or DIR/images/, resized with OpenImageIO).\n"
            "COLMAP: DIR/sparse/0 (bin or txt) + DIR/images/; distorted cameras are undistorted\n"
            "with 'colmap image_undistorter'.\n"
@@ -13,13 +14,18 @@ static void help(void) {
            "over the rest; --views 0 = all non-test views.\n"
            "--init colmap: COLMAP triangulation of the training views with their known poses;\n"
            "random: uniform points in 1.3x the bounding box of the sparse points; sparse: the\n"
-           "model's points3D. Prints the scene path and counts as JSON on stdout.\n");
+           "model's points3D; flow: NexusGS-style dense points from DIS optical flow between each\n"
+           "training view and its K nearest (default 2), endpoints snapped onto the epipolar line\n"
+           "and kept within PX pixels of it (default 1), back-projected with their colours;\n"
+           "--init-points N keeps a seeded random N of them (default: random 10000, flow all).\n"
+           "--flow-preset: DIS 0 ultrafast, 1 fast, 2 medium (default), 3 medium at full resolution.\n"
+           "Prints the scene path and counts as JSON on stdout.\n");
 }
 
 int main(int argc, char **argv) {
     cli_tool = "colmap-import";
     ImportOpts o = {0};
-    o.downsample = 1; o.init = "colmap"; o.init_points = 10000; o.colmap_exe = "colmap";
+    o.downsample = 1; o.init = "colmap"; o.init_points = -1; o.flow_preset = 2; o.colmap_exe = "colmap";
     const char *out = NULL, *work = NULL;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -34,11 +40,15 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--init-points")) o.init_points = (int)cli_int(argc, argv, &i);
         else if (!strcmp(a, "--seed")) o.seed = (uint64_t)cli_int(argc, argv, &i);
         else if (!strcmp(a, "--threads")) o.threads = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--flow-near")) o.flow_near = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--flow-epi")) o.flow_epi_px = atof(cli_arg(argc, argv, &i));
+        else if (!strcmp(a, "--flow-preset")) o.flow_preset = (int)cli_int(argc, argv, &i);
         else if (!strcmp(a, "--colmap-exe")) o.colmap_exe = cli_arg(argc, argv, &i);
         else cli_usage_fail("unexpected argument '%s'", a);
     }
     if (!out) cli_usage_fail("%s", "--out is required");
     if (!o.llff == !o.colmap) cli_usage_fail("%s", "give one of --llff DIR or --colmap DIR");
+    if (o.flow_preset < 0 || o.flow_preset > 3) cli_usage_fail("%s", "--flow-preset must be 0..3");
     if (o.downsample < 1 || o.downsample > 64) cli_usage_fail("%s", "--downsample must be 1..64");
     char wbuf[4096];
     if (!work) { snprintf(wbuf, sizeof wbuf, "%s.work", out); work = wbuf; }

@@ -8,10 +8,12 @@ static void on_signal(int sig) { (void)sig; stop_flag = 1; }
 
 static void help(void) {
     printf("usage: train --scene SCENE --out CKPT [--resume CKPT] [--iters N] [--save-every K]\n"
-           "             [--seed S] [--threads T] [--quiet] [--OPTION VALUE ...]\n"
+           "             [--seed S] [--threads T] [--quiet] [--preset 3dgs|nexusgs] [--OPTION VALUE ...]\n"
            "Trains 3D Gaussians on the training views of SCENE (from colmap-import) and writes\n"
            "a checkpoint. SIGINT/SIGTERM save a checkpoint and exit. --resume continues a\n"
            "checkpoint with the options stored in it (flags given here override them).\n"
+           "--preset nexusgs: NexusGS's training settings (README); with --iters N its densification\n"
+           "window and position schedule follow N, as NexusGS's scripts pass them.\n"
            "Progress goes to stderr; stdout gets one JSON line at the end.\nOptions:\n");
     for (int i = 0; i < train_noptdefs; i++) {
         char flag[64];
@@ -27,6 +29,10 @@ int main(int argc, char **argv) {
     int save_every = 0, threads = 0, quiet = 0;
     TrainOpts o;
     train_opts_default(&o);
+    int follow = 0;
+    for (int i = 1; i + 1 < argc; i++)     /* the preset first, whatever its position: flags override it */
+        if (!strcmp(argv[i], "--preset") && train_opts_preset(&o, argv[i + 1], &follow) < 0)
+            cli_usage_fail("unknown preset '%s' (3dgs, nexusgs)", argv[i + 1]);
     char override[4096] = "";
     size_t olen = 0;
     for (int i = 1; i < argc; i++) {
@@ -38,6 +44,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--save-every")) save_every = (int)cli_int(argc, argv, &i);
         else if (!strcmp(a, "--threads")) threads = (int)cli_int(argc, argv, &i);
         else if (!strcmp(a, "--quiet")) quiet = 1;
+        else if (!strcmp(a, "--preset")) { if (resume) cli_usage_fail("%s", "--preset does not go with --resume"); cli_arg(argc, argv, &i); }
         else if (!strncmp(a, "--", 2)) {
             char name[64];
             snprintf(name, sizeof name, "%s", a + 2);
@@ -51,6 +58,10 @@ int main(int argc, char **argv) {
         } else cli_usage_fail("unexpected argument '%s'", a);
     }
     if (!scene || !out) cli_usage_fail("%s", "--scene and --out are required");
+    if (follow) {   /* NexusGS passes --densify_until_iter and --position_lr_max_steps = --iterations */
+        if (!strstr(override, "densify_until=")) o.densify_until = o.iters;
+        if (!strstr(override, "lr_pos_steps=")) o.lr_pos_steps = o.iters;
+    }
     Trainer *t = calloc(1, sizeof *t);
     if (!t) { fprintf(stderr, "train: out of memory\n"); return 1; }
     int rc = resume ? trainer_resume(t, scene, resume, override, threads) : trainer_init(t, scene, &o, threads);

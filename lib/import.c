@@ -5,6 +5,7 @@
  * camera axes become x = col1, y = col0, z = -col2, and world-to-camera is the inverse. */
 #define _GNU_SOURCE
 #include "import.h"
+#include "flow.h"
 #include "image.h"
 #include <ctype.h>
 #include <dirent.h>
@@ -434,9 +435,24 @@ int import_scene(const ImportOpts *o, Scene *s) {
             if (rc == 0) rc = init_random(o, s);
         } else if (!strcmp(o->init, "sparse")) {
             if (s->n_points == 0) rc = tg_err("--init sparse: the input has no sparse points (LLFF has none; use colmap or random)");
+        } else if (!strcmp(o->init, "flow")) {
+            FlowInitOpts fo = {o->flow_near > 0 ? o->flow_near : 2, o->flow_epi_px > 0 ? o->flow_epi_px : 1.0,
+                               o->flow_preset, o->init_points, o->seed};
+            FlowInitStats st;
+            rc = flow_init(s, &fo, &st);
+            if (rc == 0) {
+                fprintf(stderr, "flow init: %ld of %ld training-view pixels have a depth (%.1f%%; epipolar filter kept %.1f%% "
+                        "of %ld pair estimates), %ld points, flow %.1f s, total %.1f s\n", st.kept, st.pixels,
+                        100.0 * st.kept / st.pixels, 100.0 * st.pair_kept / st.pair_pixels, st.pair_pixels, st.points,
+                        st.flow_s, st.total_s);
+                size_t l = strlen(s->source);
+                snprintf(s->source + l, sizeof s->source - l, "; init flow: near %d, epi %.2f px, DIS preset %d, "
+                         "pixels %ld, kept %ld, pair kept %ld/%ld, points %ld, init %.2f s", fo.near_n, fo.epi_px,
+                         fo.preset, st.pixels, st.kept, st.pair_kept, st.pair_pixels, st.points, st.total_s);
+            }
         } else if (!strcmp(o->init, "none")) {
             s->n_points = 0;
-        } else rc = tg_err("unknown --init '%s' (colmap, random, sparse, none)", o->init);
+        } else rc = tg_err("unknown --init '%s' (colmap, random, sparse, flow, none)", o->init);
     }
     if (rc) scene_free(s);
     return rc;

@@ -15,8 +15,11 @@ typedef struct {
     const char *work;           /* folder for resized images and COLMAP runs */
     int views;                  /* training views, 0 = all non-test */
     int downsample;             /* 1, 2, 4, 8, ... */
-    const char *init;           /* "colmap", "random", "sparse", "none" */
-    int init_points;            /* random init: number of points */
+    const char *init;           /* "colmap", "random", "sparse", "flow", "none" */
+    int init_points;            /* random: number of points; flow: keep at most this many (0 = all) */
+    int flow_near;              /* flow: neighbour views per view */
+    double flow_epi_px;         /* flow: epipolar distance threshold, pixels */
+    int flow_preset;            /* flow: DIS preset 0..3 */
     uint64_t seed;
     int threads;
     const char *colmap_exe;     /* "colmap" */

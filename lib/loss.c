@@ -5,6 +5,7 @@
  * dmean(s)/dx = [G*a + 2x G*(ds/ds11) + y G*(ds/ds12)] / N, G self-adjoint (symmetric window,
  * zero padding). */
 #include "loss.h"
+#include <math.h>
 #include <string.h>
 
 int loss_init(LossCtx *l, int w, int h, int threads) {
@@ -134,4 +135,20 @@ double photometric_loss(LossCtx *l, const real *img, const real *gt, const real 
     if (l1) *l1 = a;
     if (ssim) *ssim = b;
     return (1 - lambda) * a + lambda * (1 - b);
+}
+
+static double softplus(double x) { return x > 0 ? x + log1p(exp(-x)) : log1p(exp(x)); }
+
+double opacity_entropy(int n, const real *logit, real lambda, real *d_logit) {
+    if (n <= 0) return 0;
+    double sum = 0, w = (double)lambda / n;
+#pragma omp parallel for reduction(+ : sum) schedule(static)
+    for (int i = 0; i < n; i++) {
+        double x = logit[i];
+        double o = x >= 0 ? 1 / (1 + exp(-x)) : exp(x) / (1 + exp(x));
+        double q = x >= 0 ? exp(-x) / (1 + exp(-x)) : 1 / (1 + exp(x));   /* 1 - o, without cancellation */
+        sum += o * softplus(-x) + q * softplus(x);
+        if (d_logit) d_logit[i] += (real)(w * -x * o * q);
+    }
+    return w * sum;
 }

@@ -34,4 +34,11 @@ double l1_forward_backward(int n, const real *img, const real *gt, real *d_img, 
 /* The training loss (1-lambda) L1 + lambda (1 - SSIM); writes (not adds) d_img. */
 double photometric_loss(LossCtx *l, const real *img, const real *gt, const real *gt_mu,
                         const real *gt_e2, real lambda, real *d_img, double *l1, double *ssim);
+
+/* Opacity entropy (paper Eq. 16): lambda * mean_i H(o_i), H(o) = -[o log o + (1-o) log(1-o)],
+ * o = sigmoid(logit). The logs are log-sigmoids of the logit (log o = -softplus(-x),
+ * log(1-o) = -softplus(x)), which is what clamping o away from 0 and 1 before the log
+ * aims at, without a flat region: value and gradient dH/dx = -x o (1-o) are finite for
+ * every finite x. If d_logit != NULL, ADDS lambda * dmean/dlogit. Returns the loss. */
+double opacity_entropy(int n, const real *logit, real lambda, real *d_logit);
 #endif

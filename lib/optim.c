@@ -30,6 +30,10 @@ const OptDef train_optdefs[] = {
     {"prune_world", 'd', O(prune_world), 0.1, "prune world scale above this (x extent), after the first reset"},
     {"prune_screen_live", 'i', O(prune_screen_live), 0, "1: screen-size pruning sees the radii since the last densification (the reference zeroes them first, which makes the rule inert)"},
     {"split_n", 'i', O(split_n), 2, "Gaussians a split makes"},
+    {"split_keep_centre", 'i', O(split_keep_centre), 0, "1: NexusGS split: N-1 samples (std = scale x (N-1)) plus one at the centre"},
+    {"opacity_reset_first", 'i', O(opacity_reset_first), 0, "first opacity reset at this iteration, then every opacity_reset (0: = opacity_reset)"},
+    {"opacity_reset_value", 'd', O(opacity_reset_value), 0.01, "opacity reset caps opacities at this value"},
+    {"lambda_opacity", 'd', O(lambda_opacity), 0, "weight of the opacity entropy loss (mean over Gaussians)"},
     {"white_bg", 'i', O(white_bg), 0, "1: white background"},
 };
 #undef O
@@ -42,6 +46,35 @@ void train_opts_default(TrainOpts *o) {
         if (d->type == 'i') *(int *)((char *)o + d->off) = (int)d->def;
         else *(double *)((char *)o + d->off) = d->def;
     }
+}
+
+int train_opts_preset(TrainOpts *o, const char *name, int *follow_iters) {
+    *follow_iters = 0;
+    if (!strcmp(name, "3dgs")) { train_opts_default(o); return 0; }
+    if (!strcmp(name, "nexusgs")) {
+        /* NexusGS (arguments/__init__.py, scripts/run_llff.sh, train.py of its public code) */
+        train_opts_default(o);
+        o->iters = 30000;               /* run_llff.sh: iterations=30000 */
+        o->densify_until = 30000;       /* --densify_until_iter $iterations */
+        o->lr_pos_steps = 30000;        /* --position_lr_max_steps $iterations */
+        o->sh_interval = 500;           /* train.py: oneupSHdegree every 500 */
+        o->lr_scaling = 0.03;           /* scaling_lr = 0.03 */
+        o->densify_grad = 0.0005;       /* densify_grad_threshold = 0.0005 */
+        o->split_n = 4;                 /* split_num=4 */
+        o->split_keep_centre = 1;       /* densify_and_split keeps the centre copy */
+        o->prune_screen = 0;            /* size_threshold = -1: opacity pruning only */
+        o->opacity_reset_first = 2001;  /* (it - start_sample_pseudo - 1) % 3000 == 0, it > 2000 */
+        o->opacity_reset_value = 0.05;  /* reset_opacity: min(o, 0.05) */
+        *follow_iters = 1;
+        return 0;
+    }
+    return -1;
+}
+
+int opacity_reset_due(const TrainOpts *o, int it) {
+    if (o->opacity_reset <= 0) return 0;
+    int first = o->opacity_reset_first > 0 ? o->opacity_reset_first : o->opacity_reset;
+    return it >= first && (it - first) % o->opacity_reset == 0;
 }
 
 int train_opts_set(TrainOpts *o, const char *name, const char *value) {
@@ -158,7 +191,8 @@ int densify_and_prune(Gaussians *gs, const TrainOpts *o, double extent, double s
             if (gs_append_copy(gs, i) < 0) { free(grad); return -1; }
             rep->cloned++;
         }
-    /* split: large gradient, large Gaussian -> N samples from it, scale / (0.8 N) */
+    /* split: large gradient, large Gaussian -> N samples from it, scale / (0.8 N)
+     * (split_keep_centre: N - 1 samples at std (N - 1) x scale and one copy at the centre) */
     int n1 = gs->n, N = o->split_n > 0 ? o->split_n : 2;
     uint8_t *keep = malloc((size_t)n1 * (N + 2) + 1);
     int *sel = malloc(sizeof(int) * (n1 ? n1 : 1));
@@ -177,7 +211,13 @@ int densify_and_prune(Gaussians *gs, const TrainOpts *o, double extent, double s
             if (d < 0) { free(grad); free(keep); free(sel); return -1; }
             float R[9], s[3], smp[3];
             quat_to_rotmat(gs->p[P_ROT] + 4 * i, R);
-            for (int a = 0; a < 3; a++) { s[a] = expf(gs->p[P_SCALE][3 * i + a]); smp[a] = tg_rng_normal(rng) * s[a]; }
+            /* NexusGS: the last copy stays at the centre, the others spread by (N-1) x scale */
+            int centre = o->split_keep_centre && r == N - 1;
+            float spread = o->split_keep_centre ? (float)(N - 1) : 1.0f;
+            for (int a = 0; a < 3; a++) {
+                s[a] = expf(gs->p[P_SCALE][3 * i + a]);
+                smp[a] = centre ? 0.0f : tg_rng_normal(rng) * s[a] * spread;
+            }
             for (int a = 0; a < 3; a++) {
                 gs->p[P_MEAN][3 * d + a] = R[3 * a] * smp[0] + R[3 * a + 1] * smp[1] + R[3 * a + 2] * smp[2] + gs->p[P_MEAN][3 * i + a];
                 gs->p[P_SCALE][3 * d + a] = logf(s[a]) - shrink;
@@ -210,8 +250,8 @@ int densify_and_prune(Gaussians *gs, const TrainOpts *o, double extent, double s
     return 0;
 }
 
-void reset_opacity(Gaussians *gs) {
-    const float cap = logf(0.01f / 0.99f);
+void reset_opacity(Gaussians *gs, double value) {
+    const float cap = (float)log(value / (1 - value));
     for (int i = 0; i < gs->n; i++) if (gs->p[P_OPAC][i] > cap) gs->p[P_OPAC][i] = cap;
     memset(gs->m[P_OPAC], 0, sizeof(float) * gs->n);
     memset(gs->v[P_OPAC], 0, sizeof(float) * gs->n);

@@ -19,12 +19,21 @@ typedef struct {
     double prune_opacity, prune_screen, prune_world;
     int prune_screen_live;
     int split_n;
+    int split_keep_centre;      /* 1: NexusGS split (N-1 samples at std scale (N-1), plus one at the centre) */
+    int opacity_reset_first;    /* first reset iteration, later ones every opacity_reset (0: = opacity_reset) */
+    double opacity_reset_value; /* reset opacities to min(o, this) */
+    double lambda_opacity;      /* opacity entropy loss weight (paper Eq. 16) */
     int white_bg;
 } TrainOpts;
 
 extern const OptDef train_optdefs[];
 extern const int train_noptdefs;
 void train_opts_default(TrainOpts *o);
+/* named option sets: "3dgs" (the reference defaults), "nexusgs" (see README); -1 unknown.
+ * *follow_iters is set when the preset ties densify_until and lr_pos_steps to iters. */
+int train_opts_preset(TrainOpts *o, const char *name, int *follow_iters);
+/* is iteration it an opacity-reset iteration */
+int opacity_reset_due(const TrainOpts *o, int it);
 /* "name=value\n" lines */
 int train_opts_format(const TrainOpts *o, char *buf, size_t cap);
 int train_opts_parse_text(TrainOpts *o, const char *text);
@@ -46,6 +55,6 @@ typedef struct { int cloned, split, pruned; } DensifyReport;
  * (and by size when size_threshold > 0); statistics reset afterwards. */
 int densify_and_prune(Gaussians *gs, const TrainOpts *o, double extent, double size_threshold,
                       int iter, tg_rng *rng, DensifyReport *rep);
-/* opacity <- min(opacity, 0.01), its Adam moments zeroed */
-void reset_opacity(Gaussians *gs);
+/* opacity <- min(opacity, value), its Adam moments zeroed */
+void reset_opacity(Gaussians *gs, double value);
 #endif

@@ -148,6 +148,7 @@ int trainer_step(Trainer *t) {
     gs_zero_grad(&t->gs);
     GaussGrad gg = gs_grad(&t->gs);
     render_backward(&t->rc, &gin, &cam, bg, t->d_render, &gg);
+    if (o->lambda_opacity > 0) loss += opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->lambda_opacity, gg.opac);
     double t3 = tg_now();
     AdamLr lr = {{0}, 0, {0}};
     if (!isfinite(loss)) {
@@ -158,12 +159,17 @@ int trainer_step(Trainer *t) {
     if (it < o->densify_until && isfinite(loss)) {
         densify_stats(&t->gs, t->rc.radius, m->w, m->h);
         if (it > o->densify_from && o->densify_interval > 0 && it % o->densify_interval == 0) {
-            double size_thr = (o->opacity_reset > 0 && it > o->opacity_reset) ? o->prune_screen : 0;
+            int first_reset = o->opacity_reset_first > 0 ? o->opacity_reset_first : o->opacity_reset;
+            double size_thr = (o->opacity_reset > 0 && it > first_reset) ? o->prune_screen : 0;
             DensifyReport rep;
             if (densify_and_prune(&t->gs, o, t->extent, size_thr, it, &t->rng, &rep) < 0) return -1;
             for (int g = 0; g < P_GROUPS; g++) lr.skip[g] = 1;
         }
-        if (o->opacity_reset > 0 && it % o->opacity_reset == 0) { reset_opacity(&t->gs); lr.skip[P_OPAC] = 1; }
+    }
+    /* the reference resets inside the densification window only; NexusGS's schedule is its own */
+    if (opacity_reset_due(o, it) && (it < o->densify_until || o->opacity_reset_first > 0)) {
+        reset_opacity(&t->gs, o->opacity_reset_value);
+        lr.skip[P_OPAC] = 1;
     }
     double t4 = tg_now();
     lr.lr[P_MEAN] = lr_expon(o->lr_pos_init * t->extent, o->lr_pos_final * t->extent, o->lr_pos_delay_mult, o->lr_pos_steps, it);

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # One run: colmap-import -> train -> eval-metrics -> export-ply, recorded as one JSON file.
 # usage: run_one.sh METHOD SCENE_DIR VIEWS INIT ITERS SEED THREADS RUNDIR RESULT_JSON [extra train flags]
+# IMPORT_FLAGS (env): extra colmap-import flags, e.g. "--init-points 200000"
 set -euo pipefail
 method=$1 scene_dir=$2 views=$3 init=$4 iters=$5 seed=$6 threads=$7 rundir=$8 result=$9
 shift 9
@@ -10,7 +11,7 @@ scene=$(basename "$scene_dir")
 mkdir -p "$rundir"
 log="$rundir/log.txt"
 import_cmd=("$bin/colmap-import" --llff "$scene_dir" --downsample 8 --views "$views" --init "$init"
-            --seed "$seed" --threads "$threads" --out "$rundir/scene.bin" --work "$rundir/work")
+            --seed "$seed" --threads "$threads" --out "$rundir/scene.bin" --work "$rundir/work" ${IMPORT_FLAGS:-})
 train_cmd=("$bin/train" --scene "$rundir/scene.bin" --out "$rundir/model.ckpt" --iters "$iters" --seed "$seed"
            --threads "$threads" --save-every 1000 "${extra[@]}")
 eval_cmd=("$bin/eval-metrics" --scene "$rundir/scene.bin" --ckpt "$rundir/model.ckpt" --renders "$rundir/renders"
@@ -26,9 +27,9 @@ resume=()
 "${train_cmd[@]}" "${resume[@]}" > "$rundir/train.json" 2>> "$log"
 "${eval_cmd[@]}" > /dev/null 2>> "$log"
 "${ply_cmd[@]}" > /dev/null 2>> "$log"
-/usr/bin/python3 - "$method" "$scene" "$views" "$init" "$iters" "$seed" "$threads" "$rundir" "$result" <<'PY'
+/usr/bin/python3 - "$method" "$scene" "$views" "$init" "$iters" "$seed" "$threads" "$rundir" "$result" "${extra[@]}" <<'PY'
 import json, sys, subprocess
-method, scene, views, init, iters, seed, threads, rundir, result = sys.argv[1:]
+method, scene, views, init, iters, seed, threads, rundir, result = sys.argv[1:10]
 m = json.load(open(f"{rundir}/metrics.json"))
 t = json.load(open(f"{rundir}/train.json"))
 imp = json.load(open(f"{rundir}/import.json"))
@@ -41,7 +42,7 @@ else:
     rev = subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True, text=True).stdout.strip() or "unknown"
 out = {"method": method, "scene": scene, "views": int(views), "init": init, "iters": int(iters), "seed": int(seed),
        "threads": int(threads), "psnr": m["psnr"], "ssim": m["ssim"], "n_gaussians": m["n_gaussians"],
-       "init_points": imp["points"], "train_seconds": t["train_seconds"], "ms_per_iter": t["ms_per_iter"],
+       "init_points": imp["points"], "import_seconds": imp["seconds"], "train_flags": sys.argv[10:], "train_seconds": t["train_seconds"], "ms_per_iter": t["ms_per_iter"],
        "render_ms": m["render_ms"], "model_bytes": m["model_bytes"], "per_view": m["per_view"],
        "git": rev, "commands": cmds}
 json.dump(out, open(result, "w"), indent=1)

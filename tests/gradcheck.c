@@ -146,6 +146,13 @@ static void v_l1(const double *x, const double *u, double *dx, void *c) { memset
 static void f_ssim(const double *x, double *y, void *c) { y[0] = ssim_forward_backward(&LC, x, GT, NULL, NULL, NULL, 0); }
 static void v_ssim(const double *x, const double *u, double *dx, void *c) { memset(dx, 0, sizeof(double) * 3 * LW * LH); ssim_forward_backward(&LC, x, GT, NULL, NULL, dx, u[0]); }
 
+static void f_ent(const double *x, double *y, void *c) { y[0] = opacity_entropy(*(int *)c, x, 0.7, NULL); }
+static void v_ent(const double *x, const double *u, double *dx, void *c) {
+    int n = *(int *)c;
+    memset(dx, 0, sizeof(double) * n);
+    opacity_entropy(n, x, 0.7 * u[0], dx);
+}
+
 int main(void) {
     if (getenv("GRADCHECK_H")) H = atof(getenv("GRADCHECK_H"));
     tg_rng_seed(&R, 7);
@@ -214,6 +221,26 @@ int main(void) {
     for (int i = 0; i < 3 * LW * LH; i++) { GT[i] = U(0, 1); img[i] = GT[i] + U(0.02, 0.2) * (U(0, 1) < 0.5 ? -1 : 1); }
     check("L1", 3 * LW * LH, 1, f_l1, v_l1, img, NULL);
     check("SSIM (11x11, zero padding)", 3 * LW * LH, 1, f_ssim, v_ssim, img, NULL);
+
+    /* opacity entropy: at the extremes o = 1e-7 and 1 - 1e-7, and at random opacities */
+    {
+        double lo = 1e-7, hi = 1 - 1e-7, xe[2] = {log(lo / (1 - lo)), log(hi / (1 - hi))};
+        int n2 = 2, n16 = 16;
+        check("opacity entropy, o=1e-7, 1-1e-7", 2, 1, f_ent, v_ent, xe, &n2);
+        double xr[16], direct = 0;
+        for (int i = 0; i < 16; i++) {
+            xr[i] = U(-6, 6);
+            double o = 1 / (1 + exp(-xr[i]));
+            direct += -(o * log(o) + (1 - o) * log(1 - o));
+        }
+        check("opacity entropy, random", 16, 1, f_ent, v_ent, xr, &n16);
+        double v = opacity_entropy(16, xr, 0.7, NULL), e = fabs(v - 0.7 * direct / 16) / (0.7 * direct / 16);
+        double big[2] = {-800, 800}, g[2] = {0, 0}, vb = opacity_entropy(2, big, 1, g);
+        int ok = e < 1e-12 && isfinite(vb) && isfinite(g[0]) && isfinite(g[1]);
+        printf("%-28s value = the direct formula (rel %.1e); finite at logit +-800 (%g, %g %g): %s\n",
+               "opacity entropy value", e, vb, g[0], g[1], ok ? "ok" : "FAIL");
+        if (!ok) failures++;
+    }
     printf("%d passed, %d failed\n", failures ? 0 : 1, failures ? 1 : 0);
     return failures ? 1 : 0;
 }

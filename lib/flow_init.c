@@ -1,0 +1,227 @@
+/* flow_init.c - dense initial points from optical flow + epipolar geometry (see flow.h). */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include "flow.h"
+#include "image.h"
+
+typedef struct {
+    double F[9];                /* fundamental matrix src -> dst (COLMAP pixel coordinates) */
+    double M[9], B[3];          /* dst homogeneous projection of z * ray(p): M r z + B */
+    double ifx, ify, cx, cy;    /* source inverse intrinsics */
+} PairGeom;
+
+static void mat3_mul(const double *a, const double *b, double *c) {
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) c[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
+}
+
+static void pair_geom(const SceneImage *s, const SceneImage *d, PairGeom *g) {
+    double Rst[9], R[9], t[3];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) Rst[3 * i + j] = s->R[3 * j + i];
+    mat3_mul(d->R, Rst, R);                         /* x_d = R x_s + t */
+    for (int i = 0; i < 3; i++) t[i] = d->t[i] - (R[3 * i] * s->t[0] + R[3 * i + 1] * s->t[1] + R[3 * i + 2] * s->t[2]);
+    double tx[9] = {0, -t[2], t[1], t[2], 0, -t[0], -t[1], t[0], 0}, E[9];
+    mat3_mul(tx, R, E);
+    double Kdi_T[9] = {1 / d->fx, 0, 0, 0, 1 / d->fy, 0, -d->cx / d->fx, -d->cy / d->fy, 1};
+    double Ksi[9] = {1 / s->fx, 0, -s->cx / s->fx, 0, 1 / s->fy, -s->cy / s->fy, 0, 0, 1}, T[9];
+    mat3_mul(Kdi_T, E, T);
+    mat3_mul(T, Ksi, g->F);
+    double Kd[9] = {d->fx, 0, d->cx, 0, d->fy, d->cy, 0, 0, 1};
+    mat3_mul(Kd, R, g->M);
+    for (int i = 0; i < 3; i++) g->B[i] = Kd[3 * i] * t[0] + Kd[3 * i + 1] * t[1] + Kd[3 * i + 2] * t[2];
+    g->ifx = 1 / s->fx; g->ify = 1 / s->fy; g->cx = s->cx; g->cy = s->cy;
+}
+
+/* z along the source ray whose image in dst is (u, v), in the least-squares sense;
+ * also requires positive depth in both cameras */
+static double depth_for(const double A[3], const double B[3], double u, double v) {
+    double c0 = A[0] - u * A[2], e0 = u * B[2] - B[0];
+    double c1 = A[1] - v * A[2], e1 = v * B[2] - B[1];
+    double den = c0 * c0 + c1 * c1;
+    if (!(den > 0)) return -1;
+    double z = (c0 * e0 + c1 * e1) / den;
+    if (!(z > 0) || !isfinite(z) || !(A[2] * z + B[2] > 0)) return -1;
+    return z;
+}
+
+void flow_pair_depth(const SceneImage *src, const SceneImage *dst, const float *flow,
+                     double epi_px, float *depth, float *sens, float *epi) {
+    PairGeom g;
+    pair_geom(src, dst, &g);
+    int W = src->w, H = src->h;
+#pragma omp parallel for schedule(static)
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            size_t p = (size_t)y * W + x;
+            double px = x + 0.5, py = y + 0.5;
+            double a = g.F[0] * px + g.F[1] * py + g.F[2];
+            double b = g.F[3] * px + g.F[4] * py + g.F[5];
+            double c = g.F[6] * px + g.F[7] * py + g.F[8];
+            double u = px + flow[2 * p], v = py + flow[2 * p + 1];
+            double n2 = a * a + b * b, r = a * u + b * v + c;
+            double dist = n2 > 0 ? fabs(r) / sqrt(n2) : INFINITY;
+            if (epi) epi[p] = (float)dist;
+            depth[p] = 0; sens[p] = INFINITY;
+            if (!(dist < epi_px)) continue;
+            double us = u - r * a / n2, vs = v - r * b / n2;     /* snapped onto the line */
+            if (!(us >= 0 && us <= dst->w && vs >= 0 && vs <= dst->h)) continue;
+            double ray[3] = {(px - g.cx) * g.ifx, (py - g.cy) * g.ify, 1}, A[3];
+            for (int i = 0; i < 3; i++) A[i] = g.M[3 * i] * ray[0] + g.M[3 * i + 1] * ray[1] + g.M[3 * i + 2] * ray[2];
+            double z = depth_for(A, g.B, us, vs);
+            if (z <= 0) continue;
+            double n = sqrt(n2), ex = -b / n, ey = a / n;          /* unit direction of the line */
+            double z1 = depth_for(A, g.B, us + 0.5 * ex, vs + 0.5 * ey);
+            double z2 = depth_for(A, g.B, us - 0.5 * ex, vs - 0.5 * ey);
+            depth[p] = (float)z;
+            sens[p] = (z1 > 0 && z2 > 0) ? (float)fabs(z1 - z2) : INFINITY;
+        }
+}
+
+static uint8_t *to_grey(const float *rgb, int n) {
+    uint8_t *g = malloc((size_t)n + 1);
+    if (!g) return NULL;
+    for (int i = 0; i < n; i++) {
+        float v = 0.299f * rgb[3 * i] + 0.587f * rgb[3 * i + 1] + 0.114f * rgb[3 * i + 2];
+        v = v < 0 ? 0 : v > 1 ? 1 : v;
+        g[i] = (uint8_t)lrintf(v * 255);
+    }
+    return g;
+}
+
+static double centre_dist2(const SceneImage *a, const SceneImage *b) {
+    double d2 = 0;
+    for (int k = 0; k < 3; k++) {
+        double ca = -(a->R[k] * a->t[0] + a->R[3 + k] * a->t[1] + a->R[6 + k] * a->t[2]);
+        double cb = -(b->R[k] * b->t[0] + b->R[3 + k] * b->t[1] + b->R[6 + k] * b->t[2]);
+        d2 += (ca - cb) * (ca - cb);
+    }
+    return d2;
+}
+
+int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts *o,
+                    float **depth, FlowInitStats *st) {
+    int n = s->n_images, rc = 0;
+    uint8_t **grey = calloc((size_t)n, sizeof *grey);
+    int *nb = malloc(sizeof(int) * (size_t)n + 1);
+    if (!grey || !nb) { free(grey); free(nb); return tg_err("out of memory"); }
+    for (int v = 0; v < n && rc == 0; v++)
+        if (s->img[v].split == SPLIT_TRAIN && !(grey[v] = to_grey(rgb[v], s->img[v].w * s->img[v].h))) rc = tg_err("out of memory");
+    for (int v = 0; v < n && rc == 0; v++) {
+        const SceneImage *a = &s->img[v];
+        if (a->split != SPLIT_TRAIN) continue;
+        size_t np = (size_t)a->w * a->h;
+        /* neighbours: the other training views by camera-centre distance (ties by index) */
+        int m = 0;
+        for (int j = 0; j < n; j++)
+            if (j != v && s->img[j].split == SPLIT_TRAIN) {
+                int k = m++;
+                while (k > 0 && centre_dist2(a, &s->img[nb[k - 1]]) > centre_dist2(a, &s->img[j])) { nb[k] = nb[k - 1]; k--; }
+                nb[k] = j;
+            }
+        if (m > o->near_n) m = o->near_n;
+        float *flow = malloc(np * 2 * sizeof(float)), *d = malloc(np * sizeof(float)), *sn = malloc(np * sizeof(float));
+        float *best = malloc(np * sizeof(float));
+        if (!flow || !d || !sn || !best) { free(flow); free(d); free(sn); free(best); rc = tg_err("out of memory"); break; }
+        for (size_t p = 0; p < np; p++) { depth[v][p] = 0; best[p] = INFINITY; }
+        for (int k = 0; k < m && rc == 0; k++) {
+            const SceneImage *b = &s->img[nb[k]];
+            if (b->w != a->w || b->h != a->h) { rc = tg_err("flow init: '%s' and '%s' differ in size", a->name, b->name); break; }
+            double t0 = tg_now();
+            if (cv_flow_dis(grey[v], grey[nb[k]], a->w, a->h, o->preset, flow) < 0) { rc = tg_err("OpenCV DIS flow failed on '%s' -> '%s'", a->name, b->name); break; }
+            st->flow_s += tg_now() - t0;
+            flow_pair_depth(a, b, flow, o->epi_px, d, sn, NULL);
+            for (size_t p = 0; p < np; p++) {
+                st->pair_pixels++;
+                if (d[p] > 0) st->pair_kept++;
+                /* the estimate least sensitive to flow error wins; a valid one beats none */
+                if (d[p] > 0 && (depth[v][p] == 0 || sn[p] < best[p])) { depth[v][p] = d[p]; best[p] = sn[p]; }
+            }
+        }
+        for (size_t p = 0; p < np; p++) { st->pixels++; if (depth[v][p] > 0) st->kept++; }
+        free(flow); free(d); free(sn); free(best);
+    }
+    for (int v = 0; v < n; v++) free(grey[v]);
+    free(grey); free(nb);
+    return rc;
+}
+
+static int cmp_long(const void *a, const void *b) {
+    long x = *(const long *)a, y = *(const long *)b;
+    return (x > y) - (x < y);
+}
+
+int flow_init(Scene *s, const FlowInitOpts *o, FlowInitStats *st) {
+    memset(st, 0, sizeof *st);
+    double t0 = tg_now();
+    int n = s->n_images, rc = 0;
+    if (scene_count(s, SPLIT_TRAIN) < 2) return tg_err("--init flow needs at least 2 training views");
+    float **rgb = calloc((size_t)n, sizeof *rgb), **depth = calloc((size_t)n, sizeof *depth);
+    if (!rgb || !depth) { free(rgb); free(depth); return tg_err("out of memory"); }
+    for (int v = 0; v < n && rc == 0; v++) {
+        SceneImage *im = &s->img[v];
+        if (im->split != SPLIT_TRAIN) continue;
+        int w, h;
+        if (!(rgb[v] = image_read_rgb(im->path, &w, &h))) { rc = -1; break; }
+        if (w != im->w || h != im->h) { rc = tg_err("'%s' is %dx%d, the scene says %dx%d", im->path, w, h, im->w, im->h); break; }
+        if (!(depth[v] = malloc((size_t)w * h * sizeof(float)))) rc = tg_err("out of memory");
+    }
+    if (rc == 0) rc = flow_depth_maps(s, (const float *const *)rgb, o, depth, st);
+    long total = st->kept;
+    long *keep = NULL;
+    float *xyz = NULL;
+    uint8_t *col = NULL;
+    if (rc == 0 && total == 0) rc = tg_err("--init flow: no pixel passed the epipolar filter");
+    if (rc == 0) {
+        /* which of the valid pixels to keep: all, or a seeded random subset of o->target */
+        long m = (o->target > 0 && o->target < total) ? o->target : total;
+        keep = malloc(sizeof(long) * (size_t)total);
+        xyz = malloc((size_t)12 * m);
+        col = malloc((size_t)3 * m);
+        if (!keep || !xyz || !col) rc = tg_err("out of memory");
+        if (rc == 0) {
+            for (long i = 0; i < total; i++) keep[i] = i;
+            if (m < total) {
+                tg_rng r;
+                tg_rng_seed(&r, o->seed);
+                for (long i = 0; i < m; i++) {
+                    long j = i + (long)(((uint64_t)tg_rng_u32(&r) << 32 | tg_rng_u32(&r)) % (uint64_t)(total - i));
+                    long t = keep[i]; keep[i] = keep[j]; keep[j] = t;
+                }
+                qsort(keep, (size_t)m, sizeof(long), cmp_long);
+            }
+            long idx = 0, out = 0;
+            for (int v = 0; v < n && out < m; v++) {
+                const SceneImage *im = &s->img[v];
+                if (im->split != SPLIT_TRAIN) continue;
+                for (int y = 0; y < im->h; y++)
+                    for (int x = 0; x < im->w; x++) {
+                        size_t p = (size_t)y * im->w + x;
+                        double z = depth[v][p];
+                        if (!(z > 0)) continue;
+                        if (out < m && keep[out] == idx) {
+                            double c[3] = {((x + 0.5) - im->cx) / im->fx * z, ((y + 0.5) - im->cy) / im->fy * z, z};
+                            for (int k = 0; k < 3; k++) c[k] -= im->t[k];
+                            for (int k = 0; k < 3; k++) {
+                                xyz[3 * out + k] = (float)(im->R[k] * c[0] + im->R[3 + k] * c[1] + im->R[6 + k] * c[2]);
+                                float cv = rgb[v][3 * p + k];
+                                col[3 * out + k] = (uint8_t)lrintf((cv < 0 ? 0 : cv > 1 ? 1 : cv) * 255);
+                            }
+                            out++;
+                        }
+                        idx++;
+                    }
+            }
+            free(s->xyz); free(s->rgb);
+            s->xyz = xyz; s->rgb = col; s->n_points = (int)m;
+            xyz = NULL; col = NULL;
+            st->points = m;
+        }
+    }
+    free(keep); free(xyz); free(col);
+    for (int v = 0; v < n; v++) { free(rgb[v]); free(depth[v]); }
+    free(rgb); free(depth);
+    st->total_s = tg_now() - t0;
+    return rc;
+}

@@ -1,0 +1,187 @@
+/* flowcheck - the flow init (lib/flow_init.c) on a synthetic scene with known depth:
+ * two textured planes (a slanted one in front of a back wall) ray-cast from 3 known
+ * cameras. Checks: (1) with the exact flow, depths are recovered to float precision;
+ * (2) endpoints moved off the epipolar line by more than the threshold are rejected,
+ * by less are snapped back (depth still exact); (3) with OpenCV DIS flow, the median
+ * relative depth error on kept pixels is <= 2%. Prints "ok"/"FAIL" lines. */
+#include "flow.h"
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static int fails = 0;
+#define CHECK(cond, ...) do { if (cond) { printf("ok   "); } else { printf("FAIL "); fails++; } printf(__VA_ARGS__); printf("\n"); } while (0)
+
+enum { W = 320, H = 240 };
+
+static double hash2(int i, int j, int k) {
+    uint32_t h = (uint32_t)i * 374761393u + (uint32_t)j * 668265263u + (uint32_t)k * 2147483647u;
+    h = (h ^ (h >> 13)) * 1274126177u;
+    return ((h ^ (h >> 16)) & 0xffffff) / (double)0xffffff;
+}
+static double vnoise(double s, double t, int k) {
+    int i = (int)floor(s), j = (int)floor(t);
+    double fs = s - i, ft = t - j;
+    fs = fs * fs * (3 - 2 * fs); ft = ft * ft * (3 - 2 * ft);
+    double a = hash2(i, j, k), b = hash2(i + 1, j, k), c = hash2(i, j + 1, k), d = hash2(i + 1, j + 1, k);
+    return (a * (1 - fs) + b * fs) * (1 - ft) + (c * (1 - fs) + d * fs) * ft;
+}
+static void texture(double s, double t, int plane, float *rgb) {
+    for (int c = 0; c < 3; c++) {
+        double v = 0.5 * vnoise(3 * s, 3 * t, 10 * plane + c) + 0.3 * vnoise(7 * s, 7 * t, 10 * plane + c + 3)
+                 + 0.2 * vnoise(15 * s, 15 * t, 10 * plane + c + 6);
+        rgb[c] = (float)(0.1 + 0.8 * v);
+    }
+}
+
+/* first hit of the world ray o + l d: returns l, plane id and (s, t) on the plane */
+static double cast(const double o[3], const double d[3], int *plane, double *s, double *t) {
+    double best = INFINITY;
+    /* front: z = 3.5 + 0.25 x, for x in [-1.6, 0.2], |y| < 1.2 */
+    double den = d[2] - 0.25 * d[0];
+    if (fabs(den) > 1e-12) {
+        double l = (3.5 + 0.25 * o[0] - o[2]) / den;
+        double x = o[0] + l * d[0], y = o[1] + l * d[1];
+        if (l > 0 && x > -1.6 && x < 0.2 && fabs(y) < 1.2) { best = l; *plane = 1; *s = x; *t = y; }
+    }
+    double l = (6.0 - o[2]) / d[2];
+    if (l > 0 && l < best) { best = l; *plane = 0; *s = o[0] + l * d[0]; *t = o[1] + l * d[1]; }
+    return best;
+}
+
+static void make_cam(SceneImage *im, double cxw, double cyw, double yaw, const char *name) {
+    memset(im, 0, sizeof *im);
+    snprintf(im->name, sizeof im->name, "%s", name);
+    im->w = W; im->h = H; im->fx = im->fy = 280; im->cx = W / 2.0 + 3; im->cy = H / 2.0 - 2;
+    double c = cos(yaw), s = sin(yaw);
+    double R[9] = {c, 0, -s, 0, 1, 0, s, 0, c};   /* world -> camera */
+    memcpy(im->R, R, sizeof R);
+    double C[3] = {cxw, cyw, 0};
+    for (int i = 0; i < 3; i++) im->t[i] = -(R[3 * i] * C[0] + R[3 * i + 1] * C[1] + R[3 * i + 2] * C[2]);
+    im->split = SPLIT_TRAIN;
+}
+
+static void ray(const SceneImage *im, double px, double py, double o[3], double d[3]) {
+    double rc[3] = {(px - im->cx) / im->fx, (py - im->cy) / im->fy, 1};
+    for (int k = 0; k < 3; k++) {
+        o[k] = -(im->R[k] * im->t[0] + im->R[3 + k] * im->t[1] + im->R[6 + k] * im->t[2]);
+        d[k] = im->R[k] * rc[0] + im->R[3 + k] * rc[1] + im->R[6 + k] * rc[2];
+    }
+}
+
+/* 3x3 supersampled render and the true z-depth at pixel centres */
+static void render(const SceneImage *im, float *rgb, float *z) {
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            float acc[3] = {0, 0, 0};
+            for (int sy = 0; sy < 3; sy++)
+                for (int sx = 0; sx < 3; sx++) {
+                    double o[3], d[3], s, t; int pl = 0; float c[3];
+                    ray(im, x + (sx + 0.5) / 3, y + (sy + 0.5) / 3, o, d);
+                    cast(o, d, &pl, &s, &t);
+                    texture(s, t, pl, c);
+                    for (int k = 0; k < 3; k++) acc[k] += c[k] / 9;
+                }
+            memcpy(rgb + 3 * ((size_t)y * W + x), acc, sizeof acc);
+            double o[3], d[3], s, t; int pl;
+            ray(im, x + 0.5, y + 0.5, o, d);
+            z[(size_t)y * W + x] = (float)cast(o, d, &pl, &s, &t);   /* ray z component is 1 in camera */
+        }
+}
+
+/* exact flow src -> dst from the true depth */
+static void true_flow(const SceneImage *a, const SceneImage *b, const float *za, float *flow) {
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            size_t p = (size_t)y * W + x;
+            double o[3], d[3], X[3], c[3];
+            ray(a, x + 0.5, y + 0.5, o, d);
+            for (int k = 0; k < 3; k++) X[k] = o[k] + za[p] * d[k];
+            for (int i = 0; i < 3; i++) c[i] = b->R[3 * i] * X[0] + b->R[3 * i + 1] * X[1] + b->R[3 * i + 2] * X[2] + b->t[i];
+            flow[2 * p] = (float)(b->fx * c[0] / c[2] + b->cx - (x + 0.5));
+            flow[2 * p + 1] = (float)(b->fy * c[1] / c[2] + b->cy - (y + 0.5));
+        }
+}
+
+static int cmp_f(const void *a, const void *b) { float x = *(const float *)a, y = *(const float *)b; return (x > y) - (x < y); }
+
+int main(void) {
+    SceneImage im[3];
+    make_cam(&im[0], -0.25, 0.00, 0.04, "a.png");
+    make_cam(&im[1], 0.00, 0.04, 0.00, "b.png");
+    make_cam(&im[2], 0.25, -0.02, -0.04, "c.png");
+    size_t np = (size_t)W * H;
+    float *rgb[3], *z[3];
+    for (int v = 0; v < 3; v++) { rgb[v] = malloc(np * 12); z[v] = malloc(np * 4); render(&im[v], rgb[v], z[v]); }
+    float *flow = malloc(np * 8), *d = malloc(np * 4), *sn = malloc(np * 4), *epi = malloc(np * 4);
+
+    /* (1) exact flow: exact depth */
+    true_flow(&im[1], &im[0], z[1], flow);
+    flow_pair_depth(&im[1], &im[0], flow, 1.0, d, sn, epi);
+    double worst = 0, worst_epi = 0; long kept = 0;
+    for (size_t p = 0; p < np; p++) {
+        if (epi[p] > worst_epi) worst_epi = epi[p];
+        if (d[p] > 0) { kept++; double e = fabs(d[p] - z[1][p]) / z[1][p]; if (e > worst) worst = e; }
+    }
+    CHECK(kept > (long)(0.9 * np) && worst < 1e-4 && worst_epi < 1e-2,
+          "exact flow: %ld/%zu pixels kept, worst relative depth error %.2e, worst epipolar distance %.2e px", kept, np, worst, worst_epi);
+
+    /* (2) off the epipolar line: perpendicular offsets of 2 px are rejected, 0.6 px snapped back */
+    float *f2 = malloc(np * 8);
+    long kept2 = 0, kept06 = 0; double worst06 = 0;
+    /* the epipolar line of each pixel: through the projections of two points on its ray */
+    float *nrm = malloc(np * 8);
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            size_t p = (size_t)y * W + x;
+            double o[3], dd[3], uv[2][2];
+            ray(&im[1], x + 0.5, y + 0.5, o, dd);
+            for (int q = 0; q < 2; q++) {
+                double X[3], c[3], l = q ? 2.0 * z[1][p] : z[1][p];
+                for (int k = 0; k < 3; k++) X[k] = o[k] + l * dd[k];
+                for (int i = 0; i < 3; i++) c[i] = im[0].R[3 * i] * X[0] + im[0].R[3 * i + 1] * X[1] + im[0].R[3 * i + 2] * X[2] + im[0].t[i];
+                uv[q][0] = im[0].fx * c[0] / c[2] + im[0].cx; uv[q][1] = im[0].fy * c[1] / c[2] + im[0].cy;
+            }
+            double ex = uv[1][0] - uv[0][0], ey = uv[1][1] - uv[0][1], n = sqrt(ex * ex + ey * ey);
+            nrm[2 * p] = (float)(-ey / n); nrm[2 * p + 1] = (float)(ex / n);
+        }
+    for (int pass = 0; pass < 2; pass++) {
+        double off = pass == 0 ? 2.0 : 0.6;
+        for (size_t p = 0; p < np; p++) {
+            f2[2 * p] = (float)(flow[2 * p] + off * nrm[2 * p]);
+            f2[2 * p + 1] = (float)(flow[2 * p + 1] + off * nrm[2 * p + 1]);
+        }
+        flow_pair_depth(&im[1], &im[0], f2, 1.0, d, sn, epi);
+        for (size_t p = 0; p < np; p++)
+            if (d[p] > 0) {
+                if (pass == 0) kept2++;
+                else { kept06++; double e = fabs(d[p] - z[1][p]) / z[1][p]; if (e > worst06) worst06 = e; }
+            }
+    }
+    CHECK(kept2 == 0, "endpoints 2 px off the epipolar line: %ld of %zu kept (want 0)", kept2, np);
+    CHECK(kept06 > (long)(0.9 * np) && worst06 < 1e-3,
+          "endpoints 0.6 px off the line: %ld kept, snapped back, worst relative depth error %.2e", kept06, worst06);
+
+    /* (3) DIS flow, the full depth-map path with two neighbours per view */
+    Scene s = {0};
+    s.n_images = 3; s.img = im;
+    FlowInitOpts o = {2, 1.0, 2, 0, 0};
+    FlowInitStats st = {0};
+    float *depth[3];
+    for (int v = 0; v < 3; v++) depth[v] = malloc(np * 4);
+    int rc = flow_depth_maps(&s, (const float *const *)rgb, &o, depth, &st);
+    CHECK(rc == 0, "flow_depth_maps runs: %s", rc == 0 ? "" : tg_errmsg());
+    float *rel = malloc(3 * np * 4);
+    long m = 0;
+    for (int v = 0; v < 3 && rc == 0; v++)
+        for (size_t p = 0; p < np; p++)
+            if (depth[v][p] > 0) rel[m++] = fabsf(depth[v][p] - z[v][p]) / z[v][p];
+    qsort(rel, (size_t)m, 4, cmp_f);
+    double med = m ? rel[m / 2] : 1, p90 = m ? rel[(long)(0.9 * m)] : 1;
+    CHECK(rc == 0 && m > (long)(0.5 * 3 * np) && med <= 0.02,
+          "DIS flow: %.1f%% of pixels kept (epipolar filter kept %.1f%% of pair estimates), median relative depth error %.4f, p90 %.4f",
+          100.0 * m / (3 * np), 100.0 * st.pair_kept / (st.pair_pixels ? st.pair_pixels : 1), med, p90);
+    printf("%d failed\n", fails);
+    return fails ? 1 : 0;
+}
