@@ -25,12 +25,12 @@ THREADS ?= 2
 LIB_C := $(wildcard lib/*.c)
 LIB_CXX := $(wildcard lib/*.cpp)
 LIB_OBJ := $(LIB_C:lib/%.c=$(BUILD)/lib/%.o) $(LIB_CXX:lib/%.cpp=$(BUILD)/lib/%.o)
-TOOLS := colmap-import train eval-metrics export-ply synth-scene
+TOOLS := colmap-import train topo-repair eval-metrics export-ply synth-scene
 TOOL_BIN := $(TOOLS:%=$(BIN)/%)
 # the differentiable pieces, again in double precision for gradient checks
 DBL_SRC := lib/core.c lib/render_project.c lib/render_raster.c lib/loss.c
 DBL_OBJ := $(DBL_SRC:lib/%.c=$(BUILD)/dbl/%.o)
-TEST_BIN := $(BUILD)/tests/gradcheck $(BUILD)/tests/flowcheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/bench
+TEST_BIN := $(BUILD)/tests/gradcheck $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/bench
 
 .PHONY: all deps test demo bench llff clean
 all: $(TOOL_BIN)

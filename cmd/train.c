@@ -80,10 +80,14 @@ int main(int argc, char **argv) {
     int done = t->iter - start;
     printf("{\"checkpoint\": \"%s\", \"iter\": %d, \"n_gaussians\": %d, \"train_seconds\": %.3f, "
            "\"ms_per_iter\": %.3f, \"ms_forward\": %.3f, \"ms_loss\": %.3f, \"ms_backward\": %.3f, \"ms_densify\": %.3f, "
-           "\"ms_adam\": %.3f, \"last_loss\": %.6f, \"last_train_psnr\": %.4f, \"interrupted\": %s}\n",
+           "\"ms_adam\": %.3f, \"last_loss\": %.6f, \"last_train_psnr\": %.4f, \"interrupted\": %s",
            out, t->iter, t->gs.n, secs, done ? 1e3 * secs / done : 0, done ? 1e3 * t->t_forward / done : 0,
            done ? 1e3 * t->t_loss / done : 0, done ? 1e3 * t->t_backward / done : 0, done ? 1e3 * t->t_densify / done : 0,
            done ? 1e3 * t->t_adam / done : 0, t->last_loss, t->last_psnr, rc == 1 ? "true" : "false");
+    char js[2048];   /* the topology cycles of this process, summed */
+    if (t->topo_cycles && topo_report_json(&t->topo, js, sizeof js) == 0)
+        printf(", \"topo_cycles\": %d, \"topo_seconds\": %.3f, \"topo\": %s", t->topo_cycles, t->t_topo, js);
+    printf("}\n");
     trainer_free(t);
     free(t);
     return rc == 1 ? 130 : 0;

@@ -34,6 +34,18 @@ const OptDef train_optdefs[] = {
     {"opacity_reset_first", 'i', O(opacity_reset_first), 0, "first opacity reset at this iteration, then every opacity_reset (0: = opacity_reset)"},
     {"opacity_reset_value", 'd', O(opacity_reset_value), 0.01, "opacity reset caps opacities at this value"},
     {"lambda_opacity", 'd', O(lambda_opacity), 0, "weight of the opacity entropy loss (mean over Gaussians)"},
+    {"topo_every", 'i', O(topo_every), 0, "topology cycle every N iterations (0: off; the paper: 1000)"},
+    {"topo_from", 'i', O(topo_from), 2000, "first topology cycle at this iteration (warm-up)"},
+    {"topo_K", 'i', O(topo_K), 100, "graph: Euclidean candidates per Gaussian"},
+    {"topo_k", 'i', O(topo_k), 8, "graph: Mahalanobis neighbours kept"},
+    {"topo_smin", 'i', O(topo_smin), 100, "prune components smaller than this"},
+    {"topo_cams", 'i', O(topo_cams), 2, "hole cameras interpolated per consecutive training pair"},
+    {"topo_tau_alpha", 'd', O(topo_tau_alpha), 0.5, "hole: rendered alpha below this"},
+    {"topo_bridge_n", 'i', O(topo_bridge_n), 8, "Gaussians per bridge (B)"},
+    {"topo_fill_k", 'i', O(topo_fill_k), 8, "fill: boundary neighbours per tangent plane"},
+    {"topo_fill_max", 'i', O(topo_fill_max), 256, "fill: at most this many fills per cycle"},
+    {"topo_eta", 'd', O(topo_eta), 0.5, "inserted opacity = eta x the source's"},
+    {"topo_grace", 'i', O(topo_grace), 1000, "inserted Gaussians are protected from pruning this long"},
     {"white_bg", 'i', O(white_bg), 0, "1: white background"},
 };
 #undef O

@@ -23,6 +23,9 @@ typedef struct {
     int opacity_reset_first;    /* first reset iteration, later ones every opacity_reset (0: = opacity_reset) */
     double opacity_reset_value; /* reset opacities to min(o, this) */
     double lambda_opacity;      /* opacity entropy loss weight (paper Eq. 16) */
+    /* topology cycle (topo.h); topo_every 0 = off */
+    int topo_every, topo_from, topo_K, topo_k, topo_smin, topo_cams, topo_bridge_n, topo_fill_k, topo_fill_max, topo_grace;
+    double topo_tau_alpha, topo_eta;
     int white_bg;
 } TrainOpts;
 

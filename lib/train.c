@@ -188,6 +188,20 @@ int trainer_step(Trainer *t) {
     for (size_t i = 0; i < n; i++) { double d = t->render[i] - ti->rgb[i]; mse += d * d; }
     t->last_psnr = -10 * log10(mse / n + 1e-20);
     t->iter = it;
+    /* topology cycle at the end of the iteration; one due at a run's last iteration is
+     * left to topo-repair (inserted Gaussians would never be optimized) */
+    if (o->topo_every > 0 && it >= o->topo_from && it % o->topo_every == 0 && it < o->iters) {
+        double t6 = tg_now();
+        TopoReport rep;
+        if (topo_cycle(&t->gs, &t->scene, o, it, t->threads, &rep) < 0) return -1;
+        topo_report_add(&t->topo, &rep);
+        t->topo_cycles++;
+        t->t_topo += tg_now() - t6;
+        if (t->verbose) {
+            char js[1024];
+            if (topo_report_json(&rep, js, sizeof js) == 0) fprintf(stderr, "topo %d: %s\n", it, js);
+        }
+    }
     return 0;
 }
 

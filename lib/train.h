@@ -2,6 +2,7 @@
 #ifndef TG_TRAIN_H
 #define TG_TRAIN_H
 #include "optim.h"
+#include "topo.h"
 #include "scene.h"
 #include "loss.h"
 
@@ -29,7 +30,9 @@ typedef struct {
     int32_t stack[4096];
     int iter;                   /* completed iterations */
     /* timing, seconds, accumulated over the run */
-    double t_forward, t_loss, t_backward, t_adam, t_densify;
+    double t_forward, t_loss, t_backward, t_adam, t_densify, t_topo;
+    TopoReport topo;            /* topology cycles of this process, summed */
+    int topo_cycles;
     double last_loss, last_psnr;
     int verbose;
 } Trainer;

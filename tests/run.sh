@@ -34,6 +34,10 @@ mkdir -p "$T/cm"
 real=""; [ -d "$DATA/colmap/beer/sparse/0" ] && real="$DATA/colmap/beer/sparse/0" || skip "colmap round trip of the real 'beer' model (needs ../shared)"
 if build/tests/unit colmap "$T/cm" $real > "$T/u.txt" 2>&1; then ok "unit colmap"; else bad "unit colmap"; fi; sed 's/^/     /' "$T/u.txt"
 
+echo "== flow init (two textured planes with known depth, 3 cameras) and train presets"
+run "flowcheck" build/tests/flowcheck; sed 's/^/     /' "$T/out.txt"
+run "unit presets" build/tests/unit presets; sed 's/^/     /' "$T/out.txt"
+
 echo "== synthetic scene end to end (synth-scene -> colmap-import -> train -> eval-metrics -> export-ply)"
 bin/synth-scene --out "$T/synth" --views 16 --width 96 --height 72 --gaussians 3000 > /dev/null
 run "colmap-import --colmap --init sparse" bin/colmap-import --colmap "$T/synth" --init sparse --views 0 --out "$T/s.scene"
@@ -53,6 +57,9 @@ while d[i] != 0:
     j = d.index(b"\x00", i); names.append(d[i:j].decode()); i = j + 1 + 16
 assert names == ["A", "B", "G", "R", "Z"], names
 PY
+
+run "colmap-import --init flow, train --preset nexusgs --lambda-opacity 0.1 (runs)" bash -c \
+    "bin/colmap-import --colmap '$T/synth' --init flow --views 4 --out '$T/f.scene' && bin/train --scene '$T/f.scene' --out '$T/f.ckpt' --preset nexusgs --iters 120 --lambda-opacity 0.1 --threads $THREADS --quiet"
 
 echo "== determinism, resume, checkpoint <-> PLY"
 bin/train --scene "$T/s.scene" --out "$T/b.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
@@ -110,6 +117,10 @@ if [ -d "$DATA/llff/fern" ] && command -v colmap > /dev/null; then
     if bin/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 3 --init colmap --out "$T/fern.scene" --work "$T/fernw" --threads "$THREADS" > "$T/fi.json" 2> "$T/e.txt"; then
         ok "fern 3 views --init colmap: $(cat "$T/fi.json")"
         if build/tests/unit reproj "$T/fern.scene" "$T/fernw/triangulate/triangulated" > "$T/u.txt" 2>&1; then ok "$(cut -c6- "$T/u.txt")"; else bad "$(cat "$T/u.txt")"; fi
+        if bin/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 3 --init flow --out "$T/fernflow.scene" > "$T/ff.json" 2> "$T/e.txt"; then
+            ok "fern 3 views --init flow: $(cat "$T/e.txt")"
+            if build/tests/unit flowcmp "$T/fernflow.scene" "$T/fern.scene" > "$T/u.txt" 2>&1; then ok "fern $(cut -c6- "$T/u.txt")"; else bad "$(cat "$T/u.txt")"; fi
+        else bad "fern flow import: $(cat "$T/e.txt")"; fi
     else bad "fern colmap import: $(cat "$T/e.txt")"; fi
     if bin/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 9 --init none --out "$T/fern9.scene" > "$T/fi.json" 2>&1 && \
        grep -q '"train": 9, "test": 3' "$T/fi.json" && grep -q '"width": 504, "height": 378' "$T/fi.json"; then ok "fern 9 views: 9 train, 3 test, 504x378"; else bad "fern 9-view import: $(cat "$T/fi.json")"; fi

@@ -6,14 +6,18 @@
  *                               flip are rejected with a message naming the file
  *   ply DIR                     PLY header layout is the reference's; PLY round trip exact
  *   scenediff A B               two scene files describe the same cameras
+ *   flowcmp FLOW_SCENE COLMAP_SCENE  the flow init's points lie near COLMAP's triangulated ones
+ *   presets                     train presets and their opacity-reset schedules
  *   reproj SCENE TRI_DIR        points triangulated by --init colmap reproject onto their
  *                               2-D observations in the training views
  * Each prints "ok ..." or "FAIL ..." lines; exit 1 on any failure. */
 #include "colmap.h"
 #include "gauss.h"
 #include "import.h"
+#include "optim.h"
 #include "ply.h"
 #include "scene.h"
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -297,6 +301,56 @@ static int test_scenediff(const char *pa, const char *pb) {
     scene_free(&a); scene_free(&b);
     return 0;
 }
+/* the flow cloud of a scene against COLMAP's triangulated points of the same views: the
+ * distance from each COLMAP point to its nearest flow point, relative to its depth in the
+ * first training view */
+static int test_flowcmp(const char *pflow, const char *pcol) {
+    Scene f, c;
+    if (scene_read(pflow, &f) < 0 || scene_read(pcol, &c) < 0) { printf("FAIL flowcmp: %s\n", tg_errmsg()); fails++; return 0; }
+    const SceneImage *v = NULL;
+    for (int k = 0; k < c.n_images && !v; k++) if (c.img[k].split == SPLIT_TRAIN) v = &c.img[k];
+    double *rel = malloc(sizeof(double) * (c.n_points + 1));
+    int m = 0;
+    for (int i = 0; v && i < c.n_points; i++) {
+        const float *p = c.xyz + 3 * i;
+        double z = v->R[6] * p[0] + v->R[7] * p[1] + v->R[8] * p[2] + v->t[2], best = INFINITY;
+        if (z <= 0) continue;
+        for (int j = 0; j < f.n_points; j++) {
+            const float *q = f.xyz + 3 * j;
+            double d = (p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]);
+            if (d < best) best = d;
+        }
+        rel[m++] = sqrt(best) / z;
+    }
+    for (int a = 1; a < m; a++) { double x = rel[a]; int b = a; while (b > 0 && rel[b - 1] > x) { rel[b] = rel[b - 1]; b--; } rel[b] = x; }
+    double med = m ? rel[m / 2] : 1, p90 = m ? rel[m * 9 / 10] : 1;
+    CHECK(m >= 20 && med < 0.01, "flowcmp: %d flow points; %d COLMAP points, distance to the nearest flow point / depth: median %.4f, 90%% %.4f",
+          f.n_points, m, med, p90);
+    free(rel); scene_free(&f); scene_free(&c);
+    return 0;
+}
+
+/* presets and the opacity-reset schedules */
+static int test_presets(void) {
+    TrainOpts a, b;
+    int fa, fb;
+    int ok = train_opts_preset(&a, "3dgs", &fa) == 0 && train_opts_preset(&b, "nexusgs", &fb) == 0 && !fa && fb;
+    TrainOpts d;
+    train_opts_default(&d);
+    CHECK(ok && !memcmp(&a, &d, sizeof a), "preset 3dgs = the defaults");
+    CHECK(ok && b.split_n == 4 && b.split_keep_centre && b.densify_grad == 0.0005 && b.sh_interval == 500 &&
+          b.lr_scaling == 0.03 && b.prune_screen == 0 && b.opacity_reset_value == 0.05 && b.iters == 30000,
+          "preset nexusgs: split 4 (centre kept), grad 5e-4, SH every 500, scaling lr 0.03, no size pruning, reset to 0.05");
+    int r3[8], rn[8], k3 = 0, kn = 0;
+    for (int it = 1; it <= 12000; it++) {
+        if (opacity_reset_due(&a, it) && k3 < 8) r3[k3++] = it;
+        if (opacity_reset_due(&b, it) && kn < 8) rn[kn++] = it;
+    }
+    CHECK(k3 == 4 && r3[0] == 3000 && r3[1] == 6000 && r3[3] == 12000, "3dgs resets opacity at 3000, 6000, 9000, 12000 (%d found)", k3);
+    CHECK(kn == 4 && rn[0] == 2001 && rn[1] == 5001 && rn[2] == 8001 && rn[3] == 11001, "nexusgs resets opacity at 2001, 5001, 8001, 11001 (%d found)", kn);
+    CHECK(train_opts_preset(&a, "bogus", &fa) == -1, "an unknown preset is refused");
+    return 0;
+}
 
 int main(int argc, char **argv) {
     if (argc < 2) { fprintf(stderr, "usage: unit split|colmap|files|ply|reproj ...\n"); return 2; }
@@ -306,6 +360,8 @@ int main(int argc, char **argv) {
     else if (!strcmp(argv[1], "ply") && argc == 3) test_ply(argv[2]);
     else if (!strcmp(argv[1], "reproj") && argc == 4) test_reproj(argv[2], argv[3]);
     else if (!strcmp(argv[1], "scenediff") && argc == 4) test_scenediff(argv[2], argv[3]);
+    else if (!strcmp(argv[1], "flowcmp") && argc == 4) test_flowcmp(argv[2], argv[3]);
+    else if (!strcmp(argv[1], "presets")) test_presets();
     else { fprintf(stderr, "unit: bad arguments\n"); return 2; }
     return fails ? 1 : 0;
 }

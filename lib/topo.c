@@ -1,0 +1,374 @@
+/* topo.c - one topology repair cycle (see topo.h). */
+#include "topo.h"
+#include "graph.h"
+#include "import.h"
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* camera between training cameras a and b at t: slerp of the rotation, lerp of the centre */
+static SceneImage interp_cam(const SceneImage *a, const SceneImage *b, double t) {
+    SceneImage c = *a;
+    double qa[4], qb[4], q[4], R[9];
+    R_to_quat(a->R, qa);
+    R_to_quat(b->R, qb);
+    double dot = qa[0] * qb[0] + qa[1] * qb[1] + qa[2] * qb[2] + qa[3] * qb[3];
+    if (dot < 0) { for (int k = 0; k < 4; k++) qb[k] = -qb[k]; dot = -dot; }
+    double wa = 1 - t, wb = t;
+    if (dot < 0.9995) {
+        double th = acos(dot), s = sin(th);
+        wa = sin((1 - t) * th) / s; wb = sin(t * th) / s;
+    }
+    double nn = 0;
+    for (int k = 0; k < 4; k++) { q[k] = wa * qa[k] + wb * qb[k]; nn += q[k] * q[k]; }
+    for (int k = 0; k < 4; k++) q[k] /= sqrt(nn);
+    quat_to_R(q, R);
+    double ca[3], cb[3], C[3];
+    for (int k = 0; k < 3; k++) {
+        ca[k] = -(a->R[k] * a->t[0] + a->R[3 + k] * a->t[1] + a->R[6 + k] * a->t[2]);
+        cb[k] = -(b->R[k] * b->t[0] + b->R[3 + k] * b->t[1] + b->R[6 + k] * b->t[2]);
+        C[k] = (1 - t) * ca[k] + t * cb[k];
+    }
+    memcpy(c.R, R, sizeof R);
+    for (int i = 0; i < 3; i++) c.t[i] = -(R[3 * i] * C[0] + R[3 * i + 1] * C[1] + R[3 * i + 2] * C[2]);
+    return c;
+}
+
+/* rotation quaternion (w,x,y,z) whose third axis is n */
+static void quat_from_normal(const double n[3], float q[4]) {
+    double a[3] = {1, 0, 0};
+    if (fabs(n[0]) > 0.9) { a[0] = 0; a[1] = 1; }
+    double t1[3] = {a[1] * n[2] - a[2] * n[1], a[2] * n[0] - a[0] * n[2], a[0] * n[1] - a[1] * n[0]};
+    double l = sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
+    for (int k = 0; k < 3; k++) t1[k] /= l;
+    double t2[3] = {n[1] * t1[2] - n[2] * t1[1], n[2] * t1[0] - n[0] * t1[2], n[0] * t1[1] - n[1] * t1[0]};
+    double R[9] = {t1[0], t2[0], n[0], t1[1], t2[1], n[1], t1[2], t2[2], n[2]}, qd[4];
+    R_to_quat(R, qd);
+    for (int k = 0; k < 4; k++) q[k] = (float)qd[k];
+}
+
+static float sigmoidf_(float x) { return 1 / (1 + expf(-x)); }
+static float logitf_(float p) { return logf(p / (1 - p)); }
+
+typedef struct { int src; float mean[3]; int geom; float scale[3]; float rot[4]; } NewG;
+
+static int push(NewG **v, int *n, int *cap, NewG g) {
+    if (*n == *cap) {
+        int nc = *cap ? 2 * *cap : 64;
+        NewG *q = realloc(*v, sizeof(NewG) * (size_t)nc);
+        if (!q) return tg_err("out of memory");
+        *v = q; *cap = nc;
+    }
+    (*v)[(*n)++] = g;
+    return 0;
+}
+
+static double dist2(const float *a, const float *b) {
+    double x = (double)a[0] - b[0], y = (double)a[1] - b[1], z = (double)a[2] - b[2];
+    return x * x + y * y + z * z;
+}
+
+int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int threads, TopoReport *rep) {
+    memset(rep, 0, sizeof *rep);
+    int n = gs->n, rc = 0;
+    rep->n_before = rep->n_after = n;
+    rep->cam_pair = -1;
+    if (n == 0) return 0;
+    double t0 = tg_now();
+    Graph g;
+    if (graph_build(n, gs->p[P_MEAN], gs->p[P_SCALE], gs->p[P_ROT], o->topo_K, o->topo_k, threads, &g) < 0) return -1;
+    double t1 = tg_now();
+    int *label = malloc(sizeof(int) * (size_t)n), *csize = malloc(sizeof(int) * (size_t)n);
+    uint8_t *keep = malloc((size_t)n + 1);
+    int *bset = NULL, *hit = NULL, *ccount = NULL;
+    float *bpts = NULL, *bxyz = NULL, *bpix = NULL, *hpix = NULL;
+    int nhp = 0, nbp_all = 0;
+    NewG *add = NULL;
+    int nadd = 0, addcap = 0, nb = 0;
+    RenderCtx rc_ = {0};
+    real *img = NULL, *alpha = NULL, *depth = NULL, *best_alpha = NULL, *best_depth = NULL;
+    if (!label || !csize || !keep) { rc = tg_err("out of memory"); goto done; }
+    int nc = graph_components(&g, label, csize);
+    if (nc < 0) { rc = -1; goto done; }
+    rep->components = nc;
+    for (int c = 0; c < nc; c++) if (csize[c] < o->topo_smin) rep->pruned_components++;
+    for (int i = 0; i < n; i++) {
+        keep[i] = !(csize[label[i]] < o->topo_smin) || gs->protect_until[i] > iter;
+        if (!keep[i]) rep->pruned_gaussians++;
+    }
+    double t2 = tg_now();
+
+    /* hole detection: the interpolated camera with the most low-alpha pixels */
+    int ntr = 0, *tr = malloc(sizeof(int) * ((size_t)s->n_images + 1));
+    if (!tr) { rc = tg_err("out of memory"); goto done; }
+    for (int i = 0; i < s->n_images; i++) if (s->img[i].split == SPLIT_TRAIN) tr[ntr++] = i;
+    SceneImage best = {0};
+    int best_holes = -1;
+    if (ntr >= 2 && o->topo_cams > 0) {
+        render_ctx_init(&rc_, threads);
+        const SceneImage *i0 = &s->img[tr[0]];
+        size_t np = (size_t)i0->w * i0->h;
+        img = malloc(sizeof(real) * 3 * np); alpha = malloc(sizeof(real) * np); depth = malloc(sizeof(real) * np);
+        best_alpha = malloc(sizeof(real) * np); best_depth = malloc(sizeof(real) * np);
+        if (!img || !alpha || !depth || !best_alpha || !best_depth) { free(tr); rc = tg_err("out of memory"); goto done; }
+        GaussIn gin = gs_view(gs);
+        real bg[3] = {0, 0, 0};
+        for (int pr = 0; pr + 1 < ntr; pr++)
+            for (int k = 1; k <= o->topo_cams; k++) {
+                double t = (double)k / (o->topo_cams + 1);
+                SceneImage ci = interp_cam(&s->img[tr[pr]], &s->img[tr[pr + 1]], t);
+                ci.w = i0->w; ci.h = i0->h; ci.fx = i0->fx; ci.fy = i0->fy; ci.cx = i0->cx; ci.cy = i0->cy;
+                Cam cam = scene_cam(&ci);
+                RenderOut out = {img, depth, alpha};
+                if (render_forward(&rc_, &gin, &cam, bg, &out) < 0) { free(tr); rc = -1; goto done; }
+                int holes = 0;
+                for (size_t p = 0; p < np; p++) holes += alpha[p] < o->topo_tau_alpha;
+                if (holes > best_holes) {
+                    best_holes = holes; best = ci; rep->cam_pair = pr; rep->cam_t = t;
+                    memcpy(best_alpha, alpha, sizeof(real) * np); memcpy(best_depth, depth, sizeof(real) * np);
+                }
+            }
+    }
+    free(tr);
+    rep->hole_pixels = best_holes > 0 ? best_holes : 0;
+    if (best_holes > 0) {
+        int W = best.w, H = best.h, nbp = 0;
+        bpts = malloc(sizeof(float) * 3 * (size_t)W * H);
+        if (!bpts) { rc = tg_err("out of memory"); goto done; }
+        for (int y = 0; y < H; y++)
+            for (int x = 0; x < W; x++) {
+                size_t p = (size_t)y * W + x;
+                if (best_alpha[p] < o->topo_tau_alpha) continue;
+                int near_hole = 0;   /* in the 5x5 dilation of the hole mask, not in the mask */
+                for (int dy = -2; dy <= 2 && !near_hole; dy++)
+                    for (int dx = -2; dx <= 2; dx++) {
+                        int xx = x + dx, yy = y + dy;
+                        if (xx < 0 || yy < 0 || xx >= W || yy >= H) continue;
+                        if (best_alpha[(size_t)yy * W + xx] < o->topo_tau_alpha) { near_hole = 1; break; }
+                    }
+                if (!near_hole) continue;
+                double z = best_depth[p] / best_alpha[p];
+                double c[3] = {((x + 0.5) - best.cx) / best.fx * z, ((y + 0.5) - best.cy) / best.fy * z, z};
+                for (int k = 0; k < 3; k++) c[k] -= best.t[k];
+                for (int k = 0; k < 3; k++) bpts[3 * (size_t)nbp + k] = (float)(best.R[k] * c[0] + best.R[3 + k] * c[1] + best.R[6 + k] * c[2]);
+                nbp++;
+            }
+        rep->boundary_pixels = nbp_all = nbp;
+        /* the hole side of the rim: hole pixels within 2 px of a covered pixel (fill targets) */
+        bpix = malloc(sizeof(float) * 3 * ((size_t)nbp + 1));
+        hpix = malloc(sizeof(float) * 3 * (size_t)W * H);
+        if (!bpix || !hpix) { rc = tg_err("out of memory"); goto done; }
+        int q = 0;
+        for (int y = 0; y < H; y++)
+            for (int x = 0; x < W; x++) {
+                size_t p = (size_t)y * W + x;
+                int hole = best_alpha[p] < o->topo_tau_alpha, other = 0;
+                for (int dy = -2; dy <= 2 && !other; dy++)
+                    for (int dx = -2; dx <= 2; dx++) {
+                        int xx = x + dx, yy = y + dy;
+                        if (xx < 0 || yy < 0 || xx >= W || yy >= H) continue;
+                        if ((best_alpha[(size_t)yy * W + xx] < o->topo_tau_alpha) != hole) { other = 1; break; }
+                    }
+                if (!other) continue;
+                if (hole) { hpix[3 * (size_t)nhp] = (float)x; hpix[3 * (size_t)nhp + 1] = (float)y; hpix[3 * (size_t)nhp + 2] = 0; nhp++; }
+                else { bpix[3 * (size_t)q] = (float)x; bpix[3 * (size_t)q + 1] = (float)y; bpix[3 * (size_t)q + 2] = 0; q++; }
+            }
+        hit = malloc(sizeof(int) * ((size_t)nbp + 1));
+        if (!hit) { rc = tg_err("out of memory"); goto done; }
+        if (nbp && knn_query(gs->p[P_MEAN], n, bpts, nbp, 1, hit, NULL, threads) < 0) { rc = -1; goto done; }
+        /* the boundary set: unique surviving Gaussians, ascending index */
+        uint8_t *in = calloc((size_t)n, 1);
+        if (!in) { rc = tg_err("out of memory"); goto done; }
+        for (int a = 0; a < nbp; a++) if (hit[a] >= 0 && keep[hit[a]]) in[hit[a]] = 1;
+        bset = malloc(sizeof(int) * ((size_t)n + 1));
+        if (!bset) { free(in); rc = tg_err("out of memory"); goto done; }
+        for (int i = 0; i < n; i++) if (in[i]) bset[nb++] = i;
+        free(in);
+    }
+    rep->boundary_gaussians = nb;
+    double t3 = tg_now();
+
+    /* repairs */
+    if (nb > 0) {
+        ccount = calloc((size_t)nc, sizeof(int));
+        if (!ccount) { rc = tg_err("out of memory"); goto done; }
+        int c1 = -1, c2 = -1;
+        for (int a = 0; a < nb; a++) ccount[label[bset[a]]]++;
+        for (int c = 0; c < nc; c++) {
+            if (!ccount[c]) continue;
+            rep->boundary_components++;
+            if (c1 < 0 || ccount[c] > ccount[c1]) { c2 = c1; c1 = c; }
+            else if (c2 < 0 || ccount[c] > ccount[c2]) c2 = c;
+        }
+        const float *X = gs->p[P_MEAN];
+        if (rep->boundary_components >= 2) {
+            /* bridge: closest pair of boundary Gaussians across the two most frequent components */
+            int ba = -1, bb = -1;
+            double bd = INFINITY;
+            for (int a = 0; a < nb; a++) {
+                if (label[bset[a]] != c1) continue;
+                for (int b = 0; b < nb; b++) {
+                    if (label[bset[b]] != c2) continue;
+                    double d = dist2(X + 3 * (size_t)bset[a], X + 3 * (size_t)bset[b]);
+                    if (d < bd) { bd = d; ba = bset[a]; bb = bset[b]; }
+                }
+            }
+            for (int b = 1; b <= o->topo_bridge_n && ba >= 0; b++) {
+                double t = (double)b / (o->topo_bridge_n + 1);
+                NewG ng = {t <= 0.5 ? ba : bb, {0}, 0, {0}, {0}};
+                for (int k = 0; k < 3; k++) ng.mean[k] = (float)((1 - t) * X[3 * (size_t)ba + k] + t * X[3 * (size_t)bb + k]);
+                if (push(&add, &nadd, &addcap, ng) < 0) { rc = -1; goto done; }
+                rep->bridges++;
+            }
+        } else {
+            /* fills: local tangent planes. For a strided subset of the hole-side rim pixels
+             * of c*: the nearest covered rim pixel's Gaussian, its fill_k nearest boundary
+             * Gaussians (centroid, mean distance d) and their graph neighbours (covariance:
+             * the normal is the smallest-eigenvalue eigenvector) make a plane; the new
+             * Gaussian sits where the hole pixel's ray meets that plane, so it lands in the
+             * hole, on the surface around it. */
+            int fk = o->topo_fill_k < nb ? o->topo_fill_k : nb;
+            int stride = o->topo_fill_max > 0 && nhp > o->topo_fill_max ? (nhp + o->topo_fill_max - 1) / o->topo_fill_max : 1;
+            int nsub = nhp > 0 ? (nhp + stride - 1) / stride : 0;
+            bxyz = malloc(sizeof(float) * 3 * (size_t)nb);
+            float *sub = malloc(sizeof(float) * 3 * ((size_t)nsub + 1)), *gq = malloc(sizeof(float) * 3 * ((size_t)nsub + 1));
+            int *near2d = malloc(sizeof(int) * ((size_t)nsub + 1)), *nbr = malloc(sizeof(int) * ((size_t)nsub + 1) * (fk > 0 ? fk : 1));
+            int *bpos = malloc(sizeof(int) * (size_t)n);
+            if (!bxyz || !sub || !gq || !near2d || !nbr || !bpos) { free(sub); free(gq); free(near2d); free(nbr); free(bpos); rc = tg_err("out of memory"); goto done; }
+            for (int i = 0; i < n; i++) bpos[i] = -1;
+            for (int a = 0; a < nb; a++) { memcpy(bxyz + 3 * (size_t)a, X + 3 * (size_t)bset[a], 12); bpos[bset[a]] = a; }
+            for (int a = 0; a < nsub; a++) memcpy(sub + 3 * (size_t)a, hpix + 3 * (size_t)a * stride, 12);
+            int ok = nsub > 0 && fk > 0 && nbp_all > 0;
+            if (ok && knn_query(bpix, nbp_all, sub, nsub, 1, near2d, NULL, threads) < 0) ok = -1;
+            /* the covered rim pixels were enumerated in the same order as bpts, so near2d
+             * indexes hit[] */
+            int m = 0;
+            for (int a = 0; ok == 1 && a < nsub; a++) {
+                int gi = near2d[a] >= 0 ? hit[near2d[a]] : -1;
+                if (gi < 0 || bpos[gi] < 0) { near2d[a] = -1; continue; }
+                near2d[a] = gi;
+                memcpy(gq + 3 * (size_t)m++, X + 3 * (size_t)gi, 12);
+            }
+            if (ok == 1 && m > 0 && knn_query(bxyz, nb, gq, m, fk, nbr, NULL, threads) < 0) ok = -1;
+            if (ok < 0) { free(sub); free(gq); free(near2d); free(nbr); free(bpos); rc = -1; goto done; }
+            for (int a = 0, row = 0; ok == 1 && a < nsub; a++) {
+                if (near2d[a] < 0) continue;
+                const int *nn = nbr + (size_t)row++ * fk;
+                double mu[3] = {0, 0, 0}, cov[9] = {0}, cm[3] = {0, 0, 0};
+                int cnt = 0, mc = 0;
+                for (int j = 0; j < fk; j++) {
+                    if (nn[j] < 0) continue;
+                    for (int k = 0; k < 3; k++) mu[k] += bxyz[3 * (size_t)nn[j] + k];
+                    cnt++;
+                    int gj = bset[nn[j]];
+                    for (int e = -1; e < g.off[gj + 1] - g.off[gj]; e++) {
+                        int qq = e < 0 ? gj : g.adj[g.off[gj] + e];
+                        for (int k = 0; k < 3; k++) cm[k] += X[3 * (size_t)qq + k];
+                        mc++;
+                    }
+                }
+                if (!cnt) continue;
+                for (int k = 0; k < 3; k++) { mu[k] /= cnt; cm[k] /= mc; }
+                for (int j = 0; j < fk; j++) {
+                    if (nn[j] < 0) continue;
+                    int gj = bset[nn[j]];
+                    for (int e = -1; e < g.off[gj + 1] - g.off[gj]; e++) {
+                        int qq = e < 0 ? gj : g.adj[g.off[gj] + e];
+                        double d[3] = {X[3 * (size_t)qq] - cm[0], X[3 * (size_t)qq + 1] - cm[1], X[3 * (size_t)qq + 2] - cm[2]};
+                        for (int r = 0; r < 3; r++) for (int c = 0; c < 3; c++) cov[3 * r + c] += d[r] * d[c];
+                    }
+                }
+                double w[3], V[9], nrm[3];
+                sym3_eigen(cov, w, V);
+                for (int k = 0; k < 3; k++) nrm[k] = V[3 * k];
+                double ln = sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]);
+                if (!(ln > 0.5) || !isfinite(ln)) continue;          /* no plane: no fill */
+                for (int k = 0; k < 3; k++) nrm[k] /= ln;
+                double dbar = 0;
+                for (int j = 0; j < fk; j++)
+                    if (nn[j] >= 0) {
+                        const float *x = bxyz + 3 * (size_t)nn[j];
+                        dbar += sqrt((x[0] - mu[0]) * (x[0] - mu[0]) + (x[1] - mu[1]) * (x[1] - mu[1]) + (x[2] - mu[2]) * (x[2] - mu[2])) / cnt;
+                    }
+                int src = near2d[a];
+                if (!(dbar > 0) || !isfinite(dbar)) {    /* coincident neighbours: the source's own size */
+                    const float *ls = gs->p[P_SCALE] + 3 * (size_t)src;
+                    dbar = 2 * exp(fmax(ls[0], fmax(ls[1], ls[2])));
+                    if (!(dbar > 0) || !isfinite(dbar)) continue;
+                }
+                /* the hole pixel's ray (world): centre + l dir; meet the plane (mu, nrm) */
+                const float *hp = sub + 3 * (size_t)a;
+                double rc_[3] = {(hp[0] + 0.5 - best.cx) / best.fx, (hp[1] + 0.5 - best.cy) / best.fy, 1}, dir[3], C[3];
+                for (int k = 0; k < 3; k++) {
+                    dir[k] = best.R[k] * rc_[0] + best.R[3 + k] * rc_[1] + best.R[6 + k] * rc_[2];
+                    C[k] = -(best.R[k] * best.t[0] + best.R[3 + k] * best.t[1] + best.R[6 + k] * best.t[2]);
+                }
+                double den = dir[0] * nrm[0] + dir[1] * nrm[1] + dir[2] * nrm[2];
+                double num = (mu[0] - C[0]) * nrm[0] + (mu[1] - C[1]) * nrm[1] + (mu[2] - C[2]) * nrm[2];
+                if (fabs(den) < 1e-6) continue;
+                double l = num / den, P[3];
+                if (!(l > 0) || !isfinite(l)) continue;
+                for (int k = 0; k < 3; k++) P[k] = C[k] + l * dir[k];
+                double off = sqrt((P[0] - mu[0]) * (P[0] - mu[0]) + (P[1] - mu[1]) * (P[1] - mu[1]) + (P[2] - mu[2]) * (P[2] - mu[2]));
+                if (off > 4 * dbar) continue;                  /* too far from the patch it extends */
+                NewG ng = {src, {(float)P[0], (float)P[1], (float)P[2]}, 1,
+                           {(float)log(0.5 * dbar), (float)log(0.5 * dbar), (float)log(0.1 * dbar)}, {0}};
+                quat_from_normal(nrm, ng.rot);
+                if (push(&add, &nadd, &addcap, ng) < 0) { free(sub); free(gq); free(near2d); free(nbr); free(bpos); rc = -1; goto done; }
+                rep->fills++;
+            }
+            free(sub); free(gq); free(near2d); free(nbr); free(bpos);
+        }
+    }
+    /* apply atomically: inserts (copies of their sources), then the prune mask */
+    if (gs_reserve(gs, n + nadd) < 0) { rc = -1; goto done; }
+    uint8_t *keep2 = realloc(keep, (size_t)n + nadd + 1);
+    if (!keep2) { rc = tg_err("out of memory"); goto done; }
+    keep = keep2;
+    for (int a = 0; a < nadd; a++) {
+        const NewG *ng = &add[a];
+        int d = gs_append_copy(gs, ng->src);
+        if (d < 0) { rc = -1; goto done; }
+        memcpy(gs->p[P_MEAN] + 3 * (size_t)d, ng->mean, 12);
+        if (ng->geom) { memcpy(gs->p[P_SCALE] + 3 * (size_t)d, ng->scale, 12); memcpy(gs->p[P_ROT] + 4 * (size_t)d, ng->rot, 16); }
+        float op = (float)o->topo_eta * sigmoidf_(gs->p[P_OPAC][ng->src]);
+        op = op < 1e-6f ? 1e-6f : op > 0.999f ? 0.999f : op;
+        gs->p[P_OPAC][d] = logitf_(op);
+        gs->protect_until[d] = iter + o->topo_grace;
+        keep[d] = 1;
+    }
+    gs_compact(gs, keep);
+    rep->n_after = gs->n;
+    double t4 = tg_now();
+    rep->t_graph = t1 - t0; rep->t_components = t2 - t1; rep->t_holes = t3 - t2; rep->t_repair = t4 - t3;
+done:
+    graph_free(&g);
+    free(label); free(csize); free(keep); free(bset); free(hit); free(ccount); free(bpts); free(bxyz); free(bpix); free(hpix); free(add);
+    free(img); free(alpha); free(depth); free(best_alpha); free(best_depth);
+    render_ctx_free(&rc_);
+    return rc;
+}
+
+void topo_report_add(TopoReport *a, const TopoReport *b) {
+    if (a->n_before == 0 && a->components == 0) a->n_before = b->n_before;
+    a->n_after = b->n_after;
+    a->components += b->components; a->pruned_components += b->pruned_components;
+    a->pruned_gaussians += b->pruned_gaussians; a->hole_pixels += b->hole_pixels;
+    a->boundary_pixels += b->boundary_pixels; a->boundary_gaussians += b->boundary_gaussians;
+    a->boundary_components += b->boundary_components; a->bridges += b->bridges; a->fills += b->fills;
+    a->cam_pair = b->cam_pair; a->cam_t = b->cam_t;
+    a->t_graph += b->t_graph; a->t_components += b->t_components; a->t_holes += b->t_holes; a->t_repair += b->t_repair;
+}
+
+int topo_report_json(const TopoReport *r, char *buf, size_t cap) {
+    int w = snprintf(buf, cap,
+                     "{\"n_before\": %d, \"n_after\": %d, \"components\": %d, \"pruned_components\": %d, "
+                     "\"pruned_gaussians\": %d, \"hole_pixels\": %d, \"boundary_pixels\": %d, \"boundary_gaussians\": %d, "
+                     "\"boundary_components\": %d, \"bridges\": %d, \"fills\": %d, \"cam_pair\": %d, \"cam_t\": %.4f, "
+                     "\"s_graph\": %.3f, \"s_components\": %.3f, \"s_holes\": %.3f, \"s_repair\": %.3f}",
+                     r->n_before, r->n_after, r->components, r->pruned_components, r->pruned_gaussians, r->hole_pixels,
+                     r->boundary_pixels, r->boundary_gaussians, r->boundary_components, r->bridges, r->fills, r->cam_pair,
+                     r->cam_t, r->t_graph, r->t_components, r->t_holes, r->t_repair);
+    return (w < 0 || (size_t)w >= cap) ? tg_err("report too long") : 0;
+}
