@@ -45,6 +45,8 @@ out = {"method": method, "scene": scene, "views": int(views), "init": init, "ite
        "init_points": imp["points"], "import_seconds": imp["seconds"], "train_flags": sys.argv[10:], "train_seconds": t["train_seconds"], "ms_per_iter": t["ms_per_iter"],
        "render_ms": m["render_ms"], "model_bytes": m["model_bytes"], "per_view": m["per_view"],
        "git": rev, "commands": cmds}
+if "topo" in t:
+    out["topo_cycles"], out["topo_seconds"], out["topo"] = t["topo_cycles"], t["topo_seconds"], t["topo"]
 json.dump(out, open(result, "w"), indent=1)
 print(f"{method} {scene} {views}v {init}: PSNR {m['psnr']:.2f} SSIM {m['ssim']:.3f} N {m['n_gaussians']} {t['train_seconds']:.0f}s")
 PY

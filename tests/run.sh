@@ -38,6 +38,9 @@ echo "== flow init (two textured planes with known depth, 3 cameras) and train p
 run "flowcheck" build/tests/flowcheck; sed 's/^/     /' "$T/out.txt"
 run "unit presets" build/tests/unit presets; sed 's/^/     /' "$T/out.txt"
 
+echo "== topology: Gaussian graph and repair cycle (synthetic scenes with known answers)"
+run "topocheck" build/tests/topocheck; sed 's/^/     /' "$T/out.txt"
+
 echo "== synthetic scene end to end (synth-scene -> colmap-import -> train -> eval-metrics -> export-ply)"
 bin/synth-scene --out "$T/synth" --views 16 --width 96 --height 72 --gaussians 3000 > /dev/null
 run "colmap-import --colmap --init sparse" bin/colmap-import --colmap "$T/synth" --init sparse --views 0 --out "$T/s.scene"
@@ -77,6 +80,15 @@ bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/e.ckpt" --out "$T/m2.json" > /d
 p2=$($PY -c "import json;print(json.load(open('$T/m2.json'))['psnr'])" 2>/dev/null || echo -1)
 [ "$p2" = "$psnr" ] && ok "an imported PLY scores the same PSNR ($p2)" || bad "imported PLY scores $p2, original $psnr"
 
+TF=(--densify-from 100 --topo-every 200 --topo-from 200 --topo-smin 20 --threads "$THREADS" --seed 5 --quiet)
+bin/train --scene "$T/s.scene" --out "$T/ta.ckpt" --iters 200 "${TF[@]}" > /dev/null && \
+bin/topo-repair --scene "$T/s.scene" --ckpt "$T/ta.ckpt" --out "$T/tb.ckpt" --threads "$THREADS" > "$T/topo.json" && \
+bin/train --scene "$T/s.scene" --resume "$T/tb.ckpt" --out "$T/tb.ckpt" --iters 300 --threads "$THREADS" --quiet > /dev/null && \
+bin/train --scene "$T/s.scene" --out "$T/tc.ckpt" --iters 300 "${TF[@]}" > "$T/tc.json" && \
+grep -q '"topo_cycles": 1' "$T/tc.json" && cmp -s "$T/tb.ckpt" "$T/tc.ckpt" && \
+    ok "train 200 -> topo-repair -> train --resume 300 == train 300 with the in-loop cycle at 200 (bit-identical): $(head -c 300 "$T/topo.json")" || \
+    bad "topo-repair composition differs from the in-loop cycle ($(cat "$T/topo.json"))"
+
 echo "== LLFF import conventions (LLFF folder and COLMAP model of the same cameras agree)"
 $PY tests/llff_from_colmap.py "$T/synth" "$T/llff" && \
 bin/colmap-import --llff "$T/llff" --init none --views 0 --out "$T/l.scene" > /dev/null && \
@@ -102,6 +114,8 @@ expect_fail "train: checkpoint of another scene" "another scene" "$T/x.ckpt" bin
 expect_fail "eval-metrics: missing checkpoint" "$T/none.ckpt" "$T/x.json" bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/none.ckpt" --out "$T/x.json"
 expect_fail "eval-metrics: corrupt checkpoint" "$T/flip.ckpt" "$T/x.json" bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/flip.ckpt" --out "$T/x.json"
 expect_fail "eval-metrics: truncated scene" "$T/trunc.scene" "$T/x.json" bin/eval-metrics --scene "$T/trunc.scene" --ckpt "$T/a.ckpt" --out "$T/x.json"
+expect_fail "topo-repair: truncated checkpoint" "$T/trunc.ckpt" "$T/x.ckpt" bin/topo-repair --scene "$T/s.scene" --ckpt "$T/trunc.ckpt" --out "$T/x.ckpt"
+expect_fail "topo-repair: checkpoint of another scene" "another scene" "$T/x.ckpt" bin/topo-repair --scene "$T/l.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt"
 expect_fail "export-ply: truncated checkpoint" "$T/trunc.ckpt" "$T/x.ply" bin/export-ply "$T/trunc.ckpt" "$T/x.ply"
 expect_fail "export-ply --import: truncated PLY" "$T/trunc.ply" "$T/x.ckpt" bin/export-ply --import "$T/trunc.ply" "$T/x.ckpt"
 expect_fail "export-ply --import: not a PLY" "$T/s.scene" "$T/x.ckpt" bin/export-ply --import "$T/s.scene" "$T/x.ckpt"
