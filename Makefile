@@ -4,6 +4,7 @@
 #   make test       install deps, build, run the test suite
 #   make bench      rasterizer/trainer benchmark -> results/bench/
 #   make llff       the real-data runs of the foundation issue -> results/llff/
+#   make ablation-llff  NexusGS base, + opacity entropy, + topology on fern/flower, 3 views
 SHELL := /bin/bash
 CC ?= gcc
 CXX ?= g++
@@ -30,9 +31,9 @@ TOOL_BIN := $(TOOLS:%=$(BIN)/%)
 # the differentiable pieces, again in double precision for gradient checks
 DBL_SRC := lib/core.c lib/render_project.c lib/render_raster.c lib/loss.c
 DBL_OBJ := $(DBL_SRC:lib/%.c=$(BUILD)/dbl/%.o)
-TEST_BIN := $(BUILD)/tests/gradcheck $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/bench
+TEST_BIN := $(BUILD)/tests/gradcheck $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo
 
-.PHONY: all deps test demo bench llff clean
+.PHONY: all deps test demo bench llff ablation-llff clean
 all: $(TOOL_BIN)
 
 # rebuild everything when the flags change (NATIVE=1 vs the portable default)
@@ -78,8 +79,13 @@ demo: deps
 	$(MAKE) all
 	THREADS=$(THREADS) bash pipelines/demo.sh
 
-bench: all $(BUILD)/tests/bench
+bench: all $(BUILD)/tests/bench $(BUILD)/tests/bench_topo
 	DATA=$(DATA) bash pipelines/bench.sh
+	THREADS=$(THREADS) bash pipelines/bench_topo.sh
+
+# the ablation rows of the NexusGS-base and topology issues (LLFF fern, flower, 3 views)
+ablation-llff: all
+	DATA=$(DATA) bash pipelines/ablation.sh
 
 llff: all
 	DATA=$(DATA) THREADS=$(THREADS) bash pipelines/llff.sh

@@ -1,6 +1,8 @@
 /* gauss.c - Gaussian storage, compaction, initialization from points, checkpoints. */
 #include "gauss.h"
 #include <flann/flann.h>
+#include <math.h>
+#include <omp.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -84,6 +86,54 @@ GaussGrad gs_grad(Gaussians *gs) {
 }
 #endif
 
+int knn_query(const float *pts, int n, const float *q, int nq, int k, int *ids, float *d2, int threads) {
+    if (k <= 0 || nq <= 0) return 0;
+    if (n <= 0) {
+        for (size_t i = 0; i < (size_t)nq * k; i++) { ids[i] = -1; if (d2) d2[i] = INFINITY; }
+        return 0;
+    }
+    int kk = k < n ? k : n;
+    struct FLANNParameters p = DEFAULT_FLANN_PARAMETERS;
+    p.algorithm = FLANN_INDEX_KDTREE_SINGLE;
+    p.leaf_max_size = 10;
+    p.checks = FLANN_CHECKS_UNLIMITED;
+    p.cores = 1;
+    float speedup;
+    flann_index_t idx = flann_build_index((float *)pts, n, 3, &speedup, &p);
+    if (!idx) return tg_err("flann: cannot build a kd-tree over %d points", n);
+    int nth = threads > 0 ? threads : omp_get_max_threads(), bad = 0;
+    const int CH = 4096;
+    int *ti = malloc(sizeof(int) * (size_t)CH * kk * nth);
+    float *td = malloc(sizeof(float) * (size_t)CH * kk * nth);
+    if (!ti || !td) { free(ti); free(td); flann_free_index(idx, &p); return tg_err("out of memory"); }
+#pragma omp parallel for schedule(dynamic, 1) num_threads(nth) reduction(| : bad)
+    for (int c0 = 0; c0 < nq; c0 += CH) {
+        int m = nq - c0 < CH ? nq - c0 : CH, t = omp_get_thread_num();
+        int *ci = ti + (size_t)t * CH * kk;
+        float *cd = td + (size_t)t * CH * kk;
+        if (flann_find_nearest_neighbors_index(idx, (float *)q + 3 * (size_t)c0, m, ci, cd, kk, &p) < 0) { bad = 1; continue; }
+        for (int a = 0; a < m; a++) {
+            int *oi = ids + (size_t)(c0 + a) * k;
+            float *od = d2 ? d2 + (size_t)(c0 + a) * k : NULL;
+            /* FLANN returns ascending distances; make ties deterministic by index */
+            int *si = ci + (size_t)a * kk;
+            float *sd = cd + (size_t)a * kk;
+            for (int x = 1; x < kk; x++) {
+                int vi = si[x]; float vd = sd[x]; int y = x;
+                while (y > 0 && (sd[y - 1] > vd || (sd[y - 1] == vd && si[y - 1] > vi))) { si[y] = si[y - 1]; sd[y] = sd[y - 1]; y--; }
+                si[y] = vi; sd[y] = vd;
+            }
+            for (int x = 0; x < k; x++) {
+                oi[x] = x < kk ? si[x] : -1;
+                if (od) od[x] = x < kk ? sd[x] : INFINITY;
+            }
+        }
+    }
+    free(ti); free(td);
+    flann_free_index(idx, &p);
+    return bad ? tg_err("flann: nearest-neighbour search failed") : 0;
+}
+
 int knn_sqdist(const float *xyz, int n, int k, float *out) {
     if (n <= k) {   /* too few points: brute force with what there is, pad with the last */
         for (int i = 0; i < n; i++) {
@@ -103,20 +153,10 @@ int knn_sqdist(const float *xyz, int n, int k, float *out) {
         }
         return 0;
     }
-    struct FLANNParameters p = DEFAULT_FLANN_PARAMETERS;
-    p.algorithm = FLANN_INDEX_KDTREE_SINGLE;
-    p.leaf_max_size = 10;
-    p.checks = FLANN_CHECKS_UNLIMITED;
-    p.cores = 1;
-    float speedup;
-    flann_index_t idx = flann_build_index((float *)xyz, n, 3, &speedup, &p);
-    if (!idx) return tg_err("flann: cannot build kd-tree over %d points", n);
     int *ids = malloc((size_t)n * (k + 1) * sizeof(int));
     float *d = malloc((size_t)n * (k + 1) * sizeof(float));
-    if (!ids || !d) { free(ids); free(d); flann_free_index(idx, &p); return tg_err("out of memory"); }
-    int rc = flann_find_nearest_neighbors_index(idx, (float *)xyz, n, ids, d, k + 1, &p);
-    flann_free_index(idx, &p);
-    if (rc < 0) { free(ids); free(d); return tg_err("flann: nearest-neighbour search failed"); }
+    if (!ids || !d) { free(ids); free(d); return tg_err("out of memory"); }
+    if (knn_query(xyz, n, xyz, n, k + 1, ids, d, 1) < 0) { free(ids); free(d); return -1; }
     for (int i = 0; i < n; i++) {
         int o = 0;
         for (int j = 0; j <= k && o < k; j++) {

@@ -40,6 +40,11 @@ GaussGrad gs_grad(Gaussians *gs);
  * neighbours) (clamped at 1e-7 squared), identity rotation, opacity 0.1, DC colour. */
 int gs_init_points(Gaussians *gs, int n, const float *xyz, const uint8_t *rgb, int sh_max);
 
+/* k nearest points of pts (n x 3) to each query (nq x 3), ascending distance (ties by index);
+ * ids [nq, k], d2 squared distances [nq, k] (may be NULL). A query that is itself one of
+ * the points is not excluded. k > n: missing slots get id -1. */
+int knn_query(const float *pts, int n, const float *q, int nq, int k, int *ids, float *d2, int threads);
+
 /* squared distances of each point to its k nearest other points (FLANN kd-tree, exact) */
 int knn_sqdist(const float *xyz, int n, int k, float *out /* [n,k] */);
 

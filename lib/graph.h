@@ -21,11 +21,6 @@ typedef struct {
     int *adj;                   /* [off[n]] neighbours, ascending per node */
 } Graph;
 
-/* k nearest points of pts (n x 3) to each query (nq x 3), ascending distance (ties by index);
- * ids [nq, k], d2 squared distances [nq, k] (may be NULL). A query that is itself one of
- * the points is not excluded. k > n: missing slots get id -1. */
-int knn_query(const float *pts, int n, const float *q, int nq, int k, int *ids, float *d2, int threads);
-
 /* the graph over the n Gaussians (means, log scales, quaternions) */
 int graph_build(int n, const float *mean, const float *log_scale, const float *rot, int K, int k,
                 int threads, Graph *g);
