@@ -17,7 +17,12 @@ train_cmd=("$bin/train" --scene "$rundir/scene.bin" --out "$rundir/model.ckpt" -
 eval_cmd=("$bin/eval-metrics" --scene "$rundir/scene.bin" --ckpt "$rundir/model.ckpt" --renders "$rundir/renders"
           --threads "$threads" --out "$rundir/metrics.json")
 ply_cmd=("$bin/export-ply" "$rundir/model.ckpt" "$rundir/model.ply")
-printf '%q ' "${import_cmd[@]}" > "$rundir/commands.txt"; echo >> "$rundir/commands.txt"
+# a run that continues a checkpoint appends its commands to those that made the checkpoint
+if [ -f "$rundir/model.ckpt" ] && [ -f "$rundir/commands.txt" ]; then
+    echo "# continued from the checkpoint above:" >> "$rundir/commands.txt"
+else
+    printf '%q ' "${import_cmd[@]}" > "$rundir/commands.txt"; echo >> "$rundir/commands.txt"
+fi
 printf '%q ' "${train_cmd[@]}" >> "$rundir/commands.txt"; echo >> "$rundir/commands.txt"
 printf '%q ' "${eval_cmd[@]}" >> "$rundir/commands.txt"; echo >> "$rundir/commands.txt"
 printf '%q ' "${ply_cmd[@]}" >> "$rundir/commands.txt"; echo >> "$rundir/commands.txt"
@@ -33,7 +38,7 @@ method, scene, views, init, iters, seed, threads, rundir, result = sys.argv[1:10
 m = json.load(open(f"{rundir}/metrics.json"))
 t = json.load(open(f"{rundir}/train.json"))
 imp = json.load(open(f"{rundir}/import.json"))
-cmds = open(f"{rundir}/commands.txt").read().strip().split("\n")
+cmds = [c for c in open(f"{rundir}/commands.txt").read().strip().split("\n") if c]
 import os
 binrev = os.path.join(os.environ.get("BIN", "bin"), "REV")
 if os.path.exists(binrev):
