@@ -31,7 +31,7 @@ TOOL_BIN := $(TOOLS:%=$(BIN)/%)
 # the differentiable pieces, again in double precision for gradient checks
 DBL_SRC := lib/core.c lib/render_project.c lib/render_raster.c lib/loss.c
 DBL_OBJ := $(DBL_SRC:lib/%.c=$(BUILD)/dbl/%.o)
-TEST_BIN := $(BUILD)/tests/gradcheck $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo
+TEST_BIN := $(BUILD)/tests/gradcheck $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo
 
 .PHONY: all deps test demo bench llff ablation-llff clean
 all: $(TOOL_BIN)
@@ -65,7 +65,7 @@ $(BUILD)/tests/%: tests/%.c $(BUILD)/libtasgs.a
 
 # Debian 12 packages; installed only when missing (needs root)
 PKGS := gcc g++ make libopencv-dev libopenimageio-dev libflann-dev libopenexr-dev colmap \
-        python3-numpy python3-torch pkg-config
+        python3-numpy python3-torch python3-torchvision pkg-config
 deps:
 	@missing=$$(for p in $(PKGS); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
 	if [ -n "$$missing" ]; then echo "installing:$$missing"; \

@@ -2,6 +2,7 @@
  * PSNR per image on the 8-bit renders (averaged), SSIM (11x11 Gaussian, sigma 1.5, zero
  * padding), render time and FPS, Gaussian count and model bytes. One JSON object on stdout. */
 #include "cli.h"
+#include "lpips.h"
 #include "gauss.h"
 #include "image.h"
 #include "loss.h"
@@ -13,15 +14,18 @@
 
 static void help(void) {
     printf("usage: eval-metrics --scene SCENE --ckpt CKPT [--renders DIR] [--exr] [--split test|train]\n"
-           "                    [--out FILE] [--threads T] [--repeat R]\n"
+           "                    [--out FILE] [--threads T] [--repeat R] [--lpips alex|vgg --lpips-weights FILE]\n"
            "Renders every view of the split (default test), writes 8-bit PNG renders (and with\n"
            "--exr float EXR with R,G,B, A = alpha and Z = depth) to DIR, scores PSNR/SSIM on the\n"
-           "8-bit images and times rendering (median of R repeats per view).\n");
+           "8-bit images and times rendering (median of R repeats per view). LPIPS (v0.1) needs a\n"
+           "weights file made by tests/lpips_convert.py from torchvision's pretrained backbone;\n"
+           "without one the JSON says \"lpips\": null and why.\n");
 }
 
 static int cmp_d(const void *a, const void *b) { double x = *(const double *)a, y = *(const double *)b; return (x > y) - (x < y); }
 
 int main(int argc, char **argv) {
+    const char *lpips_net = NULL, *lpips_path = NULL;
     cli_tool = "eval-metrics";
     const char *scene_path = NULL, *ckpt = NULL, *renders = NULL, *out = NULL, *split_name = "test";
     int threads = 0, exr = 0, repeat = 3;
@@ -35,6 +39,8 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--split")) split_name = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--threads")) threads = (int)cli_int(argc, argv, &i);
         else if (!strcmp(a, "--repeat")) repeat = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--lpips")) lpips_net = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--lpips-weights")) lpips_path = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--exr")) exr = 1;
         else cli_usage_fail("unexpected argument '%s'", a);
     }
@@ -58,6 +64,19 @@ int main(int argc, char **argv) {
     train_opts_default(&to);
     train_opts_parse_text(&to, meta->opts);
     free(meta);
+    Lpips lp;
+    int use_lpips = 0;
+    char lpips_note[512] = "";
+    if (lpips_net && strcmp(lpips_net, "alex") && strcmp(lpips_net, "vgg")) cli_usage_fail("unknown --lpips '%s' (alex, vgg)", lpips_net);
+    if (lpips_path) {
+        if (lpips_load(lpips_path, &lp) < 0) cli_fail();
+        if (lpips_net && strcmp(lpips_net, lpips_net_name(lp.net))) {
+            fprintf(stderr, "eval-metrics: '%s' holds LPIPS-%s weights, --lpips asked for %s\n", lpips_path, lpips_net_name(lp.net), lpips_net);
+            return 1;
+        }
+        use_lpips = 1;
+    } else snprintf(lpips_note, sizeof lpips_note, "no LPIPS weights file given (--lpips-weights; tests/lpips_convert.py makes one from torchvision's pretrained %s)", lpips_net ? lpips_net : "alex/vgg");
+    double lpips_sum = 0;
     if (renders && mkdir(renders, 0755) != 0 && errno != EEXIST) { fprintf(stderr, "eval-metrics: cannot create '%s'\n", renders); return 1; }
     RenderCtx rc;
     render_ctx_init(&rc, threads);
@@ -112,6 +131,11 @@ int main(int argc, char **argv) {
         double ssim = ssim_forward_backward(&lc, qf, gq, NULL, NULL, NULL, 0);
         loss_free(&lc);
         psnr_sum += psnr; ssim_sum += ssim;
+        double lpv = -1;
+        if (use_lpips) {
+            if ((lpv = lpips_distance(&lp, qf, gq, m->w, m->h, threads)) < 0) cli_fail();
+            lpips_sum += lpv;
+        }
         if (renders) {
             char p[4096], base[300];
             snprintf(base, sizeof base, "%s", m->name);
@@ -127,18 +151,22 @@ int main(int argc, char **argv) {
                 if (image_write_exr(p, m->w, m->h, 5, names, planes) < 0) cli_fail();
             }
         }
-        perlen += (size_t)snprintf(per + perlen, (size_t)nv * 512 - perlen, "%s{\"name\": \"%s\", \"psnr\": %.4f, \"ssim\": %.5f, \"render_ms\": %.3f}",
-                                   k ? ", " : "", m->name, psnr, ssim, tmed * 1e3);
+        char lps[64] = "null";
+        if (use_lpips) snprintf(lps, sizeof lps, "%.5f", lpv);
+        perlen += (size_t)snprintf(per + perlen, (size_t)nv * 512 - perlen, "%s{\"name\": \"%s\", \"psnr\": %.4f, \"ssim\": %.5f, \"lpips\": %s, \"render_ms\": %.3f}",
+                                   k ? ", " : "", m->name, psnr, ssim, lps, tmed * 1e3);
         k++;
         free(q); tg_free(qf); tg_free(gq); tg_free(gt); tg_free(img); tg_free(dep); tg_free(alp);
     }
     size_t model_bytes = (size_t)gs.n * (3 + 3 + 4 + 1 + 3 * (gs.sh_max + 1) * (gs.sh_max + 1)) * sizeof(float);
-    char json[1 << 16];
+    char json[1 << 16], lpj[768];
+    if (use_lpips) snprintf(lpj, sizeof lpj, "%.5f, \"lpips_net\": \"%s\"", lpips_sum / k, lpips_net_name(lp.net));
+    else snprintf(lpj, sizeof lpj, "null, \"lpips_note\": \"%s\"", lpips_note);
     snprintf(json, sizeof json,
-             "{\"scene\": \"%s\", \"ckpt\": \"%s\", \"split\": \"%s\", \"views\": %d, \"psnr\": %.4f, \"ssim\": %.5f, "
+             "{\"scene\": \"%s\", \"ckpt\": \"%s\", \"split\": \"%s\", \"views\": %d, \"psnr\": %.4f, \"ssim\": %.5f, \"lpips\": %s, "
              "\"render_ms\": %.3f, \"fps\": %.2f, \"n_gaussians\": %d, \"model_bytes\": %zu, \"sh_degree\": %d, "
              "\"threads\": %d, \"per_view\": [%s]}\n",
-             scene_path, ckpt, split_name, k, psnr_sum / k, ssim_sum / k, 1e3 * tsum / k, k / tsum, gs.n, model_bytes,
+             scene_path, ckpt, split_name, k, psnr_sum / k, ssim_sum / k, lpj, 1e3 * tsum / k, k / tsum, gs.n, model_bytes,
              gs.sh_degree, threads, per);
     fputs(json, stdout);
     if (out && tg_write_atomic(out, json, strlen(json)) < 0) cli_fail();
@@ -146,5 +174,6 @@ int main(int argc, char **argv) {
     gs_free(&gs);
     scene_free(&s);
     free(per);
+    if (use_lpips) lpips_free(&lp);
     return 0;
 }

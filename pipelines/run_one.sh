@@ -46,7 +46,7 @@ if os.path.exists(binrev):
 else:
     rev = subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True, text=True).stdout.strip() or "unknown"
 out = {"method": method, "scene": scene, "views": int(views), "init": init, "iters": int(iters), "seed": int(seed),
-       "threads": int(threads), "psnr": m["psnr"], "ssim": m["ssim"], "n_gaussians": m["n_gaussians"],
+       "threads": int(threads), "psnr": m["psnr"], "ssim": m["ssim"], "lpips": m.get("lpips"), "n_gaussians": m["n_gaussians"],
        "init_points": imp["points"], "import_seconds": imp["seconds"], "train_flags": sys.argv[10:], "train_seconds": t["train_seconds"], "ms_per_iter": t["ms_per_iter"],
        "render_ms": m["render_ms"], "model_bytes": m["model_bytes"], "per_view": m["per_view"],
        "git": rev, "commands": cmds}

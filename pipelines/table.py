@@ -4,12 +4,12 @@ import json, sys, glob, os, collections
 folder = sys.argv[1]
 rows = [json.load(open(f)) for f in sorted(glob.glob(os.path.join(folder, "*.json")))]
 rows.sort(key=lambda r: (r["method"], r.get("init", ""), r["views"], r["scene"]))
-out = ["| method | init | scene | views | iters | seed | PSNR | SSIM | Gaussians | init points | train s | ms/iter | note |",
-       "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+out = ["| method | init | scene | views | iters | seed | PSNR | SSIM | LPIPS | Gaussians | init points | train s | ms/iter | note |",
+       "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 fmt = lambda v, f: "-" if v is None else format(v, f)
 for r in rows:
     out.append(f"| {r['method']} | {r.get('init','')} | {r['scene']} | {r['views']} | {r['iters']} | {r['seed']} | "
-               f"{r['psnr']:.2f} | {r['ssim']:.3f} | {r['n_gaussians']} | {r.get('init_points','')} | "
+               f"{r['psnr']:.2f} | {r['ssim']:.3f} | {fmt(r.get('lpips'), '.3f').replace('-', 'n/a')} | {r['n_gaussians']} | {r.get('init_points','')} | "
                f"{fmt(r['train_seconds'], '.0f')} | {fmt(r['ms_per_iter'], '.1f')} | {r.get('status', '')} |")
 groups = collections.defaultdict(list)
 for r in rows:

@@ -22,6 +22,13 @@ if $PY -c "import torch" 2>/dev/null; then
     sed 's/^/     /' "$T/out.txt"
 else skip "torch reference (python3-torch missing)"; fi
 
+echo "== LPIPS (C) against PyTorch: random backbone (seed 0), the real LPIPS v0.1 linear layers"
+LIN=${MODELS:-../shared/models}/lpips/v0.1
+if $PY -c "import torch, torchvision" 2>/dev/null && [ -f "$LIN/alex.pth" ]; then
+    mkdir -p "$T/lp"
+    run "LPIPS alex + vgg, C == torch within 1e-4" $PY tests/lpips_ref.py build/tests/lpips_dump "$LIN" "$T/lp"; sed 's/^/     /' "$T/out.txt"
+else skip "LPIPS vs torch (needs python3-torchvision and ../shared/models/lpips)"; fi
+
 echo "== library unit tests"
 build/tests/unit split > "$T/split_c.txt" && $PY tests/split_ref.py > "$T/split_py.txt"
 if cmp -s "$T/split_c.txt" "$T/split_py.txt"; then ok "split: 8 LLFF sizes x 3/6/9 views match numpy's round-half-to-even"; else bad "split differs from numpy"; diff "$T/split_c.txt" "$T/split_py.txt" | head; fi
@@ -49,6 +56,12 @@ run "eval-metrics with EXR" bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.c
 psnr=$($PY -c "import json;print(json.load(open('$T/m.json'))['psnr'])" 2>/dev/null || echo 0)
 $PY -c "import sys; sys.exit(0 if $psnr > 17 else 1)" && ok "synthetic test views reach $psnr dB after 600 iterations (> 17; the sparse init alone scores ~15)" || bad "synthetic PSNR $psnr <= 17"
 ls "$T"/r/*.png > /dev/null 2>&1 && ok "8-bit PNG renders written" || bad "no PNG renders"
+grep -q '"lpips": null, "lpips_note": "no LPIPS weights' "$T/m.json" && ok "no LPIPS weights: \"lpips\": null with the reason" || bad "lpips without weights: $(head -c 300 "$T/m.json")"
+if [ -f "$T/lp/alex.lpips" ]; then
+    bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --lpips alex --lpips-weights "$T/lp/alex.lpips" --out "$T/ml.json" > /dev/null 2>&1
+    grep -q '"lpips": 0\.[0-9]*, "lpips_net": "alex"' "$T/ml.json" && ok "eval-metrics --lpips alex scores every view" || bad "eval-metrics --lpips: $(head -c 300 "$T/ml.json")"
+    head -c 1000 "$T/lp/alex.lpips" > "$T/trunc.lpips"
+fi
 $PY - "$T" <<'PY' && ok "EXR has channels A B G R Z with finite values" || bad "EXR channels"
 import sys, glob, struct
 f = sorted(glob.glob(sys.argv[1] + "/r/*.exr"))[0]
@@ -116,6 +129,7 @@ expect_fail "eval-metrics: corrupt checkpoint" "$T/flip.ckpt" "$T/x.json" bin/ev
 expect_fail "eval-metrics: truncated scene" "$T/trunc.scene" "$T/x.json" bin/eval-metrics --scene "$T/trunc.scene" --ckpt "$T/a.ckpt" --out "$T/x.json"
 expect_fail "topo-repair: truncated checkpoint" "$T/trunc.ckpt" "$T/x.ckpt" bin/topo-repair --scene "$T/s.scene" --ckpt "$T/trunc.ckpt" --out "$T/x.ckpt"
 expect_fail "topo-repair: checkpoint of another scene" "another scene" "$T/x.ckpt" bin/topo-repair --scene "$T/l.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt"
+[ -f "$T/trunc.lpips" ] && expect_fail "eval-metrics: truncated LPIPS weights" "$T/trunc.lpips" "$T/x.json" bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --lpips-weights "$T/trunc.lpips" --out "$T/x.json"
 expect_fail "export-ply: truncated checkpoint" "$T/trunc.ckpt" "$T/x.ply" bin/export-ply "$T/trunc.ckpt" "$T/x.ply"
 expect_fail "export-ply --import: truncated PLY" "$T/trunc.ply" "$T/x.ckpt" bin/export-ply --import "$T/trunc.ply" "$T/x.ckpt"
 expect_fail "export-ply --import: not a PLY" "$T/s.scene" "$T/x.ckpt" bin/export-ply --import "$T/s.scene" "$T/x.ckpt"
