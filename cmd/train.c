@@ -84,6 +84,7 @@ int main(int argc, char **argv) {
            out, t->iter, t->gs.n, secs, done ? 1e3 * secs / done : 0, done ? 1e3 * t->t_forward / done : 0,
            done ? 1e3 * t->t_loss / done : 0, done ? 1e3 * t->t_backward / done : 0, done ? 1e3 * t->t_densify / done : 0,
            done ? 1e3 * t->t_adam / done : 0, t->last_loss, t->last_psnr, rc == 1 ? "true" : "false");
+    if (t->nonfinite_grads) printf(", \"nonfinite_gradient_zeroed\": %ld", t->nonfinite_grads);
     char js[2048];   /* the topology cycles of this process, summed */
     if (t->topo_cycles && topo_report_json(&t->topo, js, sizeof js) == 0)
         printf(", \"topo_cycles\": %d, \"topo_seconds\": %.3f, \"topo\": %s", t->topo_cycles, t->t_topo, js);

@@ -154,6 +154,26 @@ int trainer_step(Trainer *t) {
     if (!isfinite(loss)) {
         fprintf(stderr, "train: warning: non-finite loss at iteration %d, step skipped\n", it);
         for (int g = 0; g < P_GROUPS; g++) lr.skip[g] = 1;
+    } else {
+        /* a non-finite gradient would make its parameters non-finite through Adam: such a
+         * Gaussian's gradients are zeroed for this step (it keeps its parameters), the rest
+         * of the step goes on */
+        int nbad = 0, first = -1;
+        for (int i = 0; i < t->gs.n; i++) {
+            int bad = 0;
+            for (int g = 0; g < P_GROUPS && !bad; g++)
+                for (int k = 0; k < gs_dim[g]; k++) if (!isfinite(t->gs.g[g][(size_t)i * gs_dim[g] + k])) { bad = 1; break; }
+            if (!bad) continue;
+            for (int g = 0; g < P_GROUPS; g++) memset(t->gs.g[g] + (size_t)i * gs_dim[g], 0, sizeof(float) * gs_dim[g]);
+            t->gs.grad2d[2 * i] = t->gs.grad2d[2 * i + 1] = 0;
+            if (first < 0) first = i;
+            nbad++;
+        }
+        if (nbad) {
+            t->nonfinite_grads += nbad;
+            fprintf(stderr, "train: warning: iteration %d: %d Gaussian(s) with non-finite gradients (first %d) zeroed for this step\n",
+                    it, nbad, first);
+        }
     }
     /* densification */
     if (it < o->densify_until && isfinite(loss)) {

@@ -33,6 +33,7 @@ typedef struct {
     double t_forward, t_loss, t_backward, t_adam, t_densify, t_topo;
     TopoReport topo;            /* topology cycles of this process, summed */
     int topo_cycles;
+    long nonfinite_grads;       /* Gaussian-steps whose non-finite gradients were zeroed */
     double last_loss, last_psnr;
     int verbose;
 } Trainer;
