@@ -7,11 +7,14 @@ out=${OUT:-results/bench}/topo
 BENCH=${BENCH_TOPO_BIN:-build/tests/bench_topo}
 THREADS=${THREADS:-2}
 mkdir -p "$out"
-: > "$out/bench.jsonl"
-for n in ${TOPO_NS:-10000 100000 1000000}; do
-    reps=3; [ "$n" -ge 1000000 ] && reps=1
-    "$BENCH" "$n" "$THREADS" "$reps" | tee -a "$out/bench.jsonl"
-done
+# REPORT_ONLY=1: rewrite README.md from an existing bench.jsonl
+if [ -z "${REPORT_ONLY:-}" ]; then
+    : > "$out/bench.jsonl"
+    for n in ${TOPO_NS:-10000 100000 1000000}; do
+        reps=3; [ "$n" -ge 1000000 ] && reps=1
+        "$BENCH" "$n" "$THREADS" "$reps" | tee -a "$out/bench.jsonl"
+    done
+fi
 /usr/bin/python3 - "$out" "${NOTE:-}" <<'PY'
 import json, sys, math
 out, note = sys.argv[1], sys.argv[2]
