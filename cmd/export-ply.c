@@ -4,20 +4,27 @@
 #include "ply.h"
 
 static void help(void) {
-    printf("usage: export-ply CKPT OUT.ply\n"
+    printf("usage: export-ply [--format ply|splat] CKPT OUT\n"
            "       export-ply --import IN.ply OUT.ckpt\n"
            "Writes the reference 3DGS PLY layout (binary little-endian; opacity as logit, log\n"
-           "scales, f_rest channel-major). --import reads any such PLY (SH degree 0..3).\n");
+           "scales, f_rest channel-major). --import reads any such PLY (SH degree 0..3).\n"
+           "--format splat writes the 32-byte-per-Gaussian .splat layout of web viewers\n"
+           "(most important first; SH beyond the DC colour is dropped).\n");
 }
 
 int main(int argc, char **argv) {
     cli_tool = "export-ply";
-    int import = 0;
+    int import = 0, splat = 0;
     const char *pos[2];
     int npos = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) { help(); return 0; }
         else if (!strcmp(argv[i], "--import")) import = 1;
+        else if (!strcmp(argv[i], "--format") && i + 1 < argc) {
+            const char *f = argv[++i];
+            if (!strcmp(f, "splat")) splat = 1;
+            else if (strcmp(f, "ply")) cli_usage_fail("unknown --format '%s' (ply, splat)", f);
+        }
         else if (argv[i][0] == '-' && argv[i][1]) cli_usage_fail("unknown option '%s'", argv[i]);
         else if (npos < 2) pos[npos++] = argv[i];
         else cli_usage_fail("unexpected argument '%s'", argv[i]);
@@ -35,7 +42,7 @@ int main(int argc, char **argv) {
         if (!meta) { fprintf(stderr, "export-ply: out of memory\n"); return 1; }
         if (ckpt_read(pos[0], &gs, meta) < 0) cli_fail();
         free(meta);
-        if (ply_write(pos[1], &gs) < 0) cli_fail();
+        if ((splat ? splat_write(pos[1], &gs) : ply_write(pos[1], &gs)) < 0) cli_fail();
     }
     printf("{\"out\": \"%s\", \"n_gaussians\": %d, \"sh_degree\": %d}\n", pos[1], gs.n, gs.sh_max);
     gs_free(&gs);

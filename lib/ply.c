@@ -1,5 +1,6 @@
 /* ply.c - 3DGS PLY export and import (see ply.h). */
 #include "ply.h"
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -136,4 +137,42 @@ int ply_read(const char *path, Gaussians *gs) {
         if (bad) { gs_free(gs); return tg_err("'%s': vertex %zu has non-finite values", path, i); }
     }
     return 0;
+}
+
+typedef struct { double key; int i; } SplatOrder;
+static int cmp_splat(const void *a, const void *b) {
+    const SplatOrder *x = a, *y = b;
+    if (x->key != y->key) return x->key > y->key ? -1 : 1;
+    return (x->i > y->i) - (x->i < y->i);
+}
+static uint8_t u8_clamp(double v) { v = floor(v + 0.5); return (uint8_t)(v < 0 ? 0 : v > 255 ? 255 : v); }
+
+int splat_write(const char *path, const Gaussians *gs) {
+    SplatOrder *ord = malloc(sizeof *ord * ((size_t)gs->n + 1));
+    tg_buf b = {0};
+    if (!ord) return tg_err("out of memory");
+    for (int i = 0; i < gs->n; i++) {
+        const float *ls = gs->p[P_SCALE] + 3 * (size_t)i;
+        double op = 1 / (1 + exp(-(double)gs->p[P_OPAC][i]));
+        ord[i] = (SplatOrder){exp((double)ls[0] + ls[1] + ls[2]) * op, i};
+    }
+    qsort(ord, (size_t)gs->n, sizeof *ord, cmp_splat);
+    const double C0 = 0.28209479177387814;
+    for (int k = 0; k < gs->n; k++) {
+        int i = ord[k].i;
+        for (int a = 0; a < 3; a++) tg_buf_f32(&b, gs->p[P_MEAN][3 * (size_t)i + a]);
+        for (int a = 0; a < 3; a++) tg_buf_f32(&b, expf(gs->p[P_SCALE][3 * (size_t)i + a]));
+        uint8_t c[8];
+        const float *sh = gs->p[P_SH] + (size_t)SH_STRIDE * i;
+        for (int a = 0; a < 3; a++) c[a] = u8_clamp((0.5 + C0 * sh[a]) * 255);
+        c[3] = u8_clamp(255 / (1 + exp(-(double)gs->p[P_OPAC][i])));
+        const float *q = gs->p[P_ROT] + 4 * (size_t)i;
+        double nq = sqrt((double)q[0] * q[0] + (double)q[1] * q[1] + (double)q[2] * q[2] + (double)q[3] * q[3]);
+        for (int a = 0; a < 4; a++) c[4 + a] = nq > 0 ? u8_clamp(q[a] / nq * 128 + 128) : (a == 0 ? 255 : 128);
+        tg_buf_put(&b, c, 8);
+    }
+    free(ord);
+    int rc = b.fail ? tg_err("'%s': out of memory", path) : tg_write_atomic(path, b.p, b.n);
+    tg_buf_free(&b);
+    return rc;
 }

@@ -240,6 +240,30 @@ static int test_ply(const char *dir) {
     }
     ok = ok && ply_read(p, &g2) == 0;
     CHECK(ok && gs_equal(&gs, &g2, 0), "ply: checkpoint -> PLY -> Gaussians is bit-exact");
+    /* .splat: 32 bytes each, most important (volume x opacity) first, fields decode back */
+    snprintf(p, sizeof p, "%s/model.splat", dir);
+    int sok = splat_write(p, &gs) == 0 && tg_read_file(p, &d, &n) == 0 && n == 32 * (size_t)gs.n;
+    double worst = 0, prev = INFINITY;
+    int ordered = 1;
+    for (int r = 0; sok && r < gs.n; r++) {
+        const uint8_t *e = d + 32 * (size_t)r;
+        float pos[3], sc[3];
+        memcpy(pos, e, 12); memcpy(sc, e + 12, 12);
+        int best = -1;   /* the Gaussian this record is: match its position exactly */
+        for (int i = 0; i < gs.n && best < 0; i++)
+            if (!memcmp(pos, gs.p[P_MEAN] + 3 * i, 12)) best = i;
+        if (best < 0) { sok = 0; break; }
+        double op = 1 / (1 + exp(-(double)gs.p[P_OPAC][best]));
+        double key = (double)sc[0] * sc[1] * sc[2] * op;
+        if (key > prev * (1 + 1e-6)) ordered = 0;
+        prev = key;
+        for (int a = 0; a < 3; a++) worst = fmax(worst, fabs(sc[a] - expf(gs.p[P_SCALE][3 * best + a])) / sc[a]);
+        double col = (0.5 + 0.28209479177387814 * gs.p[P_SH][48 * best]) * 255;
+        col = col < 0 ? 0 : col > 255 ? 255 : col;
+        if (fabs(e[24] - col) > 0.5 + 1e-9 || fabs(e[27] - 255 * op) > 0.5 + 1e-9) sok = 0;
+    }
+    if (n) free(d);
+    CHECK(sok && ordered && worst < 1e-6, ".splat: 32 bytes per Gaussian, ordered by volume x opacity, positions exact, scales linear, colour/alpha within 0.5/255");
     gs_free(&gs); if (ok) gs_free(&g2);
     return 0;
 }
