@@ -139,9 +139,12 @@ void conic_forward(const real cov[3], real conic[3]) {
     real det = cov[0] * cov[2] - cov[1] * cov[1], inv = 1 / det;
     conic[0] = cov[2] * inv; conic[1] = -cov[1] * inv; conic[2] = cov[0] * inv;
 }
+/* As the reference's backward: 1 / (det^2 + 1e-7), which keeps a near-singular covariance
+ * (det^2 underflowing, e.g. a needle-thin Gaussian far away) from giving inf/NaN gradients;
+ * for the det of splats a few pixels wide (>= ~1 px^2) the term changes nothing measurable. */
 void conic_vjp(const real cov[3], const real dcn[3], real dcov[3]) {
     real a = cov[0], b = cov[1], c = cov[2];
-    real det = a * c - b * b, i2 = 1 / (det * det);
+    real det = a * c - b * b, i2 = 1 / (det * det + (real)1e-7);
     dcov[0] = i2 * (-c * c * dcn[0] + b * c * dcn[1] - b * b * dcn[2]);
     dcov[1] = i2 * (2 * b * c * dcn[0] - (det + 2 * b * b) * dcn[1] + 2 * a * b * dcn[2]);
     dcov[2] = i2 * (-b * b * dcn[0] + a * b * dcn[1] - a * a * dcn[2]);

@@ -230,6 +230,11 @@ static inline vf splat_power(vf dx, real dy, real A, real B, real C) {
     return (real)-0.5 * (A * dx * dx + C * dy * dy) - B * dx * dy;
 }
 static inline vf splat_alpha(vf G, real o) { return vmin(o * G, (vf){0} + (real)0.99); }
+/* Both passes take exp(min(power, 0)): lanes with power > 0 fail the test and contribute
+ * nothing, but a conic made indefinite by float cancellation (a needle-thin Gaussian far
+ * away; the reference keeps such splats and its power > 0 test skips them) gives large
+ * positive powers whose exp would be inf/garbage and turn 0 x G into NaN in the backward
+ * sums. For every lane that passes, min(power, 0) = power: the same bits as before. */
 
 /* ---- blend forward */
 void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
@@ -268,7 +273,7 @@ void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
                     int p = r * NVR + v;
                     vf dx = gx - px[v];
                     vf power = splat_power(dx, dy, A, B, Cc);
-                    vf al = splat_alpha(vexp(power), o);
+                    vf al = splat_alpha(vexp(vmin(power, (vf){0})), o);
                     vi ok = (power <= 0) & (al >= (real)(1.0 / 255.0)) & act[p];
                     vf tT = T[p] * (1 - al);
                     vi f = ok & (tT < (real)1e-4);
@@ -353,7 +358,7 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                         int p = r * NVR + v;
                         vf dx = gx - px[v];
                         vf power = splat_power(dx, dy, A, B, Cc);
-                        vf G = vexp(power);
+                        vf G = vexp(vmin(power, (vf){0}));
                         vf al = splat_alpha(G, o);
                         vi ok = (kf < last[p]) & (power <= 0) & (al >= (real)(1.0 / 255.0));
                         vf m = vsel(ok, (vf){0} + 1, (vf){0});
