@@ -83,7 +83,7 @@ int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int 
     uint8_t *keep = malloc((size_t)n + 1);
     int *bset = NULL, *hit = NULL, *ccount = NULL;
     float *bpts = NULL, *bxyz = NULL, *bpix = NULL, *hpix = NULL;
-    int nhp = 0, nbp_all = 0;
+    int nhp = 0, nbp = 0;          /* hole-side and covered rim pixels of c* */
     NewG *add = NULL;
     int nadd = 0, addcap = 0, nb = 0;
     RenderCtx rc_ = {0};
@@ -133,33 +133,15 @@ int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int 
     free(tr);
     rep->hole_pixels = best_holes > 0 ? best_holes : 0;
     if (best_holes > 0) {
-        int W = best.w, H = best.h, nbp = 0;
+        int W = best.w, H = best.h;
+        /* one pass over c*: a pixel with a pixel of the other kind in its 5x5 window is on
+         * the rim. Covered rim pixels (the hole mask's 5x5 dilation minus the mask) are the
+         * boundary: unprojected into bpts, their pixel coordinates in bpix (same order, so
+         * bpix[i] is the pixel of hit[i]); hole-side rim pixels go to hpix (fill targets). */
         bpts = malloc(sizeof(float) * 3 * (size_t)W * H);
-        if (!bpts) { rc = tg_err("out of memory"); goto done; }
-        for (int y = 0; y < H; y++)
-            for (int x = 0; x < W; x++) {
-                size_t p = (size_t)y * W + x;
-                if (best_alpha[p] < o->topo_tau_alpha) continue;
-                int near_hole = 0;   /* in the 5x5 dilation of the hole mask, not in the mask */
-                for (int dy = -2; dy <= 2 && !near_hole; dy++)
-                    for (int dx = -2; dx <= 2; dx++) {
-                        int xx = x + dx, yy = y + dy;
-                        if (xx < 0 || yy < 0 || xx >= W || yy >= H) continue;
-                        if (best_alpha[(size_t)yy * W + xx] < o->topo_tau_alpha) { near_hole = 1; break; }
-                    }
-                if (!near_hole) continue;
-                double z = best_depth[p] / best_alpha[p];
-                double c[3] = {((x + 0.5) - best.cx) / best.fx * z, ((y + 0.5) - best.cy) / best.fy * z, z};
-                for (int k = 0; k < 3; k++) c[k] -= best.t[k];
-                for (int k = 0; k < 3; k++) bpts[3 * (size_t)nbp + k] = (float)(best.R[k] * c[0] + best.R[3 + k] * c[1] + best.R[6 + k] * c[2]);
-                nbp++;
-            }
-        rep->boundary_pixels = nbp_all = nbp;
-        /* the hole side of the rim: hole pixels within 2 px of a covered pixel (fill targets) */
-        bpix = malloc(sizeof(float) * 3 * ((size_t)nbp + 1));
+        bpix = malloc(sizeof(float) * 3 * (size_t)W * H);
         hpix = malloc(sizeof(float) * 3 * (size_t)W * H);
-        if (!bpix || !hpix) { rc = tg_err("out of memory"); goto done; }
-        int q = 0;
+        if (!bpts || !bpix || !hpix) { rc = tg_err("out of memory"); goto done; }
         for (int y = 0; y < H; y++)
             for (int x = 0; x < W; x++) {
                 size_t p = (size_t)y * W + x;
@@ -171,9 +153,16 @@ int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int 
                         if ((best_alpha[(size_t)yy * W + xx] < o->topo_tau_alpha) != hole) { other = 1; break; }
                     }
                 if (!other) continue;
-                if (hole) { hpix[3 * (size_t)nhp] = (float)x; hpix[3 * (size_t)nhp + 1] = (float)y; hpix[3 * (size_t)nhp + 2] = 0; nhp++; }
-                else { bpix[3 * (size_t)q] = (float)x; bpix[3 * (size_t)q + 1] = (float)y; bpix[3 * (size_t)q + 2] = 0; q++; }
+                float *px = hole ? hpix + 3 * (size_t)nhp++ : bpix + 3 * (size_t)nbp;
+                px[0] = (float)x; px[1] = (float)y; px[2] = 0;
+                if (hole) continue;
+                double z = best_depth[p] / best_alpha[p];
+                double c[3] = {((x + 0.5) - best.cx) / best.fx * z, ((y + 0.5) - best.cy) / best.fy * z, z};
+                for (int k = 0; k < 3; k++) c[k] -= best.t[k];
+                for (int k = 0; k < 3; k++) bpts[3 * (size_t)nbp + k] = (float)(best.R[k] * c[0] + best.R[3 + k] * c[1] + best.R[6 + k] * c[2]);
+                nbp++;
             }
+        rep->boundary_pixels = nbp;
         hit = malloc(sizeof(int) * ((size_t)nbp + 1));
         if (!hit) { rc = tg_err("out of memory"); goto done; }
         if (nbp && knn_query(gs->p[P_MEAN], n, bpts, nbp, 1, hit, NULL, threads) < 0) { rc = -1; goto done; }
@@ -239,10 +228,8 @@ int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int 
             for (int i = 0; i < n; i++) bpos[i] = -1;
             for (int a = 0; a < nb; a++) { memcpy(bxyz + 3 * (size_t)a, X + 3 * (size_t)bset[a], 12); bpos[bset[a]] = a; }
             for (int a = 0; a < nsub; a++) memcpy(sub + 3 * (size_t)a, hpix + 3 * (size_t)a * stride, 12);
-            int ok = nsub > 0 && fk > 0 && nbp_all > 0;
-            if (ok && knn_query(bpix, nbp_all, sub, nsub, 1, near2d, NULL, threads) < 0) ok = -1;
-            /* the covered rim pixels were enumerated in the same order as bpts, so near2d
-             * indexes hit[] */
+            int ok = nsub > 0 && fk > 0 && nbp > 0;
+            if (ok && knn_query(bpix, nbp, sub, nsub, 1, near2d, NULL, threads) < 0) ok = -1;
             int m = 0;
             for (int a = 0; ok == 1 && a < nsub; a++) {
                 int gi = near2d[a] >= 0 ? hit[near2d[a]] : -1;
