@@ -11,12 +11,15 @@ CXX ?= g++
 ARCH := $(if $(NATIVE),-march=native,-march=x86-64-v3)
 OPT ?= -O3
 CFLAGS ?= $(OPT) $(ARCH) -g
-CFLAGS += -std=gnu11 -fopenmp -fno-math-errno -Wall -Wextra -Wno-unused-parameter -Wno-format-truncation -I/usr/include/OpenEXR -Ilib
+# SAN: extra compile and link flags (sanitizers: make test-asan, make fuzz); SAN_C: C only
+SAN ?=
+SAN_C ?=
+CFLAGS += $(SAN) $(SAN_C) -std=gnu11 -fopenmp -fno-math-errno -Wall -Wextra -Wno-unused-parameter -Wno-format-truncation -I/usr/include/OpenEXR -Ilib
 CXXFLAGS ?= $(OPT) $(ARCH) -g
-CXXFLAGS += -std=c++17 -fopenmp -Wall -Ilib -I/usr/include/opencv4
+CXXFLAGS += $(SAN) -std=c++17 -fopenmp -Wall -Ilib -I/usr/include/opencv4
 LDLIBS := -lopencv_dnn -lopencv_ximgproc -lopencv_video -lopencv_imgproc -lopencv_core -lOpenImageIO -lOpenImageIO_Util -lOpenEXRCore-3_1 -lflann -lstdc++ -lm -fopenmp
 BUILD ?= build
-BIN := bin
+BIN ?= bin
 
 # data: ../shared when present (a user's machine may not have it)
 DATA ?= $(if $(wildcard ../shared/data),../shared/data,data)
@@ -31,9 +34,11 @@ TOOL_BIN := $(TOOLS:%=$(BIN)/%)
 # the differentiable pieces, again in double precision for gradient checks
 DBL_SRC := lib/core.c lib/render_project.c lib/render_raster.c lib/loss.c lib/srb.c lib/gnn.c
 DBL_OBJ := $(DBL_SRC:lib/%.c=$(BUILD)/dbl/%.o)
-TEST_BIN := $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn
+FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
+TEST_BIN := $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
+  $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz_%)
 
-.PHONY: all deps test demo bench llff ablation-llff clean
+.PHONY: all deps test test-bins test-asan test-viewer viewer-deps view demo bench llff ablation-llff clean
 all: $(TOOL_BIN)
 
 # rebuild everything when the flags change (NATIVE=1 vs the portable default)
@@ -81,6 +86,16 @@ test: deps
 	$(MAKE) all $(TEST_BIN)
 	DATA=$(DATA) MODELS=$(MODELS) THREADS=$(THREADS) bash tests/run.sh
 
+# the same suite with every tool and test program built with ASan+UBSan (gcc; -O1); any
+# report fails the run (.ci/run calls it after make test)
+ASAN_SAN := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+test-bins: all $(TEST_BIN)
+test-asan: deps
+	$(MAKE) BUILD=build-asan BIN=bin-asan OPT=-O1 SAN="$(ASAN_SAN)" test-bins
+	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0 \
+	UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 BUILD=build-asan BIN=bin-asan \
+	  DATA=$(DATA) MODELS=$(MODELS) THREADS=$(THREADS) bash tests/run.sh
+
 demo: deps
 	$(MAKE) all
 	THREADS=$(THREADS) bash pipelines/demo.sh
@@ -93,13 +108,77 @@ bench: all $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_g
 # the ablation rows (LLFF fern, flower, 3 views): NexusGS base, + L_opacity, + topology
 # (ablation.sh), then + SRB, + appearance GNN and the full model from the + L_opacity run's
 # 2000-iteration checkpoint (ablation_tail.sh); results/llff/table.md collects them
-ablation-llff: all
+ablation-# ---- the web viewer (issue #9): @mkkellogg/gaussian-splats-3d from npm, Debian chromium
+VIEWER := pipelines/viewer
+viewer-deps: deps
+	@dpkg -s chromium >/dev/null 2>&1 || { apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends chromium; }
+	@command -v node >/dev/null || { DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends nodejs npm; }
+	@[ -d $(VIEWER)/node_modules/@mkkellogg ] || (cd $(VIEWER) && npm ci --no-audit --no-fund)
+# our PLY and .splat in the viewer at every test camera vs eval-metrics, with negative controls
+test-viewer: viewer-deps
+	$(MAKE) all $(BUILD)/tests/imgcmp
+	THREADS=$(THREADS) bash tests/viewer.sh
+# make view SCENE=x.scene CKPT=x.ckpt [CAM=name|index] [PORT=8080]: the model in the viewer
+# on 127.0.0.1, opening at the first test camera (or CAM), orbit controls from there
+PORT ?= 8080
+view: viewer-deps all
+	@[ -n "$(SCENE)" ] && [ -n "$(CKPT)" ] || { echo "usage: make view SCENE=x.scene CKPT=x.ckpt [CAM=..] [PORT=8080]"; exit 2; }
+	@mkdir -p runs/view
+	@$(BIN)/export-ply "$(CKPT)" runs/view/model.ply > /dev/null
+	@$(BIN)/export-ply --cameras "$(SCENE)" runs/view/cameras.json > /dev/null
+	@echo "open http://127.0.0.1:$(PORT)/?model=/data/model.ply&cameras=/data/cameras.json$(if $(CAM),&cam=$(CAM))  (Ctrl-C stops)"
+	node $(VIEWER)/serve.mjs runs/view $(PORT)
+
+llff: all
 	DATA=$(DATA) bash pipelines/ablation.sh
 	DATA=$(DATA) MODELS=$(MODELS) bash pipelines/ablation_tail.sh
 	/usr/bin/python3 pipelines/table.py results/llff > /dev/null
+
+# ---- the web viewer (issue #9): @mkkellogg/gaussian-splats-3d from npm, Debian chromium
+VIEWER := pipelines/viewer
+viewer-deps: deps
+	@dpkg -s chromium >/dev/null 2>&1 || { apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends chromium; }
+	@command -v node >/dev/null || { DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends nodejs npm; }
+	@[ -d $(VIEWER)/node_modules/@mkkellogg ] || (cd $(VIEWER) && npm ci --no-audit --no-fund)
+# our PLY and .splat in the viewer at every test camera vs eval-metrics, with negative controls
+test-viewer: viewer-deps
+	$(MAKE) all $(BUILD)/tests/imgcmp
+	THREADS=$(THREADS) bash tests/viewer.sh
+# make view SCENE=x.scene CKPT=x.ckpt [CAM=name|index] [PORT=8080]: the model in the viewer
+# on 127.0.0.1, opening at the first test camera (or CAM), orbit controls from there
+PORT ?= 8080
+view: viewer-deps all
+	@[ -n "$(SCENE)" ] && [ -n "$(CKPT)" ] || { echo "usage: make view SCENE=x.scene CKPT=x.ckpt [CAM=..] [PORT=8080]"; exit 2; }
+	@mkdir -p runs/view
+	@$(BIN)/export-ply "$(CKPT)" runs/view/model.ply > /dev/null
+	@$(BIN)/export-ply --cameras "$(SCENE)" runs/view/cameras.json > /dev/null
+	@echo "open http://127.0.0.1:$(PORT)/?model=/data/model.ply&cameras=/data/cameras.json$(if $(CAM),&cam=$(CAM))  (Ctrl-C stops)"
+	node $(VIEWER)/serve.mjs runs/view $(PORT)
 
 llff: all
 	DATA=$(DATA) THREADS=$(THREADS) bash pipelines/llff.sh
 
 clean:
 	rm -rf $(BUILD) $(BIN)
+
+# ---- fuzzing (issue #8): libFuzzer harnesses for every parser, built with clang and
+# ASan+UBSan into build-fuzz/; `make fuzz FUZZ_TIME=1200` runs each for that many seconds
+# from a copy of the committed seeds (tests/fuzz/corpus/<target>) and leaves any crashing
+# input in tests/fuzz/crashes/<target>/. make test replays seeds and crashes with
+# $(BUILD)/tests/fuzz_<target> (the same harness with a plain main, gcc).
+FUZZ_TIME ?= 60
+FUZZ_SAN := -fsanitize=address,undefined -fno-sanitize=vptr -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+FUZZ_BIN := $(FUZZ_TARGETS:%=build-fuzz/fuzz_%)
+fuzz_macro = -DFUZZ_$(shell echo $(1) | tr a-z A-Z)
+$(BUILD)/tests/fuzz_%: tests/fuzz.c $(BUILD)/libtasgs.a
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -DFUZZ_STANDALONE $(call fuzz_macro,$*) $< $(BUILD)/libtasgs.a $(LDLIBS) -o $@
+lib: $(BUILD)/libtasgs.a
+fuzz-lib:
+	$(MAKE) BUILD=build-fuzz CC=clang CXX=clang++ OPT=-O1 SAN="$(FUZZ_SAN)" SAN_C=-fsanitize=fuzzer-no-link lib
+build-fuzz/fuzz_%: tests/fuzz.c fuzz-lib
+	clang -O1 -g $(ARCH) $(FUZZ_SAN) -fsanitize=fuzzer -std=gnu11 -Wall -Werror=implicit-function-declaration -Ilib $(call fuzz_macro,$*) $< build-fuzz/libtasgs.a $(LDLIBS) -o $@
+fuzz-build: $(FUZZ_BIN)
+fuzz: fuzz-build
+	FUZZ_TIME=$(FUZZ_TIME) bash tests/fuzz.sh $(FUZZ_TARGETS)
+.PHONY: lib fuzz fuzz-lib fuzz-build

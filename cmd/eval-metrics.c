@@ -17,13 +17,16 @@
 static void help(void) {
     printf("usage: eval-metrics --scene SCENE --ckpt CKPT [--renders DIR] [--exr] [--split test|train]\n"
            "                    [--out FILE] [--threads T] [--repeat R] [--lpips alex|vgg --lpips-weights FILE]\n"
+           "                    [--labels DIR] [--sh-degree N]\n"
            "Renders every view of the split (default test), writes 8-bit PNG renders (and with\n"
            "--exr float EXR with R,G,B, A = alpha and Z = depth) to DIR, scores PSNR/SSIM on the\n"
            "8-bit images and times rendering (median of R repeats per view). LPIPS (v0.1) needs a\n"
            "weights file made by tests/lpips_convert.py from torchvision's pretrained backbone;\n"
            "without one the JSON says \"lpips\": null and why.\n"
            "--labels DIR (from seg-labels): also PSNR over the label-boundary pixels of each view\n"
-           "(4-neighbourhood label changes, as the SRB loss defines them), averaged over the views.\n");
+           "(4-neighbourhood label changes, as the SRB loss defines them), averaged over the views.\n"
+           "--sh-degree N renders with SH up to degree N (default 3: the model's own degree), as\n"
+           "viewers that stop at a lower degree show it (the .splat format keeps degree 0 only).\n");
 }
 
 static int cmp_d(const void *a, const void *b) { double x = *(const double *)a, y = *(const double *)b; return (x > y) - (x < y); }
@@ -32,7 +35,7 @@ int main(int argc, char **argv) {
     const char *lpips_net = NULL, *lpips_path = NULL, *labels = NULL;
     cli_tool = "eval-metrics";
     const char *scene_path = NULL, *ckpt = NULL, *renders = NULL, *out = NULL, *split_name = "test";
-    int threads = 0, exr = 0, repeat = 3;
+    int threads = 0, exr = 0, repeat = 3, sh_cap = 3;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) { help(); return 0; }
@@ -47,18 +50,21 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--lpips-weights")) lpips_path = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--labels")) labels = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--exr")) exr = 1;
+        else if (!strcmp(a, "--sh-degree")) sh_cap = (int)cli_int(argc, argv, &i);
         else cli_usage_fail("unexpected argument '%s'", a);
     }
     if (!scene_path || !ckpt) cli_usage_fail("%s", "--scene and --ckpt are required");
     int split = !strcmp(split_name, "test") ? SPLIT_TEST : !strcmp(split_name, "train") ? SPLIT_TRAIN : -1;
     if (split < 0) cli_usage_fail("--split must be test or train, not '%s'", split_name);
     if (repeat < 1) repeat = 1;
+    if (sh_cap < 0 || sh_cap > 3) cli_usage_fail("%s", "--sh-degree must be 0..3");
     if (threads <= 0) threads = omp_get_max_threads();
     Scene s;
     if (scene_read(scene_path, &s) < 0) cli_fail();
     Gaussians gs;
     CkptMeta *meta = malloc(sizeof *meta);
     if (!meta || ckpt_read(ckpt, &gs, meta) < 0) cli_fail();
+    if (gs.sh_degree > sh_cap) gs.sh_degree = sh_cap;   /* as a viewer that stops at that degree */
     char sid[9];
     if (scene_id(scene_path, sid) < 0) cli_fail();
     if (meta->scene_id[0] && strcmp(meta->scene_id, sid)) {
@@ -180,8 +186,9 @@ int main(int argc, char **argv) {
         }
         char lps[64] = "null";
         if (use_lpips) snprintf(lps, sizeof lps, "%.5f", lpv);
+        char ename[600];
         perlen += (size_t)snprintf(per + perlen, (size_t)nv * 512 - perlen, "%s{\"name\": \"%s\", \"psnr\": %.4f, \"ssim\": %.5f, \"lpips\": %s%s, \"render_ms\": %.3f}",
-                                   k ? ", " : "", m->name, psnr, ssim, lps, bjs, tmed * 1e3);
+                                   k ? ", " : "", tg_json_esc(m->name, ename, 300), psnr, ssim, lps, bjs, tmed * 1e3);
         k++;
         free(q); tg_free(qf); tg_free(gq); tg_free(gt); tg_free(img); tg_free(dep); tg_free(alp);
     }

@@ -47,14 +47,6 @@ static uint8_t *load_rgb8(const SceneImage *im) {
     return out;
 }
 
-static void json_str(tg_buf *b, const char *s) {
-    tg_buf_put(b, "\"", 1);
-    for (; *s; s++) {
-        if (*s == '"' || *s == '\\') tg_buf_put(b, "\\", 1);
-        if ((unsigned char)*s >= 0x20) tg_buf_put(b, s, 1);
-    }
-    tg_buf_put(b, "\"", 1);
-}
 static void json_printf(tg_buf *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 static void json_printf(tg_buf *b, const char *fmt, ...) {
     char tmp[512];
@@ -139,13 +131,13 @@ int main(int argc, char **argv) {
     json_printf(&b, "{\"n_classes\": %d, \"background\": ", n_classes);
     if (background == SRB_NO_BACKGROUND) json_printf(&b, "null"); else json_printf(&b, "%d", background);
     json_printf(&b, ", \"method\": \"%s\", \"model\": ", method ? "graph" : "dnn");
-    if (model) json_str(&b, model); else json_printf(&b, "null");
+    if (model) tg_buf_json_str(&b, model); else json_printf(&b, "null");
     if (net) json_printf(&b, ", \"input_size\": [%d, %d], \"scale\": %.9g, \"mean\": [%g, %g, %g], \"channel_order\": \"%s\"",
                          no.in_w, no.in_h, no.scale, no.mean[0], no.mean[1], no.mean[2], no.bgr ? "bgr" : "rgb");
     else json_printf(&b, ", \"sigma\": %g, \"k\": %g, \"min_size\": %d, \"seed\": %llu, \"segments\": %d", go.sigma, go.k,
                      go.min_size, (unsigned long long)go.seed, nseg);
     json_printf(&b, ", \"class_names\": ");
-    if (names) json_str(&b, names); else json_printf(&b, "null");
+    if (names) tg_buf_json_str(&b, names); else json_printf(&b, "null");
     json_printf(&b, ", \"seconds\": %.3f, \"images\": [", secs);
     for (int i = 0; i < n; i++) {
         char path[1400];
@@ -154,7 +146,7 @@ int main(int argc, char **argv) {
         memset(cnt, 0, sizeof(uint64_t) * n_classes);
         labels_count(lab[i], (size_t)w[i] * h[i], n_classes, cnt, NULL);
         json_printf(&b, "%s\n  {\"name\": ", i ? "," : "");
-        json_str(&b, s.img[i].name);
+        tg_buf_json_str(&b, s.img[i].name);
         json_printf(&b, ", \"split\": \"%s\", \"counts\": [", s.img[i].split == SPLIT_TRAIN ? "train" : s.img[i].split == SPLIT_TEST ? "test" : "unused");
         for (int c = 0; c < n_classes; c++) { json_printf(&b, "%s%llu", c ? ", " : "", (unsigned long long)cnt[c]); tot[c] += cnt[c]; }
         json_printf(&b, "]}");

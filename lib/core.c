@@ -237,3 +237,23 @@ double tg_now(void) {
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
+
+/* JSON string bodies: quote and backslash escaped, control characters dropped */
+char *tg_json_esc(const char *s, char *dst, size_t cap) {
+    size_t k = 0;
+    for (; *s && k + 2 < cap; s++) {
+        if ((unsigned char)*s < 0x20) continue;
+        if (*s == '"' || *s == '\\') dst[k++] = '\\';
+        dst[k++] = *s;
+    }
+    dst[k] = 0;
+    return dst;
+}
+void tg_buf_json_str(tg_buf *b, const char *s) {
+    tg_buf_put(b, "\"", 1);
+    for (; *s; s++) {
+        if (*s == '"' || *s == '\\') tg_buf_put(b, "\\", 1);
+        if ((unsigned char)*s >= 0x20) tg_buf_put(b, s, 1);
+    }
+    tg_buf_put(b, "\"", 1);
+}

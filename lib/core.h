@@ -73,6 +73,8 @@ void tg_buf_f64(tg_buf *b, double v);
 void tg_buf_f32s(tg_buf *b, const float *v, size_t n);
 void tg_buf_str(tg_buf *b, const char *s);   /* u32 length + bytes */
 void tg_buf_free(tg_buf *b);
+void tg_buf_json_str(tg_buf *b, const char *s);              /* "..." with \" and \\ escaped */
+char *tg_json_esc(const char *s, char *dst, size_t cap);     /* the same body into dst; returns dst */
 
 /* ---- reader over a byte range; every read checks bounds and sets fail */
 typedef struct { const uint8_t *p; size_t n, off; int fail; } tg_rd;

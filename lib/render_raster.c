@@ -191,20 +191,17 @@ static inline vf vexp(vf x) {
 #endif
 }
 /* horizontal sums by halving (fixed order: deterministic) */
+#ifdef __clang__   /* no __builtin_shuffle with a runtime mask: the same sums lane by lane */
+#define ROTATE_ADD(v, h) do { __typeof__(v) r_; for (int l = 0; l < VW; l++) r_[l] = v[(l + h) % VW]; v += r_; } while (0)
+#else
+#define ROTATE_ADD(v, h) do { vi idx_; for (int l = 0; l < VW; l++) idx_[l] = (l + h) % VW; v += __builtin_shuffle(v, idx_); } while (0)
+#endif
 static inline real hsum(vf v) {
-    for (int h = VW / 2; h >= 1; h /= 2) {
-        vi idx;
-        for (int l = 0; l < VW; l++) idx[l] = (l + h) % VW;
-        v += __builtin_shuffle(v, idx);
-    }
+    for (int h = VW / 2; h >= 1; h /= 2) ROTATE_ADD(v, h);
     return v[0];
 }
 static inline int hsum_i(vi v) {
-    for (int h = VW / 2; h >= 1; h /= 2) {
-        vi idx;
-        for (int l = 0; l < VW; l++) idx[l] = (l + h) % VW;
-        v += __builtin_shuffle(v, idx);
-    }
+    for (int h = VW / 2; h >= 1; h /= 2) ROTATE_ADD(v, h);
     return (int)v[0];
 }
 

@@ -54,7 +54,11 @@ int scene_read(const char *path, Scene *s) {
                   !(m->fx > 0) || !(m->fy > 0) || !isfinite(m->cx) || !isfinite(m->cy);
         for (int k = 0; k < 9; k++) bad |= !isfinite(m->R[k]);
         for (int k = 0; k < 3; k++) bad |= !isfinite(m->t[k]);
-        if (bad) { scene_free(s); free(data); return tg_err("'%s': image %u ('%s') has an invalid camera", path, i, m->name); }
+        if (bad) {
+            tg_err("'%s': image %u ('%s') has an invalid camera", path, i, m->name);   /* before m is freed */
+            scene_free(s); free(data);
+            return -1;
+        }
     }
     uint32_t np = tg_rd_u32(&r);
     if (r.fail || (size_t)np * 15 != r.n - r.off) goto trunc;

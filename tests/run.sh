@@ -4,6 +4,7 @@
 set -u
 DATA=${DATA:-../shared/data}
 THREADS=${THREADS:-2}
+B=${BUILD:-build}; BIN=${BIN:-bin}   # test-asan runs the same suite on build-asan, bin-asan
 T=$(mktemp -d /tmp/tasgs-test.XXXXXX)
 trap 'rm -rf "$T"' EXIT
 pass=0 fail=0 skip=0
@@ -14,58 +15,64 @@ run()  { local name=$1; shift; if "$@" > "$T/out.txt" 2>&1; then ok "$name"; els
 PY=/usr/bin/python3
 
 echo "== gradient checks (double precision, central differences)"
-run "gradcheck" build/tests/gradcheck; sed 's/^/     /' "$T/out.txt"
+run "gradcheck" $B/tests/gradcheck; sed 's/^/     /' "$T/out.txt"
 
 echo "== PyTorch reference rasterizer"
 if $PY -c "import torch" 2>/dev/null; then
-    run "torch reference: image and all parameter gradients" $PY tests/torch_ref.py build/tests/raster_dump
+    run "torch reference: image and all parameter gradients" $PY tests/torch_ref.py $B/tests/raster_dump
     sed 's/^/     /' "$T/out.txt"
 else skip "torch reference (python3-torch missing)"; fi
 
 echo "== GNN (GATv2 + head): backward vs central differences, C vs PyTorch"
-run "gnncheck (double precision, every input, every parameter block)" build/tests/gnncheck; sed 's/^/     /' "$T/out.txt"
+run "gnncheck (double precision, every input, every parameter block)" $B/tests/gnncheck; sed 's/^/     /' "$T/out.txt"
 if $PY -c "import torch" 2>/dev/null; then
     mkdir -p "$T/gnn"
-    run "GNN C (float) == PyTorch (float64) on random graphs of 50-200 nodes" $PY tests/gnn_ref.py build/tests/gnn_dump "$T/gnn"; sed 's/^/     /' "$T/out.txt"
+    run "GNN C (float) == PyTorch (float64) on random graphs of 50-200 nodes" $PY tests/gnn_ref.py $B/tests/gnn_dump "$T/gnn"; sed 's/^/     /' "$T/out.txt"
 else skip "GNN vs torch (python3-torch missing)"; fi
 
 echo "== LPIPS (C) against PyTorch: random backbone (seed 0), the real LPIPS v0.1 linear layers"
 LIN=${MODELS:-../shared/models}/lpips/v0.1
 if $PY -c "import torch, torchvision" 2>/dev/null && [ -f "$LIN/alex.pth" ]; then
     mkdir -p "$T/lp"
-    run "LPIPS alex + vgg, C == torch within 1e-4" $PY tests/lpips_ref.py build/tests/lpips_dump "$LIN" "$T/lp"; sed 's/^/     /' "$T/out.txt"
+    run "LPIPS alex + vgg, C == torch within 1e-4" $PY tests/lpips_ref.py $B/tests/lpips_dump "$LIN" "$T/lp"; sed 's/^/     /' "$T/out.txt"
 else skip "LPIPS vs torch (needs python3-torchvision and ../shared/models/lpips)"; fi
 
 echo "== library unit tests"
-build/tests/unit split > "$T/split_c.txt" && $PY tests/split_ref.py > "$T/split_py.txt"
+$B/tests/unit split > "$T/split_c.txt" && $PY tests/split_ref.py > "$T/split_py.txt"
 if cmp -s "$T/split_c.txt" "$T/split_py.txt"; then ok "split: 8 LLFF sizes x 3/6/9 views match numpy's round-half-to-even"; else bad "split differs from numpy"; diff "$T/split_c.txt" "$T/split_py.txt" | head; fi
 grep -q "^34 9: 1 5 9 12 17 21 25 28 33 |" "$T/split_c.txt" && ok "split: flower (34 images) at 9 views: linspace hits 14.5, rounded to 14 (image 17, not 18)" || bad "split: flower 9-view ties"
 for t in files ply; do
     mkdir -p "$T/$t"
-    if build/tests/unit $t "$T/$t" > "$T/u.txt" 2>&1; then ok "unit $t"; else bad "unit $t"; fi; sed 's/^/     /' "$T/u.txt"
+    if $B/tests/unit $t "$T/$t" > "$T/u.txt" 2>&1; then ok "unit $t"; else bad "unit $t"; fi; sed 's/^/     /' "$T/u.txt"
 done
 mkdir -p "$T/cm"
 real=""; [ -d "$DATA/colmap/beer/sparse/0" ] && real="$DATA/colmap/beer/sparse/0" || skip "colmap round trip of the real 'beer' model (needs ../shared)"
-if build/tests/unit colmap "$T/cm" $real > "$T/u.txt" 2>&1; then ok "unit colmap"; else bad "unit colmap"; fi; sed 's/^/     /' "$T/u.txt"
+if $B/tests/unit colmap "$T/cm" $real > "$T/u.txt" 2>&1; then ok "unit colmap"; else bad "unit colmap"; fi; sed 's/^/     /' "$T/u.txt"
+
+echo "== parser regression inputs: the fuzzers' seeds and every crash they found (tests/fuzz/)"
+for t in colmap_bin colmap_txt npy ply scene ckpt; do
+    ins="tests/fuzz/corpus/$t"; [ -n "$(ls tests/fuzz/crashes/$t 2>/dev/null)" ] && ins="$ins tests/fuzz/crashes/$t"
+    run "fuzz replay $t: $(ls $ins | grep -vc :) inputs, no crash, no invariant broken" $B/tests/fuzz_$t $ins
+done
 
 echo "== flow init (two textured planes with known depth, 3 cameras) and train presets"
-run "flowcheck" build/tests/flowcheck; sed 's/^/     /' "$T/out.txt"
-run "unit presets" build/tests/unit presets; sed 's/^/     /' "$T/out.txt"
+run "flowcheck" $B/tests/flowcheck; sed 's/^/     /' "$T/out.txt"
+run "unit presets" $B/tests/unit presets; sed 's/^/     /' "$T/out.txt"
 
 echo "== topology: Gaussian graph and repair cycle (synthetic scenes with known answers)"
-run "topocheck" build/tests/topocheck; sed 's/^/     /' "$T/out.txt"
+run "topocheck" $B/tests/topocheck; sed 's/^/     /' "$T/out.txt"
 
 echo "== synthetic scene end to end (synth-scene -> colmap-import -> train -> eval-metrics -> export-ply)"
-bin/synth-scene --out "$T/synth" --views 16 --width 96 --height 72 --gaussians 3000 > /dev/null
-run "colmap-import --colmap --init sparse" bin/colmap-import --colmap "$T/synth" --init sparse --views 0 --out "$T/s.scene"
-run "train 600 iterations" bin/train --scene "$T/s.scene" --out "$T/a.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet
-run "eval-metrics with EXR" bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --renders "$T/r" --exr --out "$T/m.json"
+$BIN/synth-scene --out "$T/synth" --views 16 --width 96 --height 72 --gaussians 3000 > /dev/null
+run "colmap-import --colmap --init sparse" $BIN/colmap-import --colmap "$T/synth" --init sparse --views 0 --out "$T/s.scene"
+run "train 600 iterations" $BIN/train --scene "$T/s.scene" --out "$T/a.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet
+run "eval-metrics with EXR" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --renders "$T/r" --exr --out "$T/m.json"
 psnr=$($PY -c "import json;print(json.load(open('$T/m.json'))['psnr'])" 2>/dev/null || echo 0)
 $PY -c "import sys; sys.exit(0 if $psnr > 17 else 1)" && ok "synthetic test views reach $psnr dB after 600 iterations (> 17; the sparse init alone scores ~15)" || bad "synthetic PSNR $psnr <= 17"
 ls "$T"/r/*.png > /dev/null 2>&1 && ok "8-bit PNG renders written" || bad "no PNG renders"
 grep -q '"lpips": null, "lpips_note": "no LPIPS weights' "$T/m.json" && ok "no LPIPS weights: \"lpips\": null with the reason" || bad "lpips without weights: $(head -c 300 "$T/m.json")"
 if [ -f "$T/lp/alex.lpips" ]; then
-    bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --lpips alex --lpips-weights "$T/lp/alex.lpips" --out "$T/ml.json" > /dev/null 2>&1
+    $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --lpips alex --lpips-weights "$T/lp/alex.lpips" --out "$T/ml.json" > /dev/null 2>&1
     grep -q '"lpips": 0\.[0-9]*, "lpips_net": "alex"' "$T/ml.json" && ok "eval-metrics --lpips alex scores every view" || bad "eval-metrics --lpips: $(head -c 300 "$T/ml.json")"
     head -c 1000 "$T/lp/alex.lpips" > "$T/trunc.lpips"
 fi
@@ -82,84 +89,84 @@ assert names == ["A", "B", "G", "R", "Z"], names
 PY
 
 run "colmap-import --init flow, train --preset nexusgs --lambda-opacity 0.1 (runs)" bash -c \
-    "bin/colmap-import --colmap '$T/synth' --init flow --views 4 --out '$T/f.scene' && bin/train --scene '$T/f.scene' --out '$T/f.ckpt' --preset nexusgs --iters 120 --lambda-opacity 0.1 --threads $THREADS --quiet"
+    "$BIN/colmap-import --colmap '$T/synth' --init flow --views 4 --out '$T/f.scene' && $BIN/train --scene '$T/f.scene' --out '$T/f.ckpt' --preset nexusgs --iters 120 --lambda-opacity 0.1 --threads $THREADS --quiet"
 
 echo "== determinism, resume, checkpoint <-> PLY"
-bin/train --scene "$T/s.scene" --out "$T/b.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
+$BIN/train --scene "$T/s.scene" --out "$T/b.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
 cmp -s "$T/a.ckpt" "$T/b.ckpt" && ok "same seed + threads: bit-identical checkpoint" || bad "two identical runs differ"
-bin/train --scene "$T/s.scene" --out "$T/c.ckpt" --iters 250 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
-bin/train --scene "$T/s.scene" --out "$T/c.ckpt" --resume "$T/c.ckpt" --iters 600 --threads "$THREADS" --quiet > /dev/null
+$BIN/train --scene "$T/s.scene" --out "$T/c.ckpt" --iters 250 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
+$BIN/train --scene "$T/s.scene" --out "$T/c.ckpt" --resume "$T/c.ckpt" --iters 600 --threads "$THREADS" --quiet > /dev/null
 cmp -s "$T/a.ckpt" "$T/c.ckpt" && ok "stop at 250 + --resume to 600 == 600 straight (bit-identical)" || bad "resume differs from an uninterrupted run"
-bin/train --scene "$T/s.scene" --out "$T/d.ckpt" --iters 600 --threads "$THREADS" --seed 4 --densify-from 100 --quiet > /dev/null
+$BIN/train --scene "$T/s.scene" --out "$T/d.ckpt" --iters 600 --threads "$THREADS" --seed 4 --densify-from 100 --quiet > /dev/null
 cmp -s "$T/a.ckpt" "$T/d.ckpt" && bad "different seeds give identical checkpoints" || ok "a different seed gives a different checkpoint"
-run "export-ply" bin/export-ply "$T/a.ckpt" "$T/a.ply"
-run "export-ply --import" bin/export-ply --import "$T/a.ply" "$T/e.ckpt"
-bin/export-ply "$T/e.ckpt" "$T/e.ply" > /dev/null
+run "export-ply" $BIN/export-ply "$T/a.ckpt" "$T/a.ply"
+run "export-ply --import" $BIN/export-ply --import "$T/a.ply" "$T/e.ckpt"
+$BIN/export-ply "$T/e.ckpt" "$T/e.ply" > /dev/null
 cmp -s "$T/a.ply" "$T/e.ply" && ok "checkpoint -> PLY -> checkpoint -> PLY is byte-exact" || bad "PLY round trip differs"
-bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/e.ckpt" --out "$T/m2.json" > /dev/null 2>&1
+$BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/e.ckpt" --out "$T/m2.json" > /dev/null 2>&1
 p2=$($PY -c "import json;print(json.load(open('$T/m2.json'))['psnr'])" 2>/dev/null || echo -1)
 [ "$p2" = "$psnr" ] && ok "an imported PLY scores the same PSNR ($p2)" || bad "imported PLY scores $p2, original $psnr"
 
 echo "== crash safety: kill -9 during --save-every, SIGTERM"
 rm -f "$T/k.ckpt" "$T/t.ckpt"
-bin/train --scene "$T/s.scene" --out "$T/k.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --save-every 25 --quiet > /dev/null 2>&1 &
+$BIN/train --scene "$T/s.scene" --out "$T/k.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --save-every 25 --quiet > /dev/null 2>&1 &
 kp=$!
 for i in $(seq 1 100); do [ -f "$T/k.ckpt" ] && break; sleep 0.1; done
 sleep 0.$((RANDOM % 9 + 1)); kill -9 $kp 2> /dev/null; wait $kp 2> /dev/null
 ls "$T"/*.tmp.* > /dev/null 2>&1 && rm -f "$T"/*.tmp.*   # a write cut short leaves only its temporary file
-if bin/train --scene "$T/s.scene" --resume "$T/k.ckpt" --out "$T/k.ckpt" --iters 600 --threads "$THREADS" > "$T/k.json" 2> "$T/k.err"; then
+if $BIN/train --scene "$T/s.scene" --resume "$T/k.ckpt" --out "$T/k.ckpt" --iters 600 --threads "$THREADS" > "$T/k.json" 2> "$T/k.err"; then
     cmp -s "$T/a.ckpt" "$T/k.ckpt" && ok "kill -9 at a random moment, --resume from the last checkpoint == uninterrupted run (bit-identical; resumed $(grep -o 'from iteration [0-9]*' "$T/k.err" | head -1))" || bad "resume after kill -9 differs"
 else bad "the checkpoint left by kill -9 does not resume: $(cat "$T/k.json")"; fi
-bin/train --scene "$T/s.scene" --out "$T/t.ckpt" --iters 100000 --threads "$THREADS" --seed 3 --densify-from 100 --save-every 10 --quiet > "$T/t.json" 2>&1 &
+$BIN/train --scene "$T/s.scene" --out "$T/t.ckpt" --iters 100000 --threads "$THREADS" --seed 3 --densify-from 100 --save-every 10 --quiet > "$T/t.json" 2>&1 &
 tp=$!
 for i in $(seq 1 300); do [ -f "$T/t.ckpt" ] && break; sleep 0.1; done   # the handlers are in place once it saves
 kill -TERM $tp; wait $tp; trc=$?
-grep -q '"interrupted": true' "$T/t.json" && [ $trc -eq 130 ] && bin/export-ply "$T/t.ckpt" "$T/t.ply" > /dev/null 2>&1 && \
+grep -q '"interrupted": true' "$T/t.json" && [ $trc -eq 130 ] && $BIN/export-ply "$T/t.ckpt" "$T/t.ply" > /dev/null 2>&1 && \
     ok "SIGTERM: train saves a checkpoint that loads, reports \"interrupted\": true, exits 130 (at iteration $(grep -o '"iter": [0-9]*' "$T/t.json" | cut -d' ' -f2))" || bad "SIGTERM handling (rc $trc): $(cat "$T/t.json")"
 
 TF=(--densify-from 100 --topo-every 200 --topo-from 200 --topo-smin 20 --threads "$THREADS" --seed 5 --quiet)
-bin/train --scene "$T/s.scene" --out "$T/ta.ckpt" --iters 200 "${TF[@]}" > /dev/null && \
-bin/topo-repair --scene "$T/s.scene" --ckpt "$T/ta.ckpt" --out "$T/tb.ckpt" --threads "$THREADS" > "$T/topo.json" && \
-bin/train --scene "$T/s.scene" --resume "$T/tb.ckpt" --out "$T/tb.ckpt" --iters 300 --threads "$THREADS" --quiet > /dev/null && \
-bin/train --scene "$T/s.scene" --out "$T/tc.ckpt" --iters 300 "${TF[@]}" > "$T/tc.json" && \
+$BIN/train --scene "$T/s.scene" --out "$T/ta.ckpt" --iters 200 "${TF[@]}" > /dev/null && \
+$BIN/topo-repair --scene "$T/s.scene" --ckpt "$T/ta.ckpt" --out "$T/tb.ckpt" --threads "$THREADS" > "$T/topo.json" && \
+$BIN/train --scene "$T/s.scene" --resume "$T/tb.ckpt" --out "$T/tb.ckpt" --iters 300 --threads "$THREADS" --quiet > /dev/null && \
+$BIN/train --scene "$T/s.scene" --out "$T/tc.ckpt" --iters 300 "${TF[@]}" > "$T/tc.json" && \
 grep -q '"topo_cycles": 1' "$T/tc.json" && cmp -s "$T/tb.ckpt" "$T/tc.ckpt" && \
     ok "train 200 -> topo-repair -> train --resume 300 == train 300 with the in-loop cycle at 200 (bit-identical): $(head -c 300 "$T/topo.json")" || \
     bad "topo-repair composition differs from the in-loop cycle ($(cat "$T/topo.json"))"
 
 echo "== semantics: seg-labels and the SRB loss"
-run "semcheck (rare set, boundary mask, weights by hand; SRB gradient vs central differences)" build/tests/semcheck; sed 's/^/     /' "$T/out.txt"
-run "seg-labels --method graph on the synthetic scene" bin/seg-labels --scene "$T/s.scene" --out "$T/lab" --method graph --classes 6 --threads "$THREADS"
-run "unit labels: a map per image, at the image size" build/tests/unit labels "$T/s.scene" "$T/lab"; sed 's/^/     /' "$T/out.txt"
-bin/train --scene "$T/s.scene" --out "$T/sa.ckpt" --iters 300 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > "$T/sa.json" 2>&1
-bin/train --scene "$T/s.scene" --out "$T/sb.ckpt" --iters 300 --threads "$THREADS" --seed 3 --densify-from 100 --quiet \
+run "semcheck (rare set, boundary mask, weights by hand; SRB gradient vs central differences)" $B/tests/semcheck; sed 's/^/     /' "$T/out.txt"
+run "seg-labels --method graph on the synthetic scene" $BIN/seg-labels --scene "$T/s.scene" --out "$T/lab" --method graph --classes 6 --threads "$THREADS"
+run "unit labels: a map per image, at the image size" $B/tests/unit labels "$T/s.scene" "$T/lab"; sed 's/^/     /' "$T/out.txt"
+$BIN/train --scene "$T/s.scene" --out "$T/sa.ckpt" --iters 300 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > "$T/sa.json" 2>&1
+$BIN/train --scene "$T/s.scene" --out "$T/sb.ckpt" --iters 300 --threads "$THREADS" --seed 3 --densify-from 100 --quiet \
     --lambda-sem 1 --labels "$T/lab" --sem-from 150 > "$T/sb.json" 2>&1
 grep -q '"sem": {"labels": ".*", "from": 150, "classes_present": 6' "$T/sb.json" && ok "train --lambda-sem 1 --labels: $(grep -o '"sem": {.*}' "$T/sb.json")" || bad "train with SRB: $(cat "$T/sb.json")"
 cmp -s "$T/sa.ckpt" "$T/sb.ckpt" && bad "the SRB loss changed nothing" || ok "the SRB loss changes the trajectory"
-bin/train --scene "$T/s.scene" --out "$T/sc.ckpt" --iters 150 --threads "$THREADS" --seed 3 --densify-from 100 --quiet \
+$BIN/train --scene "$T/s.scene" --out "$T/sc.ckpt" --iters 150 --threads "$THREADS" --seed 3 --densify-from 100 --quiet \
     --lambda-sem 1 --labels "$T/lab" --sem-from 150 > /dev/null 2>&1 && \
-bin/train --scene "$T/s.scene" --resume "$T/sc.ckpt" --out "$T/sc.ckpt" --iters 300 --threads "$THREADS" --quiet > /dev/null 2>&1
+$BIN/train --scene "$T/s.scene" --resume "$T/sc.ckpt" --out "$T/sc.ckpt" --iters 300 --threads "$THREADS" --quiet > /dev/null 2>&1
 cmp -s "$T/sb.ckpt" "$T/sc.ckpt" && ok "SRB run: stop at 150 + --resume (labels path from the checkpoint) == straight (bit-identical)" || bad "SRB resume differs"
-bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/sb.ckpt" --labels "$T/lab" --out "$T/sm.json" > /dev/null 2>&1
+$BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/sb.ckpt" --labels "$T/lab" --out "$T/sm.json" > /dev/null 2>&1
 grep -q '"boundary_psnr": [0-9]' "$T/sm.json" && ok "eval-metrics --labels: $(grep -o '"boundary_psnr": [0-9.]*, "boundary_fraction": [0-9.]*' "$T/sm.json" | head -1)" || bad "eval-metrics --labels: $(head -c 400 "$T/sm.json")"
 
 echo "== appearance GNN: propagation with a known answer, gnn-refine == the in-loop refinement"
-run "gnnprop (plane with a colour ramp, invisible corrupted patch)" build/tests/gnnprop 300 "$THREADS"; sed 's/^/     /' "$T/out.txt"
+run "gnnprop (plane with a colour ramp, invisible corrupted patch)" $B/tests/gnnprop 300 "$THREADS"; sed 's/^/     /' "$T/out.txt"
 GF=(--gnn-every 1000 --gnn-from 200 --gnn-steps 20)
-bin/train --scene "$T/s.scene" --out "$T/ga.ckpt" --iters 200 --threads "$THREADS" --seed 3 --densify-from 100 --quiet "${GF[@]}" > /dev/null && \
-bin/gnn-refine --scene "$T/s.scene" --ckpt "$T/ga.ckpt" --out "$T/gb.ckpt" --threads "$THREADS" > "$T/gnn.json" && \
-bin/train --scene "$T/s.scene" --resume "$T/gb.ckpt" --out "$T/gb.ckpt" --iters 300 --threads "$THREADS" --quiet > /dev/null && \
-bin/train --scene "$T/s.scene" --out "$T/gc.ckpt" --iters 300 --threads "$THREADS" --seed 3 --densify-from 100 --quiet "${GF[@]}" > "$T/gc.json" && \
+$BIN/train --scene "$T/s.scene" --out "$T/ga.ckpt" --iters 200 --threads "$THREADS" --seed 3 --densify-from 100 --quiet "${GF[@]}" > /dev/null && \
+$BIN/gnn-refine --scene "$T/s.scene" --ckpt "$T/ga.ckpt" --out "$T/gb.ckpt" --threads "$THREADS" > "$T/gnn.json" && \
+$BIN/train --scene "$T/s.scene" --resume "$T/gb.ckpt" --out "$T/gb.ckpt" --iters 300 --threads "$THREADS" --quiet > /dev/null && \
+$BIN/train --scene "$T/s.scene" --out "$T/gc.ckpt" --iters 300 --threads "$THREADS" --seed 3 --densify-from 100 --quiet "${GF[@]}" > "$T/gc.json" && \
 grep -q '"gnn_refines": 1' "$T/gc.json" && cmp -s "$T/gb.ckpt" "$T/gc.ckpt" && \
     ok "train 200 -> gnn-refine -> train --resume 300 == train 300 with the refinement at 200 (bit-identical; GNN weights and Adam state in the checkpoint): $(head -c 260 "$T/gnn.json")" || \
     bad "gnn-refine composition differs from the in-loop refinement ($(cat "$T/gnn.json"))"
-bin/gnn-refine --scene "$T/s.scene" --ckpt "$T/gb.ckpt" --out "$T/gd.ckpt" --threads "$THREADS" --gnn-steps 5 > /dev/null 2>&1 && \
-bin/export-ply "$T/gd.ckpt" "$T/gd.ply" > /dev/null 2>&1 && ok "a refined checkpoint (GNN section, scores) refines again and exports" || bad "second refinement / export"
+$BIN/gnn-refine --scene "$T/s.scene" --ckpt "$T/gb.ckpt" --out "$T/gd.ckpt" --threads "$THREADS" --gnn-steps 5 > /dev/null 2>&1 && \
+$BIN/export-ply "$T/gd.ckpt" "$T/gd.ply" > /dev/null 2>&1 && ok "a refined checkpoint (GNN section, scores) refines again and exports" || bad "second refinement / export"
 
 echo "== LLFF import conventions (LLFF folder and COLMAP model of the same cameras agree)"
 $PY tests/llff_from_colmap.py "$T/synth" "$T/llff" && \
-bin/colmap-import --llff "$T/llff" --init none --views 0 --out "$T/l.scene" > /dev/null && \
-bin/colmap-import --colmap "$T/synth" --init none --views 0 --out "$T/c.scene" > /dev/null && \
-build/tests/unit scenediff "$T/l.scene" "$T/c.scene" > "$T/u.txt" 2>&1 && ok "LLFF poses/intrinsics == COLMAP poses/intrinsics" || { bad "LLFF vs COLMAP import"; cat "$T/u.txt"; }
+$BIN/colmap-import --llff "$T/llff" --init none --views 0 --out "$T/l.scene" > /dev/null && \
+$BIN/colmap-import --colmap "$T/synth" --init none --views 0 --out "$T/c.scene" > /dev/null && \
+$B/tests/unit scenediff "$T/l.scene" "$T/c.scene" > "$T/u.txt" 2>&1 && ok "LLFF poses/intrinsics == COLMAP poses/intrinsics" || { bad "LLFF vs COLMAP import"; cat "$T/u.txt"; }
 
 echo "== bad input: every tool exits non-zero, names the file, writes nothing"
 head -c 100 "$T/a.ckpt" > "$T/trunc.ckpt"; head -c 50 "$T/s.scene" > "$T/trunc.scene"
@@ -172,62 +179,62 @@ expect_fail() {  # name file-to-mention output-that-must-not-exist cmd...
     if [ $rc -ne 0 ] && grep -qF -- "$mention" "$T/e.txt" && [ ! -e "$out" ]; then ok "$name: exit $rc, '$(head -c 120 "$T/e.txt" | tr '\n' ' ')'"
     else bad "$name (rc $rc, stderr: $(cat "$T/e.txt"))"; fi
 }
-expect_fail "train: missing scene" "$T/none.scene" "$T/x.ckpt" bin/train --scene "$T/none.scene" --out "$T/x.ckpt"
-expect_fail "train: truncated scene" "$T/trunc.scene" "$T/x.ckpt" bin/train --scene "$T/trunc.scene" --out "$T/x.ckpt"
-expect_fail "train: truncated checkpoint" "$T/trunc.ckpt" "$T/x.ckpt" bin/train --scene "$T/s.scene" --resume "$T/trunc.ckpt" --out "$T/x.ckpt"
-expect_fail "train: corrupt checkpoint" "$T/flip.ckpt" "$T/x.ckpt" bin/train --scene "$T/s.scene" --resume "$T/flip.ckpt" --out "$T/x.ckpt"
-expect_fail "train: checkpoint of another scene" "another scene" "$T/x.ckpt" bin/train --scene "$T/l.scene" --resume "$T/a.ckpt" --out "$T/x.ckpt"
-expect_fail "eval-metrics: missing checkpoint" "$T/none.ckpt" "$T/x.json" bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/none.ckpt" --out "$T/x.json"
-expect_fail "eval-metrics: corrupt checkpoint" "$T/flip.ckpt" "$T/x.json" bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/flip.ckpt" --out "$T/x.json"
-expect_fail "eval-metrics: truncated scene" "$T/trunc.scene" "$T/x.json" bin/eval-metrics --scene "$T/trunc.scene" --ckpt "$T/a.ckpt" --out "$T/x.json"
-expect_fail "topo-repair: truncated checkpoint" "$T/trunc.ckpt" "$T/x.ckpt" bin/topo-repair --scene "$T/s.scene" --ckpt "$T/trunc.ckpt" --out "$T/x.ckpt"
-expect_fail "topo-repair: checkpoint of another scene" "another scene" "$T/x.ckpt" bin/topo-repair --scene "$T/l.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt"
-expect_fail "gnn-refine: truncated checkpoint" "$T/trunc.ckpt" "$T/x.ckpt" bin/gnn-refine --scene "$T/s.scene" --ckpt "$T/trunc.ckpt" --out "$T/x.ckpt"
-expect_fail "gnn-refine: checkpoint of another scene" "another scene" "$T/x.ckpt" bin/gnn-refine --scene "$T/l.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt"
-expect_fail "gnn-refine: bad --gnn-mode" "--gnn-mode" "$T/x.ckpt" bin/gnn-refine --scene "$T/s.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt" --gnn-mode 3
-[ -f "$T/trunc.lpips" ] && expect_fail "eval-metrics: truncated LPIPS weights" "$T/trunc.lpips" "$T/x.json" bin/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --lpips-weights "$T/trunc.lpips" --out "$T/x.json"
-expect_fail "export-ply: truncated checkpoint" "$T/trunc.ckpt" "$T/x.ply" bin/export-ply "$T/trunc.ckpt" "$T/x.ply"
-expect_fail "export-ply --import: truncated PLY" "$T/trunc.ply" "$T/x.ckpt" bin/export-ply --import "$T/trunc.ply" "$T/x.ckpt"
-expect_fail "export-ply --import: not a PLY" "$T/s.scene" "$T/x.ckpt" bin/export-ply --import "$T/s.scene" "$T/x.ckpt"
-expect_fail "colmap-import: missing folder" "$T/nothing" "$T/x.scene" bin/colmap-import --colmap "$T/nothing" --out "$T/x.scene"
+expect_fail "train: missing scene" "$T/none.scene" "$T/x.ckpt" $BIN/train --scene "$T/none.scene" --out "$T/x.ckpt"
+expect_fail "train: truncated scene" "$T/trunc.scene" "$T/x.ckpt" $BIN/train --scene "$T/trunc.scene" --out "$T/x.ckpt"
+expect_fail "train: truncated checkpoint" "$T/trunc.ckpt" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --resume "$T/trunc.ckpt" --out "$T/x.ckpt"
+expect_fail "train: corrupt checkpoint" "$T/flip.ckpt" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --resume "$T/flip.ckpt" --out "$T/x.ckpt"
+expect_fail "train: checkpoint of another scene" "another scene" "$T/x.ckpt" $BIN/train --scene "$T/l.scene" --resume "$T/a.ckpt" --out "$T/x.ckpt"
+expect_fail "eval-metrics: missing checkpoint" "$T/none.ckpt" "$T/x.json" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/none.ckpt" --out "$T/x.json"
+expect_fail "eval-metrics: corrupt checkpoint" "$T/flip.ckpt" "$T/x.json" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/flip.ckpt" --out "$T/x.json"
+expect_fail "eval-metrics: truncated scene" "$T/trunc.scene" "$T/x.json" $BIN/eval-metrics --scene "$T/trunc.scene" --ckpt "$T/a.ckpt" --out "$T/x.json"
+expect_fail "topo-repair: truncated checkpoint" "$T/trunc.ckpt" "$T/x.ckpt" $BIN/topo-repair --scene "$T/s.scene" --ckpt "$T/trunc.ckpt" --out "$T/x.ckpt"
+expect_fail "topo-repair: checkpoint of another scene" "another scene" "$T/x.ckpt" $BIN/topo-repair --scene "$T/l.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt"
+expect_fail "gnn-refine: truncated checkpoint" "$T/trunc.ckpt" "$T/x.ckpt" $BIN/gnn-refine --scene "$T/s.scene" --ckpt "$T/trunc.ckpt" --out "$T/x.ckpt"
+expect_fail "gnn-refine: checkpoint of another scene" "another scene" "$T/x.ckpt" $BIN/gnn-refine --scene "$T/l.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt"
+expect_fail "gnn-refine: bad --gnn-mode" "--gnn-mode" "$T/x.ckpt" $BIN/gnn-refine --scene "$T/s.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt" --gnn-mode 3
+[ -f "$T/trunc.lpips" ] && expect_fail "eval-metrics: truncated LPIPS weights" "$T/trunc.lpips" "$T/x.json" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --lpips-weights "$T/trunc.lpips" --out "$T/x.json"
+expect_fail "export-ply: truncated checkpoint" "$T/trunc.ckpt" "$T/x.ply" $BIN/export-ply "$T/trunc.ckpt" "$T/x.ply"
+expect_fail "export-ply --import: truncated PLY" "$T/trunc.ply" "$T/x.ckpt" $BIN/export-ply --import "$T/trunc.ply" "$T/x.ckpt"
+expect_fail "export-ply --import: not a PLY" "$T/s.scene" "$T/x.ckpt" $BIN/export-ply --import "$T/s.scene" "$T/x.ckpt"
+expect_fail "colmap-import: missing folder" "$T/nothing" "$T/x.scene" $BIN/colmap-import --colmap "$T/nothing" --out "$T/x.scene"
 mkdir -p "$T/badllff/images"; cp "$T"/synth/images/view00[0-3].png "$T/badllff/images/"; head -c 90 "$T/llff/poses_bounds.npy" > "$T/badllff/poses_bounds.npy"
-expect_fail "colmap-import: truncated poses_bounds.npy" "poses_bounds.npy" "$T/x.scene" bin/colmap-import --llff "$T/badllff" --init none --out "$T/x.scene"
+expect_fail "colmap-import: truncated poses_bounds.npy" "poses_bounds.npy" "$T/x.scene" $BIN/colmap-import --llff "$T/badllff" --init none --out "$T/x.scene"
 mkdir -p "$T/badcm/sparse/0" && cp -r "$T/synth/images" "$T/badcm/" && cp "$T"/synth/sparse/0/*.txt "$T/badcm/sparse/0/" && sed -i '3s/PINHOLE/FISHEYE_X/' "$T/badcm/sparse/0/cameras.txt"
-expect_fail "colmap-import: unknown camera model" "cameras.txt" "$T/x.scene" bin/colmap-import --colmap "$T/badcm" --init none --out "$T/x.scene"
-expect_fail "colmap-import: too many views" "training views" "$T/x.scene" bin/colmap-import --colmap "$T/synth" --views 40 --init none --out "$T/x.scene"
-expect_fail "train: --lambda-sem without --labels" "--labels" "$T/x.ckpt" bin/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1
-expect_fail "train: labels folder without labels.json" "$T/none/labels.json" "$T/x.ckpt" bin/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1 --labels "$T/none"
+expect_fail "colmap-import: unknown camera model" "cameras.txt" "$T/x.scene" $BIN/colmap-import --colmap "$T/badcm" --init none --out "$T/x.scene"
+expect_fail "colmap-import: too many views" "training views" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --views 40 --init none --out "$T/x.scene"
+expect_fail "train: --lambda-sem without --labels" "--labels" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1
+expect_fail "train: labels folder without labels.json" "$T/none/labels.json" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1 --labels "$T/none"
 mkdir -p "$T/lab2" && cp "$T"/lab/labels.json "$T/lab2/" && for f in "$T"/synth/images/*.png; do cp "$f" "$T/lab2/"; done
-expect_fail "train: label maps that are RGB images" "one 8- or 16-bit channel" "$T/x.ckpt" bin/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1 --labels "$T/lab2"
+expect_fail "train: label maps that are RGB images" "one 8- or 16-bit channel" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1 --labels "$T/lab2"
 head -c 3000 "$T/a.ckpt" > "$T/bad.net"
-expect_fail "seg-labels: a model file OpenCV cannot read" "$T/bad.net" "$T/xl" bin/seg-labels --scene "$T/s.scene" --out "$T/xl" --model "$T/bad.net"
-expect_fail "seg-labels: neither --model nor --method" "--method" "$T/xl" bin/seg-labels --scene "$T/s.scene" --out "$T/xl"
+expect_fail "seg-labels: a model file OpenCV cannot read" "$T/bad.net" "$T/xl" $BIN/seg-labels --scene "$T/s.scene" --out "$T/xl" --model "$T/bad.net"
+expect_fail "seg-labels: neither --model nor --method" "--method" "$T/xl" $BIN/seg-labels --scene "$T/s.scene" --out "$T/xl"
 
 echo "== real data (../shared)"
 if [ -d "$DATA/llff/fern" ] && command -v colmap > /dev/null; then
-    if bin/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 3 --init colmap --out "$T/fern.scene" --work "$T/fernw" --threads "$THREADS" > "$T/fi.json" 2> "$T/e.txt"; then
+    if $BIN/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 3 --init colmap --out "$T/fern.scene" --work "$T/fernw" --threads "$THREADS" > "$T/fi.json" 2> "$T/e.txt"; then
         ok "fern 3 views --init colmap: $(cat "$T/fi.json")"
-        if build/tests/unit reproj "$T/fern.scene" "$T/fernw/triangulate/triangulated" > "$T/u.txt" 2>&1; then ok "$(cut -c6- "$T/u.txt")"; else bad "$(cat "$T/u.txt")"; fi
-        if bin/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 3 --init flow --out "$T/fernflow.scene" > "$T/ff.json" 2> "$T/e.txt"; then
+        if $B/tests/unit reproj "$T/fern.scene" "$T/fernw/triangulate/triangulated" > "$T/u.txt" 2>&1; then ok "$(cut -c6- "$T/u.txt")"; else bad "$(cat "$T/u.txt")"; fi
+        if $BIN/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 3 --init flow --out "$T/fernflow.scene" > "$T/ff.json" 2> "$T/e.txt"; then
             ok "fern 3 views --init flow: $(cat "$T/e.txt")"
-            if build/tests/unit flowcmp "$T/fernflow.scene" "$T/fern.scene" > "$T/u.txt" 2>&1; then ok "fern $(cut -c6- "$T/u.txt")"; else bad "$(cat "$T/u.txt")"; fi
+            if $B/tests/unit flowcmp "$T/fernflow.scene" "$T/fern.scene" > "$T/u.txt" 2>&1; then ok "fern $(cut -c6- "$T/u.txt")"; else bad "$(cat "$T/u.txt")"; fi
             ENET=${MODELS:-../shared/models}/enet-cityscapes/enet-cityscapes-cpu.net
             if [ -f "$ENET" ]; then
-                run "seg-labels --model ENet (OpenCV DNN) on fern" bin/seg-labels --scene "$T/fernflow.scene" --out "$T/fenet" --model "$ENET" --threads "$THREADS"
+                run "seg-labels --model ENet (OpenCV DNN) on fern" $BIN/seg-labels --scene "$T/fernflow.scene" --out "$T/fenet" --model "$ENET" --threads "$THREADS"
                 sed 's/^/     /' "$T/out.txt"
-                run "fern ENet labels" build/tests/unit labels "$T/fernflow.scene" "$T/fenet"; sed 's/^/     /' "$T/out.txt"
-                expect_fail "seg-labels: ENet at an input size it cannot take" "input-size" "$T/fbad" bin/seg-labels --scene "$T/fernflow.scene" --out "$T/fbad" --model "$ENET" --input-size 1000x500
+                run "fern ENet labels" $B/tests/unit labels "$T/fernflow.scene" "$T/fenet"; sed 's/^/     /' "$T/out.txt"
+                expect_fail "seg-labels: ENet at an input size it cannot take" "input-size" "$T/fbad" $BIN/seg-labels --scene "$T/fernflow.scene" --out "$T/fbad" --model "$ENET" --input-size 1000x500
             else skip "seg-labels with ENet (needs ../shared/models/enet-cityscapes)"; fi
-            run "seg-labels --method graph on fern" bin/seg-labels --scene "$T/fernflow.scene" --out "$T/fgraph" --method graph --threads "$THREADS"
+            run "seg-labels --method graph on fern" $BIN/seg-labels --scene "$T/fernflow.scene" --out "$T/fgraph" --method graph --threads "$THREADS"
             sed 's/^/     /' "$T/out.txt"
-            run "fern graph labels" build/tests/unit labels "$T/fernflow.scene" "$T/fgraph"; sed 's/^/     /' "$T/out.txt"
+            run "fern graph labels" $B/tests/unit labels "$T/fernflow.scene" "$T/fgraph"; sed 's/^/     /' "$T/out.txt"
         else bad "fern flow import: $(cat "$T/e.txt")"; fi
     else bad "fern colmap import: $(cat "$T/e.txt")"; fi
-    if bin/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 9 --init none --out "$T/fern9.scene" > "$T/fi.json" 2>&1 && \
+    if $BIN/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 9 --init none --out "$T/fern9.scene" > "$T/fi.json" 2>&1 && \
        grep -q '"train": 9, "test": 3' "$T/fi.json" && grep -q '"width": 504, "height": 378' "$T/fi.json"; then ok "fern 9 views: 9 train, 3 test, 504x378"; else bad "fern 9-view import: $(cat "$T/fi.json")"; fi
 else skip "LLFF fern import and --init colmap reprojection (needs ../shared/data/llff/fern and colmap)"; fi
 if [ -d "$DATA/colmap/beer" ] && command -v colmap > /dev/null; then
-    if bin/colmap-import --colmap "$DATA/colmap/beer" --downsample 4 --views 12 --init sparse --out "$T/beer.scene" --work "$T/beerw" --threads "$THREADS" > "$T/bi.json" 2> "$T/e.txt" && \
+    if $BIN/colmap-import --colmap "$DATA/colmap/beer" --downsample 4 --views 12 --init sparse --out "$T/beer.scene" --work "$T/beerw" --threads "$THREADS" > "$T/bi.json" 2> "$T/e.txt" && \
        grep -q "\"train\": 12, \"test\": 9" "$T/bi.json" && [ -f "$T/beerw/undistorted/sparse/cameras.bin" ]; then ok "beer (SIMPLE_RADIAL): undistorted by COLMAP, downsampled x4: $(cat "$T/bi.json")"
     else bad "beer import: $(cat "$T/bi.json" "$T/e.txt")"; fi
 else skip "COLMAP beer undistortion import (needs ../shared/data/colmap/beer and colmap)"; fi

@@ -24,6 +24,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 static int fails = 0;
@@ -78,17 +79,18 @@ static void roundtrip(const char *tag, const ColmapModel *m, const char *dir) {
     if (ok) { colmap_free(&b); colmap_free(&t); }
 }
 
-static int test_colmap(const char *real, const char *tmp) {
+/* a random model: n cameras of models 0..4 in turn, n images with 3i observations, np points */
+static void random_model(ColmapModel *m, int n, int np) {
     tg_rng r;
     tg_rng_seed(&r, 3);
-    ColmapModel m = {0};
-    m.n_cameras = 5; m.n_images = 5; m.n_points = 40;
-    m.cameras = calloc(5, sizeof *m.cameras); m.images = calloc(5, sizeof *m.images); m.points = calloc(40, sizeof *m.points);
-    for (int i = 0; i < 5; i++) {
-        ColmapCamera *c = &m.cameras[i];
-        c->id = (uint32_t)(i + 1); c->model = i; c->w = 640 + i; c->h = 480 - i;
-        for (int k = 0; k < colmap_model_nparams(i); k++) c->params[k] = 100 * tg_rng_uniform(&r) + 1e-3 / 3;
-        ColmapImage *im = &m.images[i];
+    *m = (ColmapModel){0};
+    m->n_cameras = n; m->n_images = n; m->n_points = np;
+    m->cameras = calloc(n, sizeof *m->cameras); m->images = calloc(n, sizeof *m->images); m->points = calloc(np, sizeof *m->points);
+    for (int i = 0; i < n; i++) {
+        ColmapCamera *c = &m->cameras[i];
+        c->id = (uint32_t)(i + 1); c->model = i % 5; c->w = 640 + i; c->h = 480 - i;
+        for (int k = 0; k < colmap_model_nparams(c->model); k++) c->params[k] = 100 * tg_rng_uniform(&r) + 1e-3 / 3;
+        ColmapImage *im = &m->images[i];
         im->id = (uint32_t)(10 + i); im->camera_id = c->id;
         for (int k = 0; k < 4; k++) im->q[k] = tg_rng_normal(&r);
         for (int k = 0; k < 3; k++) im->t[k] = tg_rng_normal(&r) / 7;
@@ -97,8 +99,8 @@ static int test_colmap(const char *real, const char *tmp) {
         im->obs = calloc(i * 3 + 1, sizeof *im->obs);
         for (int k = 0; k < i * 3; k++) im->obs[k] = (ColmapObs){tg_rng_uniform(&r) * 640, tg_rng_uniform(&r) * 480, k % 2 ? -1 : k};
     }
-    for (int i = 0; i < 40; i++) {
-        ColmapPoint *p = &m.points[i];
+    for (int i = 0; i < np; i++) {
+        ColmapPoint *p = &m->points[i];
         p->id = (uint64_t)i * 7 + 1;
         for (int k = 0; k < 3; k++) { p->xyz[k] = tg_rng_normal(&r) * 1e3 / 3; p->rgb[k] = (uint8_t)(tg_rng_u32(&r) >> 24); }
         p->error = tg_rng_uniform(&r);
@@ -106,6 +108,22 @@ static int test_colmap(const char *real, const char *tmp) {
         p->track = calloc(4, sizeof *p->track);
         for (uint64_t k = 0; k < p->track_len; k++) p->track[k] = (ColmapTrackEl){10 + (uint32_t)k, (uint32_t)(k * 2)};
     }
+}
+/* the fuzzers' seed models (tests/fuzz/corpus): a small random model in DIR/bin and DIR/txt */
+static int colmap_seed(const char *dir) {
+    ColmapModel m;
+    random_model(&m, 5, 6);
+    char b[4096], t[4096];
+    snprintf(b, sizeof b, "%s/bin", dir); snprintf(t, sizeof t, "%s/txt", dir);
+    mkdir(b, 0755); mkdir(t, 0755);
+    int rc = colmap_write_bin(b, &m) || colmap_write_txt(t, &m);
+    if (rc) { fprintf(stderr, "%s\n", tg_errmsg()); fails++; }
+    colmap_free(&m);
+    return 0;
+}
+static int test_colmap(const char *real, const char *tmp) {
+    ColmapModel m;
+    random_model(&m, 5, 40);
     roundtrip("random model (all 5 camera models)", &m, tmp);
     colmap_free(&m);
     if (real) {
@@ -416,6 +434,7 @@ int main(int argc, char **argv) {
     else if (!strcmp(argv[1], "scenediff") && argc == 4) test_scenediff(argv[2], argv[3]);
     else if (!strcmp(argv[1], "flowcmp") && argc == 4) test_flowcmp(argv[2], argv[3]);
     else if (!strcmp(argv[1], "presets")) test_presets();
+    else if (!strcmp(argv[1], "colmap-seed") && argc == 3) colmap_seed(argv[2]);
     else if (!strcmp(argv[1], "labels") && argc == 4) test_labels(argv[2], argv[3]);
     else { fprintf(stderr, "unit: bad arguments\n"); return 2; }
     return fails ? 1 : 0;
