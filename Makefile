@@ -108,28 +108,7 @@ bench: all $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_g
 # the ablation rows (LLFF fern, flower, 3 views): NexusGS base, + L_opacity, + topology
 # (ablation.sh), then + SRB, + appearance GNN and the full model from the + L_opacity run's
 # 2000-iteration checkpoint (ablation_tail.sh); results/llff/table.md collects them
-ablation-# ---- the web viewer (issue #9): @mkkellogg/gaussian-splats-3d from npm, Debian chromium
-VIEWER := pipelines/viewer
-viewer-deps: deps
-	@dpkg -s chromium >/dev/null 2>&1 || { apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends chromium; }
-	@command -v node >/dev/null || { DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends nodejs npm; }
-	@[ -d $(VIEWER)/node_modules/@mkkellogg ] || (cd $(VIEWER) && npm ci --no-audit --no-fund)
-# our PLY and .splat in the viewer at every test camera vs eval-metrics, with negative controls
-test-viewer: viewer-deps
-	$(MAKE) all $(BUILD)/tests/imgcmp
-	THREADS=$(THREADS) bash tests/viewer.sh
-# make view SCENE=x.scene CKPT=x.ckpt [CAM=name|index] [PORT=8080]: the model in the viewer
-# on 127.0.0.1, opening at the first test camera (or CAM), orbit controls from there
-PORT ?= 8080
-view: viewer-deps all
-	@[ -n "$(SCENE)" ] && [ -n "$(CKPT)" ] || { echo "usage: make view SCENE=x.scene CKPT=x.ckpt [CAM=..] [PORT=8080]"; exit 2; }
-	@mkdir -p runs/view
-	@$(BIN)/export-ply "$(CKPT)" runs/view/model.ply > /dev/null
-	@$(BIN)/export-ply --cameras "$(SCENE)" runs/view/cameras.json > /dev/null
-	@echo "open http://127.0.0.1:$(PORT)/?model=/data/model.ply&cameras=/data/cameras.json$(if $(CAM),&cam=$(CAM))  (Ctrl-C stops)"
-	node $(VIEWER)/serve.mjs runs/view $(PORT)
-
-llff: all
+ablation-llff: all
 	DATA=$(DATA) bash pipelines/ablation.sh
 	DATA=$(DATA) MODELS=$(MODELS) bash pipelines/ablation_tail.sh
 	/usr/bin/python3 pipelines/table.py results/llff > /dev/null

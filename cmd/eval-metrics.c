@@ -10,6 +10,7 @@
 #include "train.h"
 #include "seg.h"
 #include "srb.h"
+#include "figure.h"
 #include <omp.h>
 #include <errno.h>
 #include <sys/stat.h>
@@ -17,7 +18,7 @@
 static void help(void) {
     printf("usage: eval-metrics --scene SCENE --ckpt CKPT [--renders DIR] [--exr] [--split test|train]\n"
            "                    [--out FILE] [--threads T] [--repeat R] [--lpips alex|vgg --lpips-weights FILE]\n"
-           "                    [--labels DIR] [--sh-degree N]\n"
+           "                    [--labels DIR] [--sh-degree N] [--sheet FILE.png [--sheet-scale S]]\n"
            "Renders every view of the split (default test), writes 8-bit PNG renders (and with\n"
            "--exr float EXR with R,G,B, A = alpha and Z = depth) to DIR, scores PSNR/SSIM on the\n"
            "8-bit images and times rendering (median of R repeats per view). LPIPS (v0.1) needs a\n"
@@ -26,7 +27,10 @@ static void help(void) {
            "--labels DIR (from seg-labels): also PSNR over the label-boundary pixels of each view\n"
            "(4-neighbourhood label changes, as the SRB loss defines them), averaged over the views.\n"
            "--sh-degree N renders with SH up to degree N (default 3: the model's own degree), as\n"
-           "viewers that stop at a lower degree show it (the .splat format keeps degree 0 only).\n");
+           "viewers that stop at a lower degree show it (the .splat format keeps degree 0 only).\n"
+           "--sheet FILE.png writes a contact sheet: a row per view, ground truth | render |\n"
+           "absolute error (heat map, 0..64 levels) | inverse depth (heat map, 2nd..98th\n"
+           "percentile, black where alpha < 0.5), each panel downscaled by --sheet-scale (2).\n");
 }
 
 static int cmp_d(const void *a, const void *b) { double x = *(const double *)a, y = *(const double *)b; return (x > y) - (x < y); }
@@ -35,7 +39,8 @@ int main(int argc, char **argv) {
     const char *lpips_net = NULL, *lpips_path = NULL, *labels = NULL;
     cli_tool = "eval-metrics";
     const char *scene_path = NULL, *ckpt = NULL, *renders = NULL, *out = NULL, *split_name = "test";
-    int threads = 0, exr = 0, repeat = 3, sh_cap = 3;
+    int threads = 0, exr = 0, repeat = 3, sh_cap = 3, sheet_scale = 2;
+    const char *sheet_path = NULL;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) { help(); return 0; }
@@ -51,12 +56,15 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--labels")) labels = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--exr")) exr = 1;
         else if (!strcmp(a, "--sh-degree")) sh_cap = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--sheet")) sheet_path = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--sheet-scale")) sheet_scale = (int)cli_int(argc, argv, &i);
         else cli_usage_fail("unexpected argument '%s'", a);
     }
     if (!scene_path || !ckpt) cli_usage_fail("%s", "--scene and --ckpt are required");
     int split = !strcmp(split_name, "test") ? SPLIT_TEST : !strcmp(split_name, "train") ? SPLIT_TRAIN : -1;
     if (split < 0) cli_usage_fail("--split must be test or train, not '%s'", split_name);
     if (repeat < 1) repeat = 1;
+    if (sheet_scale < 1 || sheet_scale > 16) cli_usage_fail("%s", "--sheet-scale must be 1..16");
     if (sh_cap < 0 || sh_cap > 3) cli_usage_fail("%s", "--sh-degree must be 0..3");
     if (threads <= 0) threads = omp_get_max_threads();
     Scene s;
@@ -103,6 +111,7 @@ int main(int argc, char **argv) {
     char *per = calloc((size_t)nv, 512);
     if (!per) { fprintf(stderr, "eval-metrics: out of memory\n"); return 1; }
     size_t perlen = 0;
+    Sheet sheet = {0};
     for (int i = 0; i < s.n_images; i++) {
         const SceneImage *m = &s.img[i];
         if (m->split != split) continue;
@@ -169,6 +178,17 @@ int main(int argc, char **argv) {
             if ((lpv = lpips_distance(&lp, qf, gq, m->w, m->h, threads)) < 0) cli_fail();
             lpips_sum += lpv;
         }
+        if (sheet_path) {   /* ground truth | render | |error| | depth, one row per view */
+            if (!sheet.px && sheet_init(&sheet, nv, 4, m->w, m->h, sheet_scale) < 0) cli_fail();
+            if (m->w != sheet.w || m->h != sheet.h) {
+                fprintf(stderr, "eval-metrics: --sheet: view '%s' is %dx%d, the first was %dx%d\n", m->name, m->w, m->h, sheet.w, sheet.h);
+                return 1;
+            }
+            sheet_put_rgb(&sheet, k, 0, gq);
+            sheet_put_rgb(&sheet, k, 1, qf);
+            sheet_put_error(&sheet, k, 2, qf, gq, np);
+            if (sheet_put_depth(&sheet, k, 3, dep, alp, np) < 0) cli_fail();
+        }
         if (renders) {
             char p[4096], base[300];
             snprintf(base, sizeof base, "%s", m->name);
@@ -191,6 +211,10 @@ int main(int argc, char **argv) {
                                    k ? ", " : "", tg_json_esc(m->name, ename, 300), psnr, ssim, lps, bjs, tmed * 1e3);
         k++;
         free(q); tg_free(qf); tg_free(gq); tg_free(gt); tg_free(img); tg_free(dep); tg_free(alp);
+    }
+    if (sheet_path) {
+        if (sheet_write(&sheet, sheet_path) < 0) cli_fail();
+        sheet_free(&sheet);
     }
     size_t model_bytes = (size_t)gs.n * (3 + 3 + 4 + 1 + 3 * (gs.sh_max + 1) * (gs.sh_max + 1)) * sizeof(float);
     char json[1 << 16], lpj[768];
