@@ -38,7 +38,7 @@ FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
 TEST_BIN := $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
   $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz_%)
 
-.PHONY: all deps test test-bins test-asan test-viewer viewer-deps view demo bench llff ablation-llff clean
+.PHONY: all deps test test-bins test-asan test-viewer viewer-deps view figures demo bench llff ablation-llff clean
 all: $(TOOL_BIN)
 
 # rebuild everything when the flags change (NATIVE=1 vs the portable default)
@@ -111,6 +111,12 @@ bench: all $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_g
 ablation-llff: all
 	DATA=$(DATA) bash pipelines/ablation.sh
 	DATA=$(DATA) MODELS=$(MODELS) bash pipelines/ablation_tail.sh
+	/usr/bin/python3 pipelines/table.py results/llff > /dev/null
+
+# contact sheets for every results/llff row whose checkpoint is still in runs/ (needs the
+# runs of make llff / make ablation-llff), linked from results/llff/table.md
+figures: all
+	THREADS=$(THREADS) /usr/bin/python3 pipelines/figures.py results/llff $(BIN)
 	/usr/bin/python3 pipelines/table.py results/llff > /dev/null
 
 # ---- the web viewer (issue #9): @mkkellogg/gaussian-splats-3d from npm, Debian chromium
