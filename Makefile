@@ -35,7 +35,7 @@ TOOL_BIN := $(TOOLS:%=$(BIN)/%)
 DBL_SRC := lib/core.c lib/render_project.c lib/render_raster.c lib/loss.c lib/srb.c lib/gnn.c
 DBL_OBJ := $(DBL_SRC:lib/%.c=$(BUILD)/dbl/%.o)
 FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
-TEST_BIN := $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
+TEST_BIN := $(BUILD)/tests/hardcases $(BUILD)/tests/imgcmp $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
   $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz_%)
 
 .PHONY: all deps test test-bins test-asan test-viewer viewer-deps view figures demo bench llff ablation-llff clean

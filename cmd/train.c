@@ -71,6 +71,8 @@ int main(int argc, char **argv) {
            done ? 1e3 * t->t_loss / done : 0, done ? 1e3 * t->t_backward / done : 0, done ? 1e3 * t->t_densify / done : 0,
            done ? 1e3 * t->t_adam / done : 0, t->last_loss, t->last_psnr, rc == 1 ? "true" : "false");
     if (t->nonfinite_grads) printf(", \"nonfinite_gradient_zeroed\": %ld", t->nonfinite_grads);
+    if (t->nonfinite_params) printf(", \"nonfinite_gaussians_removed\": %ld", t->nonfinite_params);
+    if (t->skipped_steps) printf(", \"steps_skipped\": %ld", t->skipped_steps);
     char js[2048];   /* the topology cycles of this process, summed */
     if (t->topo_cycles && topo_report_json(&t->topo, js, sizeof js) == 0)
         printf(", \"topo_cycles\": %d, \"topo_seconds\": %.3f, \"topo\": %s", t->topo_cycles, t->t_topo, js);

@@ -150,7 +150,54 @@ int stage_open(const char *scene_path, const char *ckpt, const char *override, S
     return rc;
 }
 
+/* Gaussians with a non-finite parameter (a corrupt input, or a fault injected by a test)
+ * are removed with a warning: one would poison every pixel it touches. Run on every
+ * anomaly (before the step after a non-finite loss or gradient), every 100 iterations and
+ * before a save. */
+static int drop_nonfinite(Trainer *t, int it) {
+    Gaussians *gs = &t->gs;
+    uint8_t *keep = NULL;
+    int nbad = 0, first = -1;
+    for (int i = 0; i < gs->n; i++) {
+        float z = 0;
+        for (int g = 0; g < P_GROUPS; g++)
+            for (int k = 0; k < gs_dim[g]; k++) z += gs->p[g][(size_t)i * gs_dim[g] + k] * 0.0f;   /* NaN iff one is not finite */
+        if (z == 0) continue;
+        if (!keep) {
+            if (!(keep = malloc((size_t)gs->n))) return tg_err("out of memory");
+            memset(keep, 1, (size_t)gs->n);
+        }
+        keep[i] = 0;
+        if (first < 0) first = i;
+        nbad++;
+    }
+    if (!nbad) return 0;
+    gs_compact(gs, keep);
+    free(keep);
+    t->nonfinite_params += nbad;
+    fprintf(stderr, "train: warning: iteration %d: %d Gaussian(s) with non-finite parameters (first %d) removed\n", it, nbad, first);
+    return nbad;
+}
+
+/* test hook: TASGS_INJECT="grad:N" or "param:N" puts NaN/Inf into gradients after the
+ * backward, or into parameters before the forward, of iteration N; "loss:N" makes that
+ * iteration's loss NaN (tests/run.sh) */
+static void inject_fault(Trainer *t, int it, int grads) {
+    const char *e = getenv("TASGS_INJECT");
+    if (!e || t->gs.n < 4) return;
+    int want_grads = !strncmp(e, "grad:", 5), want_params = !strncmp(e, "param:", 6);
+    if (!(grads ? want_grads : want_params) || atoi(strchr(e, ':') + 1) != it) return;
+    float **a = grads ? t->gs.g : t->gs.p;
+    int n = t->gs.n;
+    a[P_MEAN][3 * (size_t)(n / 3)] = NAN;
+    a[P_SCALE][3 * (size_t)(n / 2) + 1] = INFINITY;
+    a[P_SH][48 * (size_t)(n - 1) + 2] = -INFINITY;
+    a[P_OPAC][0] = NAN;
+    fprintf(stderr, "train: test: injected NaN/Inf into the %s of 4 Gaussians at iteration %d\n", grads ? "gradients" : "parameters", it);
+}
+
 int trainer_save(Trainer *t, const char *path) {
+    if (drop_nonfinite(t, t->iter) < 0) return -1;   /* a checkpoint never holds a non-finite Gaussian */
     CkptMeta *meta = calloc(1, sizeof *meta);
     if (!meta) return tg_err("out of memory");
     meta->iter = (uint32_t)t->iter;
@@ -180,6 +227,9 @@ int trainer_step(Trainer *t) {
     Cam cam = scene_cam(m);
     float bg[3] = {0, 0, 0};
     if (o->white_bg) bg[0] = bg[1] = bg[2] = 1;
+    inject_fault(t, it, 0);
+    if ((t->check_params || it % 100 == 0) && drop_nonfinite(t, it) < 0) return -1;
+    t->check_params = 0;
     GaussIn gin = gs_view(&t->gs);
     RenderOut out = {t->render, NULL, NULL};
     if (render_forward(&t->rc, &gin, &cam, bg, &out) < 0) return -1;
@@ -195,11 +245,19 @@ int trainer_step(Trainer *t) {
     GaussGrad gg = gs_grad(&t->gs);
     render_backward(&t->rc, &gin, &cam, bg, t->d_render, &gg);
     if (o->lambda_opacity > 0) loss += opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->lambda_opacity, gg.opac);
+    inject_fault(t, it, 1);
+    const char *inj = getenv("TASGS_INJECT");
+    if (inj && !strncmp(inj, "loss:", 5) && atoi(inj + 5) == it) loss = NAN;
     double t3 = tg_now();
     AdamLr lr = {{0}, 0, {0}};
     if (!isfinite(loss)) {
         fprintf(stderr, "train: warning: non-finite loss at iteration %d, step skipped\n", it);
-        for (int g = 0; g < P_GROUPS; g++) lr.skip[g] = 1;
+        t->skipped_steps++;
+        /* the step is skipped (no update, no statistics, no densification); a Gaussian with
+         * non-finite parameters, the usual cause, is removed before the next one */
+        t->iter = it;
+        t->last_loss = loss;
+        return drop_nonfinite(t, it) < 0 ? -1 : 0;
     } else {
         /* a non-finite gradient would make its parameters non-finite through Adam: such a
          * Gaussian's gradients are zeroed for this step (it keeps its parameters), the rest
@@ -216,6 +274,7 @@ int trainer_step(Trainer *t) {
             nbad++;
         }
         if (nbad) {
+            t->check_params = 1;   /* the usual cause: such Gaussians are removed before the next step */
             t->nonfinite_grads += nbad;
             fprintf(stderr, "train: warning: iteration %d: %d Gaussian(s) with non-finite gradients (first %d) zeroed for this step\n",
                     it, nbad, first);

@@ -43,6 +43,9 @@ typedef struct {
     SrbWeights *srb;            /* rare set of the training views' labels (SRB loss on) */
     int sem_classes_present;
     long nonfinite_grads;       /* Gaussian-steps whose non-finite gradients were zeroed */
+    long nonfinite_params;      /* Gaussians removed for non-finite parameters */
+    long skipped_steps;         /* steps skipped for a non-finite loss */
+    int check_params;           /* look for non-finite parameters before the next step */
     double last_loss, last_psnr;
     int verbose;
 } Trainer;

@@ -182,6 +182,8 @@ int main(void) {
     CHECK(rc == 0 && m > (long)(0.5 * 3 * np) && med <= 0.02,
           "DIS flow: %.1f%% of pixels kept (epipolar filter kept %.1f%% of pair estimates), median relative depth error %.4f, p90 %.4f",
           100.0 * m / (3 * np), 100.0 * st.pair_kept / (st.pair_pixels ? st.pair_pixels : 1), med, p90);
+    for (int v = 0; v < 3; v++) { free(rgb[v]); free(z[v]); free(depth[v]); }
+    free(flow); free(d); free(sn); free(epi); free(f2); free(nrm); free(rel);
     printf("%d failed\n", fails);
     return fails ? 1 : 0;
 }

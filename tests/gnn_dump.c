@@ -46,5 +46,7 @@ int main(int argc, char **argv) {
     put(f, de, sizeof(float) * ne * d_edge);
     fclose(f);
     printf("%d nodes, %d edges (self loops included), %zu parameters\n", n, ne, s.n_params);
+    gnn_cache_free(&c); gnn_free(&g); gnn_graph_free(&gg); free(off); free(adj);
+    free(x); free(e); free(w); free(dx); free(de);
     return 0;
 }

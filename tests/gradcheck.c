@@ -241,6 +241,8 @@ int main(void) {
                "opacity entropy value", e, vb, g[0], g[1], ok ? "ok" : "FAIL");
         if (!ok) failures++;
     }
+    free(p);
+    render_ctx_free(&RC);
     printf("%d passed, %d failed\n", failures ? 0 : 1, failures ? 1 : 0);
     return failures ? 1 : 0;
 }

@@ -124,6 +124,18 @@ kill -TERM $tp; wait $tp; trc=$?
 grep -q '"interrupted": true' "$T/t.json" && [ $trc -eq 130 ] && $BIN/export-ply "$T/t.ckpt" "$T/t.ply" > /dev/null 2>&1 && \
     ok "SIGTERM: train saves a checkpoint that loads, reports \"interrupted\": true, exits 130 (at iteration $(grep -o '"iter": [0-9]*' "$T/t.json" | cut -d' ' -f2))" || bad "SIGTERM handling (rc $trc): $(cat "$T/t.json")"
 
+echo "== numerical guards: NaN/Inf injected into gradients, parameters, the loss (TASGS_INJECT)"
+for inj in grad:50 param:50 loss:50; do
+    TASGS_INJECT=$inj $BIN/train --scene "$T/s.scene" --out "$T/inj.ckpt" --iters 150 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > "$T/inj.json" 2> "$T/inj.err"
+    irc=$?
+    warn=$(grep -m1 'warning' "$T/inj.err")
+    if [ $irc -eq 0 ] && [ -n "$warn" ] && $B/tests/unit ckpt-finite "$T/inj.ckpt" > "$T/u.txt"; then
+        ok "injected $inj: warned ('${warn#train: warning: }'), finished, checkpoint finite ($(grep -o '[0-9]* Gaussians' "$T/u.txt"))"
+    else bad "injected $inj: rc $irc, '$warn', $(cat "$T/u.txt" 2>/dev/null)"; fi
+done
+run "hard cases: near plane, border and fov clamp, scales 1e-8/1e4, det -> 0, logits +-30, zero quaternions, 10^6 on a pixel, saturated colours; the graph's" $B/tests/hardcases
+sed 's/^/     /' "$T/out.txt" | grep -v '^     ok'
+
 TF=(--densify-from 100 --topo-every 200 --topo-from 200 --topo-smin 20 --threads "$THREADS" --seed 5 --quiet)
 $BIN/train --scene "$T/s.scene" --out "$T/ta.ckpt" --iters 200 "${TF[@]}" > /dev/null && \
 $BIN/topo-repair --scene "$T/s.scene" --ckpt "$T/ta.ckpt" --out "$T/tb.ckpt" --threads "$THREADS" > "$T/topo.json" && \

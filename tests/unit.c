@@ -424,6 +424,18 @@ static int test_labels(const char *scene_path, const char *dir) {
     return 0;
 }
 
+/* every parameter and Adam moment of a checkpoint is finite */
+static int ckpt_finite(const char *path) {
+    Gaussians g; CkptMeta *m = malloc(sizeof *m);
+    if (ckpt_read(path, &g, m) < 0) { printf("FAIL %s\n", tg_errmsg()); fails++; free(m); return 0; }
+    long bad = 0;
+    for (int k = 0; k < P_GROUPS; k++)
+        for (size_t i = 0; i < (size_t)g.n * gs_dim[k]; i++) bad += !isfinite(g.p[k][i]) + !isfinite(g.m[k][i]) + !isfinite(g.v[k][i]);
+    CHECK(bad == 0, "checkpoint '%s': %d Gaussians, %ld non-finite values", path, g.n, bad);
+    gs_free(&g); ckpt_meta_free_gnn(m); free(m);
+    return 0;
+}
+
 int main(int argc, char **argv) {
     if (argc < 2) { fprintf(stderr, "usage: unit split|colmap|files|ply|reproj ...\n"); return 2; }
     if (!strcmp(argv[1], "split")) test_split();
@@ -435,6 +447,7 @@ int main(int argc, char **argv) {
     else if (!strcmp(argv[1], "flowcmp") && argc == 4) test_flowcmp(argv[2], argv[3]);
     else if (!strcmp(argv[1], "presets")) test_presets();
     else if (!strcmp(argv[1], "colmap-seed") && argc == 3) colmap_seed(argv[2]);
+    else if (!strcmp(argv[1], "ckpt-finite") && argc == 3) ckpt_finite(argv[2]);
     else if (!strcmp(argv[1], "labels") && argc == 4) test_labels(argv[2], argv[3]);
     else { fprintf(stderr, "unit: bad arguments\n"); return 2; }
     return fails ? 1 : 0;

@@ -1,0 +1,203 @@
+/* hardcases - numerical hard cases for the rasterizer (float, the trainer's build): each
+ * scene is rendered forward and backward with a random cotangent; the image, alpha, depth
+ * and every gradient must be finite, and each case has a defined result checked here.
+ *
+ * Cases: Gaussians at, just in front of, behind and far behind the near plane (z <= 0.2
+ * culls); straddling the image border and far beyond the 1.3 tan(fov) clamp; scales 1e-8
+ * and 1e4; near-singular 2D covariances (a needle seen end-on, a flat disc edge-on);
+ * opacity logits at +-30; zero-norm quaternions; 10^6 Gaussians on one pixel; colours far
+ * below 0 and far above 1 (SH DC +-1e3); NaN-free with all of them at once. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "core.h"
+#include "render.h"
+#include "graph.h"
+
+static int fails = 0;
+#define CHECK(c, ...) do { if (c) { printf("ok   "); } else { printf("FAIL "); fails++; } printf(__VA_ARGS__); printf("\n"); } while (0)
+
+typedef struct { int n; float *mean, *scale, *rot, *opac, *sh; } Set;
+static void set_alloc(Set *s, int n) {
+    s->n = n;
+    s->mean = calloc((size_t)n * 3, 4); s->scale = calloc((size_t)n * 3, 4); s->rot = calloc((size_t)n * 4, 4);
+    s->opac = calloc((size_t)n, 4); s->sh = calloc((size_t)n * SH_STRIDE, 4);
+    for (int i = 0; i < n; i++) {
+        s->rot[4 * i] = 1;
+        for (int k = 0; k < 3; k++) s->scale[3 * i + k] = logf(0.05f);
+        s->opac[i] = 2;
+        for (int c = 0; c < 3; c++) s->sh[(size_t)i * SH_STRIDE + c] = 0.5f;
+    }
+}
+static void set_free(Set *s) { free(s->mean); free(s->scale); free(s->rot); free(s->opac); free(s->sh); }
+
+static Cam camera(void) {
+    Cam c = {0};
+    c.w = 64; c.h = 48; c.fx = c.fy = 60; c.cx = 32; c.cy = 24;
+    for (int k = 0; k < 9; k++) c.R[k] = k % 4 == 0;   /* identity: camera at the origin looking down +z */
+    cam_finish(&c);
+    return c;
+}
+
+static int finite_all(const float *a, size_t n) { for (size_t i = 0; i < n; i++) if (!isfinite(a[i])) return 0; return 1; }
+
+/* forward + backward; returns 1 if everything is finite. *cover = summed alpha */
+static int run(const char *name, Set *s, int sh_degree, double *cover, double *colour_sum) {
+    Cam cam = camera();
+    RenderCtx rc;
+    render_ctx_init(&rc, 2);
+    size_t np = (size_t)cam.w * cam.h;
+    float *img = malloc(np * 3 * 4), *dep = malloc(np * 4), *alp = malloc(np * 4), *dimg = malloc(np * 3 * 4);
+    tg_rng r; tg_rng_seed(&r, 7);
+    for (size_t i = 0; i < np * 3; i++) dimg[i] = tg_rng_normal(&r);
+    GaussIn g = {s->n, sh_degree, s->mean, s->scale, s->rot, s->opac, s->sh};
+    float bg[3] = {0, 0, 0};
+    RenderOut out = {img, dep, alp};
+    int ok = render_forward(&rc, &g, &cam, bg, &out) == 0;
+    Set d; set_alloc(&d, s->n);
+    memset(d.mean, 0, (size_t)s->n * 12); memset(d.scale, 0, (size_t)s->n * 12); memset(d.rot, 0, (size_t)s->n * 16);
+    memset(d.opac, 0, (size_t)s->n * 4); memset(d.sh, 0, (size_t)s->n * SH_STRIDE * 4);
+    float *m2d = calloc((size_t)s->n * 2, 4);
+    GaussGrad gg = {d.mean, d.scale, d.rot, d.opac, d.sh, m2d};
+    ok = ok && render_backward(&rc, &g, &cam, bg, dimg, &gg) == 0;
+    int fin_img = finite_all(img, np * 3) && finite_all(dep, np) && finite_all(alp, np);
+    int fin_grad = finite_all(d.mean, (size_t)s->n * 3) && finite_all(d.scale, (size_t)s->n * 3) && finite_all(d.rot, (size_t)s->n * 4) &&
+                   finite_all(d.opac, (size_t)s->n) && finite_all(d.sh, (size_t)s->n * SH_STRIDE) && finite_all(m2d, (size_t)s->n * 2);
+    double a = 0, col = 0, inrange = 1;
+    for (size_t i = 0; i < np; i++) { a += alp[i]; inrange = inrange && alp[i] >= 0 && alp[i] <= 1; }
+    for (size_t i = 0; i < np * 3; i++) col += img[i];
+    *cover = a; *colour_sum = col;
+    CHECK(ok && fin_img && fin_grad && inrange, "%s: %d Gaussians, image/alpha/depth finite, alpha in [0,1], all gradients finite (alpha sum %.3g)",
+          name, s->n, a);
+    free(img); free(dep); free(alp); free(dimg); free(m2d); set_free(&d);
+    render_ctx_free(&rc);
+    return ok && fin_img && fin_grad;
+}
+
+int main(void) {
+    double cover, col;
+    Set s;
+    /* near plane: z = 0.2 exactly, 0.2 - 1e-7, 0 and -5 are culled; 0.2 + 1e-3 is drawn */
+    float zs[] = {0.2f, 0.2f - 1e-7f, 0.0f, -5.0f, -1e-30f};
+    set_alloc(&s, 5);
+    for (int i = 0; i < 5; i++) { s.mean[3 * i + 2] = zs[i]; s.scale[3 * i] = s.scale[3 * i + 1] = s.scale[3 * i + 2] = logf(0.001f); }
+    run("at and behind the near plane", &s, 0, &cover, &col);
+    CHECK(cover == 0, "at and behind the near plane: nothing drawn (alpha sum %g)", cover);
+    set_free(&s);
+    set_alloc(&s, 1);
+    s.mean[2] = 0.2f + 1e-3f; s.scale[0] = s.scale[1] = s.scale[2] = logf(1e-4f);
+    run("just in front of the near plane", &s, 0, &cover, &col);
+    CHECK(cover > 0, "just in front of the near plane: drawn (alpha sum %g)", cover);
+    set_free(&s);
+    /* image border and the 1.3 tan(fov) clamp: centres at the border, just outside, and at
+     * x/z = 100 (far outside the clamp) with a large scale so it could reach in */
+    set_alloc(&s, 6);
+    float xs[][3] = {{-32.0f / 60 * 2, 0, 2}, {32.0f / 60 * 2, 0, 2}, {0, 24.0f / 60 * 2, 2}, {-40.0f / 60 * 2, 0, 2}, {200, 0, 2}, {-200, 300, 2}};
+    for (int i = 0; i < 6; i++) { memcpy(s.mean + 3 * i, xs[i], 12); for (int k = 0; k < 3; k++) s.scale[3 * i + k] = logf(i >= 4 ? 50.0f : 0.1f); }
+    run("straddling the border and beyond the 1.3 tan(fov) clamp", &s, 0, &cover, &col);
+    set_free(&s);
+    /* extreme scales */
+    float sc[] = {1e-8f, 1e4f};
+    for (int j = 0; j < 2; j++) {
+        set_alloc(&s, 4);
+        for (int i = 0; i < 4; i++) { s.mean[3 * i] = 0.3f * (i - 1.5f); s.mean[3 * i + 2] = 3; for (int k = 0; k < 3; k++) s.scale[3 * i + k] = logf(sc[j]); }
+        char nm[64]; snprintf(nm, sizeof nm, "scale %g", sc[j]);
+        run(nm, &s, 0, &cover, &col);
+        /* the splat is the +0.3 dilation kernel alone: sum of alpha ~ o 2 pi 0.3 per Gaussian */
+        double want = 4 * (1 / (1 + exp(-2.0))) * 2 * M_PI * 0.3;
+        if (j == 0) CHECK(fabs(cover - want) < 0.05 * want, "scale 1e-8: each is the 0.3 px^2 dilation kernel, alpha sum %.3f ~ 4 o 2pi 0.3 = %.3f", cover, want);
+        else CHECK(cover > 0.9 * 64 * 48, "scale 1e4 (camera inside it): covers the image (alpha sum %.0f of %d)", cover, 64 * 48);
+        set_free(&s);
+    }
+    /* near-singular 2D covariances: a needle along the view ray, a disc seen edge-on, and a
+     * needle rotated by a general quaternion */
+    set_alloc(&s, 3);
+    s.mean[2] = 2; s.scale[0] = s.scale[1] = logf(1e-7f); s.scale[2] = logf(1.0f);
+    s.mean[3] = 0.3f; s.mean[5] = 2; s.scale[3] = logf(1.0f); s.scale[4] = logf(1.0f); s.scale[5] = logf(1e-8f);
+    s.rot[4] = 0.7071f; s.rot[5] = 0.7071f;   /* disc normal turned into the image plane: edge-on */
+    s.mean[6] = -0.3f; s.mean[8] = 2; s.scale[6] = logf(3.0f); s.scale[7] = s.scale[8] = logf(1e-8f);
+    s.rot[8] = 0.3f; s.rot[9] = -0.5f; s.rot[10] = 0.7f; s.rot[11] = 0.1f;
+    run("near-singular 2D covariances (det -> 0)", &s, 0, &cover, &col);
+    set_free(&s);
+    /* opacity logits at +-30 */
+    set_alloc(&s, 4);
+    for (int i = 0; i < 4; i++) { s.mean[3 * i] = 0.2f * (i - 1.5f); s.mean[3 * i + 2] = 2; s.opac[i] = i % 2 ? 30 : -30; }
+    run("opacity logits +-30", &s, 0, &cover, &col);
+    CHECK(cover > 0, "opacity logit +30 draws at alpha <= 0.99, -30 draws nothing: alpha sum %.3f", cover);
+    set_free(&s);
+    /* zero-norm quaternions: taken as the identity rotation */
+    set_alloc(&s, 2);
+    s.mean[2] = 2; s.mean[5] = 2.5f; s.mean[3] = 0.3f;
+    memset(s.rot, 0, 8 * 4);
+    run("zero-norm quaternions", &s, 0, &cover, &col);
+    double c0 = cover;
+    s.rot[0] = 1; s.rot[4] = 1;
+    run("unit quaternions (reference for the zero-norm case)", &s, 0, &cover, &col);
+    CHECK(fabs(c0 - cover) < 1e-4, "zero-norm quaternion renders as the identity rotation (%.6f vs %.6f)", c0, cover);
+    set_free(&s);
+    /* 10^6 Gaussians on one pixel */
+    set_alloc(&s, 1000000);
+    for (int i = 0; i < s.n; i++) { s.mean[3 * i + 2] = 2 + 1e-6f * i; for (int k = 0; k < 3; k++) s.scale[3 * i + k] = logf(1e-4f); s.opac[i] = -3; }
+    run("10^6 Gaussians on one pixel", &s, 0, &cover, &col);
+    CHECK(cover > 3.9 && cover <= 4.0 + 1e-4, "10^6 Gaussians on one point (a pixel corner): the 4 pixels saturate at alpha <= 1, T stops the blending (sum %.4f)", cover);
+    set_free(&s);
+    /* very dark and saturated colours, SH degree 3 with large higher coefficients */
+    set_alloc(&s, 4);
+    for (int i = 0; i < 4; i++) {
+        s.mean[3 * i] = 0.2f * (i - 1.5f); s.mean[3 * i + 2] = 2;
+        for (int k = 0; k < SH_STRIDE; k++) s.sh[(size_t)i * SH_STRIDE + k] = (i % 2 ? 1e3f : -1e3f) * (k < 3 ? 1 : 0.1f);
+    }
+    run("colours far below 0 and above 1 (SH DC +-1e3, degree 3)", &s, 3, &cover, &col);
+    set_free(&s);
+    /* everything at once */
+    set_alloc(&s, 64);
+    tg_rng r; tg_rng_seed(&r, 11);
+    for (int i = 0; i < 64; i++) {
+        for (int k = 0; k < 3; k++) s.mean[3 * i + k] = tg_rng_normal(&r) * (k == 2 ? 2 : 1) + (k == 2 ? 1 : 0);
+        for (int k = 0; k < 3; k++) s.scale[3 * i + k] = logf(i % 3 == 0 ? 1e-8f : i % 3 == 1 ? 1e4f : 0.1f);
+        for (int k = 0; k < 4; k++) s.rot[4 * i + k] = i % 5 == 0 ? 0 : tg_rng_normal(&r);
+        s.opac[i] = i % 2 ? 30 : -30;
+        for (int k = 0; k < SH_STRIDE; k++) s.sh[(size_t)i * SH_STRIDE + k] = tg_rng_normal(&r) * 100;
+    }
+    run("all hard cases mixed, SH degree 3", &s, 3, &cover, &col);
+    set_free(&s);
+    /* the Gaussian graph: all centres on one point, collinear centres, n <= k, zero and
+     * extreme scales, zero-norm quaternions; a symmetric graph with valid indices and no
+     * self loops, and finite inverse covariances */
+    struct { const char *name; int n; int kind; } gc[] = {
+        {"graph: 200 Gaussians on one point", 200, 0}, {"graph: 100 collinear Gaussians", 100, 1},
+        {"graph: 5 Gaussians, fewer than k = 8", 5, 2}, {"graph: 1 Gaussian", 1, 2},
+        {"graph: scales 1e-8, 1e4 and 1e-30, zero-norm quaternions", 150, 3}};
+    for (int c = 0; c < 5; c++) {
+        set_alloc(&s, gc[c].n);
+        tg_rng_seed(&r, 5 + c);
+        for (int i = 0; i < s.n; i++) {
+            for (int k = 0; k < 3; k++) s.mean[3 * i + k] = gc[c].kind == 0 ? 1.0f : gc[c].kind == 1 ? (k == 0 ? 0.01f * i : 0) : tg_rng_normal(&r);
+            if (gc[c].kind == 3) {
+                for (int k = 0; k < 3; k++) s.scale[3 * i + k] = logf(i % 3 == 0 ? 1e-8f : i % 3 == 1 ? 1e4f : 1e-30f);
+                if (i % 4 == 0) memset(s.rot + 4 * i, 0, 16);
+            }
+        }
+        Graph g;
+        int rc = graph_build(s.n, s.mean, s.scale, s.rot, 32, 8, 2, &g);
+        int good = rc == 0, sym = 1, loops = 0, range = 1;
+        for (int i = 0; good && i < g.n; i++)
+            for (int e = g.off[i]; e < g.off[i + 1]; e++) {
+                int j = g.adj[e];
+                if (j < 0 || j >= g.n) { range = 0; continue; }
+                loops += j == i;
+                int back = 0;
+                for (int f = g.off[j]; f < g.off[j + 1]; f++) back |= g.adj[f] == i;
+                sym &= back;
+            }
+        int fin = 1;
+        for (int i = 0; i < s.n; i++) { double inv[9]; gauss_inv_cov(s.scale + 3 * i, s.rot + 4 * i, inv); for (int k = 0; k < 9; k++) fin &= isfinite(inv[k]); }
+        CHECK(good && sym && range && !loops && fin, "%s: built (%d edges), symmetric, indices valid, no self loops, inverse covariances finite",
+              gc[c].name, good ? g.off[g.n] : -1);
+        if (good) graph_free(&g);
+        set_free(&s);
+    }
+    printf("%s\n", fails ? "hard cases FAILED" : "all hard cases finite and as defined");
+    return fails != 0;
+}
