@@ -38,7 +38,7 @@ FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
 TEST_BIN := $(BUILD)/tests/hardcases $(BUILD)/tests/imgcmp $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
   $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz_%)
 
-.PHONY: all deps test test-bins test-asan test-viewer viewer-deps view figures demo bench llff ablation-llff clean
+.PHONY: all deps test test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench llff ablation-llff clean
 all: $(TOOL_BIN)
 
 # rebuild everything when the flags change (NATIVE=1 vs the portable default)
@@ -87,13 +87,14 @@ test: deps
 	DATA=$(DATA) MODELS=$(MODELS) THREADS=$(THREADS) bash tests/run.sh
 
 # the same suite with every tool and test program built with ASan+UBSan (gcc; -O1); any
-# report fails the run (.ci/run calls it after make test)
+# report fails the run (.ci/run calls it after make test); the GNN propagation test runs 20
+# steps instead of 300 and checks only that the error does not grow (-O1 + ASan is ~10x slower)
 ASAN_SAN := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
 test-bins: all $(TEST_BIN)
 test-asan: deps
 	$(MAKE) BUILD=build-asan BIN=bin-asan OPT=-O1 SAN="$(ASAN_SAN)" test-bins
 	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0 \
-	UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 BUILD=build-asan BIN=bin-asan \
+	UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 BUILD=build-asan BIN=bin-asan GNNPROP_STEPS=20 GNNPROP_BAR=0 \
 	  DATA=$(DATA) MODELS=$(MODELS) THREADS=$(THREADS) bash tests/run.sh
 
 demo: deps
@@ -145,6 +146,12 @@ llff: all
 
 clean:
 	rm -rf $(BUILD) $(BIN)
+
+# memcheck on a short train run, an eval and the PLY export (portable build only)
+test-valgrind: deps
+	@command -v valgrind >/dev/null || { DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends valgrind; }
+	$(MAKE) all
+	bash tests/valgrind.sh
 
 # ---- fuzzing (issue #8): libFuzzer harnesses for every parser, built with clang and
 # ASan+UBSan into build-fuzz/; `make fuzz FUZZ_TIME=1200` runs each for that many seconds

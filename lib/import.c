@@ -427,7 +427,10 @@ int import_scene(const ImportOpts *o, Scene *s) {
     if (!!o->llff == !!o->colmap) return tg_err("give exactly one of an LLFF or a COLMAP folder");
     if (mkdirs(o->work) < 0) return -1;
     int rc = o->llff ? import_llff(o, s) : import_colmap(o, s);
-    if (rc == 0) rc = scene_apply_split(s, o->views);
+    const char *src = o->llff ? o->llff : o->colmap;
+    if (rc == 0 && scene_apply_split(s, o->views) < 0) rc = tg_err("'%s': %s", src, tg_errmsg());
+    if (rc == 0 && scene_count(s, SPLIT_TRAIN) < 2)   /* the extent, densification and every prior need two */
+        rc = tg_err("'%s': %d image(s) give %d training view(s); training needs at least 2", src, s->n_images, scene_count(s, SPLIT_TRAIN));
     if (rc == 0) {
         if (!strcmp(o->init, "colmap")) rc = triangulate_train_views(o, s);
         else if (!strcmp(o->init, "random")) {

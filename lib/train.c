@@ -64,6 +64,7 @@ static int trainer_common(Trainer *t, const char *scene_path, int threads) {
     if (!(t->extent > 1e-9)) t->extent = 1;
     t->n_train = scene_count(&t->scene, SPLIT_TRAIN);
     if (t->n_train == 0) return tg_err("'%s': the scene has no training views", scene_path);
+    if (t->n_train == 1) return tg_err("'%s': the scene has 1 training view; training needs at least 2 (the scene extent is their spread)", scene_path);
     if (t->n_train > 4096) return tg_err("'%s': too many training views (%d)", scene_path, t->n_train);
     t->train_idx = calloc(t->n_train, sizeof(int));
     t->img = calloc(t->n_train, sizeof(TrainImage));

@@ -51,7 +51,9 @@ static double colour_err(const Gaussians *gs, int inv) {
 }
 
 int main(int argc, char **argv) {
+    /* usage: gnnprop [STEPS [THREADS [BAR]]]: mode 1 must cut the patch error by BAR (0.5) */
     int steps = argc > 1 ? atoi(argv[1]) : 300, threads = argc > 2 ? atoi(argv[2]) : 2, fails = 0;
+    double bar = argc > 3 ? atof(argv[3]) : 0.5;
     for (int mode = 1; mode >= 0; mode--) {
         Gaussians gs;
         uint8_t vis[G * G];
@@ -69,7 +71,7 @@ int main(int argc, char **argv) {
         for (int i = 0; i < G * G; i++)
             if (vis[i]) for (int c = 0; c < 3; c++) { double d = fabs(C0 * (gs.p[P_SH][SH_STRIDE * i + c] - before[SH_STRIDE * i + c])); if (d > vmax) vmax = d; }
         double red = 1 - e1 / e0;
-        int ok = mode == 1 ? red >= 0.5 && vmax == 0 : 1;
+        int ok = mode == 1 ? red >= bar && vmax == 0 : 1;
         printf("%s mode %d (%s): patch colour error %.4f -> %.4f (%.0f%% lower), visible colours moved by at most %.2g (mean error %.4f -> %.4f), "
                "loss %.4g -> %.4g, mean survival score %.3f, %d nodes, %d edges, %.2f s\n",
                ok ? "ok  " : "FAIL", mode, mode ? "masked visible inputs" : "the paper's residual losses", e0, e1, 100 * red, vmax, v0, v1,

@@ -117,12 +117,15 @@ ls "$T"/*.tmp.* > /dev/null 2>&1 && rm -f "$T"/*.tmp.*   # a write cut short lea
 if $BIN/train --scene "$T/s.scene" --resume "$T/k.ckpt" --out "$T/k.ckpt" --iters 600 --threads "$THREADS" > "$T/k.json" 2> "$T/k.err"; then
     cmp -s "$T/a.ckpt" "$T/k.ckpt" && ok "kill -9 at a random moment, --resume from the last checkpoint == uninterrupted run (bit-identical; resumed $(grep -o 'from iteration [0-9]*' "$T/k.err" | head -1))" || bad "resume after kill -9 differs"
 else bad "the checkpoint left by kill -9 does not resume: $(cat "$T/k.json")"; fi
-$BIN/train --scene "$T/s.scene" --out "$T/t.ckpt" --iters 100000 --threads "$THREADS" --seed 3 --densify-from 100 --save-every 10 --quiet > "$T/t.json" 2>&1 &
-tp=$!
-for i in $(seq 1 300); do [ -f "$T/t.ckpt" ] && break; sleep 0.1; done   # the handlers are in place once it saves
-kill -TERM $tp; wait $tp; trc=$?
-grep -q '"interrupted": true' "$T/t.json" && [ $trc -eq 130 ] && $BIN/export-ply "$T/t.ckpt" "$T/t.ply" > /dev/null 2>&1 && \
-    ok "SIGTERM: train saves a checkpoint that loads, reports \"interrupted\": true, exits 130 (at iteration $(grep -o '"iter": [0-9]*' "$T/t.json" | cut -d' ' -f2))" || bad "SIGTERM handling (rc $trc): $(cat "$T/t.json")"
+for sig in TERM INT; do
+    rm -f "$T/t.ckpt"
+    $BIN/train --scene "$T/s.scene" --out "$T/t.ckpt" --iters 100000 --threads "$THREADS" --seed 3 --densify-from 100 --save-every 10 --quiet > "$T/t.json" 2>&1 &
+    tp=$!
+    for i in $(seq 1 300); do [ -f "$T/t.ckpt" ] && break; sleep 0.1; done   # the handlers are in place once it saves
+    kill -$sig $tp; wait $tp; trc=$?
+    grep -q '"interrupted": true' "$T/t.json" && [ $trc -eq 130 ] && $BIN/export-ply "$T/t.ckpt" "$T/t.ply" > /dev/null 2>&1 && \
+        ok "SIG$sig: train saves a checkpoint that loads, reports \"interrupted\": true, exits 130 (at iteration $(grep -o '"iter": [0-9]*' "$T/t.json" | cut -d' ' -f2))" || bad "SIG$sig handling (rc $trc): $(cat "$T/t.json")"
+done
 
 echo "== numerical guards: NaN/Inf injected into gradients, parameters, the loss (TASGS_INJECT)"
 for inj in grad:50 param:50 loss:50; do
@@ -162,7 +165,7 @@ $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/sb.ckpt" --labels "$T/lab" --o
 grep -q '"boundary_psnr": [0-9]' "$T/sm.json" && ok "eval-metrics --labels: $(grep -o '"boundary_psnr": [0-9.]*, "boundary_fraction": [0-9.]*' "$T/sm.json" | head -1)" || bad "eval-metrics --labels: $(head -c 400 "$T/sm.json")"
 
 echo "== appearance GNN: propagation with a known answer, gnn-refine == the in-loop refinement"
-run "gnnprop (plane with a colour ramp, invisible corrupted patch)" $B/tests/gnnprop 300 "$THREADS"; sed 's/^/     /' "$T/out.txt"
+run "gnnprop (plane with a colour ramp, invisible corrupted patch)" $B/tests/gnnprop ${GNNPROP_STEPS:-300} "$THREADS" ${GNNPROP_BAR:-0.5}; sed 's/^/     /' "$T/out.txt"
 GF=(--gnn-every 1000 --gnn-from 200 --gnn-steps 20)
 $BIN/train --scene "$T/s.scene" --out "$T/ga.ckpt" --iters 200 --threads "$THREADS" --seed 3 --densify-from 100 --quiet "${GF[@]}" > /dev/null && \
 $BIN/gnn-refine --scene "$T/s.scene" --ckpt "$T/ga.ckpt" --out "$T/gb.ckpt" --threads "$THREADS" > "$T/gnn.json" && \
@@ -221,6 +224,46 @@ expect_fail "train: label maps that are RGB images" "one 8- or 16-bit channel" "
 head -c 3000 "$T/a.ckpt" > "$T/bad.net"
 expect_fail "seg-labels: a model file OpenCV cannot read" "$T/bad.net" "$T/xl" $BIN/seg-labels --scene "$T/s.scene" --out "$T/xl" --model "$T/bad.net"
 expect_fail "seg-labels: neither --model nor --method" "--method" "$T/xl" $BIN/seg-labels --scene "$T/s.scene" --out "$T/xl"
+
+echo "== hostile inputs: each exits non-zero naming the file and the problem, no output left"
+hm() { rm -rf "$T/h/$1"; mkdir -p "$T/h/$1/sparse/0"; cp -r "$T/synth/images" "$T/h/$1/"; cp "$T"/synth/sparse/0/*.txt "$T/h/$1/sparse/0/"; }
+first_data() { awk -v f="$2" '!done && !/^#/ && NF { $2 = f; done = 1 } 1' "$1" > "$1.new" && mv "$1.new" "$1"; }
+keep_images() { awk -v n="$2" '/^#/ { print; next } { k++ } k <= 2 * n' "$1" > "$1.new" && mv "$1.new" "$1"; }
+$PY - "$T" <<'PY'
+import sys, struct
+T = sys.argv[1]
+for src, dst in (("s.scene", "v99.scene"), ("a.ckpt", "v99.ckpt")):
+    d = bytearray(open(f"{T}/{src}", "rb").read()); d[8:12] = struct.pack("<I", 99); open(f"{T}/{dst}", "wb").write(d)
+PY
+expect_fail "train: scene of an unknown version" "unsupported version 99" "$T/x.ckpt" $BIN/train --scene "$T/v99.scene" --out "$T/x.ckpt"
+expect_fail "eval-metrics: checkpoint of an unknown version" "unsupported version 99" "$T/x.json" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/v99.ckpt" --out "$T/x.json"
+expect_fail "export-ply: a scene file given as a checkpoint (wrong magic)" "bad magic" "$T/x.ply" $BIN/export-ply "$T/s.scene" "$T/x.ply"
+hm nanpt; first_data "$T/h/nanpt/sparse/0/points3D.txt" nan
+expect_fail "colmap-import: NaN in a 3D point" "point 1 is not finite" "$T/x.scene" $BIN/colmap-import --colmap "$T/h/nanpt" --init sparse --views 3 --out "$T/x.scene"
+hm infpose; first_data "$T/h/infpose/sparse/0/images.txt" inf
+expect_fail "colmap-import: Inf in a pose" "invalid pose" "$T/x.scene" $BIN/colmap-import --colmap "$T/h/infpose" --init none --views 3 --out "$T/x.scene"
+$PY -c "
+import numpy as np; a = np.load('$T/llff/poses_bounds.npy'); a[2, 3] = np.nan; np.save('$T/nanllff.npy', a)" && mkdir -p "$T/nanllff" && mv "$T/nanllff.npy" "$T/nanllff/poses_bounds.npy" && cp -r "$T/llff/images" "$T/nanllff/"
+expect_fail "colmap-import: NaN in an LLFF pose" "poses_bounds.npy" "$T/x.scene" $BIN/colmap-import --llff "$T/nanllff" --init none --views 3 --out "$T/x.scene"
+hm w0; sed -i 's/^1 PINHOLE [0-9]* /1 PINHOLE 0 /' "$T/h/w0/sparse/0/cameras.txt"
+expect_fail "colmap-import: a camera 0 pixels wide" "invalid size" "$T/x.scene" $BIN/colmap-import --colmap "$T/h/w0" --init none --views 3 --out "$T/x.scene"
+hm wbig; sed -i 's/^1 PINHOLE [0-9]* /1 PINHOLE 1000000000 /' "$T/h/wbig/sparse/0/cameras.txt"
+expect_fail "colmap-import: a camera 10^9 pixels wide" "invalid size" "$T/x.scene" $BIN/colmap-import --colmap "$T/h/wbig" --init none --views 3 --out "$T/x.scene"
+hm mism; sed -i 's/ PINHOLE 96 72 / PINHOLE 200 150 /' "$T/h/mism/sparse/0/cameras.txt"
+expect_fail "colmap-import: images that do not match their cameras" "its camera says 200x150" "$T/x.scene" $BIN/colmap-import --colmap "$T/h/mism" --init none --views 3 --out "$T/x.scene"
+hm dup; sed -i 's/ view001.png$/ view000.png/' "$T/h/dup/sparse/0/images.txt"
+expect_fail "colmap-import: duplicate image names" "duplicate image name 'view000.png'" "$T/x.scene" $BIN/colmap-import --colmap "$T/h/dup" --init none --views 3 --out "$T/x.scene"
+hm miss; rm "$T/h/miss/images/view003.png"
+expect_fail "colmap-import: an image file missing" "view003.png" "$T/x.scene" $BIN/colmap-import --colmap "$T/h/miss" --init none --views 3 --out "$T/x.scene"
+hm one; keep_images "$T/h/one/sparse/0/images.txt" 1
+expect_fail "colmap-import: 1 image, 0 training views" "0 training view(s)" "$T/x.scene" $BIN/colmap-import --colmap "$T/h/one" --init sparse --views 0 --out "$T/x.scene"
+hm two; keep_images "$T/h/two/sparse/0/images.txt" 2
+expect_fail "colmap-import: 2 images, 1 training view" "1 training view(s)" "$T/x.scene" $BIN/colmap-import --colmap "$T/h/two" --init sparse --views 0 --out "$T/x.scene"
+$BIN/synth-scene --out "$T/synth_small" --views 16 --width 48 --height 36 --gaussians 500 > /dev/null && \
+  $BIN/colmap-import --colmap "$T/synth_small" --init sparse --views 0 --out "$T/small.scene" > /dev/null && \
+  $BIN/seg-labels --scene "$T/small.scene" --out "$T/lab_small" --method graph --classes 4 --threads "$THREADS" > /dev/null 2>&1
+expect_fail "train: label maps of the wrong size" "48x36" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1 --labels "$T/lab_small"
+expect_fail "eval-metrics --labels: label maps of the wrong size" "48x36" "$T/x.json" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --labels "$T/lab_small" --out "$T/x.json"
 
 echo "== real data (../shared)"
 if [ -d "$DATA/llff/fern" ] && command -v colmap > /dev/null; then

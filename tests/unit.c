@@ -125,6 +125,26 @@ static int test_colmap(const char *real, const char *tmp) {
     ColmapModel m;
     random_model(&m, 5, 40);
     roundtrip("random model (all 5 camera models)", &m, tmp);
+    /* every truncation of every binary file (each record boundary among them) is rejected,
+     * naming that file */
+    colmap_write_bin(tmp, &m);
+    static const char *files[3] = {"cameras.bin", "images.bin", "points3D.bin"};
+    for (int f = 0; f < 3; f++) {
+        char p[4096];
+        snprintf(p, sizeof p, "%s/%s", tmp, files[f]);
+        uint8_t *d; size_t n;
+        if (tg_read_file(p, &d, &n) < 0) { fails++; continue; }
+        int all = 1, named = 1;
+        for (size_t cut = 0; cut < n; cut++) {
+            tg_write_atomic(p, d, cut);
+            ColmapModel x;
+            if (colmap_read_bin(tmp, &x) == 0) { all = 0; colmap_free(&x); }
+            else if (!strstr(tg_errmsg(), files[f])) named = 0;
+        }
+        tg_write_atomic(p, d, n);
+        free(d);
+        CHECK(all && named, "colmap %s: all %zu truncations rejected, each message names the file", files[f], n);
+    }
     colmap_free(&m);
     if (real) {
         ColmapModel rm;
