@@ -38,7 +38,7 @@ FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
 TEST_BIN := $(BUILD)/tests/hardcases $(BUILD)/tests/imgcmp $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
   $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz_%)
 
-.PHONY: all deps test test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench llff ablation-llff clean
+.PHONY: all deps table2 test test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench llff ablation-llff clean
 all: $(TOOL_BIN)
 
 # rebuild everything when the flags change (NATIVE=1 vs the portable default)
@@ -109,7 +109,12 @@ bench: all $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_g
 # the ablation rows (LLFF fern, flower, 3 views): NexusGS base, + L_opacity, + topology
 # (ablation.sh), then + SRB, + appearance GNN and the full model from the + L_opacity run's
 # 2000-iteration checkpoint (ablation_tail.sh); results/llff/table.md collects them
-ablation-llff: all
+ablation-# Table 2 (LLFF 3/6/9 views x 3DGS, NexusGS base, TAS-GS) as one make target per run:
+# pipelines/table2.mk (VIEWS, METHODS, SEEDS, LAUNCH=... are passed through)
+table2: all
+	$(MAKE) -f pipelines/table2.mk DATA=$(DATA) MODELS=$(MODELS) BIN=$(BIN) THREADS=$(THREADS) table2
+
+llff: all
 	DATA=$(DATA) bash pipelines/ablation.sh
 	DATA=$(DATA) MODELS=$(MODELS) bash pipelines/ablation_tail.sh
 	/usr/bin/python3 pipelines/table.py results/llff > /dev/null

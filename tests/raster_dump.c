@@ -40,5 +40,6 @@ int main(int argc, char **argv) {
     fwrite(rc.radius, sizeof(int), n, o2);
     fclose(o2);
     render_ctx_free(&rc);
+    free(par); free(cot); free(img); free(grad);
     return 0;
 }

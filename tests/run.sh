@@ -265,6 +265,28 @@ $BIN/synth-scene --out "$T/synth_small" --views 16 --width 48 --height 36 --gaus
 expect_fail "train: label maps of the wrong size" "48x36" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1 --labels "$T/lab_small"
 expect_fail "eval-metrics --labels: label maps of the wrong size" "48x36" "$T/x.json" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --labels "$T/lab_small" --out "$T/x.json"
 
+echo "== pipelines/table2.mk: the run list, a tiny end-to-end run, redoing only what is unfinished"
+mkdir -p "$T/fake/llff"
+for sc in fern flower horns; do mkdir -p "$T/fake/llff/$sc/images_8"; : > "$T/fake/llff/$sc/poses_bounds.npy"; done
+mkdir -p "$T/fake/llff/not_a_scene"
+make -s -n -f pipelines/table2.mk DATA="$T/fake" OUT="$T/t2n" BIN=$BIN table2 > "$T/t2n.txt" 2>&1
+want=$(for sc in fern flower horns; do for v in 3 6 9; do for m in 3dgs nexusgs tasgs; do echo "$T/t2n/${sc}_${v}v_${m}_s0/scene.bin"; done; done; done | sort)
+got=$(grep -o -- "--out $T/t2n/[^ ]*/scene.bin" "$T/t2n.txt" | cut -d' ' -f2 | sort -u)
+[ "$want" = "$got" ] && ok "make -n table2 on a fake LLFF layout (3 scenes, one folder without poses_bounds.npy): exactly the 27 runs scene x {3,6,9} views x {3dgs, nexusgs, tasgs}" \
+    || bad "make -n table2 lists other runs: $(echo "$got" | head -5)"
+mkdir -p "$T/pd/llff" && cp -r "$T/llff" "$T/pd/llff/synth"
+P2=(-f pipelines/table2.mk DATA="$T/pd" OUT="$T/t2" RES="$T/t2res" BIN=$BIN THREADS="$THREADS" VIEWS=3 METHODS="3dgs tasgs" DOWNSAMPLE=1
+    MODELS="$T/nomodels" IMPORT_3dgs="--init flow --init-points 3000" IMPORT_nexusgs="--init flow --init-points 3000"
+    ITERS_3dgs=40 ITERS_tasgs=60 TRAIN_tasgs="--lambda-opacity 0.01 --topo-every 30 --topo-from 30 --topo-smin 20 --gnn-every 20 --gnn-from 40 --gnn-steps 2 --lambda-sem 1 --sem-from 30")
+if make -s "${P2[@]}" table2 > "$T/t2.txt" 2>&1 && [ -f "$T/t2res/table.md" ]; then
+    r=$T/t2/synth_3v_tasgs_s0
+    ok "make table2, tiny: 2 runs end to end (import, seg-labels, train with topology + GNN + SRB, eval, export), table: $(grep -c '^| [a-z]' "$T/t2res/table.md") rows; stages recorded: $(cut -d'"' -f4 "$r/stages.jsonl" | tr '\n' ' ')"
+    n0=$(wc -l < "$r/stages.jsonl"); rm "$r/metrics.json"
+    make -s "${P2[@]}" table2 > "$T/t2b.txt" 2>&1
+    [ "$(tail -n +$((n0 + 1)) "$r/stages.jsonl" | cut -d'"' -f4 | tr '\n' ' ')" = "eval " ] && ok "after losing one run's metrics.json, make table2 redoes only that eval" \
+        || bad "make table2 redid: $(tail -n +$((n0 + 1)) "$r/stages.jsonl" | cut -d'"' -f4 | tr '\n' ' ')"
+else bad "make table2 (tiny): $(tail -5 "$T/t2.txt")"; fi
+
 echo "== real data (../shared)"
 if [ -d "$DATA/llff/fern" ] && command -v colmap > /dev/null; then
     if $BIN/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 3 --init colmap --out "$T/fern.scene" --work "$T/fernw" --threads "$THREADS" > "$T/fi.json" 2> "$T/e.txt"; then

@@ -1,0 +1,19 @@
+#!/usr/bin/python3
+"""run_record.py RUNDIR SCENE VIEWS METHOD SEED OUT.json: one pipelines/*.mk run as one JSON
+record: the metrics, the import and train summaries, every stage's wall time and peak
+memory (stages.jsonl), the command lines (commands.txt) and the code version."""
+import json, sys
+rundir, scene, views, method, seed, out = sys.argv[1:7]
+load = lambda n: json.load(open(f"{rundir}/{n}"))
+m, t, imp = load("metrics.json"), load("train.json"), load("import.json")
+stages = [json.loads(l) for l in open(f"{rundir}/stages.jsonl") if l.strip()]
+rec = {"method": method, "scene": scene, "views": int(views), "seed": int(seed), "iters": t["iter"],
+       "psnr": m["psnr"], "ssim": m["ssim"], "lpips": m.get("lpips"), "n_gaussians": m["n_gaussians"],
+       "model_bytes": m["model_bytes"], "init_points": imp.get("points"), "train_seconds": t["train_seconds"],
+       "render_ms": m["render_ms"], "per_view": m["per_view"],
+       "stages": {s["stage"]: {"seconds": s["seconds"], "peak_rss_mb": round(s["peak_rss_kb"] / 1024, 1)} for s in stages if s["rc"] == 0},
+       "git": sorted({s["git"] for s in stages}), "commands": [c for c in open(f"{rundir}/commands.txt").read().split("\n") if c]}
+json.dump(rec, open(out + ".tmp", "w"), indent=1)
+import os
+os.replace(out + ".tmp", out)
+print(f"{method} {scene} {views}v seed {seed}: PSNR {m['psnr']:.2f} SSIM {m['ssim']:.3f} N {m['n_gaussians']}")
