@@ -109,12 +109,7 @@ bench: all $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_g
 # the ablation rows (LLFF fern, flower, 3 views): NexusGS base, + L_opacity, + topology
 # (ablation.sh), then + SRB, + appearance GNN and the full model from the + L_opacity run's
 # 2000-iteration checkpoint (ablation_tail.sh); results/llff/table.md collects them
-ablation-# Table 2 (LLFF 3/6/9 views x 3DGS, NexusGS base, TAS-GS) as one make target per run:
-# pipelines/table2.mk (VIEWS, METHODS, SEEDS, LAUNCH=... are passed through)
-table2: all
-	$(MAKE) -f pipelines/table2.mk DATA=$(DATA) MODELS=$(MODELS) BIN=$(BIN) THREADS=$(THREADS) table2
-
-llff: all
+ablation-llff: all
 	DATA=$(DATA) bash pipelines/ablation.sh
 	DATA=$(DATA) MODELS=$(MODELS) bash pipelines/ablation_tail.sh
 	/usr/bin/python3 pipelines/table.py results/llff > /dev/null
@@ -146,6 +141,11 @@ view: viewer-deps all
 	@echo "open http://127.0.0.1:$(PORT)/?model=/data/model.ply&cameras=/data/cameras.json$(if $(CAM),&cam=$(CAM))  (Ctrl-C stops)"
 	node $(VIEWER)/serve.mjs runs/view $(PORT)
 
+# Table 2 (LLFF 3/6/9 views x 3DGS, NexusGS base, TAS-GS) as one make target per run:
+# pipelines/table2.mk (VIEWS, METHODS, SEEDS, LAUNCH=... are passed through)
+table2: all
+	$(MAKE) -f pipelines/table2.mk DATA=$(DATA) MODELS=$(MODELS) BIN=$(BIN) THREADS=$(THREADS) table2
+
 llff: all
 	DATA=$(DATA) THREADS=$(THREADS) bash pipelines/llff.sh
 
@@ -171,11 +171,14 @@ $(BUILD)/tests/fuzz_%: tests/fuzz.c $(BUILD)/libtasgs.a
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -DFUZZ_STANDALONE $(call fuzz_macro,$*) $< $(BUILD)/libtasgs.a $(LDLIBS) -o $@
 lib: $(BUILD)/libtasgs.a
-fuzz-lib:
+fuzz-deps: deps
+	@missing=$$(for p in clang libclang-rt-14-dev libomp-14-dev; do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	if [ -n "$$missing" ]; then DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends $$missing; fi
+fuzz-lib: fuzz-deps
 	$(MAKE) BUILD=build-fuzz CC=clang CXX=clang++ OPT=-O1 SAN="$(FUZZ_SAN)" SAN_C=-fsanitize=fuzzer-no-link lib
 build-fuzz/fuzz_%: tests/fuzz.c fuzz-lib
 	clang -O1 -g $(ARCH) $(FUZZ_SAN) -fsanitize=fuzzer -std=gnu11 -Wall -Werror=implicit-function-declaration -Ilib $(call fuzz_macro,$*) $< build-fuzz/libtasgs.a $(LDLIBS) -o $@
 fuzz-build: $(FUZZ_BIN)
 fuzz: fuzz-build
 	FUZZ_TIME=$(FUZZ_TIME) bash tests/fuzz.sh $(FUZZ_TARGETS)
-.PHONY: lib fuzz fuzz-lib fuzz-build
+.PHONY: lib fuzz fuzz-deps fuzz-lib fuzz-build
