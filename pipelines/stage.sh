@@ -14,6 +14,6 @@ rev=$(git describe --always --dirty 2>/dev/null || echo unknown)
 rc=$?
 read -r secs rss < <(tail -1 "$rundir/.time.$name" 2>/dev/null || echo "0 0")
 rm -f "$rundir/.time.$name"
-printf '{"stage": "%s", "seconds": %s, "peak_rss_kb": %s, "rc": %d, "git": "%s", "host": "%s"}\n' \
-    "$name" "${secs:-0}" "${rss:-0}" "$rc" "$rev" "$(hostname)" >> "$rundir/stages.jsonl"
+printf '{"stage": "%s", "seconds": %s, "peak_rss_kb": %s, "rc": %d, "git": "%s", "host": "%s", "slurm_job": "%s"}\n' \
+    "$name" "${secs:-0}" "${rss:-0}" "$rc" "$rev" "$(hostname)" "${SLURM_JOB_ID:-}" >> "$rundir/stages.jsonl"
 [ $rc -eq 0 ] && [ -e "$output" ] || { echo "stage $name of $rundir failed (rc $rc); see $rundir/log.txt" >&2; exit 1; }
