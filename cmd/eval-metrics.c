@@ -82,6 +82,7 @@ int main(int argc, char **argv) {
     TrainOpts to;
     train_opts_default(&to);
     train_opts_parse_text(&to, meta->opts);
+    ckpt_meta_free_gnn(meta);
     free(meta);
     Lpips lp;
     int use_lpips = 0;

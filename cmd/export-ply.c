@@ -81,6 +81,7 @@ int main(int argc, char **argv) {
         CkptMeta *meta = malloc(sizeof *meta);
         if (!meta) { fprintf(stderr, "export-ply: out of memory\n"); return 1; }
         if (ckpt_read(pos[0], &gs, meta) < 0) cli_fail();
+        ckpt_meta_free_gnn(meta);
         free(meta);
         if ((splat ? splat_write(pos[1], &gs) : ply_write(pos[1], &gs)) < 0) cli_fail();
     }

@@ -128,5 +128,6 @@ int main(int argc, char **argv) {
     printf("{\"out\": \"%s\", \"views\": %d, \"width\": %d, \"height\": %d, \"gaussians\": %d, \"points\": %d}\n", out, views, W, H, G, np);
     colmap_free(&m);
     render_ctx_free(&rc);
+    free(mean); free(scale); free(rot); free(opac); free(sh); free(img); free(px);
     return 0;
 }

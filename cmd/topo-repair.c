@@ -47,6 +47,7 @@ int main(int argc, char **argv) {
     printf("{\"checkpoint\": \"%s\", \"iter\": %u, \"seconds\": %.3f, \"report\": %s}\n", out, meta->iter, secs, js);
     gs_free(&gs);
     scene_free(&s);
+    ckpt_meta_free_gnn(meta);
     free(meta);
     return 0;
 }

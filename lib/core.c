@@ -84,7 +84,7 @@ void tg_buf_put(tg_buf *b, const void *src, size_t n) {
         if (!p) { b->fail = 1; tg_err("out of memory"); return; }
         b->p = p; b->cap = cap;
     }
-    memcpy(b->p + b->n, src, n);
+    if (n) memcpy(b->p + b->n, src, n);   /* src may be NULL when n == 0 */
     b->n += n;
 }
 void tg_buf_u8(tg_buf *b, uint8_t v) { tg_buf_put(b, &v, 1); }

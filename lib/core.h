@@ -34,7 +34,7 @@ void *tg_alloc(size_t n);          /* zeroed, 64-byte aligned; NULL + tg_err on 
 void tg_free(void *p);
 
 /* ---- fast, vectorizable expf: |rel err| < 2e-7 over the range used.
- * Returns 0 below -87 and is only called with x <= 0 by the rasterizer. */
+ * Clamps x below at -87; inf above ~88.7, NaN for NaN. */
 static inline float tg_expf(float x) {
     x = x < -87.0f ? -87.0f : x;
     float k = __builtin_floorf(x * 1.44269504f + 0.5f);
@@ -47,7 +47,9 @@ static inline float tg_expf(float x) {
     p = p * r + 5.0000001201e-1f;
     p = p * r * r + r + 1.0f;
     union { float f; int32_t i; } u;
-    u.i = ((int32_t)k + 127) << 23;
+    /* k >= -126 after the clamp; k >= 128 (x > 88.7) gives inf, and a NaN x gives NaN
+     * (p is NaN) without a float->int conversion of NaN */
+    u.i = ((k < 128.0f ? (int32_t)k : 128) + 127) << 23;
     return p * u.f;
 }
 
