@@ -41,8 +41,11 @@ NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$mem State=UNKNOWN
 PartitionName=debug Nodes=$host Default=YES MaxTime=INFINITE State=UP
 CONF
 export SLURM_CONF=$T/slurm.conf
-pgrep -x munged > /dev/null || { mkdir -p /run/munge; chown munge:munge /run/munge 2>/dev/null; su -s /bin/sh munge -c munged 2>/dev/null || munged --force; } || die "munged"
-sleep 1
+if ! munge -n 2>/dev/null | unmunge > /dev/null 2>&1; then   # no working munged: start one
+    mkdir -p /run/munge; chown munge:munge /run/munge 2>/dev/null
+    su -s /bin/sh munge -c munged 2>/dev/null || munged --force || die "munged"
+    sleep 1
+fi
 munge -n | unmunge > /dev/null 2>&1 || die "munge does not round-trip a credential"
 slurmctld -f "$SLURM_CONF" || die "slurmctld"
 slurmd -f "$SLURM_CONF" || die "slurmd"
