@@ -38,7 +38,7 @@ FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
 TEST_BIN := $(BUILD)/tests/hardcases $(BUILD)/tests/imgcmp $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
   $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz_%)
 
-.PHONY: all deps table2 test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench llff ablation-llff clean
+.PHONY: all deps table2 speed-error test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench llff ablation-llff clean
 all: $(TOOL_BIN)
 
 # rebuild everything when the flags change (NATIVE=1 vs the portable default)
@@ -140,6 +140,11 @@ view: viewer-deps all
 	@$(BIN)/export-ply --cameras "$(SCENE)" runs/view/cameras.json > /dev/null
 	@echo "open http://127.0.0.1:$(PORT)/?model=/data/model.ply&cameras=/data/cameras.json$(if $(CAM),&cam=$(CAM))  (Ctrl-C stops)"
 	node $(VIEWER)/serve.mjs runs/view $(PORT)
+
+# PSNR against time, iterations and Gaussians for 3DGS and TAS-GS, fern 3 views -> results/speed-error/
+speed-error: all
+	@dpkg -s gnuplot-nox >/dev/null 2>&1 || DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends gnuplot-nox
+	DATA=$(DATA) MODELS=$(MODELS) BIN=$(BIN) bash pipelines/speed_error.sh
 
 # Table 2 (LLFF 3/6/9 views x 3DGS, NexusGS base, TAS-GS) as one make target per run:
 # pipelines/table2.mk (VIEWS, METHODS, SEEDS, LAUNCH=... are passed through)

@@ -2,25 +2,29 @@
 #include "cli.h"
 #include "train.h"
 #include <signal.h>
+#include <errno.h>
+#include <sys/stat.h>
 
 static volatile int stop_flag = 0;
 static void on_signal(int sig) { (void)sig; stop_flag = 1; }
 
 static void help(void) {
     printf("usage: train --scene SCENE --out CKPT [--resume CKPT] [--iters N] [--save-every K]\n"
-           "             [--seed S] [--threads T] [--quiet] [--preset 3dgs|nexusgs] [--OPTION VALUE ...]\n"
+           "             [--seed S] [--threads T] [--quiet] [--snapshots DIR] [--preset 3dgs|nexusgs] [--OPTION VALUE ...]\n"
            "Trains 3D Gaussians on the training views of SCENE (from colmap-import) and writes\n"
            "a checkpoint. SIGINT/SIGTERM save a checkpoint and exit. --resume continues a\n"
            "checkpoint with the options stored in it (flags given here override them).\n"
            "--preset nexusgs: NexusGS's training settings (README); with --iters N its densification\n"
            "window and position schedule follow N, as NexusGS's scripts pass them.\n"
+           "--snapshots DIR keeps a checkpoint per --save-every K (DIR/iter_NNNNNN.ckpt) and appends\n"
+           "\"iter,seconds\" (training time so far, saving excluded) to DIR/times.csv.\n"
            "Progress goes to stderr; stdout gets one JSON line at the end.\nOptions:\n");
     cli_opts_help("", NULL, 20);
 }
 
 int main(int argc, char **argv) {
     cli_tool = "train";
-    const char *scene = NULL, *out = NULL, *resume = NULL;
+    const char *scene = NULL, *out = NULL, *resume = NULL, *snaps = NULL;
     int save_every = 0, threads = 0, quiet = 0;
     TrainOpts o;
     train_opts_default(&o);
@@ -39,6 +43,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--save-every")) save_every = (int)cli_int(argc, argv, &i);
         else if (!strcmp(a, "--threads")) threads = (int)cli_int(argc, argv, &i);
         else if (!strcmp(a, "--quiet")) quiet = 1;
+        else if (!strcmp(a, "--snapshots")) snaps = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--preset")) { if (resume) cli_usage_fail("%s", "--preset does not go with --resume"); cli_arg(argc, argv, &i); }
         else if (!strncmp(a, "--", 2)) cli_opt_override(argc, argv, &i, &o, override, sizeof override, &olen);
         else cli_usage_fail("unexpected argument '%s'", a);
@@ -53,6 +58,11 @@ int main(int argc, char **argv) {
     int rc = resume ? trainer_resume(t, scene, resume, override, threads) : trainer_init(t, scene, &o, threads);
     if (rc < 0) cli_fail();
     t->verbose = !quiet;
+    if (snaps) {
+        if (save_every <= 0) cli_usage_fail("%s", "--snapshots needs --save-every K");
+        if (mkdir(snaps, 0755) != 0 && errno != EEXIST) { fprintf(stderr, "train: cannot create '%s': %s\n", snaps, strerror(errno)); return 1; }
+        t->snap_dir = snaps;
+    }
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
     if (!quiet)

@@ -342,8 +342,21 @@ int trainer_step(Trainer *t) {
     return 0;
 }
 
+/* --snapshots DIR: a checkpoint per save (DIR/iter_NNNNNN.ckpt) and a line "iter,seconds" in
+ * DIR/times.csv, seconds = training time of this run so far, saving excluded */
+static int snapshot(Trainer *t, double secs) {
+    char p[4096];
+    snprintf(p, sizeof p, "%s/iter_%06d.ckpt", t->snap_dir, t->iter);
+    if (trainer_save(t, p) < 0) return -1;
+    snprintf(p, sizeof p, "%s/times.csv", t->snap_dir);
+    FILE *f = fopen(p, "a");
+    if (!f) return tg_err("cannot append to '%s'", p);
+    fprintf(f, "%d,%.3f\n", t->iter, secs);
+    return fclose(f) == 0 ? 0 : tg_err("cannot write '%s'", p);
+}
+
 int trainer_run(Trainer *t, const char *out, int save_every, volatile int *stop) {
-    double start = tg_now(), last = start;
+    double start = tg_now(), last = start, saving = 0;
     int first = t->iter;
     while (t->iter < t->o.iters) {
         if (stop && *stop) {
@@ -361,6 +374,8 @@ int trainer_run(Trainer *t, const char *out, int save_every, volatile int *stop)
         }
         if (out && save_every > 0 && t->iter % save_every == 0 && t->iter < t->o.iters)
             if (trainer_save(t, out) < 0) return -1;
+        if (t->snap_dir && save_every > 0 && t->iter % save_every == 0 && snapshot(t, tg_now() - start - saving) < 0) return -1;
+        saving = t->snap_dir ? saving + (tg_now() - now) : saving;
     }
     return out ? trainer_save(t, out) : 0;
 }

@@ -46,6 +46,7 @@ typedef struct {
     long nonfinite_params;      /* Gaussians removed for non-finite parameters */
     long skipped_steps;         /* steps skipped for a non-finite loss */
     int check_params;           /* look for non-finite parameters before the next step */
+    const char *snap_dir;       /* train --snapshots: a checkpoint per --save-every, and times.csv */
     double last_loss, last_psnr;
     int verbose;
 } Trainer;

@@ -127,6 +127,10 @@ for sig in TERM INT; do
         ok "SIG$sig: train saves a checkpoint that loads, reports \"interrupted\": true, exits 130 (at iteration $(grep -o '"iter": [0-9]*' "$T/t.json" | cut -d' ' -f2))" || bad "SIG$sig handling (rc $trc): $(cat "$T/t.json")"
 done
 
+$BIN/train --scene "$T/s.scene" --out "$T/sn.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --save-every 200 --snapshots "$T/snap" --quiet > /dev/null 2>&1
+[ "$(cut -d, -f1 "$T/snap/times.csv" 2>/dev/null | tr '\n' ' ')" = "200 400 600 " ] && cmp -s "$T/snap/iter_000600.ckpt" "$T/a.ckpt" && cmp -s "$T/sn.ckpt" "$T/a.ckpt" && \
+    ok "train --snapshots: a checkpoint and a times.csv line per --save-every, the run bit-identical to one without" || bad "train --snapshots: $(cat "$T/snap/times.csv" 2>&1)"
+
 echo "== numerical guards: NaN/Inf injected into gradients, parameters, the loss (TASGS_INJECT)"
 for inj in grad:50 param:50 loss:50; do
     TASGS_INJECT=$inj $BIN/train --scene "$T/s.scene" --out "$T/inj.ckpt" --iters 150 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > "$T/inj.json" 2> "$T/inj.err"
