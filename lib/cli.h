@@ -59,4 +59,29 @@ static inline void cli_opt_override(int argc, char **argv, int *i, TrainOpts *o,
     int w = snprintf(override + *olen, cap - *olen, "%s=%s\n", name, v);
     if (w > 0 && (size_t)w < cap - *olen) *olen += (size_t)w;
 }
+/* the arguments of a checkpoint stage (topo-repair, gnn-refine): --scene --ckpt --out
+ * --threads, and train's options whose flags start with `flags` (e.g. "--topo-"),
+ * collected into override as "name=value\n" lines for stage_open */
+typedef struct {
+    const char *scene, *ckpt, *out;
+    int threads;
+    char override[4096];
+} CliStage;
+static inline void cli_stage_args(int argc, char **argv, const char *flags, void (*help)(void), CliStage *a) {
+    memset(a, 0, sizeof *a);
+    size_t olen = 0;
+    TrainOpts check;   /* checks the flags; stage_open applies them to the checkpoint's options */
+    train_opts_default(&check);
+    for (int i = 1; i < argc; i++) {
+        const char *s = argv[i];
+        if (!strcmp(s, "--help") || !strcmp(s, "-h")) { help(); exit(0); }
+        else if (!strcmp(s, "--scene")) a->scene = cli_arg(argc, argv, &i);
+        else if (!strcmp(s, "--ckpt")) a->ckpt = cli_arg(argc, argv, &i);
+        else if (!strcmp(s, "--out")) a->out = cli_arg(argc, argv, &i);
+        else if (!strcmp(s, "--threads")) a->threads = (int)cli_int(argc, argv, &i);
+        else if (!strncmp(s, flags, strlen(flags))) cli_opt_override(argc, argv, &i, &check, a->override, sizeof a->override, &olen);
+        else cli_usage_fail("unexpected argument '%s'", s);
+    }
+    if (!a->scene || !a->ckpt || !a->out) cli_usage_fail("%s", "--scene, --ckpt and --out are required");
+}
 #endif

@@ -147,8 +147,13 @@ int stage_open(const char *scene_path, const char *ckpt, const char *override, S
         rc = tg_err("'%s': %s", ckpt, tg_errmsg());
     else if (override[0])
         rc = train_opts_format(o, meta->opts, sizeof meta->opts);
-    if (rc < 0) { ckpt_meta_free_gnn(meta); gs_free(gs); scene_free(s); }
+    if (rc < 0) stage_close(s, gs, meta);
     return rc;
+}
+void stage_close(Scene *s, Gaussians *gs, CkptMeta *meta) {
+    ckpt_meta_free_gnn(meta);
+    gs_free(gs);
+    scene_free(s);
 }
 
 /* Gaussians with a non-finite parameter (a corrupt input, or a fault injected by a test)

@@ -68,6 +68,8 @@ void trainer_free(Trainer *t);
  * checkpoint stores it */
 int stage_open(const char *scene_path, const char *ckpt, const char *override, Scene *s, Gaussians *gs,
                CkptMeta *meta, TrainOpts *o);
+/* frees what stage_open loaded (the GNN in meta, the Gaussians, the scene; not meta itself) */
+void stage_close(Scene *s, Gaussians *gs, CkptMeta *meta);
 
 /* load an image file as planar [3,h,w] floats; checks its size */
 float *load_planar(const char *path, int w, int h);
