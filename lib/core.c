@@ -238,22 +238,29 @@ double tg_now(void) {
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
-/* JSON string bodies: quote and backslash escaped, control characters dropped */
+/* JSON string bodies: quote and backslash escaped, control characters dropped; the escaped
+ * form of one character into e (0 to 2 bytes) */
+static int json_esc_char(char c, char e[2]) {
+    if ((unsigned char)c < 0x20) return 0;
+    if (c == '"' || c == '\\') { e[0] = '\\'; e[1] = c; return 2; }
+    e[0] = c;
+    return 1;
+}
 char *tg_json_esc(const char *s, char *dst, size_t cap) {
     size_t k = 0;
-    for (; *s && k + 2 < cap; s++) {
-        if ((unsigned char)*s < 0x20) continue;
-        if (*s == '"' || *s == '\\') dst[k++] = '\\';
-        dst[k++] = *s;
+    char e[2];
+    for (; *s; s++) {
+        int n = json_esc_char(*s, e);
+        if (k + (size_t)n >= cap) break;
+        memcpy(dst + k, e, (size_t)n);
+        k += (size_t)n;
     }
     dst[k] = 0;
     return dst;
 }
 void tg_buf_json_str(tg_buf *b, const char *s) {
+    char e[2];
     tg_buf_put(b, "\"", 1);
-    for (; *s; s++) {
-        if (*s == '"' || *s == '\\') tg_buf_put(b, "\\", 1);
-        if ((unsigned char)*s >= 0x20) tg_buf_put(b, s, 1);
-    }
+    for (; *s; s++) tg_buf_put(b, e, (size_t)json_esc_char(*s, e));
     tg_buf_put(b, "\"", 1);
 }
