@@ -134,15 +134,20 @@ static size_t framed(const uint8_t *d, size_t n, const char magic[8], uint8_t **
     *out = b;
     return m;
 }
+/* the input, framed as above, written to name; returns its path */
+static const char *put_framed(const char *name, const char magic[8], const uint8_t *d, size_t n) {
+    uint8_t *b;
+    size_t m = framed(d, n, magic, &b);
+    put(name, b, m);
+    free(b);
+    return path(name);
+}
 #endif
 
 #ifdef FUZZ_SCENE
 int LLVMFuzzerTestOneInput(const uint8_t *d, size_t n) {
-    uint8_t *b; size_t m = framed(d, n, "TGSSCEN1", &b);
-    put("in.scene", b, m);
-    free(b);
     Scene s;
-    if (scene_read(path("in.scene"), &s) == 0) {
+    if (scene_read(put_framed("in.scene", "TGSSCEN1", d, n), &s) == 0) {
         REQUIRE(s.n_images >= 0 && s.n_points >= 0);
         for (int i = 0; i < s.n_images; i++) {
             REQUIRE(s.img[i].w > 0 && s.img[i].h > 0 && s.img[i].split >= 0 && s.img[i].split <= SPLIT_UNUSED);
@@ -156,12 +161,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *d, size_t n) {
 
 #ifdef FUZZ_CKPT
 int LLVMFuzzerTestOneInput(const uint8_t *d, size_t n) {
-    uint8_t *b; size_t m = framed(d, n, "TGSCKPT1", &b);
-    put("in.ckpt", b, m);
-    free(b);
     Gaussians gs;
     static CkptMeta meta;
-    if (ckpt_read(path("in.ckpt"), &gs, &meta) == 0) {
+    if (ckpt_read(put_framed("in.ckpt", "TGSCKPT1", d, n), &gs, &meta) == 0) {
         REQUIRE(gs.n >= 0 && gs.n <= gs.cap);
         REQUIRE(gs.sh_degree >= 0 && gs.sh_degree <= 3);
         REQUIRE(meta.n_stack >= 0 && meta.n_stack <= 4096);
