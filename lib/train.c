@@ -56,7 +56,9 @@ static int srb_setup(Trainer *t) {
     return 0;
 }
 
+static void inject_parse(Trainer *t);
 static int trainer_common(Trainer *t, const char *scene_path, int threads) {
+    inject_parse(t);
     if (scene_read(scene_path, &t->scene) < 0) return -1;
     if (scene_id(scene_path, t->scene_id) < 0) return -1;
     t->threads = threads > 0 ? threads : omp_get_max_threads();
@@ -187,19 +189,23 @@ static int drop_nonfinite(Trainer *t, int it) {
 
 /* test hook: TASGS_INJECT="grad:N" or "param:N" puts NaN/Inf into gradients after the
  * backward, or into parameters before the forward, of iteration N; "loss:N" makes that
- * iteration's loss NaN (tests/run.sh) */
-static void inject_fault(Trainer *t, int it, int grads) {
+ * iteration's loss NaN (tests/run.sh). Read once, by trainer_common. */
+static void inject_parse(Trainer *t) {
     const char *e = getenv("TASGS_INJECT");
-    if (!e || t->gs.n < 4) return;
-    int want_grads = !strncmp(e, "grad:", 5), want_params = !strncmp(e, "param:", 6);
-    if (!(grads ? want_grads : want_params) || atoi(strchr(e, ':') + 1) != it) return;
-    float **a = grads ? t->gs.g : t->gs.p;
+    t->inject = !e ? INJECT_NONE : !strncmp(e, "grad:", 5) ? INJECT_GRAD : !strncmp(e, "param:", 6) ? INJECT_PARAM
+              : !strncmp(e, "loss:", 5) ? INJECT_LOSS : INJECT_NONE;
+    t->inject_iter = t->inject ? atoi(strchr(e, ':') + 1) : 0;
+}
+static void inject_fault(Trainer *t, int it, int kind) {
+    if (t->inject != kind || t->inject_iter != it || t->gs.n < 4) return;
+    float **a = kind == INJECT_GRAD ? t->gs.g : t->gs.p;
     int n = t->gs.n;
     a[P_MEAN][3 * (size_t)(n / 3)] = NAN;
     a[P_SCALE][3 * (size_t)(n / 2) + 1] = INFINITY;
     a[P_SH][48 * (size_t)(n - 1) + 2] = -INFINITY;
     a[P_OPAC][0] = NAN;
-    fprintf(stderr, "train: test: injected NaN/Inf into the %s of 4 Gaussians at iteration %d\n", grads ? "gradients" : "parameters", it);
+    fprintf(stderr, "train: test: injected NaN/Inf into the %s of 4 Gaussians at iteration %d\n",
+            kind == INJECT_GRAD ? "gradients" : "parameters", it);
 }
 
 int trainer_save(Trainer *t, const char *path) {
@@ -233,7 +239,7 @@ int trainer_step(Trainer *t) {
     Cam cam = scene_cam(m);
     float bg[3] = {0, 0, 0};
     if (o->white_bg) bg[0] = bg[1] = bg[2] = 1;
-    inject_fault(t, it, 0);
+    inject_fault(t, it, INJECT_PARAM);
     if ((t->check_params || it % 100 == 0) && drop_nonfinite(t, it) < 0) return -1;
     t->check_params = 0;
     GaussIn gin = gs_view(&t->gs);
@@ -251,9 +257,8 @@ int trainer_step(Trainer *t) {
     GaussGrad gg = gs_grad(&t->gs);
     render_backward(&t->rc, &gin, &cam, bg, t->d_render, &gg);
     if (o->lambda_opacity > 0) loss += opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->lambda_opacity, gg.opac);
-    inject_fault(t, it, 1);
-    const char *inj = getenv("TASGS_INJECT");
-    if (inj && !strncmp(inj, "loss:", 5) && atoi(inj + 5) == it) loss = NAN;
+    inject_fault(t, it, INJECT_GRAD);
+    if (t->inject == INJECT_LOSS && t->inject_iter == it) loss = NAN;
     double t3 = tg_now();
     AdamLr lr = {{0}, 0, {0}};
     if (!isfinite(loss)) {

@@ -8,6 +8,7 @@
 #include "srb.h"
 #include "appear.h"
 
+enum { INJECT_NONE, INJECT_GRAD, INJECT_PARAM, INJECT_LOSS };
 typedef struct {
     int w, h;
     float *rgb;                 /* [3,h,w] */
@@ -47,6 +48,7 @@ typedef struct {
     long skipped_steps;         /* steps skipped for a non-finite loss */
     int check_params;           /* look for non-finite parameters before the next step */
     const char *snap_dir;       /* train --snapshots: a checkpoint per --save-every, and times.csv */
+    int inject, inject_iter;    /* the TASGS_INJECT test hook (train.c), read once */
     double last_loss, last_psnr;
     int verbose;
 } Trainer;
