@@ -185,10 +185,8 @@ int main(int argc, char **argv) {
                 fprintf(stderr, "eval-metrics: --sheet: view '%s' is %dx%d, the first was %dx%d\n", m->name, m->w, m->h, sheet.w, sheet.h);
                 return 1;
             }
-            sheet_put_rgb(&sheet, k, 0, gq);
-            sheet_put_rgb(&sheet, k, 1, qf);
-            sheet_put_error(&sheet, k, 2, qf, gq, np);
-            if (sheet_put_depth(&sheet, k, 3, dep, alp, np) < 0) cli_fail();
+            if (sheet_put_rgb(&sheet, k, 0, gq) < 0 || sheet_put_rgb(&sheet, k, 1, qf) < 0 ||
+                sheet_put_error(&sheet, k, 2, qf, gq, np) < 0 || sheet_put_depth(&sheet, k, 3, dep, alp, np) < 0) cli_fail();
         }
         if (renders) {
             char p[4096], base[300];

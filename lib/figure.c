@@ -33,14 +33,15 @@ static void put(Sheet *s, int row, int col, const uint8_t *rgb /* [h,w,3] */) {
 }
 static uint8_t to8(float v) { v = v * 255.0f + 0.5f; return v <= 0 ? 0 : v >= 255 ? 255 : (uint8_t)v; }
 
-void sheet_put_rgb(Sheet *s, int row, int col, const float *rgb) {
+int sheet_put_rgb(Sheet *s, int row, int col, const float *rgb) {
     size_t np = (size_t)s->w * s->h;
     uint8_t *b = malloc(np * 3);
-    if (!b) return;
+    if (!b) return tg_err("contact sheet: out of memory");
     for (size_t p = 0; p < np; p++)
         for (int c = 0; c < 3; c++) b[3 * p + c] = to8(rgb[c * np + p]);
     put(s, row, col, b);
     free(b);
+    return 0;
 }
 
 void heat_colour(float t, uint8_t out[3]) {
@@ -52,10 +53,10 @@ void heat_colour(float t, uint8_t out[3]) {
     for (int c = 0; c < 3; c++) out[c] = to8(stops[i][c] + u * (stops[i + 1][c] - stops[i][c]));
 }
 
-void sheet_put_heat(Sheet *s, int row, int col, const float *v, float lo, float hi, const uint8_t *mask) {
+int sheet_put_heat(Sheet *s, int row, int col, const float *v, float lo, float hi, const uint8_t *mask) {
     size_t np = (size_t)s->w * s->h;
     uint8_t *b = malloc(np * 3);
-    if (!b) return;
+    if (!b) return tg_err("contact sheet: out of memory");
     float inv = hi > lo ? 1.0f / (hi - lo) : 0;
     for (size_t p = 0; p < np; p++) {
         if (mask && !mask[p]) { b[3 * p] = b[3 * p + 1] = b[3 * p + 2] = 0; continue; }
@@ -63,15 +64,17 @@ void sheet_put_heat(Sheet *s, int row, int col, const float *v, float lo, float 
     }
     put(s, row, col, b);
     free(b);
+    return 0;
 }
 
-void sheet_put_error(Sheet *s, int row, int col, const float *a, const float *b, size_t np) {
+int sheet_put_error(Sheet *s, int row, int col, const float *a, const float *b, size_t np) {
     float *e = malloc(np * sizeof *e);
-    if (!e) return;
+    if (!e) return tg_err("contact sheet: out of memory");
     for (size_t p = 0; p < np; p++)
         e[p] = (fabsf(a[p] - b[p]) + fabsf(a[np + p] - b[np + p]) + fabsf(a[2 * np + p] - b[2 * np + p])) / 3;
-    sheet_put_heat(s, row, col, e, 0, 0.25f, NULL);   /* 0.25 (64 levels) and above: brightest */
+    int rc = sheet_put_heat(s, row, col, e, 0, 0.25f, NULL);   /* 0.25 (64 levels) and above: brightest */
     free(e);
+    return rc;
 }
 
 static int cmp_f(const void *x, const void *y) { float a = *(const float *)x, b = *(const float *)y; return (a > b) - (a < b); }
@@ -92,9 +95,9 @@ int sheet_put_depth(Sheet *s, int row, int col, const float *depth, const float 
         qsort(sorted, n, sizeof *sorted, cmp_f);
         lo = sorted[(size_t)(0.02 * (n - 1))]; hi = sorted[(size_t)(0.98 * (n - 1))];
     }
-    sheet_put_heat(s, row, col, inv, lo, hi, mask);   /* near: bright, far: dark, empty: black */
+    int rc = sheet_put_heat(s, row, col, inv, lo, hi, mask);   /* near: bright, far: dark, empty: black */
     free(inv); free(sorted); free(mask);
-    return 0;
+    return rc;
 }
 
 int sheet_write(const Sheet *s, const char *path) { return image_write(path, s->W, s->H, 3, 8, s->px); }
