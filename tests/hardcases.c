@@ -19,10 +19,13 @@ static int fails = 0;
 #define CHECK(c, ...) do { if (c) { printf("ok   "); } else { printf("FAIL "); fails++; } printf(__VA_ARGS__); printf("\n"); } while (0)
 
 typedef struct { int n; float *mean, *scale, *rot, *opac, *sh; } Set;
-static void set_alloc(Set *s, int n) {
+static void set_zeros(Set *s, int n) {   /* every value 0 (gradient buffers) */
     s->n = n;
     s->mean = calloc((size_t)n * 3, 4); s->scale = calloc((size_t)n * 3, 4); s->rot = calloc((size_t)n * 4, 4);
     s->opac = calloc((size_t)n, 4); s->sh = calloc((size_t)n * SH_STRIDE, 4);
+}
+static void set_alloc(Set *s, int n) {   /* unit rotations, scale 0.05, opacity logit 2, grey */
+    set_zeros(s, n);
     for (int i = 0; i < n; i++) {
         s->rot[4 * i] = 1;
         for (int k = 0; k < 3; k++) s->scale[3 * i + k] = logf(0.05f);
@@ -55,9 +58,7 @@ static int run(const char *name, Set *s, int sh_degree, double *cover, double *c
     float bg[3] = {0, 0, 0};
     RenderOut out = {img, dep, alp};
     int ok = render_forward(&rc, &g, &cam, bg, &out) == 0;
-    Set d; set_alloc(&d, s->n);
-    memset(d.mean, 0, (size_t)s->n * 12); memset(d.scale, 0, (size_t)s->n * 12); memset(d.rot, 0, (size_t)s->n * 16);
-    memset(d.opac, 0, (size_t)s->n * 4); memset(d.sh, 0, (size_t)s->n * SH_STRIDE * 4);
+    Set d; set_zeros(&d, s->n);
     float *m2d = calloc((size_t)s->n * 2, 4);
     GaussGrad gg = {d.mean, d.scale, d.rot, d.opac, d.sh, m2d};
     ok = ok && render_backward(&rc, &g, &cam, bg, dimg, &gg) == 0;

@@ -218,8 +218,12 @@ expect_fail "export-ply --import: not a PLY" "$T/s.scene" "$T/x.ckpt" $BIN/expor
 expect_fail "colmap-import: missing folder" "$T/nothing" "$T/x.scene" $BIN/colmap-import --colmap "$T/nothing" --out "$T/x.scene"
 mkdir -p "$T/badllff/images"; cp "$T"/synth/images/view00[0-3].png "$T/badllff/images/"; head -c 90 "$T/llff/poses_bounds.npy" > "$T/badllff/poses_bounds.npy"
 expect_fail "colmap-import: truncated poses_bounds.npy" "poses_bounds.npy" "$T/x.scene" $BIN/colmap-import --llff "$T/badllff" --init none --out "$T/x.scene"
-mkdir -p "$T/badcm/sparse/0" && cp -r "$T/synth/images" "$T/badcm/" && cp "$T"/synth/sparse/0/*.txt "$T/badcm/sparse/0/" && sed -i '3s/PINHOLE/FISHEYE_X/' "$T/badcm/sparse/0/cameras.txt"
-expect_fail "colmap-import: unknown camera model" "cameras.txt" "$T/x.scene" $BIN/colmap-import --colmap "$T/badcm" --init none --out "$T/x.scene"
+# hm NAME: a copy of the synthetic COLMAP scene in $T/h/NAME to damage
+hm() { rm -rf "$T/h/$1"; mkdir -p "$T/h/$1/sparse/0"; cp -r "$T/synth/images" "$T/h/$1/"; cp "$T"/synth/sparse/0/*.txt "$T/h/$1/sparse/0/"; }
+first_data() { awk -v f="$2" '!done && !/^#/ && NF { $2 = f; done = 1 } 1' "$1" > "$1.new" && mv "$1.new" "$1"; }
+keep_images() { awk -v n="$2" '/^#/ { print; next } { k++ } k <= 2 * n' "$1" > "$1.new" && mv "$1.new" "$1"; }
+hm badcm; sed -i '3s/PINHOLE/FISHEYE_X/' "$T/h/badcm/sparse/0/cameras.txt"
+expect_fail "colmap-import: unknown camera model" "cameras.txt" "$T/x.scene" $BIN/colmap-import --colmap "$T/h/badcm" --init none --out "$T/x.scene"
 expect_fail "colmap-import: too many views" "training views" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --views 40 --init none --out "$T/x.scene"
 expect_fail "train: --lambda-sem without --labels" "--labels" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1
 expect_fail "train: labels folder without labels.json" "$T/none/labels.json" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1 --labels "$T/none"
@@ -230,9 +234,6 @@ expect_fail "seg-labels: a model file OpenCV cannot read" "$T/bad.net" "$T/xl" $
 expect_fail "seg-labels: neither --model nor --method" "--method" "$T/xl" $BIN/seg-labels --scene "$T/s.scene" --out "$T/xl"
 
 echo "== hostile inputs: each exits non-zero naming the file and the problem, no output left"
-hm() { rm -rf "$T/h/$1"; mkdir -p "$T/h/$1/sparse/0"; cp -r "$T/synth/images" "$T/h/$1/"; cp "$T"/synth/sparse/0/*.txt "$T/h/$1/sparse/0/"; }
-first_data() { awk -v f="$2" '!done && !/^#/ && NF { $2 = f; done = 1 } 1' "$1" > "$1.new" && mv "$1.new" "$1"; }
-keep_images() { awk -v n="$2" '/^#/ { print; next } { k++ } k <= 2 * n' "$1" > "$1.new" && mv "$1.new" "$1"; }
 $PY - "$T" <<'PY'
 import sys, struct
 T = sys.argv[1]
