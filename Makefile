@@ -4,6 +4,7 @@
 #   make test       install deps, build, run the test suite
 #   make bench      rasterizer/trainer benchmark -> results/bench/
 #   make llff       the real-data runs of the foundation issue -> results/llff/
+#   make table2 / table3 / ablation   the paper's tables as one make target per run (pipelines/*.mk)
 #   make ablation-llff  NexusGS base, + opacity entropy, + topology, + SRB, + GNN on fern/flower, 3 views
 SHELL := /bin/bash
 CC ?= gcc
@@ -38,7 +39,7 @@ FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
 TEST_BIN := $(BUILD)/tests/hardcases $(BUILD)/tests/imgcmp $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
   $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz_%)
 
-.PHONY: all deps table2 speed-error test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench llff ablation-llff clean
+.PHONY: all deps table2 table3 ablation speed-error test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench llff ablation-llff clean
 all: $(TOOL_BIN)
 
 # rebuild everything when the flags change (NATIVE=1 vs the portable default)
@@ -150,6 +151,13 @@ speed-error: all
 # pipelines/table2.mk (VIEWS, METHODS, SEEDS, LAUNCH=... are passed through)
 table2: all
 	$(MAKE) -f pipelines/table2.mk DATA=$(DATA) MODELS=$(MODELS) BIN=$(BIN) THREADS=$(THREADS) table2
+
+# Table 3 (Mip-NeRF 360 at 12/24 views; ../shared's beer capture when no mip360 scene is
+# present) and the five ablation rows (LLFF, 3 views): pipelines/table3.mk, ablation.mk
+table3: all
+	$(MAKE) -f pipelines/table3.mk DATA=$(DATA) MODELS=$(MODELS) BIN=$(BIN) THREADS=$(THREADS) table3
+ablation: all
+	$(MAKE) -f pipelines/ablation.mk DATA=$(DATA) MODELS=$(MODELS) BIN=$(BIN) THREADS=$(THREADS) ablation
 
 llff: all
 	DATA=$(DATA) THREADS=$(THREADS) bash pipelines/llff.sh

@@ -180,12 +180,13 @@ int main(int argc, char **argv) {
             lpips_sum += lpv;
         }
         if (sheet_path) {   /* ground truth | render | |error| | depth, one row per view */
-            if (!sheet.px && sheet_init(&sheet, nv, 4, m->w, m->h, sheet_scale) < 0) cli_fail();
-            if (m->w != sheet.w || m->h != sheet.h) {
-                fprintf(stderr, "eval-metrics: --sheet: view '%s' is %dx%d, the first was %dx%d\n", m->name, m->w, m->h, sheet.w, sheet.h);
-                return 1;
+            if (!sheet.px) {   /* panels sized for the largest view (undistorted views differ) */
+                int pw = 0, ph = 0;
+                for (int j = 0; j < s.n_images; j++)
+                    if (s.img[j].split == split) { pw = s.img[j].w > pw ? s.img[j].w : pw; ph = s.img[j].h > ph ? s.img[j].h : ph; }
+                if (sheet_init(&sheet, nv, 4, pw, ph, sheet_scale) < 0) cli_fail();
             }
-            if (sheet_put_rgb(&sheet, k, 0, gq) < 0 || sheet_put_rgb(&sheet, k, 1, qf) < 0 ||
+            if (sheet_view(&sheet, m->w, m->h) < 0 || sheet_put_rgb(&sheet, k, 0, gq) < 0 || sheet_put_rgb(&sheet, k, 1, qf) < 0 ||
                 sheet_put_error(&sheet, k, 2, qf, gq, np) < 0 || sheet_put_depth(&sheet, k, 3, dep, alp, np) < 0) cli_fail();
         }
         if (renders) {

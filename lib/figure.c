@@ -9,7 +9,7 @@
 int sheet_init(Sheet *s, int rows, int cols, int w, int h, int scale) {
     memset(s, 0, sizeof *s);
     if (rows <= 0 || cols <= 0 || w <= 0 || h <= 0 || scale <= 0) return tg_err("contact sheet: bad size");
-    s->rows = rows; s->cols = cols; s->w = w; s->h = h; s->scale = scale; s->gap = 2;
+    s->rows = rows; s->cols = cols; s->w = s->vw = w; s->h = s->vh = h; s->scale = scale; s->gap = 2;
     s->W = cols * (w / scale) + (cols - 1) * s->gap;
     s->H = rows * (h / scale) + (rows - 1) * s->gap;
     s->px = malloc((size_t)s->W * s->H * 3);
@@ -18,23 +18,30 @@ int sheet_init(Sheet *s, int rows, int cols, int w, int h, int scale) {
     return 0;
 }
 
-/* box filter of scale x scale source pixels into each sheet pixel of the panel */
-static void put(Sheet *s, int row, int col, const uint8_t *rgb /* [h,w,3] */) {
+int sheet_view(Sheet *s, int vw, int vh) {
+    if (vw <= 0 || vh <= 0 || vw > s->w || vh > s->h) return tg_err("contact sheet: a %dx%d view in %dx%d panels", vw, vh, s->w, s->h);
+    s->vw = vw; s->vh = vh;
+    return 0;
+}
+
+/* box filter of scale x scale source pixels into each sheet pixel of the panel's
+ * top-left (vw / scale) x (vh / scale) */
+static void put(Sheet *s, int row, int col, const uint8_t *rgb /* [vh,vw,3] */) {
     int pw = s->w / s->scale, ph = s->h / s->scale, k = s->scale;
     int x0 = col * (pw + s->gap), y0 = row * (ph + s->gap);
-    for (int y = 0; y < ph; y++)
-        for (int x = 0; x < pw; x++)
+    for (int y = 0; y < s->vh / k; y++)
+        for (int x = 0; x < s->vw / k; x++)
             for (int c = 0; c < 3; c++) {
                 int sum = 0;
                 for (int dy = 0; dy < k; dy++)
-                    for (int dx = 0; dx < k; dx++) sum += rgb[((size_t)(y * k + dy) * s->w + x * k + dx) * 3 + c];
+                    for (int dx = 0; dx < k; dx++) sum += rgb[((size_t)(y * k + dy) * s->vw + x * k + dx) * 3 + c];
                 s->px[((size_t)(y0 + y) * s->W + x0 + x) * 3 + c] = (uint8_t)((sum + k * k / 2) / (k * k));
             }
 }
 static uint8_t to8(float v) { v = v * 255.0f + 0.5f; return v <= 0 ? 0 : v >= 255 ? 255 : (uint8_t)v; }
 
 int sheet_put_rgb(Sheet *s, int row, int col, const float *rgb) {
-    size_t np = (size_t)s->w * s->h;
+    size_t np = (size_t)s->vw * s->vh;
     uint8_t *b = malloc(np * 3);
     if (!b) return tg_err("contact sheet: out of memory");
     for (size_t p = 0; p < np; p++)
@@ -54,7 +61,7 @@ void heat_colour(float t, uint8_t out[3]) {
 }
 
 int sheet_put_heat(Sheet *s, int row, int col, const float *v, float lo, float hi, const uint8_t *mask) {
-    size_t np = (size_t)s->w * s->h;
+    size_t np = (size_t)s->vw * s->vh;
     uint8_t *b = malloc(np * 3);
     if (!b) return tg_err("contact sheet: out of memory");
     float inv = hi > lo ? 1.0f / (hi - lo) : 0;

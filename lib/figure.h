@@ -7,12 +7,16 @@
 
 typedef struct {
     int rows, cols, w, h, scale, gap;   /* panel size w x h before downscaling by scale */
+    int vw, vh;                         /* size of the view being drawn (<= w x h; sheet_view) */
     int W, H;                           /* sheet size */
     uint8_t *px;                        /* [H,W,3] */
 } Sheet;
 
 int sheet_init(Sheet *s, int rows, int cols, int w, int h, int scale);
-/* the sheet_put_* return 0, or -1 with tg_err set (out of memory); planar RGB [3,h,w] in [0,1] */
+/* the next panels come from a vw x vh view (at most the panel size; the rest of the panel
+ * stays white): views of different sizes share a sheet sized for the largest */
+int sheet_view(Sheet *s, int vw, int vh);
+/* the sheet_put_* return 0, or -1 with tg_err set (out of memory); planar RGB [3,vh,vw] in [0,1] */
 int sheet_put_rgb(Sheet *s, int row, int col, const float *rgb);
 /* a scalar map through the heat colour map: v in [lo, hi] -> dark..bright; mask[i] == 0
  * (if mask) is drawn black */

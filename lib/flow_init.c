@@ -100,6 +100,34 @@ static double centre_dist2(const SceneImage *a, const SceneImage *b) {
     return d2;
 }
 
+/* g (w x h) on a W x H canvas, the last column and row repeated into the margin */
+static uint8_t *pad_grey(const uint8_t *g, int w, int h, int W, int H) {
+    uint8_t *c = malloc((size_t)W * H);
+    if (!c) return NULL;
+    for (int y = 0; y < H; y++) {
+        const uint8_t *row = g + (size_t)(y < h ? y : h - 1) * w;
+        memcpy(c + (size_t)y * W, row, (size_t)w);
+        memset(c + (size_t)y * W + w, row[w - 1], (size_t)(W - w));
+    }
+    return c;
+}
+
+/* DIS flow from a to b at a's pixels (a->w x a->h x 2). Views of different sizes (COLMAP's
+ * undistortion gives each camera its own) share a canvas of the larger size with a common
+ * top-left origin; endpoints outside b are rejected later by flow_pair_depth. */
+static int pair_flow(const SceneImage *a, const uint8_t *ga, const SceneImage *b, const uint8_t *gb, int preset, float *flow) {
+    if (a->w == b->w && a->h == b->h) return cv_flow_dis(ga, gb, a->w, a->h, preset, flow);
+    int W = a->w > b->w ? a->w : b->w, H = a->h > b->h ? a->h : b->h, rc = -1;
+    uint8_t *ca = pad_grey(ga, a->w, a->h, W, H), *cb = pad_grey(gb, b->w, b->h, W, H);
+    float *f = malloc((size_t)W * H * 2 * sizeof(float));
+    if (ca && cb && f && cv_flow_dis(ca, cb, W, H, preset, f) == 0) {
+        for (int y = 0; y < a->h; y++) memcpy(flow + (size_t)y * a->w * 2, f + (size_t)y * W * 2, (size_t)a->w * 2 * sizeof(float));
+        rc = 0;
+    }
+    free(ca); free(cb); free(f);
+    return rc;
+}
+
 int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts *o,
                     float **depth, FlowInitStats *st) {
     int n = s->n_images, rc = 0;
@@ -127,9 +155,8 @@ int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts 
         for (size_t p = 0; p < np; p++) { depth[v][p] = 0; best[p] = INFINITY; }
         for (int k = 0; k < m && rc == 0; k++) {
             const SceneImage *b = &s->img[nb[k]];
-            if (b->w != a->w || b->h != a->h) { rc = tg_err("flow init: '%s' and '%s' differ in size", a->name, b->name); break; }
             double t0 = tg_now();
-            if (cv_flow_dis(grey[v], grey[nb[k]], a->w, a->h, o->preset, flow) < 0) { rc = tg_err("OpenCV DIS flow failed on '%s' -> '%s'", a->name, b->name); break; }
+            if (pair_flow(a, grey[v], b, grey[nb[k]], o->preset, flow) < 0) { rc = tg_err("OpenCV DIS flow failed on '%s' -> '%s'", a->name, b->name); break; }
             st->flow_s += tg_now() - t0;
             flow_pair_depth(a, b, flow, o->epi_px, d, sn, NULL);
             for (size_t p = 0; p < np; p++) {

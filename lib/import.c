@@ -345,7 +345,11 @@ int triangulate_train_views(const ImportOpts *o, Scene *s) {
         if (im->split != SPLIT_TRAIN) continue;
         snprintf(p, sizeof p, "%s/%s", imgs, im->name);
         unlink(p);
-        if (symlink(im->path, p) != 0) { fclose(lf); colmap_free(&m); return tg_err("cannot link '%s': %s", p, strerror(errno)); }
+        /* the link lives in another folder: a relative image path must become absolute */
+        char *target = realpath(im->path, NULL);
+        int ok = target && symlink(target, p) == 0;
+        free(target);
+        if (!ok) { fclose(lf); colmap_free(&m); return tg_err("cannot link '%s' to '%s': %s", p, im->path, strerror(errno)); }
         fprintf(lf, "%s\n", im->name);
         int k = m.n_images++;
         m.n_cameras++;

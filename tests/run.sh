@@ -11,6 +11,7 @@ pass=0 fail=0 skip=0
 ok()   { echo "ok   $*"; pass=$((pass + 1)); }
 bad()  { echo "FAIL $*"; fail=$((fail + 1)); }
 skip() { echo "skip $*"; skip=$((skip + 1)); }
+json_num() { grep -o "\"$2\": [0-9]*" "$1" | grep -o '[0-9]*$' || echo 0; }   # json_num FILE KEY: an integer field
 run()  { local name=$1; shift; if "$@" > "$T/out.txt" 2>&1; then ok "$name"; else bad "$name"; sed 's/^/     /' "$T/out.txt" | tail -20; fi; }
 PY=/usr/bin/python3
 
@@ -279,6 +280,25 @@ want=$(for sc in fern flower horns; do for v in 3 6 9; do for m in 3dgs nexusgs 
 got=$(grep -o -- "--out $T/t2n/[^ ]*/scene.bin" "$T/t2n.txt" | cut -d' ' -f2 | sort -u)
 [ "$want" = "$got" ] && ok "make -n table2 on a fake LLFF layout (3 scenes, one folder without poses_bounds.npy): exactly the 27 runs scene x {3,6,9} views x {3dgs, nexusgs, tasgs}" \
     || bad "make -n table2 lists other runs: $(echo "$got" | head -5)"
+make -s -n -f pipelines/ablation.mk DATA="$T/fake" OUT="$T/abn" BIN=$BIN SCHEDULE=short ablation > "$T/abn.txt" 2>&1
+want=$(for sc in fern flower horns; do for m in nexusgs opacity topo gnn tasgs; do echo "$T/abn/${sc}_3v_${m}_s0/scene.bin"; done; done | sort)
+got=$(grep -o -- "--out $T/abn/[^ ]*/scene.bin" "$T/abn.txt" | cut -d' ' -f2 | sort -u)
+# each row's train flags are the row above's plus one prior
+flags() { grep -o -- "--out $T/abn/fern_3v_$1_s0/model.ckpt.partial .*--quiet" "$T/abn.txt" | sed -e 's/.*\(--preset\)/\1/' -e 's/ --labels [^ ]*//' -e 's/ *--quiet//'; }
+chain=ok; prev=$(flags nexusgs)
+for m in opacity topo gnn tasgs; do cur=$(flags $m); case "$cur" in "$prev "?*) ;; *) chain="$m: '$cur' does not extend '$prev'";; esac; prev=$cur; done
+[ "$want" = "$got" ] && [ "$chain" = ok ] && grep -q -- "--iters 1500" "$T/abn.txt" && ok "make -n ablation SCHEDULE=short: exactly the 15 runs scene x {base, + opacity, + topology, + GNN, + SRB} at 3 views, each row's flags the row above's plus one prior ($(flags tasgs))" \
+    || bad "make -n ablation: $chain; runs: $(echo "$got" | head -3)"
+for sc in bicycle garden; do mkdir -p "$T/fake/mip360/$sc/sparse/0" "$T/fake/mip360/$sc/images"; done
+mkdir -p "$T/fake/mip360/no_model/images" "$T/fake/colmap/beer/sparse/0"
+make -s -n -f pipelines/table3.mk DATA="$T/fake" OUT="$T/t3n" BIN=$BIN table3 > "$T/t3n.txt" 2>&1
+want=$(for sc in bicycle garden; do for v in 12 24; do for m in 3dgs nexusgs tasgs; do echo "--colmap $T/fake/mip360/$sc --downsample 8 --views $v $T/t3n/${sc}_${v}v_${m}_s0/scene.bin"; done; done; done | sort)
+got=$(grep -o -- "--colmap [^ ]* --downsample [0-9]* --views [0-9]* \|--out $T/t3n/[^ ]*/scene.bin" "$T/t3n.txt" | paste -d' ' - - | sed 's/  --out//' | sort -u)
+rm -rf "$T/fake/mip360"
+make -s -n -f pipelines/table3.mk DATA="$T/fake" OUT="$T/t3b" BIN=$BIN table3 > "$T/t3b.txt" 2>&1
+nb=$(grep -o -- "--colmap $T/fake/colmap/beer --downsample 4 --views [0-9]* [^\\]*--out $T/t3b/beer_[0-9]*v_[a-z0-9]*_s0/scene.bin" "$T/t3b.txt" | sort -u | wc -l)
+[ "$want" = "$got" ] && [ "$nb" = 6 ] && ok "make -n table3: the 12 runs {bicycle, garden} x {12, 24} views x 3 methods on a fake Mip-NeRF 360 layout (a folder without sparse/0 skipped); without mip360/, the 6 runs of the beer capture at 1/4 size" \
+    || bad "make -n table3: beer runs $nb; $(diff <(echo "$want") <(echo "$got") | head -4)"
 mkdir -p "$T/pd/llff" && cp -r "$T/llff" "$T/pd/llff/synth"
 P2=(-f pipelines/table2.mk DATA="$T/pd" OUT="$T/t2" RES="$T/t2res" BIN=$BIN THREADS="$THREADS" VIEWS=3 METHODS="3dgs tasgs" DOWNSAMPLE=1
     MODELS="$T/nomodels" IMPORT_3dgs="--init flow --init-points 3000" IMPORT_nexusgs="--init flow --init-points 3000"
@@ -319,6 +339,16 @@ if [ -d "$DATA/colmap/beer" ] && command -v colmap > /dev/null; then
     if $BIN/colmap-import --colmap "$DATA/colmap/beer" --downsample 4 --views 12 --init sparse --out "$T/beer.scene" --work "$T/beerw" --threads "$THREADS" > "$T/bi.json" 2> "$T/e.txt" && \
        grep -q "\"train\": 12, \"test\": 9" "$T/bi.json" && [ -f "$T/beerw/undistorted/sparse/cameras.bin" ]; then ok "beer (SIMPLE_RADIAL): undistorted by COLMAP, downsampled x4: $(cat "$T/bi.json")"
     else bad "beer import: $(cat "$T/bi.json" "$T/e.txt")"; fi
+    # the undistorted views differ in size (one camera each), and the work folder is given
+    # relative to the current directory: the flow init pairs views of different sizes, and
+    # COLMAP's links to the resized images must still resolve
+    rw="$(realpath --relative-to=. "$T")/beerw"
+    if $BIN/colmap-import --colmap "$DATA/colmap/beer" --downsample 4 --views 12 --init flow --out "$T/beerf.scene" --work "$rw" --threads "$THREADS" > "$T/bf.json" 2> "$T/e.txt" && \
+       [ "$(json_num "$T/bf.json" points)" -gt 10000 ]; then ok "beer --init flow, views of different sizes: $(cat "$T/bf.json")"
+    else bad "beer --init flow: $(cat "$T/bf.json" "$T/e.txt")"; fi
+    if $BIN/colmap-import --colmap "$DATA/colmap/beer" --downsample 4 --views 12 --init colmap --out "$T/beerc.scene" --work "$rw" --threads "$THREADS" > "$T/bc.json" 2> "$T/e.txt" && \
+       [ "$(json_num "$T/bc.json" points)" -gt 20 ]; then ok "beer --init colmap from a relative work folder: $(cat "$T/bc.json")"
+    else bad "beer --init colmap (relative --work): $(cat "$T/bc.json" "$T/e.txt")"; fi
 else skip "COLMAP beer undistortion import (needs ../shared/data/colmap/beer and colmap)"; fi
 
 echo

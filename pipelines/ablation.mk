@@ -1,0 +1,28 @@
+# pipelines/ablation.mk - the paper's ablation table: LLFF at 3 views, five rows, each one
+# prior more than the row above (pipelines/runs.mk: methods and schedules):
+#   nexusgs   NexusGS base (flow init, --preset nexusgs)
+#   opacity   + opacity entropy loss
+#   topo      + topology cycle
+#   gnn       + appearance GNN
+#   tasgs     + SRB loss = TAS-GS
+# The runs live in the same folder as Table 2's (OUT=runs/table2), so the NexusGS-base and
+# TAS-GS runs of one are the other's, made once.
+#
+#   make ablation [DATA=..] [SCHEDULE=full|short] [SEEDS=0] [-j N] [LAUNCH=...]
+include pipelines/runs.mk
+OUT ?= runs/table2$(SCHED_SUFFIX)
+RES ?= results/ablation
+VIEWS ?= 3
+ROWS ?= nexusgs opacity topo gnn tasgs
+DOWNSAMPLE ?= 8
+SCENES ?= $(sort $(notdir $(patsubst %/,%,$(dir $(wildcard $(DATA)/llff/*/poses_bounds.npy)))))
+
+.PHONY: ablation ablation-runs
+RUNS_ablation :=
+$(foreach s,$(SCENES),$(foreach v,$(VIEWS),$(foreach m,$(ROWS),$(foreach e,$(SEEDS),\
+  $(eval $(call run_template,$(OUT),$(s),--llff $(DATA)/llff/$(s),$(DOWNSAMPLE),$(v),$(m),$(e),RUNS_ablation))))))
+
+ablation-runs: $(RUNS_ablation)
+ablation: ablation-runs
+	@mkdir -p $(RES)
+	/usr/bin/python3 pipelines/table.py ablation $(RES) $(RUNS_ablation)

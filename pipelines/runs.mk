@@ -1,0 +1,95 @@
+# pipelines/runs.mk - one run of the reproduction pipelines as file targets, included by
+# table2.mk (LLFF), table3.mk (Mip-NeRF 360) and ablation.mk. A run is
+#   colmap-import -> (seg-labels) -> train -> eval-metrics -> export-ply -> run.json
+# in OUT/<scene>_<views>v_<method>_s<seed>/. Each stage is a file target written atomically
+# by its tool (pipelines/stage.sh records the command line, git describe, wall time and peak
+# memory in commands.txt and stages.jsonl), so re-running make after a crash redoes only the
+# unfinished stages; an interrupted train resumes from its last --save-every checkpoint.
+#
+# Methods (the ablation's rows are the last five, each one prior more than the one before):
+#   3dgs     plain 3DGS: --init colmap (COLMAP on the training views, known poses)
+#   nexusgs  the NexusGS base: --init flow (200k points), --preset nexusgs
+#   opacity  + the opacity entropy loss (lambda 0.01)
+#   topo     + the topology cycle
+#   gnn      + the appearance GNN
+#   tasgs    + the SRB loss = TAS-GS (labels from seg-labels: ENet when MODELS has it,
+#            else the model-free method)
+# Schedules: SCHEDULE=full (3DGS 10k iterations, the NexusGS family 5000, topology every
+# 1000 from 2000) or SCHEDULE=short (3000 / 1500, topology every 500 from 1000) for a
+# 2-core machine. Either way the GNN refines in the last 1% of the iterations and the SRB
+# loss starts at 2/3 (train's defaults). Every variable below can be overridden.
+DATA ?= $(if $(wildcard ../shared/data),../shared/data,data)
+MODELS ?= $(if $(wildcard ../shared/models),../shared/models,models)
+BIN ?= bin
+SEEDS ?= 0
+THREADS ?= 2
+LAUNCH ?=
+SCHEDULE ?= full
+ifeq ($(SCHEDULE),short)
+ITERS_3DGS ?= 3000
+ITERS_NEXUS ?= 1500
+TOPO_SCHED ?= --topo-every 500 --topo-from 1000
+else ifeq ($(SCHEDULE),full)
+ITERS_3DGS ?= 10000
+ITERS_NEXUS ?= 5000
+TOPO_SCHED ?= --topo-every 1000 --topo-from 2000
+else
+$(error SCHEDULE must be full or short, not '$(SCHEDULE)')
+endif
+
+ITERS_3dgs ?= $(ITERS_3DGS)
+ITERS_nexusgs ?= $(ITERS_NEXUS)
+ITERS_opacity ?= $(ITERS_NEXUS)
+ITERS_topo ?= $(ITERS_NEXUS)
+ITERS_gnn ?= $(ITERS_NEXUS)
+ITERS_tasgs ?= $(ITERS_NEXUS)
+IMPORT_3dgs ?= --init colmap
+IMPORT_nexusgs ?= --init flow --init-points 200000
+IMPORT_opacity ?= $(IMPORT_nexusgs)
+IMPORT_topo ?= $(IMPORT_nexusgs)
+IMPORT_gnn ?= $(IMPORT_nexusgs)
+IMPORT_tasgs ?= $(IMPORT_nexusgs)
+OPACITY_FLAGS ?= --lambda-opacity 0.01
+GNN_FLAGS ?= --gnn-every 100 --gnn-steps 25
+SRB_FLAGS ?= --lambda-sem 1
+TRAIN_3dgs ?=
+TRAIN_nexusgs ?= --preset nexusgs
+TRAIN_opacity ?= $(TRAIN_nexusgs) $(OPACITY_FLAGS)
+TRAIN_topo ?= $(TRAIN_opacity) $(TOPO_SCHED)
+TRAIN_gnn ?= $(TRAIN_topo) $(GNN_FLAGS)
+TRAIN_tasgs ?= $(TRAIN_gnn) $(SRB_FLAGS)
+ENET := $(MODELS)/enet-cityscapes/enet-cityscapes-cpu.net
+SEG_tasgs ?= $(if $(wildcard $(ENET)),--model $(ENET),--method graph)
+STAGE = $(LAUNCH) bash pipelines/stage.sh
+# the run folders of the short schedule are apart from the full one's (runs/table2-short/...)
+SCHED_SUFFIX := $(if $(filter short,$(SCHEDULE)),-short)
+
+.DELETE_ON_ERROR:
+
+# run_template(out, scene, source flags, downsample, views, method, seed, list variable):
+# the file targets of one run, appended to the list variable; a run already defined (the
+# same directory from two tables) is defined once.
+define run_template
+R := $(1)/$(2)_$(5)v_$(6)_s$(7)
+$(8) += $$(R)/run.json
+ifndef DEFINED_$$(R)
+DEFINED_$$(R) := 1
+$$(R)/scene.bin:
+	$$(STAGE) $$(@D) import $$@ -- $(BIN)/colmap-import $(3) --downsample $(4) --views $(5) \
+	  $(IMPORT_$(6)) --seed $(7) --threads $(THREADS) --work $$(@D)/work --out $$@
+$$(R)/labels/labels.json: $$(R)/scene.bin
+	$$(STAGE) $$(@D)/.. seg $$@ -- $(BIN)/seg-labels --scene $$< --out $$(@D) $(SEG_$(6)) --threads $(THREADS)
+$$(R)/model.ckpt: $$(R)/scene.bin $(if $(SEG_$(6)),$$(R)/labels/labels.json)
+	$$(STAGE) $$(@D) train $$@.partial -- $(BIN)/train --scene $$< --out $$@.partial --iters $(ITERS_$(6)) --seed $(7) \
+	  --threads $(THREADS) --save-every 500 $$$$([ -f $$@.partial ] && echo --resume $$@.partial) \
+	  $(TRAIN_$(6)) $(if $(SEG_$(6)),--labels $$(@D)/labels) --quiet
+	mv $$@.partial $$@
+$$(R)/metrics.json: $$(R)/model.ckpt
+	$$(STAGE) $$(@D) eval $$@ -- $(BIN)/eval-metrics --scene $$(@D)/scene.bin --ckpt $$< --renders $$(@D)/renders \
+	  --sheet $$(@D)/sheet.png --threads $(THREADS) --out $$@
+$$(R)/model.ply: $$(R)/model.ckpt
+	$$(STAGE) $$(@D) export $$@ -- $(BIN)/export-ply $$< $$@
+$$(R)/run.json: $$(R)/metrics.json $$(R)/model.ply
+	/usr/bin/python3 pipelines/run_record.py $$(@D) $(2) $(5) $(6) $(7) $$@
+endif
+endef

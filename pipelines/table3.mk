@@ -1,0 +1,32 @@
+# pipelines/table3.mk - the paper's Table 3 (Mip-NeRF 360 at 12/24 views) as one file target
+# per run: scene x views x method x seed (pipelines/runs.mk: the stages, methods, schedules).
+# A Mip-NeRF 360 scene is a folder under DATA/mip360 with sparse/0 and images/ (images_4/,
+# images_8/ are used when present); the test/train rule is LLFF's. Without any such scene,
+# the real COLMAP capture DATA/colmap/beer (71 frames, SIMPLE_RADIAL, undistorted by
+# colmap-import) stands in as a 360-style scene.
+#
+#   make table3 [DATA=..] [VIEWS="12 24"] [METHODS="3dgs nexusgs tasgs"] [SEEDS=0]
+#               [SCHEDULE=full|short] [-j N] [LAUNCH=...]
+include pipelines/runs.mk
+OUT ?= runs/table3$(SCHED_SUFFIX)
+RES ?= results/table3
+VIEWS ?= 12 24
+METHODS ?= 3dgs nexusgs tasgs
+# Mip-NeRF 360 at 1/8 resolution (the sparse-view literature's protocol); beer's 720x1280
+# frames at 1/4 (180x320)
+DOWNSAMPLE ?= 8
+DOWNSAMPLE_beer ?= 4
+MIP360 := $(sort $(notdir $(patsubst %/sparse/0/,%,$(dir $(wildcard $(DATA)/mip360/*/sparse/0/.)))))
+SCENES ?= $(if $(MIP360),$(MIP360),$(if $(wildcard $(DATA)/colmap/beer/sparse/0),beer))
+# the folder of a scene: under mip360/, or beer under colmap/
+scene_dir = $(if $(filter $(1),$(MIP360)),$(DATA)/mip360/$(1),$(DATA)/colmap/$(1))
+
+.PHONY: table3 table3-runs
+RUNS_table3 :=
+$(foreach s,$(SCENES),$(foreach v,$(VIEWS),$(foreach m,$(METHODS),$(foreach e,$(SEEDS),\
+  $(eval $(call run_template,$(OUT),$(s),--colmap $(call scene_dir,$(s)),$(or $(DOWNSAMPLE_$(s)),$(DOWNSAMPLE)),$(v),$(m),$(e),RUNS_table3))))))
+
+table3-runs: $(RUNS_table3)
+table3: table3-runs
+	@mkdir -p $(RES)
+	/usr/bin/python3 pipelines/table.py table3 $(RES) $(RUNS_table3)

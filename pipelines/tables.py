@@ -1,0 +1,65 @@
+#!/usr/bin/python3
+"""tables.py TARGET RESULTS_DIR RUN.json...: RESULTS_DIR/table.md and table.csv for one of
+the pipelines (table2: LLFF, table3: Mip-NeRF 360, ablation) from the runs that exist: one
+row per scene x views x method (mean +- std over the seeds run, and how many), then the
+mean over the scenes present beside the paper's number for the same row where this project
+quotes it. The paper averages 8 LLFF / 7-9 Mip-NeRF 360 scenes; we average what is present."""
+import collections, csv, json, math, os, sys
+
+target, res, runs = sys.argv[1], sys.argv[2], [r for r in sys.argv[3:] if os.path.exists(r)]
+ORDER = ["3dgs", "nexusgs", "opacity", "topo", "gnn", "tasgs"]
+NAME = {"3dgs": "3DGS", "nexusgs": "NexusGS base", "opacity": "+ L_opacity", "topo": "+ topology",
+        "gnn": "+ appearance GNN", "tasgs": "TAS-GS" if target != "ablation" else "+ SRB (TAS-GS)"}
+# the paper's numbers (PSNR, SSIM) as quoted in this project's issues and ../shared/README.md;
+# a row not quoted there prints n/a
+PAPER = {"table2": {("3dgs", 3): (19.22, None), ("3dgs", 9): (25.44, None), ("nexusgs", 3): (21.03, 0.737),
+                    ("tasgs", 3): (21.52, None)},
+         "ablation": {("nexusgs", 3): (21.03, 0.737), ("opacity", 3): (21.12, None), ("tasgs", 3): (21.52, None)},
+         "table3": {}}[target]
+SCENES = {"table2": "8 LLFF scenes", "ablation": "8 LLFF scenes", "table3": "the Mip-NeRF 360 scenes"}[target]
+recs = [json.load(open(r)) for r in runs]
+by = collections.defaultdict(list)
+for r in recs:
+    by[(r["method"], r["views"], r["iters"], r["scene"])].append(r)
+key = lambda k: (k[1], ORDER.index(k[0]) if k[0] in ORDER else len(ORDER), k[0]) + tuple(k[2:])
+def ms(v):
+    v = [x for x in v if x is not None]
+    if not v: return None, None
+    m = sum(v) / len(v)
+    return m, (math.sqrt(sum((x - m) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else 0.0)
+def f(m, s, d):
+    return "n/a" if m is None else (f"{m:.{d}f}" if not s else f"{m:.{d}f} ± {s:.{d}f}")
+name = lambda m: NAME.get(m, m)
+rows, out = [], ["| method | views | iters | scene | seeds | PSNR | SSIM | LPIPS | Gaussians | model MB | train s |",
+                 "|---|---|---|---|---|---|---|---|---|---|---|"]
+for (meth, v, it, sc), g in sorted(by.items(), key=lambda kv: key(kv[0])):
+    p, s, l = ms([x["psnr"] for x in g]), ms([x["ssim"] for x in g]), ms([x["lpips"] for x in g])
+    n, b, t = ms([x["n_gaussians"] for x in g]), ms([x["model_bytes"] for x in g]), ms([x["train_seconds"] for x in g])
+    out.append(f"| {name(meth)} | {v} | {it} | {sc} | {len(g)} | {f(*p, 2)} | {f(*s, 3)} | {f(*l, 3)} | {n[0]:.0f} | {b[0] / 1e6:.1f} | {t[0]:.0f} |")
+    rows.append([meth, v, it, sc, len(g), p[0], p[1], s[0], s[1], l[0], n[0], b[0], t[0]])
+out += ["", f"Mean over the scenes present (the paper: {SCENES}):", "",
+        "| method | views | iters | scenes | PSNR | SSIM | " + ("delta PSNR | " if target == "ablation" else "") + "paper PSNR | paper SSIM |",
+        "|---|---|---|---|---|---|" + ("---|" if target == "ablation" else "") + "---|---|"]
+scenes = collections.defaultdict(list)
+for (meth, v, it, sc), g in by.items():
+    scenes[(meth, v, it)].append((sc, sum(x["psnr"] for x in g) / len(g), sum(x["ssim"] for x in g) / len(g)))
+prev = {}
+for (meth, v, it), g in sorted(scenes.items(), key=lambda kv: key(kv[0])):
+    pp, mp = PAPER.get((meth, v), (None, None)), sum(x[1] for x in g) / len(g)
+    d = ""
+    if target == "ablation":   # against the row above, over the same scenes
+        d = "- | " if v not in prev or prev[v][1] != sorted(x[0] for x in g) else f"{mp - prev[v][0]:+.2f} | "
+        prev[v] = (mp, sorted(x[0] for x in g))
+    out.append(f"| {name(meth)} | {v} | {it} | {', '.join(sorted(x[0] for x in g))} | {mp:.2f} | "
+               f"{sum(x[2] for x in g) / len(g):.3f} | {d}{f(pp[0], 0, 2)} | {f(pp[1], 0, 3)} |")
+out += ["", "LPIPS is n/a where eval-metrics ran without a weights file (see README); 'n/a' paper cells",
+        "are numbers not quoted in this project's issues."]
+if target == "ablation":
+    out += ["The paper's + L_opacity cell is its claimed +0.09 dB over the base; its other middle rows are not quoted."]
+os.makedirs(res, exist_ok=True)
+open(os.path.join(res, "table.md"), "w").write("\n".join(out) + "\n")
+with open(os.path.join(res, "table.csv"), "w", newline="") as fh:
+    w = csv.writer(fh)
+    w.writerow(["method", "views", "iters", "scene", "seeds", "psnr", "psnr_std", "ssim", "ssim_std", "lpips", "n_gaussians", "model_bytes", "train_seconds"])
+    w.writerows(rows)
+print("\n".join(out))
