@@ -30,6 +30,7 @@ const OptDef train_optdefs[] = {
     {"prune_world", 'd', O(prune_world), 0.1, "prune world scale above this (x extent), after the first reset"},
     {"prune_screen_live", 'i', O(prune_screen_live), 0, "1: screen-size pruning sees the radii since the last densification (the reference zeroes them first, which makes the rule inert)"},
     {"split_n", 'i', O(split_n), 2, "Gaussians a split makes"},
+    {"max_gaussians", 'i', O(max_gaussians), 0, "densification grows the set to at most this many, largest gradients first (0: no cap)"},
     {"split_keep_centre", 'i', O(split_keep_centre), 0, "1: NexusGS split: N-1 samples (std = scale x (N-1)) plus one at the centre"},
     {"opacity_reset_first", 'i', O(opacity_reset_first), 0, "first opacity reset at this iteration, then every opacity_reset (0: = opacity_reset)"},
     {"opacity_reset_value", 'd', O(opacity_reset_value), 0.01, "opacity reset caps opacities at this value"},
@@ -223,6 +224,34 @@ static float max_scale(const Gaussians *gs, int i) {
     return expf(m > s[2] ? m : s[2]);
 }
 
+static int cmp_desc(const void *a, const void *b) {
+    float x = *(const float *)a, y = *(const float *)b;
+    return (x < y) - (x > y);
+}
+
+/* the Gaussian budget: raises *thr so that the candidates left (a clone adds 1, a split
+ * N - 1) grow the set to at most cap; *capped counts the candidates it turns away */
+static int capped_threshold(const Gaussians *gs, const float *grad, int n, float bound, int N, int cap, float *thr, int *capped) {
+    int nc = 0;
+    float *c = malloc(sizeof(float) * 2 * (n ? n : 1));
+    if (!c) return tg_err("out of memory");
+    for (int i = 0; i < n; i++)
+        if (grad[i] >= *thr) { c[2 * nc] = grad[i]; c[2 * nc + 1] = max_scale(gs, i) <= bound ? 1.0f : (float)(N - 1); nc++; }
+    qsort(c, (size_t)nc, 2 * sizeof(float), cmp_desc);
+    long room = (long)cap - n, used = 0;
+    int k = 0;
+    while (k < nc && used + (long)c[2 * k + 1] <= room) used += (long)c[2 * k + 1], k++;
+    if (k < nc) {
+        /* the first that does not fit, and every candidate tied with it, stays out */
+        *thr = nextafterf(c[2 * k], INFINITY);
+        int left = 0;
+        for (int j = 0; j < nc; j++) left += c[2 * j] >= *thr;
+        *capped = nc - left;
+    }
+    free(c);
+    return 0;
+}
+
 int densify_and_prune(Gaussians *gs, const TrainOpts *o, double extent, double size_threshold,
                       int iter, tg_rng *rng, DensifyReport *rep) {
     int n0 = gs->n;
@@ -234,6 +263,8 @@ int densify_and_prune(Gaussians *gs, const TrainOpts *o, double extent, double s
     }
     float thr = (float)o->densify_grad, bound = (float)(o->percent_dense * extent);
     memset(rep, 0, sizeof *rep);
+    int N = o->split_n > 0 ? o->split_n : 2;
+    if (o->max_gaussians > 0 && capped_threshold(gs, grad, n0, bound, N, o->max_gaussians, &thr, &rep->capped) < 0) { free(grad); return -1; }
     /* clone: large gradient, small Gaussian -> a copy in place */
     for (int i = 0; i < n0; i++)
         if (grad[i] >= thr && max_scale(gs, i) <= bound) {
@@ -242,7 +273,7 @@ int densify_and_prune(Gaussians *gs, const TrainOpts *o, double extent, double s
         }
     /* split: large gradient, large Gaussian -> N samples from it, scale / (0.8 N)
      * (split_keep_centre: N - 1 samples at std (N - 1) x scale and one copy at the centre) */
-    int n1 = gs->n, N = o->split_n > 0 ? o->split_n : 2;
+    int n1 = gs->n;
     uint8_t *keep = malloc((size_t)n1 * (N + 2) + 1);
     int *sel = malloc(sizeof(int) * (n1 ? n1 : 1));
     if (!keep || !sel) { free(grad); free(keep); free(sel); return tg_err("out of memory"); }

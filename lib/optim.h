@@ -20,6 +20,7 @@ typedef struct {
     double prune_opacity, prune_screen, prune_world;
     int prune_screen_live;
     int split_n;
+    int max_gaussians;          /* densification grows the set to at most this many (0: no cap) */
     int split_keep_centre;      /* 1: NexusGS split (N-1 samples at std scale (N-1), plus one at the centre) */
     int opacity_reset_first;    /* first reset iteration, later ones every opacity_reset (0: = opacity_reset) */
     double opacity_reset_value; /* reset opacities to min(o, this) */
@@ -69,9 +70,10 @@ void adam_step(Gaussians *gs, const AdamLr *lr, int threads);
 /* accumulate densification statistics of one view (reference add_densification_stats) */
 void densify_stats(Gaussians *gs, const int *radius, int w, int h);
 
-typedef struct { int cloned, split, pruned; } DensifyReport;
+typedef struct { int cloned, split, pruned, capped; } DensifyReport;
 /* densify_and_prune: clone small, split large (N = split_n, scale / (0.8 N)), prune by opacity
- * (and by size when size_threshold > 0); statistics reset afterwards. */
+ * (and by size when size_threshold > 0); statistics reset afterwards. With max_gaussians,
+ * only the candidates of largest gradient that fit the budget grow (capped: the others). */
 int densify_and_prune(Gaussians *gs, const TrainOpts *o, double extent, double size_threshold,
                       int iter, tg_rng *rng, DensifyReport *rep);
 /* opacity <- min(opacity, value), its Adam moments zeroed, survival scores cleared (-1) */

@@ -190,6 +190,41 @@ static void test_protect(void) {
     gs_free(&gs);
 }
 
+/* the Gaussian budget (--max-gaussians): 10 small (clone, +1) and 10 large (split N = 2, +1
+ * net; N = 4, +3) candidates of distinct gradients; the growth fits the cap and goes to the
+ * largest gradients first */
+static void test_budget(void) {
+    for (int c = 0; c < 3; c++) {
+        int N = c == 2 ? 4 : 2, cap = c == 0 ? 0 : 27;
+        Gaussians gs = {0};
+        gs.sh_max = 0;
+        for (int i = 0; i < 20; i++) add_g(&gs, (double[3]){i * 0.1, 0, 5}, i % 2 ? 0.05 : 0.001, 0.001, QI, 0.5);
+        for (int i = 0; i < 20; i++) { gs.accum[i] = 1e-3f * (1 + ((i * 7) % 20)); gs.denom[i] = 1; }   /* distinct, above 2e-4 */
+        TrainOpts o = opts();
+        o.split_n = N; o.max_gaussians = cap;
+        tg_rng rng;
+        tg_rng_seed(&rng, 1);
+        DensifyReport rep;
+        densify_and_prune(&gs, &o, 1.0, 0, 1000, &rng, &rep);
+        /* the expected growth: candidates by gradient, largest first, while they fit */
+        int want = 20, order[20], capped = 0;
+        for (int i = 0; i < 20; i++) order[i] = i;
+        for (int i = 0; i < 20; i++)
+            for (int j = i + 1; j < 20; j++)
+                if ((order[j] * 7) % 20 > (order[i] * 7) % 20) { int t = order[i]; order[i] = order[j]; order[j] = t; }
+        int stop = 0;
+        for (int k = 0; k < 20; k++) {
+            int add = order[k] % 2 ? N - 1 : 1;
+            if (cap && (stop || want + add > cap)) { stop = 1; capped++; continue; }
+            want += add;
+        }
+        CHECK(gs.n == want && rep.capped == capped && (!cap || gs.n <= cap),
+              "budget: cap %d, split N %d: %d Gaussians (expected %d), %d candidates turned away (expected %d)",
+              cap, N, gs.n, want, rep.capped, capped);
+        gs_free(&gs);
+    }
+}
+
 static void test_degenerate(void) {
     const char *names[] = {"collinear", "duplicate centres", "zero scales", "N < k", "zero quaternions", "single"};
     for (int c = 0; c < 6; c++) {
@@ -260,6 +295,7 @@ int main(void) {
     test_bridge();
     test_fill();
     test_protect();
+    test_budget();
     test_degenerate();
     printf("%d failed\n", fails);
     return fails ? 1 : 0;
