@@ -6,7 +6,7 @@ static void help(void) {
     printf("usage: colmap-import (--llff DIR | --colmap DIR) --out SCENE [--work DIR]\n"
            "                     [--views N] [--downsample F] [--init colmap|random|sparse|flow|none]\n"
            "                     [--init-points N] [--seed S] [--threads T] [--colmap-exe PATH]\n"
-           "                     [--flow-near K] [--flow-epi PX] [--flow-preset P]\n"
+           "                     [--flow-near K] [--flow-epi PX] [--flow-preset P] [--flow-fb PX]\n"
            "LLFF: DIR/poses_bounds.npy + DIR/images_F/ (or DIR/images/, resized with OpenImageIO).\n"
            "COLMAP: DIR/sparse/0 (bin or txt) + DIR/images/; distorted cameras are undistorted\n"
            "with 'colmap image_undistorter'.\n"
@@ -19,6 +19,8 @@ static void help(void) {
            "and kept within PX pixels of it (default 1), back-projected with their colours;\n"
            "--init-points N keeps a seeded random N of them (default: random 10000, flow all).\n"
            "--flow-preset: DIS 0 ultrafast, 1 fast, 2 medium (default), 3 medium at full resolution.\n"
+           "--flow-fb PX: also drop matches whose backward flow does not return within PX pixels\n"
+           "(forward-backward check; not in NexusGS; default 0 = off).\n"
            "Prints the scene path and counts as JSON on stdout.\n");
 }
 
@@ -43,12 +45,14 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--flow-near")) o.flow_near = (int)cli_int(argc, argv, &i);
         else if (!strcmp(a, "--flow-epi")) o.flow_epi_px = atof(cli_arg(argc, argv, &i));
         else if (!strcmp(a, "--flow-preset")) o.flow_preset = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--flow-fb")) o.flow_fb_px = atof(cli_arg(argc, argv, &i));
         else if (!strcmp(a, "--colmap-exe")) o.colmap_exe = cli_arg(argc, argv, &i);
         else cli_usage_fail("unexpected argument '%s'", a);
     }
     if (!out) cli_usage_fail("%s", "--out is required");
     if (!o.llff == !o.colmap) cli_usage_fail("%s", "give one of --llff DIR or --colmap DIR");
     if (o.flow_preset < 0 || o.flow_preset > 3) cli_usage_fail("%s", "--flow-preset must be 0..3");
+    if (!(o.flow_fb_px >= 0 && o.flow_fb_px < 1e6)) cli_usage_fail("%s", "--flow-fb must be >= 0");
     if (o.downsample < 1 || o.downsample > 64) cli_usage_fail("%s", "--downsample must be 1..64");
     char wbuf[4096];
     if (!work) { snprintf(wbuf, sizeof wbuf, "%s.work", out); work = wbuf; }

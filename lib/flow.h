@@ -25,6 +25,8 @@ typedef struct {
     int near_n;                 /* neighbour views per view (NexusGS: 2) */
     double epi_px;              /* epipolar distance threshold, pixels (NexusGS: 1) */
     int preset;                 /* DIS preset, see cv_flow_dis */
+    double fb_px;               /* > 0: forward-backward check, reject |f_ab(p) + f_ba(p + f_ab(p))| > fb_px
+                                 * (not in NexusGS; 0 = off) */
     int target;                 /* > 0: keep a random subset of this many points */
     uint64_t seed;
 } FlowInitOpts;
@@ -33,6 +35,7 @@ typedef struct {
     long pixels;                /* training-view pixels considered */
     long kept;                  /* pixels with a depth (some neighbour passed the filter) */
     long pair_pixels, pair_kept;/* per (view, neighbour) pair, summed: the epipolar filter's rate */
+    long pair_fb_rejected;      /* of the pair estimates the epipolar filter kept, those the fb check removed */
     long points;                /* points in the cloud after thinning */
     double flow_s, total_s;
 } FlowInitStats;

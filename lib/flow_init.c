@@ -128,6 +128,32 @@ static int pair_flow(const SceneImage *a, const uint8_t *ga, const SceneImage *b
     return rc;
 }
 
+/* the forward-backward check: a depth of a's pixel p survives when the backward flow
+ * (b -> a, bilinear at p's endpoint in b) brings it back within fb_px pixels; returns how
+ * many depths it removed */
+static long fb_reject(const SceneImage *a, const SceneImage *b, const float *flow, const float *back, double fb_px,
+                      float *depth, float *sens) {
+    long removed = 0;
+    for (int py = 0; py < a->h; py++)
+        for (int px = 0; px < a->w; px++) {
+            size_t p = (size_t)py * a->w + px;
+            if (!(depth[p] > 0)) continue;
+            double u = px + flow[2 * p], v = py + flow[2 * p + 1];
+            int ok = 0;
+            if (u >= 0 && v >= 0 && u <= b->w - 1 && v <= b->h - 1) {
+                int x0 = (int)u, y0 = (int)v, x1 = x0 + 1 < b->w ? x0 + 1 : x0, y1 = y0 + 1 < b->h ? y0 + 1 : y0;
+                double fx = u - x0, fy = v - y0, r[2];
+                for (int c = 0; c < 2; c++)
+                    r[c] = (1 - fy) * ((1 - fx) * back[2 * ((size_t)y0 * b->w + x0) + c] + fx * back[2 * ((size_t)y0 * b->w + x1) + c]) +
+                           fy * ((1 - fx) * back[2 * ((size_t)y1 * b->w + x0) + c] + fx * back[2 * ((size_t)y1 * b->w + x1) + c]);
+                double ex = flow[2 * p] + r[0], ey = flow[2 * p + 1] + r[1];
+                ok = ex * ex + ey * ey <= fb_px * fb_px;
+            }
+            if (!ok) { depth[p] = 0; sens[p] = INFINITY; removed++; }
+        }
+    return removed;
+}
+
 int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts *o,
                     float **depth, FlowInitStats *st) {
     int n = s->n_images, rc = 0;
@@ -150,8 +176,13 @@ int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts 
             }
         if (m > o->near_n) m = o->near_n;
         float *flow = malloc(np * 2 * sizeof(float)), *d = malloc(np * sizeof(float)), *sn = malloc(np * sizeof(float));
-        float *best = malloc(np * sizeof(float));
-        if (!flow || !d || !sn || !best) { free(flow); free(d); free(sn); free(best); rc = tg_err("out of memory"); break; }
+        float *best = malloc(np * sizeof(float)), *back = NULL;
+        if (o->fb_px > 0) {   /* the backward flow lives at the neighbour's pixels: the largest neighbour */
+            size_t nmax = 0;
+            for (int k = 0; k < m; k++) { size_t nb_np = (size_t)s->img[nb[k]].w * s->img[nb[k]].h; nmax = nb_np > nmax ? nb_np : nmax; }
+            back = malloc(nmax * 2 * sizeof(float) + 1);
+        }
+        if (!flow || !d || !sn || !best || (o->fb_px > 0 && !back)) { free(flow); free(d); free(sn); free(best); free(back); rc = tg_err("out of memory"); break; }
         for (size_t p = 0; p < np; p++) { depth[v][p] = 0; best[p] = INFINITY; }
         for (int k = 0; k < m && rc == 0; k++) {
             const SceneImage *b = &s->img[nb[k]];
@@ -159,6 +190,12 @@ int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts 
             if (pair_flow(a, grey[v], b, grey[nb[k]], o->preset, flow) < 0) { rc = tg_err("OpenCV DIS flow failed on '%s' -> '%s'", a->name, b->name); break; }
             st->flow_s += tg_now() - t0;
             flow_pair_depth(a, b, flow, o->epi_px, d, sn, NULL);
+            if (o->fb_px > 0) {
+                t0 = tg_now();
+                if (pair_flow(b, grey[nb[k]], a, grey[v], o->preset, back) < 0) { rc = tg_err("OpenCV DIS flow failed on '%s' -> '%s'", b->name, a->name); break; }
+                st->flow_s += tg_now() - t0;
+                st->pair_fb_rejected += fb_reject(a, b, flow, back, o->fb_px, d, sn);
+            }
             for (size_t p = 0; p < np; p++) {
                 st->pair_pixels++;
                 if (d[p] > 0) st->pair_kept++;
@@ -167,7 +204,7 @@ int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts 
             }
         }
         for (size_t p = 0; p < np; p++) { st->pixels++; if (depth[v][p] > 0) st->kept++; }
-        free(flow); free(d); free(sn); free(best);
+        free(flow); free(d); free(sn); free(best); free(back);
     }
     for (int v = 0; v < n; v++) free(grey[v]);
     free(grey); free(nb);

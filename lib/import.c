@@ -444,17 +444,19 @@ int import_scene(const ImportOpts *o, Scene *s) {
             if (s->n_points == 0) rc = tg_err("--init sparse: the input has no sparse points (LLFF has none; use colmap or random)");
         } else if (!strcmp(o->init, "flow")) {
             FlowInitOpts fo = {o->flow_near > 0 ? o->flow_near : 2, o->flow_epi_px > 0 ? o->flow_epi_px : 1.0,
-                               o->flow_preset, o->init_points, o->seed};
+                               o->flow_preset, o->flow_fb_px, o->init_points, o->seed};
             FlowInitStats st;
             rc = flow_init(s, &fo, &st);
             if (rc == 0) {
                 fprintf(stderr, "flow init: %ld of %ld training-view pixels have a depth (%.1f%%; epipolar filter kept %.1f%% "
-                        "of %ld pair estimates), %ld points, flow %.1f s, total %.1f s\n", st.kept, st.pixels,
-                        100.0 * st.kept / st.pixels, 100.0 * st.pair_kept / st.pair_pixels, st.pair_pixels, st.points,
-                        st.flow_s, st.total_s);
+                        "of %ld pair estimates", st.kept, st.pixels,
+                        100.0 * st.kept / st.pixels, 100.0 * (st.pair_kept + st.pair_fb_rejected) / st.pair_pixels, st.pair_pixels);
+                if (fo.fb_px > 0) fprintf(stderr, ", forward-backward check at %.2f px removed %ld of them, %.1f%%", fo.fb_px,
+                                          st.pair_fb_rejected, 100.0 * st.pair_fb_rejected / (st.pair_kept + st.pair_fb_rejected + 1e-300));
+                fprintf(stderr, "), %ld points, flow %.1f s, total %.1f s\n", st.points, st.flow_s, st.total_s);
                 size_t l = strlen(s->source);
-                snprintf(s->source + l, sizeof s->source - l, "; init flow: near %d, epi %.2f px, DIS preset %d, "
-                         "pixels %ld, kept %ld, pair kept %ld/%ld, points %ld, init %.2f s", fo.near_n, fo.epi_px,
+                snprintf(s->source + l, sizeof s->source - l, "; init flow: near %d, epi %.2f px, fb %.2f px, DIS preset %d, "
+                         "pixels %ld, kept %ld, pair kept %ld/%ld, points %ld, init %.2f s", fo.near_n, fo.epi_px, fo.fb_px,
                          fo.preset, st.pixels, st.kept, st.pair_kept, st.pair_pixels, st.points, st.total_s);
             }
         } else if (!strcmp(o->init, "none")) {

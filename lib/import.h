@@ -20,6 +20,7 @@ typedef struct {
     int flow_near;              /* flow: neighbour views per view */
     double flow_epi_px;         /* flow: epipolar distance threshold, pixels */
     int flow_preset;            /* flow: DIS preset 0..3 */
+    double flow_fb_px;          /* flow: forward-backward consistency threshold, pixels (0: off) */
     uint64_t seed;
     int threads;
     const char *colmap_exe;     /* "colmap" */

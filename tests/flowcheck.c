@@ -166,7 +166,7 @@ int main(void) {
     /* (3) DIS flow, the full depth-map path with two neighbours per view */
     Scene s = {0};
     s.n_images = 3; s.img = im;
-    FlowInitOpts o = {2, 1.0, 2, 0, 0};
+    FlowInitOpts o = {.near_n = 2, .epi_px = 1.0, .preset = 2};
     FlowInitStats st = {0};
     float *depth[3];
     for (int v = 0; v < 3; v++) depth[v] = malloc(np * 4);
@@ -182,6 +182,21 @@ int main(void) {
     CHECK(rc == 0 && m > (long)(0.5 * 3 * np) && med <= 0.02,
           "DIS flow: %.1f%% of pixels kept (epipolar filter kept %.1f%% of pair estimates), median relative depth error %.4f, p90 %.4f",
           100.0 * m / (3 * np), 100.0 * st.pair_kept / (st.pair_pixels ? st.pair_pixels : 1), med, p90);
+    /* (4) the same with the forward-backward check (--flow-fb 1): fewer pixels, and the
+     * ones it removes were the worse ones (the tail of the error falls) */
+    FlowInitOpts ofb = o;
+    ofb.fb_px = 1.0;
+    FlowInitStats st2 = {0};
+    int rc2 = flow_depth_maps(&s, (const float *const *)rgb, &ofb, depth, &st2);
+    long m2 = 0;
+    for (int v = 0; v < 3 && rc2 == 0; v++)
+        for (size_t p = 0; p < np; p++)
+            if (depth[v][p] > 0) rel[m2++] = fabsf(depth[v][p] - z[v][p]) / z[v][p];
+    qsort(rel, (size_t)m2, 4, cmp_f);
+    double med2 = m2 ? rel[m2 / 2] : 1, p90b = m2 ? rel[(long)(0.9 * m2)] : 1;
+    CHECK(rc2 == 0 && m2 < m && m2 > (long)(0.5 * 3 * np) && st2.pair_fb_rejected > 0 && med2 <= med && p90b <= p90,
+          "DIS flow + forward-backward check at 1 px: %.1f%% of pixels kept (%ld estimates removed), median relative depth error %.4f, p90 %.4f",
+          100.0 * m2 / (3 * np), st2.pair_fb_rejected, med2, p90b);
     for (int v = 0; v < 3; v++) { free(rgb[v]); free(z[v]); free(depth[v]); }
     free(flow); free(d); free(sn); free(epi); free(f2); free(nrm); free(rel);
     printf("%d failed\n", fails);
