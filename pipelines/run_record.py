@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """run_record.py RUNDIR SCENE VIEWS METHOD SEED OUT.json: one pipelines/*.mk run as one JSON
 record: the metrics, the import and train summaries, every stage's wall time and peak
-memory (stages.jsonl), the command lines (commands.txt) and the code version."""
+memory (stages.jsonl, all attempts), the command lines (commands.txt) and the code version."""
 import json, sys
 rundir, scene, views, method, seed, out = sys.argv[1:7]
 load = lambda n: json.load(open(f"{rundir}/{n}"))
@@ -10,9 +10,17 @@ stages = [json.loads(l) for l in open(f"{rundir}/stages.jsonl") if l.strip()]
 rec = {"method": method, "scene": scene, "views": int(views), "seed": int(seed), "iters": t["iter"],
        "psnr": m["psnr"], "ssim": m["ssim"], "lpips": m.get("lpips"), "n_gaussians": m["n_gaussians"],
        "model_bytes": m["model_bytes"], "init_points": imp.get("points"), "train_seconds": t["train_seconds"],
-       "render_ms": m["render_ms"], "per_view": m["per_view"],
-       "stages": {s["stage"]: {"seconds": s["seconds"], "peak_rss_mb": round(s["peak_rss_kb"] / 1024, 1)} for s in stages if s["rc"] == 0},
+       "render_ms": m["render_ms"], "per_view": m["per_view"], "stages": {},
        "git": sorted({s["git"] for s in stages}), "commands": [c for c in open(f"{rundir}/commands.txt").read().split("\n") if c]}
+# every attempt of a stage counts (an interrupted train and its resume): wall times summed,
+# the peak memory the largest; train_seconds is the train stage's wall time so summed
+for st in stages:
+    e = rec["stages"].setdefault(st["stage"], {"seconds": 0.0, "peak_rss_mb": 0.0, "attempts": 0})
+    e["seconds"] = round(e["seconds"] + st["seconds"], 2)
+    e["peak_rss_mb"] = max(e["peak_rss_mb"], round(st["peak_rss_kb"] / 1024, 1))
+    e["attempts"] += 1
+if "train" in rec["stages"]:
+    rec["train_seconds"] = rec["stages"]["train"]["seconds"]
 json.dump(rec, open(out + ".tmp", "w"), indent=1)
 import os
 os.replace(out + ".tmp", out)
