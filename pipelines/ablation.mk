@@ -17,6 +17,7 @@ ROWS ?= nexusgs opacity topo gnn tasgs
 DOWNSAMPLE ?= 8
 SCENES ?= $(sort $(notdir $(patsubst %/,%,$(dir $(wildcard $(DATA)/llff/*/poses_bounds.npy)))))
 
+$(if $(SCENES),,$(warning no LLFF scene (a folder with poses_bounds.npy) under $(DATA)/llff: the table will be empty))
 .PHONY: ablation ablation-runs
 RUNS_ablation :=
 $(foreach s,$(SCENES),$(foreach v,$(VIEWS),$(foreach m,$(ROWS),$(foreach e,$(SEEDS),\
@@ -25,4 +26,4 @@ $(foreach s,$(SCENES),$(foreach v,$(VIEWS),$(foreach m,$(ROWS),$(foreach e,$(SEE
 ablation-runs: $(RUNS_ablation)
 ablation: ablation-runs
 	@mkdir -p $(RES)
-	/usr/bin/python3 pipelines/table.py ablation $(RES) $(RUNS_ablation)
+	/usr/bin/python3 pipelines/tables.py ablation $(RES) $(RUNS_ablation)

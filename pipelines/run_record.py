@@ -12,13 +12,21 @@ rec = {"method": method, "scene": scene, "views": int(views), "seed": int(seed),
        "model_bytes": m["model_bytes"], "init_points": imp.get("points"), "train_seconds": t["train_seconds"],
        "render_ms": m["render_ms"], "per_view": m["per_view"], "stages": {},
        "git": sorted({s["git"] for s in stages}), "commands": [c for c in open(f"{rundir}/commands.txt").read().split("\n") if c]}
-# every attempt of a stage counts (an interrupted train and its resume): wall times summed,
-# the peak memory the largest; train_seconds is the train stage's wall time so summed
+# a stage's wall time is that of the attempts that made its current output: the last
+# successful attempt and the interrupted ones just before it (a train and its resumes),
+# summed; a stage redone after success starts again. train_seconds is the train stage's so
+# summed wall time (loading and checkpoint saves included); train_loop_seconds is train's
+# own loop time of its last attempt.
 for st in stages:
-    e = rec["stages"].setdefault(st["stage"], {"seconds": 0.0, "peak_rss_mb": 0.0, "attempts": 0})
+    e = rec["stages"].get(st["stage"])
+    if e is None or e.pop("_done", False):
+        e = rec["stages"][st["stage"]] = {"seconds": 0.0, "peak_rss_mb": 0.0, "attempts": 0}
     e["seconds"] = round(e["seconds"] + st["seconds"], 2)
     e["peak_rss_mb"] = max(e["peak_rss_mb"], round(st["peak_rss_kb"] / 1024, 1))
     e["attempts"] += 1
+    if st["rc"] == 0: e["_done"] = True
+for e in rec["stages"].values(): e.pop("_done", None)
+rec["train_loop_seconds"] = t["train_seconds"]
 if "train" in rec["stages"]:
     rec["train_seconds"] = rec["stages"]["train"]["seconds"]
 json.dump(rec, open(out + ".tmp", "w"), indent=1)

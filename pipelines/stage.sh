@@ -16,17 +16,24 @@ rev=$(git describe --always --dirty 2>/dev/null || echo unknown)
 # The tool runs under GNU time (peak memory) in a session of its own, so a SIGTERM/SIGINT
 # to make's process group reaches only this script, which passes it on to the tool and
 # waits for its shutdown (train saves a checkpoint): time then still reports.
-stopped=0
+# A background job starts with SIGINT ignored, which the tools keep (train installs its own
+# handlers), so every signal is passed on as SIGTERM: the tools stop, train saves first.
+# One stage of a run at a time: a second make on the same run folder fails this stage
+# instead of starting a second train on the same checkpoint (the tool holds the lock too,
+# so a tool that outlives a killed stage.sh still keeps it).
+exec 8>> "$rundir/.lock.$name"
+flock -n 8 || { echo "stage $name of $rundir is already running (another make?)" >&2; exit 1; }
+stopped=0 pid=
+trap 'stopped=1; [ -n "$pid" ] && pkill -TERM -P "$pid"' TERM INT HUP
 t0=$(date +%s.%N)
 setsid /usr/bin/time -f '%e %M' -o "$rundir/.time.$name" "$@" > "$rundir/$name.json" 2>> "$rundir/log.txt" &
 pid=$!
-trap 'stopped=1; pkill -TERM -P "$pid"' TERM
-trap 'stopped=1; pkill -INT -P "$pid"' INT
-while :; do wait "$pid"; rc=$?; kill -0 "$pid" 2>/dev/null || break; done   # wait again after a trapped signal
+while kill -0 "$pid" 2>/dev/null; do wait "$pid"; done   # wait again after a trapped signal
+wait "$pid"; rc=$?                                        # the exit status, kept by bash
 secs=$(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN { printf "%.2f", b - a }')
 read -r _ rss < <(tail -1 "$rundir/.time.$name" 2>/dev/null || echo "0 0")
 rm -f "$rundir/.time.$name"
 printf '{"stage": "%s", "seconds": %s, "peak_rss_kb": %s, "rc": %d, "git": "%s", "host": "%s", "slurm_job": "%s"}\n' \
     "$name" "$secs" "${rss:-0}" "$rc" "$rev" "$(hostname)" "${SLURM_JOB_ID:-}" >> "$rundir/stages.jsonl"
-[ $stopped -eq 1 ] && exit 130
+[ $stopped -eq 1 ] && exit 143
 [ $rc -eq 0 ] && [ -e "$output" ] || { echo "stage $name of $rundir failed (rc $rc); see $rundir/log.txt" >&2; exit 1; }

@@ -13,6 +13,7 @@ DOWNSAMPLE ?= 8
 # every scene folder with poses_bounds.npy under DATA/llff
 SCENES ?= $(sort $(notdir $(patsubst %/,%,$(dir $(wildcard $(DATA)/llff/*/poses_bounds.npy)))))
 
+$(if $(SCENES),,$(warning no LLFF scene (a folder with poses_bounds.npy) under $(DATA)/llff: the table will be empty))
 .PHONY: table2 table2-runs
 RUNS_table2 :=
 $(foreach s,$(SCENES),$(foreach v,$(VIEWS),$(foreach m,$(METHODS),$(foreach e,$(SEEDS),\
@@ -21,4 +22,4 @@ $(foreach s,$(SCENES),$(foreach v,$(VIEWS),$(foreach m,$(METHODS),$(foreach e,$(
 table2-runs: $(RUNS_table2)
 table2: table2-runs
 	@mkdir -p $(RES)
-	/usr/bin/python3 pipelines/table.py table2 $(RES) $(RUNS_table2)
+	/usr/bin/python3 pipelines/tables.py table2 $(RES) $(RUNS_table2)

@@ -21,6 +21,7 @@ SCENES ?= $(if $(MIP360),$(MIP360),$(if $(wildcard $(DATA)/colmap/beer/sparse/0)
 # the folder of a scene: under mip360/, or beer under colmap/
 scene_dir = $(if $(filter $(1),$(MIP360)),$(DATA)/mip360/$(1),$(DATA)/colmap/$(1))
 
+$(if $(SCENES),,$(warning no scene with sparse/0 under $(DATA)/mip360, and no $(DATA)/colmap/beer: the table will be empty))
 .PHONY: table3 table3-runs
 RUNS_table3 :=
 $(foreach s,$(SCENES),$(foreach v,$(VIEWS),$(foreach m,$(METHODS),$(foreach e,$(SEEDS),\
@@ -29,4 +30,4 @@ $(foreach s,$(SCENES),$(foreach v,$(VIEWS),$(foreach m,$(METHODS),$(foreach e,$(
 table3-runs: $(RUNS_table3)
 table3: table3-runs
 	@mkdir -p $(RES)
-	/usr/bin/python3 pipelines/table.py table3 $(RES) $(RUNS_table3)
+	/usr/bin/python3 pipelines/tables.py table3 $(RES) $(RUNS_table3)
