@@ -11,6 +11,11 @@ set -uo pipefail
 rundir=$1 name=$2 output=$3; shift 3
 [ "$1" = "--" ] && shift
 mkdir -p "$rundir"
+# One stage of a run at a time: a second make on the same run folder fails this stage
+# instead of starting a second train on the same checkpoint (the tool holds the lock too,
+# so a tool that outlives a killed stage.sh still keeps it).
+exec 8>> "$rundir/.lock.$name"
+flock -n 8 || { echo "stage $name of $rundir is already running (another make?)" >&2; exit 1; }
 printf '%q ' "$@" >> "$rundir/commands.txt"; echo >> "$rundir/commands.txt"
 rev=$(git describe --always --dirty 2>/dev/null || echo unknown)
 # The tool runs under GNU time (peak memory) in a session of its own, so a SIGTERM/SIGINT
@@ -18,11 +23,6 @@ rev=$(git describe --always --dirty 2>/dev/null || echo unknown)
 # waits for its shutdown (train saves a checkpoint): time then still reports.
 # A background job starts with SIGINT ignored, which the tools keep (train installs its own
 # handlers), so every signal is passed on as SIGTERM: the tools stop, train saves first.
-# One stage of a run at a time: a second make on the same run folder fails this stage
-# instead of starting a second train on the same checkpoint (the tool holds the lock too,
-# so a tool that outlives a killed stage.sh still keeps it).
-exec 8>> "$rundir/.lock.$name"
-flock -n 8 || { echo "stage $name of $rundir is already running (another make?)" >&2; exit 1; }
 stopped=0 pid=
 trap 'stopped=1; [ -n "$pid" ] && pkill -TERM -P "$pid"' TERM INT HUP
 t0=$(date +%s.%N)

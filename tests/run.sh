@@ -299,6 +299,22 @@ make -s -n -f pipelines/table3.mk DATA="$T/fake" OUT="$T/t3b" BIN=$BIN table3 > 
 nb=$(grep -o -- "--colmap $T/fake/colmap/beer --downsample 4 --views [0-9]* [^\\]*--out $T/t3b/beer_[0-9]*v_[a-z0-9]*_s0/scene.bin" "$T/t3b.txt" | sort -u | wc -l)
 [ "$want" = "$got" ] && [ "$nb" = 6 ] && ok "make -n table3: the 12 runs {bicycle, garden} x {12, 24} views x 3 methods on a fake Mip-NeRF 360 layout (a folder without sparse/0 skipped); without mip360/, the 6 runs of the beer capture at 1/4 size" \
     || bad "make -n table3: beer runs $nb; $(diff <(echo "$want") <(echo "$got") | head -4)"
+# stage.sh: a stopped stage is recorded (wall time, exit status) after the tool's own
+# shutdown, and a second stage of the same name on the same run waits for nothing: it fails
+cat > "$T/slow_tool.sh" <<'TOOL'
+trap 'sleep 1; echo saved > "$1"; exit 130' TERM
+sleep 60 & wait
+TOOL
+setsid bash pipelines/stage.sh "$T/st" train "$T/st/out" -- bash "$T/slow_tool.sh" "$T/st/out" > /dev/null 2>&1 &
+stpid=$!
+for i in $(seq 1 50); do [ -f "$T/st/train.json" ] && break; sleep 0.1; done; sleep 0.5
+bash pipelines/stage.sh "$T/st" train "$T/st/out" -- true > /dev/null 2> "$T/st2.txt"; second=$?
+kill -TERM "$stpid"; wait "$stpid"; strc=$?
+rec=$(tail -1 "$T/st/stages.jsonl" 2>/dev/null)
+[ $second -ne 0 ] && grep -q "already running" "$T/st2.txt" && [ $strc -eq 143 ] && [ "$(cat "$T/st/out" 2>/dev/null)" = saved ] && \
+  echo "$rec" | grep -q '"rc": 130' && [ "$(grep -c '"stage": "train"' "$T/st/stages.jsonl")" = 1 ] && \
+  ok "stage.sh: SIGTERM reaches the tool, which finishes its shutdown; the stage is recorded ($rec); a second make's stage on the same run is refused" \
+  || bad "stage.sh signals/lock: second rc $second ($(cat "$T/st2.txt")), stage rc $strc, out '$(cat "$T/st/out" 2>/dev/null)', record $rec"
 mkdir -p "$T/pd/llff" && cp -r "$T/llff" "$T/pd/llff/synth"
 P2=(-f pipelines/table2.mk DATA="$T/pd" OUT="$T/t2" RES="$T/t2res" BIN=$BIN THREADS="$THREADS" VIEWS=3 METHODS="3dgs tasgs" DOWNSAMPLE=1
     MODELS="$T/nomodels" IMPORT_3dgs="--init flow --init-points 3000" IMPORT_nexusgs="--init flow --init-points 3000"
