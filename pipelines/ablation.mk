@@ -15,15 +15,9 @@ RES ?= results/ablation
 VIEWS ?= 3
 ROWS ?= nexusgs opacity topo gnn tasgs
 DOWNSAMPLE ?= 8
-SCENES ?= $(sort $(notdir $(patsubst %/,%,$(dir $(wildcard $(DATA)/llff/*/poses_bounds.npy)))))
-
+SCENES ?= $(LLFF_SCENES)
+downsample = $(DOWNSAMPLE)
 $(if $(SCENES),,$(warning no LLFF scene (a folder with poses_bounds.npy) under $(DATA)/llff: the table will be empty))
-.PHONY: ablation ablation-runs
 RUNS_ablation :=
-$(foreach s,$(SCENES),$(foreach v,$(VIEWS),$(foreach m,$(ROWS),$(foreach e,$(SEEDS),\
-  $(eval $(call run_template,$(OUT),$(s),--llff $(DATA)/llff/$(s),$(DOWNSAMPLE),$(v),$(m),$(e),RUNS_ablation))))))
-
-ablation-runs: $(RUNS_ablation)
-ablation: ablation-runs
-	@mkdir -p $(RES)
-	/usr/bin/python3 pipelines/tables.py ablation $(RES) $(RUNS_ablation)
+$(call table_runs,ablation,$(SCENES),$(VIEWS),$(ROWS),llff_source,downsample)
+$(eval $(call table_targets,ablation))

@@ -93,3 +93,20 @@ $$(R)/run.json: $$(R)/metrics.json $$(R)/model.ply
 	/usr/bin/python3 pipelines/run_record.py $$(@D) $(2) $(5) $(6) $(7) $$@
 endif
 endef
+
+# every scene folder with poses_bounds.npy under DATA/llff (table2.mk, ablation.mk)
+LLFF_SCENES = $(sort $(notdir $(patsubst %/,%,$(dir $(wildcard $(DATA)/llff/*/poses_bounds.npy)))))
+llff_source = --llff $(DATA)/llff/$(1)
+
+# table_runs(name, scenes, views, methods, source function, downsample function): the runs
+# of a table (scene x views x method x SEEDS, in OUT), their run.json files in RUNS_<name>
+table_runs = $(foreach s,$(2),$(foreach v,$(3),$(foreach m,$(4),$(foreach e,$(SEEDS),\
+  $(eval $(call run_template,$(OUT),$(s),$(call $(5),$(s)),$(call $(6),$(s)),$(v),$(m),$(e),RUNS_$(1)))))))
+# table_targets(name): <name>-runs, and <name> (RES/table.md and table.csv by tables.py)
+define table_targets
+.PHONY: $(1) $(1)-runs
+$(1)-runs: $$(RUNS_$(1))
+$(1): $(1)-runs
+	@mkdir -p $$(RES)
+	/usr/bin/python3 pipelines/tables.py $(1) $$(RES) $$(RUNS_$(1))
+endef

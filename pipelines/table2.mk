@@ -10,16 +10,9 @@ RES ?= results/table2
 VIEWS ?= 3 6 9
 METHODS ?= 3dgs nexusgs tasgs
 DOWNSAMPLE ?= 8
-# every scene folder with poses_bounds.npy under DATA/llff
-SCENES ?= $(sort $(notdir $(patsubst %/,%,$(dir $(wildcard $(DATA)/llff/*/poses_bounds.npy)))))
-
+SCENES ?= $(LLFF_SCENES)
+downsample = $(DOWNSAMPLE)
 $(if $(SCENES),,$(warning no LLFF scene (a folder with poses_bounds.npy) under $(DATA)/llff: the table will be empty))
-.PHONY: table2 table2-runs
 RUNS_table2 :=
-$(foreach s,$(SCENES),$(foreach v,$(VIEWS),$(foreach m,$(METHODS),$(foreach e,$(SEEDS),\
-  $(eval $(call run_template,$(OUT),$(s),--llff $(DATA)/llff/$(s),$(DOWNSAMPLE),$(v),$(m),$(e),RUNS_table2))))))
-
-table2-runs: $(RUNS_table2)
-table2: table2-runs
-	@mkdir -p $(RES)
-	/usr/bin/python3 pipelines/tables.py table2 $(RES) $(RUNS_table2)
+$(call table_runs,table2,$(SCENES),$(VIEWS),$(METHODS),llff_source,downsample)
+$(eval $(call table_targets,table2))

@@ -18,16 +18,10 @@ DOWNSAMPLE ?= 8
 DOWNSAMPLE_beer ?= 4
 MIP360 := $(sort $(notdir $(patsubst %/sparse/0/,%,$(dir $(wildcard $(DATA)/mip360/*/sparse/0/.)))))
 SCENES ?= $(if $(MIP360),$(MIP360),$(if $(wildcard $(DATA)/colmap/beer/sparse/0),beer))
-# the folder of a scene: under mip360/, or beer under colmap/
-scene_dir = $(if $(filter $(1),$(MIP360)),$(DATA)/mip360/$(1),$(DATA)/colmap/$(1))
-
+# the folder and size of a scene: under mip360/, or beer under colmap/
+mip360_source = --colmap $(if $(filter $(1),$(MIP360)),$(DATA)/mip360/$(1),$(DATA)/colmap/$(1))
+downsample = $(or $(DOWNSAMPLE_$(1)),$(DOWNSAMPLE))
 $(if $(SCENES),,$(warning no scene with sparse/0 under $(DATA)/mip360, and no $(DATA)/colmap/beer: the table will be empty))
-.PHONY: table3 table3-runs
 RUNS_table3 :=
-$(foreach s,$(SCENES),$(foreach v,$(VIEWS),$(foreach m,$(METHODS),$(foreach e,$(SEEDS),\
-  $(eval $(call run_template,$(OUT),$(s),--colmap $(call scene_dir,$(s)),$(or $(DOWNSAMPLE_$(s)),$(DOWNSAMPLE)),$(v),$(m),$(e),RUNS_table3))))))
-
-table3-runs: $(RUNS_table3)
-table3: table3-runs
-	@mkdir -p $(RES)
-	/usr/bin/python3 pipelines/tables.py table3 $(RES) $(RUNS_table3)
+$(call table_runs,table3,$(SCENES),$(VIEWS),$(METHODS),mip360_source,downsample)
+$(eval $(call table_targets,table3))
