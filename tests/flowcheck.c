@@ -106,6 +106,17 @@ static void true_flow(const SceneImage *a, const SceneImage *b, const float *za,
 
 static int cmp_f(const void *a, const void *b) { float x = *(const float *)a, y = *(const float *)b; return (x > y) - (x < y); }
 
+/* relative depth errors of the kept pixels (depth > 0) against the truth: count, median, p90 */
+static long depth_errors(float *const *depth, float *const *z, int nv, size_t np, float *rel, double *med, double *p90) {
+    long m = 0;
+    for (int v = 0; v < nv; v++)
+        for (size_t p = 0; p < np; p++)
+            if (depth[v][p] > 0) rel[m++] = fabsf(depth[v][p] - z[v][p]) / z[v][p];
+    qsort(rel, (size_t)m, 4, cmp_f);
+    *med = m ? rel[m / 2] : 1; *p90 = m ? rel[(long)(0.9 * m)] : 1;
+    return m;
+}
+
 int main(void) {
     SceneImage im[3];
     make_cam(&im[0], -0.25, 0.00, 0.04, "a.png");
@@ -173,12 +184,8 @@ int main(void) {
     int rc = flow_depth_maps(&s, (const float *const *)rgb, &o, depth, &st);
     CHECK(rc == 0, "flow_depth_maps runs: %s", rc == 0 ? "" : tg_errmsg());
     float *rel = malloc(3 * np * 4);
-    long m = 0;
-    for (int v = 0; v < 3 && rc == 0; v++)
-        for (size_t p = 0; p < np; p++)
-            if (depth[v][p] > 0) rel[m++] = fabsf(depth[v][p] - z[v][p]) / z[v][p];
-    qsort(rel, (size_t)m, 4, cmp_f);
-    double med = m ? rel[m / 2] : 1, p90 = m ? rel[(long)(0.9 * m)] : 1;
+    double med, p90;
+    long m = rc == 0 ? depth_errors(depth, z, 3, np, rel, &med, &p90) : 0;
     CHECK(rc == 0 && m > (long)(0.5 * 3 * np) && med <= 0.02,
           "DIS flow: %.1f%% of pixels kept (epipolar filter kept %.1f%% of pair estimates), median relative depth error %.4f, p90 %.4f",
           100.0 * m / (3 * np), 100.0 * st.pair_kept / (st.pair_pixels ? st.pair_pixels : 1), med, p90);
@@ -188,12 +195,8 @@ int main(void) {
     ofb.fb_px = 1.0;
     FlowInitStats st2 = {0};
     int rc2 = flow_depth_maps(&s, (const float *const *)rgb, &ofb, depth, &st2);
-    long m2 = 0;
-    for (int v = 0; v < 3 && rc2 == 0; v++)
-        for (size_t p = 0; p < np; p++)
-            if (depth[v][p] > 0) rel[m2++] = fabsf(depth[v][p] - z[v][p]) / z[v][p];
-    qsort(rel, (size_t)m2, 4, cmp_f);
-    double med2 = m2 ? rel[m2 / 2] : 1, p90b = m2 ? rel[(long)(0.9 * m2)] : 1;
+    double med2, p90b;
+    long m2 = rc2 == 0 ? depth_errors(depth, z, 3, np, rel, &med2, &p90b) : 0;
     CHECK(rc2 == 0 && m2 < m && m2 > (long)(0.5 * 3 * np) && st2.pair_fb_rejected > 0 && med2 <= med && p90b <= p90,
           "DIS flow + forward-backward check at 1 px: %.1f%% of pixels kept (%ld estimates removed), median relative depth error %.4f, p90 %.4f",
           100.0 * m2 / (3 * np), st2.pair_fb_rejected, med2, p90b);
