@@ -108,6 +108,10 @@ int trainer_init(Trainer *t, const char *scene_path, const TrainOpts *o, int thr
     return 0;
 }
 
+static int reset_due(const TrainOpts *o, int it) {
+    return opacity_reset_due(o, it) && (it < o->densify_until || o->opacity_reset_first > 0);
+}
+
 int trainer_resume(Trainer *t, const char *scene_path, const char *ckpt, const char *override, int threads) {
     memset(t, 0, sizeof *t);
     CkptMeta *meta = malloc(sizeof *meta);
@@ -127,6 +131,12 @@ int trainer_resume(Trainer *t, const char *scene_path, const char *ckpt, const c
         return rc;
     }
     t->iter = (int)meta->iter;
+    /* the opacity reset deferred from the last iteration of the run that wrote the checkpoint */
+    TrainOpts stored;
+    train_opts_default(&stored);
+    if (train_opts_parse_text(&stored, meta->opts) == 0 && t->iter == stored.iters && reset_due(&stored, t->iter) &&
+        t->o.iters > t->iter)
+        reset_opacity(&t->gs, stored.opacity_reset_value);
     t->rng = meta->rng;
     t->n_stack = meta->n_stack;
     memcpy(t->stack, meta->stack, sizeof(int32_t) * meta->n_stack);
@@ -302,9 +312,13 @@ int trainer_step(Trainer *t) {
             for (int g = 0; g < P_GROUPS; g++) lr.skip[g] = 1;
         }
     }
-    /* the reference resets inside the densification window only; NexusGS's schedule is its own */
-    if (opacity_reset_due(o, it) && (it < o->densify_until || o->opacity_reset_first > 0)) {
-        reset_opacity(&t->gs, o->opacity_reset_value);
+    /* the reference resets inside the densification window only; NexusGS's schedule is its own.
+     * A reset due at the run's last iteration is deferred to a --resume (trainer_resume): the
+     * reference saves its model before that iteration's reset, and a run that ends on one
+     * (3000 iterations of 3DGS) would otherwise save a transparent model. The opacity step is
+     * skipped either way, so the resumed run equals the straight one. */
+    if (reset_due(o, it)) {
+        if (it < o->iters) reset_opacity(&t->gs, o->opacity_reset_value);
         lr.skip[P_OPAC] = 1;
     }
     double t4 = tg_now();

@@ -98,6 +98,17 @@ cmp -s "$T/a.ckpt" "$T/b.ckpt" && ok "same seed + threads: bit-identical checkpo
 $BIN/train --scene "$T/s.scene" --out "$T/c.ckpt" --iters 250 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
 $BIN/train --scene "$T/s.scene" --out "$T/c.ckpt" --resume "$T/c.ckpt" --iters 600 --threads "$THREADS" --quiet > /dev/null
 cmp -s "$T/a.ckpt" "$T/c.ckpt" && ok "stop at 250 + --resume to 600 == 600 straight (bit-identical)" || bad "resume differs from an uninterrupted run"
+# a run that ends on an opacity-reset iteration saves its model before the reset (as the
+# reference does), and a --resume applies it: the same as the straight run
+RF=(--threads "$THREADS" --seed 3 --densify-from 100 --opacity-reset 300 --quiet)
+$BIN/train --scene "$T/s.scene" --out "$T/r3.ckpt" --iters 300 "${RF[@]}" > /dev/null && \
+$BIN/train --scene "$T/s.scene" --out "$T/r6.ckpt" --iters 600 "${RF[@]}" > /dev/null && \
+$BIN/train --scene "$T/s.scene" --out "$T/r3b.ckpt" --resume "$T/r3.ckpt" --iters 600 --threads "$THREADS" --quiet > /dev/null
+p3=$($BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/r3.ckpt" --repeat 1 --threads "$THREADS" 2>/dev/null | grep -o '"psnr": [0-9.]*' | head -1 | cut -d' ' -f2)
+p0=$($BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/c.ckpt" --repeat 1 --threads "$THREADS" 2>/dev/null | grep -o '"psnr": [0-9.]*' | head -1 | cut -d' ' -f2)
+cmp -s "$T/r6.ckpt" "$T/r3b.ckpt" && awk -v a="$p3" 'BEGIN { exit !(a > 15) }' && \
+    ok "a run ending on its opacity reset (300) keeps its opacities (test PSNR $p3 dB; 600 iterations: $p0), and --resume to 600 == 600 straight (bit-identical)" || \
+    bad "opacity reset at the last iteration: PSNR $p3, resume equal: $(cmp -s "$T/r6.ckpt" "$T/r3b.ckpt" && echo yes || echo no)"
 $BIN/train --scene "$T/s.scene" --out "$T/d.ckpt" --iters 600 --threads "$THREADS" --seed 4 --densify-from 100 --quiet > /dev/null
 cmp -s "$T/a.ckpt" "$T/d.ckpt" && bad "different seeds give identical checkpoints" || ok "a different seed gives a different checkpoint"
 run "export-ply" $BIN/export-ply "$T/a.ckpt" "$T/a.ply"
