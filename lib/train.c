@@ -119,8 +119,12 @@ int trainer_resume(Trainer *t, const char *scene_path, const char *ckpt, const c
     if (ckpt_read(ckpt, &t->gs, meta) < 0) { free(meta); return -1; }
     t->gnn = meta->gnn;   /* ownership moves to the trainer (freed by trainer_free) */
     meta->gnn = NULL;
-    train_opts_default(&t->o);
-    if (train_opts_parse_text(&t->o, meta->opts) < 0 || (override && train_opts_parse_text(&t->o, override) < 0)) {
+    /* the options the checkpoint was written with (stored), then this run's overrides */
+    TrainOpts stored;
+    train_opts_default(&stored);
+    int prc = train_opts_parse_text(&stored, meta->opts);
+    t->o = stored;
+    if (prc < 0 || (override && train_opts_parse_text(&t->o, override) < 0)) {
         free(meta);
         return tg_err("'%s': %s", ckpt, tg_errmsg());
     }
@@ -132,10 +136,7 @@ int trainer_resume(Trainer *t, const char *scene_path, const char *ckpt, const c
     }
     t->iter = (int)meta->iter;
     /* the opacity reset deferred from the last iteration of the run that wrote the checkpoint */
-    TrainOpts stored;
-    train_opts_default(&stored);
-    if (train_opts_parse_text(&stored, meta->opts) == 0 && t->iter == stored.iters && reset_due(&stored, t->iter) &&
-        t->o.iters > t->iter)
+    if (t->iter == stored.iters && reset_due(&stored, t->iter) && t->o.iters > t->iter)
         reset_opacity(&t->gs, stored.opacity_reset_value);
     t->rng = meta->rng;
     t->n_stack = meta->n_stack;
