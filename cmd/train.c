@@ -13,7 +13,9 @@ static void help(void) {
            "             [--seed S] [--threads T] [--quiet] [--snapshots DIR] [--preset 3dgs|nexusgs] [--OPTION VALUE ...]\n"
            "Trains 3D Gaussians on the training views of SCENE (from colmap-import) and writes\n"
            "a checkpoint. SIGINT/SIGTERM save a checkpoint and exit. --resume continues a\n"
-           "checkpoint with the options stored in it (flags given here override them).\n"
+           "checkpoint with the options stored in it (flags given here override them); with\n"
+           "--preset too, the preset and flags must give the stored options (the command line\n"
+           "that made the checkpoint, plus --resume, continues it).\n"
            "--preset nexusgs: NexusGS's training settings (README); with --iters N its densification\n"
            "window and position schedule follow N, as NexusGS's scripts pass them.\n"
            "--snapshots DIR keeps a checkpoint per --save-every K (DIR/iter_NNNNNN.ckpt) and appends\n"
@@ -24,7 +26,7 @@ static void help(void) {
 
 int main(int argc, char **argv) {
     cli_tool = "train";
-    const char *scene = NULL, *out = NULL, *resume = NULL, *snaps = NULL;
+    const char *scene = NULL, *out = NULL, *resume = NULL, *snaps = NULL, *preset = NULL;
     int save_every = 0, threads = 0, quiet = 0;
     TrainOpts o;
     train_opts_default(&o);
@@ -44,7 +46,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--threads")) threads = (int)cli_int(argc, argv, &i);
         else if (!strcmp(a, "--quiet")) quiet = 1;
         else if (!strcmp(a, "--snapshots")) snaps = cli_arg(argc, argv, &i);
-        else if (!strcmp(a, "--preset")) { if (resume) cli_usage_fail("%s", "--preset does not go with --resume"); cli_arg(argc, argv, &i); }
+        else if (!strcmp(a, "--preset")) preset = cli_arg(argc, argv, &i);
         else if (!strncmp(a, "--", 2)) cli_opt_override(argc, argv, &i, &o, override, sizeof override, &olen);
         else cli_usage_fail("unexpected argument '%s'", a);
     }
@@ -57,6 +59,14 @@ int main(int argc, char **argv) {
     if (!t) { fprintf(stderr, "train: out of memory\n"); return 1; }
     int rc = resume ? trainer_resume(t, scene, resume, override, threads) : trainer_init(t, scene, &o, threads);
     if (rc < 0) cli_fail();
+    /* --resume with --preset: the same command line that made the checkpoint resumes it; the
+     * preset and the flags must give the options the checkpoint holds (with this run's flags) */
+    const char *diff = resume && preset ? train_opts_diff(&o, &t->o) : NULL;
+    if (diff) {
+        fprintf(stderr, "train: --preset %s with these flags does not give the options '%s' was trained with "
+                        "(%s differs); resume without --preset to keep the checkpoint's options\n", preset, resume, diff);
+        return 2;
+    }
     t->verbose = !quiet;
     if (snaps) {
         if (save_every <= 0) cli_usage_fail("%s", "--snapshots needs --save-every K");

@@ -158,6 +158,18 @@ int train_opts_format(const TrainOpts *o, char *buf, size_t cap) {
     return 0;
 }
 
+const char *train_opts_diff(const TrainOpts *a, const TrainOpts *b) {
+    for (int i = 0; i < train_noptdefs; i++) {
+        const OptDef *d = &train_optdefs[i];
+        const char *x = (const char *)a + d->off, *y = (const char *)b + d->off;
+        int same = d->type == 's' ? !strcmp(x, y)
+                 : d->type == 'i' ? *(const int *)x == *(const int *)y
+                                  : *(const double *)x == *(const double *)y;
+        if (!same) return d->name;
+    }
+    return NULL;
+}
+
 int train_opts_parse_text(TrainOpts *o, const char *text) {
     char line[512];
     while (*text) {

@@ -57,6 +57,8 @@ int opacity_reset_due(const TrainOpts *o, int it);
 /* "name=value\n" lines */
 int train_opts_format(const TrainOpts *o, char *buf, size_t cap);
 int train_opts_parse_text(TrainOpts *o, const char *text);
+/* the name of the first option whose value differs between a and b, or NULL when none does */
+const char *train_opts_diff(const TrainOpts *a, const TrainOpts *b);
 /* sets one option from its name and value string; -1 unknown, -2 bad value */
 int train_opts_set(TrainOpts *o, const char *name, const char *value);
 

@@ -92,6 +92,17 @@ PY
 run "colmap-import --init flow, train --preset nexusgs --lambda-opacity 0.1 (runs)" bash -c \
     "$BIN/colmap-import --colmap '$T/synth' --init flow --views 4 --out '$T/f.scene' && $BIN/train --scene '$T/f.scene' --out '$T/f.ckpt' --preset nexusgs --iters 120 --lambda-opacity 0.1 --threads $THREADS --quiet"
 
+# make's resume path: the command line that made a checkpoint, plus --resume, continues it
+# (a --preset given on resume must give the stored options; another preset is refused)
+pcmd=($BIN/train --scene "$T/f.scene" --out "$T/fr.ckpt" --preset nexusgs --iters 120 --lambda-opacity 0.1 --threads $THREADS --quiet)
+"${pcmd[@]}" --iters 60 --densify-until 120 --lr-pos-steps 120 > /dev/null 2>&1
+"${pcmd[@]}" --resume "$T/fr.ckpt" > /dev/null 2> "$T/fr.err"
+cmp -s "$T/f.ckpt" "$T/fr.ckpt" && ok "--preset nexusgs: stop at 60 + the same command with --resume == 120 straight (bit-identical)" || \
+    { bad "--preset nexusgs resume differs or failed"; tail -3 "$T/fr.err"; }
+if $BIN/train --scene "$T/f.scene" --out "$T/fx.ckpt" --resume "$T/fr.ckpt" --preset 3dgs --iters 200 --quiet > /dev/null 2> "$T/fx.err"; then
+    bad "--resume with another preset was accepted"
+else grep -q "does not give the options" "$T/fx.err" && [ ! -e "$T/fx.ckpt" ] && ok "--resume with another preset is refused, naming the option ($(grep -o '([a-z_]* differs)' "$T/fx.err"))" || bad "wrong refusal: $(cat "$T/fx.err")"; fi
+
 echo "== determinism, resume, checkpoint <-> PLY"
 $BIN/train --scene "$T/s.scene" --out "$T/b.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
 cmp -s "$T/a.ckpt" "$T/b.ckpt" && ok "same seed + threads: bit-identical checkpoint" || bad "two identical runs differ"
