@@ -341,7 +341,7 @@ mkdir -p "$T/pd/llff" && cp -r "$T/llff" "$T/pd/llff/synth"
 P2=(-f pipelines/table2.mk DATA="$T/pd" OUT="$T/t2" RES="$T/t2res" BIN=$BIN THREADS="$THREADS" VIEWS=3 METHODS="3dgs tasgs" DOWNSAMPLE=1
     MODELS="$T/nomodels" IMPORT_3dgs="--init flow --init-points 3000" IMPORT_nexusgs="--init flow --init-points 3000"
     ITERS_3dgs=40 ITERS_tasgs=60 TRAIN_tasgs="--lambda-opacity 0.01 --topo-every 30 --topo-from 30 --topo-smin 20 --gnn-every 20 --gnn-from 40 --gnn-steps 2 --lambda-sem 1 --sem-from 30")
-if make -s "${P2[@]}" table2 > "$T/t2.txt" 2>&1 && [ -f "$T/t2res/table.md" ]; then
+if make -s "${P2[@]}" table2 > "$T/t2.txt" 2>&1 && [ -f "$T/t2res/table.md" ] && cmp -s "$T/t2res/runs/synth_3v_tasgs_s0.json" "$T/t2/synth_3v_tasgs_s0/run.json"; then
     r=$T/t2/synth_3v_tasgs_s0
     ok "make table2, tiny: 2 runs end to end (import, seg-labels, train with topology + GNN + SRB, eval, export), table: $(grep -c '^| [a-z]' "$T/t2res/table.md") rows; stages recorded: $(cut -d'"' -f4 "$r/stages.jsonl" | tr '\n' ' ')"
     n0=$(wc -l < "$r/stages.jsonl"); rm "$r/metrics.json"
