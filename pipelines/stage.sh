@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # stage.sh RUNDIR NAME OUTPUT -- CMD...: one stage of a pipelines/*.mk run. Appends the
-# command line to RUNDIR/commands.txt, runs it (stdout to RUNDIR/NAME.json, stderr to
-# RUNDIR/log.txt) under GNU time, appends {stage, seconds, peak_rss_kb, rc, git} to
+# command line to RUNDIR/commands.txt, runs it (stdout to RUNDIR/NAME.json, every
+# attempt's also to RUNDIR/NAME.attempts.jsonl; stderr to RUNDIR/log.txt) under GNU time, appends {stage, seconds, peak_rss_kb, rc, git} to
 # RUNDIR/stages.jsonl, and fails unless OUTPUT exists afterwards. The tools write their
 # outputs atomically, so a stage cut short leaves no OUTPUT and make redoes it. A stage
 # stopped by SIGTERM/SIGINT (train then saves its checkpoint) is recorded too, with its
@@ -33,6 +33,8 @@ wait "$pid"; rc=$?                                        # the exit status, kep
 secs=$(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN { printf "%.2f", b - a }')
 read -r _ rss < <(tail -1 "$rundir/.time.$name" 2>/dev/null || echo "0 0")
 rm -f "$rundir/.time.$name"
+# NAME.json is the last attempt's report; every attempt's is kept, in order, in NAME.attempts.jsonl
+[ -s "$rundir/$name.json" ] && cat "$rundir/$name.json" >> "$rundir/$name.attempts.jsonl"
 printf '{"stage": "%s", "seconds": %s, "peak_rss_kb": %s, "rc": %d, "git": "%s", "host": "%s", "slurm_job": "%s"}\n' \
     "$name" "$secs" "${rss:-0}" "$rc" "$rev" "$(hostname)" "${SLURM_JOB_ID:-}" >> "$rundir/stages.jsonl"
 [ $stopped -eq 1 ] && exit 143

@@ -324,7 +324,7 @@ nb=$(grep -o -- "--colmap $T/fake/colmap/beer --downsample 4 --views [0-9]* [^\\
 # stage.sh: a stopped stage is recorded (wall time, exit status) after the tool's own
 # shutdown, and a second stage of the same name on the same run waits for nothing: it fails
 cat > "$T/slow_tool.sh" <<'TOOL'
-trap 'sleep 1; echo saved > "$1"; exit 130' TERM
+trap 'kill $!; sleep 1; echo saved > "$1"; echo "{\"attempt\": \"stopped\"}"; exit 130' TERM
 sleep 60 & wait
 TOOL
 setsid bash pipelines/stage.sh "$T/st" train "$T/st/out" -- bash "$T/slow_tool.sh" "$T/st/out" > /dev/null 2>&1 &
@@ -337,6 +337,9 @@ rec=$(tail -1 "$T/st/stages.jsonl" 2>/dev/null)
   echo "$rec" | grep -q '"rc": 130' && [ "$(grep -c '"stage": "train"' "$T/st/stages.jsonl")" = 1 ] && \
   ok "stage.sh: SIGTERM reaches the tool, which finishes its shutdown; the stage is recorded ($rec); a second make's stage on the same run is refused" \
   || bad "stage.sh signals/lock: second rc $second ($(cat "$T/st2.txt")), stage rc $strc, out '$(cat "$T/st/out" 2>/dev/null)', record $rec"
+bash pipelines/stage.sh "$T/st" train "$T/st/out" -- bash -c 'echo "{\"attempt\": \"again\"}"' > /dev/null 2>&1
+[ "$(cut -d'"' -f4 "$T/st/train.attempts.jsonl" 2>/dev/null | tr '\n' ' ')" = "stopped again " ] && ok "stage.sh keeps every attempt's report (train.attempts.jsonl: stopped, again)" \
+  || bad "stage.sh attempts: $(cat "$T/st/train.attempts.jsonl" 2>/dev/null)"
 mkdir -p "$T/pd/llff" && cp -r "$T/llff" "$T/pd/llff/synth"
 P2=(-f pipelines/table2.mk DATA="$T/pd" OUT="$T/t2" RES="$T/t2res" BIN=$BIN THREADS="$THREADS" VIEWS=3 METHODS="3dgs tasgs" DOWNSAMPLE=1
     MODELS="$T/nomodels" IMPORT_3dgs="--init flow --init-points 3000" IMPORT_nexusgs="--init flow --init-points 3000"
