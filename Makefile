@@ -6,6 +6,7 @@
 #   make llff       the real-data runs of the foundation issue -> results/llff/
 #   make table2 / table3 / ablation   the paper's tables as one make target per run (pipelines/*.mk)
 #   make ablation-llff  NexusGS base, + opacity entropy, + topology, + SRB, + GNN on fern/flower, 3 views
+#   make flowinit       the NexusGS base from four flow-init variants (results/flowinit)
 SHELL := /bin/bash
 CC ?= gcc
 CXX ?= g++
@@ -39,7 +40,7 @@ FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
 TEST_BIN := $(BUILD)/tests/hardcases $(BUILD)/tests/imgcmp $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
   $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz_%)
 
-.PHONY: all deps table2 table3 ablation speed-error test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench llff ablation-llff clean
+.PHONY: all deps table2 table3 ablation flowinit speed-error test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench llff ablation-llff clean
 all: $(TOOL_BIN)
 
 # rebuild everything when the flags change (NATIVE=1 vs the portable default)
@@ -161,6 +162,10 @@ ablation: all
 
 llff: all
 	DATA=$(DATA) THREADS=$(THREADS) bash pipelines/llff.sh
+
+# the NexusGS base from four flow-init variants (DIS preset, forward-backward check), issue #3
+flowinit: all
+	DATA=$(DATA) BIN=$(BIN) THREADS=$(THREADS) bash pipelines/flowinit.sh
 
 clean:
 	rm -rf $(BUILD) $(BIN)
