@@ -6,7 +6,7 @@
 #   make llff       the real-data runs of the foundation issue -> results/llff/
 #   make table2 / table3 / ablation   the paper's tables as one make target per run (pipelines/*.mk)
 #   make ablation-llff  NexusGS base, + opacity entropy, + topology, + SRB, + GNN on fern/flower, 3 views
-#   make flowinit       the NexusGS base from four flow-init variants (results/flowinit)
+#   make flowinit       the NexusGS base from four flow-init variants (results/flowinit; VARIANTS=...)
 SHELL := /bin/bash
 CC ?= gcc
 CXX ?= g++

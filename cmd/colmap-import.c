@@ -18,7 +18,7 @@ static void help(void) {
            "training view and its K nearest (default 2), endpoints snapped onto the epipolar line\n"
            "and kept within PX pixels of it (default 1), back-projected with their colours;\n"
            "--init-points N keeps a seeded random N of them (default: random 10000, flow all).\n"
-           "--flow-preset: DIS 0 ultrafast, 1 fast, 2 medium (default), 3 medium at full resolution.\n"
+           "--flow-preset: DIS 0 ultrafast, 1 fast, 2 medium, 3 medium at full resolution (default).\n"
            "--flow-fb PX: also drop matches whose backward flow does not return within PX pixels\n"
            "(forward-backward check; not in NexusGS; default 0 = off).\n"
            "Prints the scene path and counts as JSON on stdout.\n");
@@ -27,7 +27,7 @@ static void help(void) {
 int main(int argc, char **argv) {
     cli_tool = "colmap-import";
     ImportOpts o = {0};
-    o.downsample = 1; o.init = "colmap"; o.init_points = -1; o.flow_preset = 2; o.colmap_exe = "colmap";
+    o.downsample = 1; o.init = "colmap"; o.init_points = -1; o.flow_preset = 3; o.colmap_exe = "colmap";
     const char *out = NULL, *work = NULL;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
