@@ -65,6 +65,8 @@ int main(int argc, char **argv) {
     if (diff) {
         fprintf(stderr, "train: --preset %s with these flags does not give the options '%s' was trained with "
                         "(%s differs); resume without --preset to keep the checkpoint's options\n", preset, resume, diff);
+        trainer_free(t);
+        free(t);
         return 2;
     }
     t->verbose = !quiet;
