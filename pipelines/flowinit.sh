@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # make flowinit: the NexusGS base (LLFF fern and flower, 3 views, SCHEDULE=short) from four
-# flow inits: DIS preset 2 (OpenCV's medium preset, whose finest level is half resolution) or 3
-# (the same down to full resolution, the default since it measured better here), each with and without the
-# forward-backward check (--flow-fb 1). Each variant is pipelines/table2.mk with its own
+# flow inits: DIS preset 2 (OpenCV's medium preset, whose finest level is half resolution)
+# or 3 (the same down to full resolution, the default since it measured better here), each
+# with and without the forward-backward check (--flow-fb 1). Each variant is pipelines/table2.mk with its own
 # IMPORT_nexusgs and run folder; preset 3's folder is Table 2's (runs/table2-short), so those
 # runs are made once. results/flowinit/table.md compares them (VARIANTS="p2 p3" picks some).
 set -euo pipefail
@@ -18,10 +18,7 @@ for v in "${variants[@]}"; do
     IFS== read -r name out flags <<< "$v"
     make -j"$JOBS" -f pipelines/table2.mk DATA="$DATA" BIN="$BIN" THREADS="$THREADS" VIEWS=3 METHODS=nexusgs \
         SCHEDULE=short OUT="$out" IMPORT_nexusgs="$flags" SCENES="fern flower" table2-runs
-done
-# the init itself, untrained: the test views rendered from the initial Gaussians (iteration 0)
-for v in "${variants[@]}"; do
-    IFS== read -r name out flags <<< "$v"
+    # the init itself, untrained: the test views rendered from the initial Gaussians (iteration 0)
     for scene in fern flower; do
         d=$out/${scene}_3v_nexusgs_s0
         [ -f "$d/init_metrics.json" ] && continue

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # stage.sh RUNDIR NAME OUTPUT -- CMD...: one stage of a pipelines/*.mk run. Appends the
 # command line to RUNDIR/commands.txt, runs it (stdout to RUNDIR/NAME.json, every
-# attempt's also to RUNDIR/NAME.attempts.jsonl; stderr to RUNDIR/log.txt) under GNU time, appends {stage, seconds, peak_rss_kb, rc, git} to
-# RUNDIR/stages.jsonl, and fails unless OUTPUT exists afterwards. The tools write their
-# outputs atomically, so a stage cut short leaves no OUTPUT and make redoes it. A stage
+# attempt's also to RUNDIR/NAME.attempts.jsonl; stderr to RUNDIR/log.txt) under GNU time,
+# appends {stage, seconds, peak_rss_kb, rc, git} to RUNDIR/stages.jsonl, and fails unless
+# OUTPUT exists afterwards. The tools write their outputs atomically, so a stage cut short
+# leaves no OUTPUT and make redoes it. A stage
 # stopped by SIGTERM/SIGINT (train then saves its checkpoint) is recorded too, with its
 # exit status, so the wall time of every attempt is in stages.jsonl (run_record.py sums
 # them).
