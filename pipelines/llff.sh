@@ -6,6 +6,9 @@
 # Variants (the third field) change the density control, named in the run's method:
 #   nosize  --prune-screen 0: no size pruning after the first opacity reset, the setting of
 #           the sparse-view codebases' 3DGS baselines (FSGS train.py: size_threshold = None)
+#   fsgs    the whole 3DGS baseline setting of FSGS's code (arguments/__init__.py): the position
+#           schedule ends at ITERS (not 30k), densification runs to ITERS with gradient
+#           threshold 5e-4 (not 2e-4), and no size pruning, as nosize
 set -euo pipefail
 DATA=${DATA:-../shared/data}
 ITERS=${ITERS:-10000}
@@ -20,6 +23,8 @@ chain() {
         case "${variant:-}" in
             "") ;;
             nosize) method=3dgs-nosize; flags=(--prune-screen 0) ;;
+            fsgs) method=3dgs-fsgs
+                  flags=(--lr-pos-steps "$ITERS" --densify-until "$ITERS" --densify-grad 0.0005 --prune-screen 0) ;;
             *) echo "llff.sh: unknown variant '$variant' in '$spec'" >&2; return 2 ;;
         esac
         local name="${method//-/_}_${scene}_${views}v_${init}"
