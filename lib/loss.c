@@ -6,6 +6,7 @@
  * zero padding). */
 #include "loss.h"
 #include <math.h>
+#include <omp.h>
 #include <string.h>
 
 int loss_init(LossCtx *l, int w, int h, int threads) {
@@ -22,11 +23,14 @@ int loss_init(LossCtx *l, int w, int h, int threads) {
     real **bufs[] = {&l->mu1, &l->mu2, &l->e11, &l->e22, &l->e12, &l->tmp, &l->da, &l->db, &l->dc};
     for (size_t i = 0; i < sizeof bufs / sizeof *bufs; i++)
         if (!(*bufs[i] = tg_alloc(n))) { loss_free(l); return -1; }
+    l->wcap = w;
+    size_t per = ((size_t)SSIM_FIELDS * (SSIM_BAND + SSIM_WIN - 1) + 1) * (size_t)(w + 16);
+    if (!(l->band = tg_alloc(per * sizeof(real) * (size_t)(threads > 0 ? threads : 1)))) { loss_free(l); return -1; }
     return 0;
 }
 void loss_free(LossCtx *l) {
     tg_free(l->mu1); tg_free(l->mu2); tg_free(l->e11); tg_free(l->e22); tg_free(l->e12);
-    tg_free(l->tmp); tg_free(l->da); tg_free(l->db); tg_free(l->dc);
+    tg_free(l->tmp); tg_free(l->da); tg_free(l->db); tg_free(l->dc); tg_free(l->band);
     memset(l, 0, sizeof *l);
 }
 
@@ -65,11 +69,63 @@ void ssim_blur(const LossCtx *l, const real *in, real *out, int nch) {
     }
 }
 
+/* one row of the horizontal blur: dst[x] = sum_k g[k] src[x + k - R], zero outside [0, W) */
+static inline void hblur_row(const real *g, const real *src, real *dst, int W) {
+    const int R = SSIM_WIN / 2;
+    for (int x = 0; x < W; x++) dst[x] = 0;
+    for (int k = 0; k < SSIM_WIN; k++) {
+        int x0 = R - k > 0 ? R - k : 0, x1 = W + R - k < W ? W + R - k : W;
+        real gk = g[k];
+        const real *sk = src + k - R;
+        for (int x = x0; x < x1; x++) dst[x] += gk * sk[x];
+    }
+}
+
+void ssim_blur_fields(const LossCtx *l, int nf, const real *const a[], const real *const b[], real *const out[]) {
+    const int W = l->w, H = l->h, R = SSIM_WIN / 2, HR = SSIM_BAND + SSIM_WIN - 1;
+    const int nband = (H + SSIM_BAND - 1) / SSIM_BAND;
+    const real *g = l->win;
+    const size_t ws = (size_t)l->wcap + 16, per = ((size_t)SSIM_FIELDS * HR + 1) * ws;
+#pragma omp parallel num_threads(l->threads)
+    {
+        real *hb = l->band + per * (size_t)omp_get_thread_num();   /* [nf][HR][ws] */
+        real *prod = hb + (size_t)SSIM_FIELDS * HR * ws;              /* one product row */
+#pragma omp for schedule(static)
+        for (int item = 0; item < 3 * nband; item++) {
+            int c = item / nband, y0 = (item % nband) * SSIM_BAND;
+            int y1 = y0 + SSIM_BAND < H ? y0 + SSIM_BAND : H;
+            int h0 = y0 - R > 0 ? y0 - R : 0, h1 = y1 + R < H ? y1 + R : H;   /* rows [h0, h1) */
+            for (int f = 0; f < nf; f++)
+                for (int yy = h0; yy < h1; yy++) {
+                    size_t o = ((size_t)c * H + yy) * W;
+                    const real *src = a[f] + o;
+                    if (b[f]) {
+                        const real *sb = b[f] + o;
+                        for (int x = 0; x < W; x++) prod[x] = src[x] * sb[x];
+                        src = prod;
+                    }
+                    hblur_row(g, src, hb + ((size_t)f * HR + (yy - h0)) * ws, W);
+                }
+            for (int f = 0; f < nf; f++)
+                for (int y = y0; y < y1; y++) {
+                    real *dst = out[f] + ((size_t)c * H + y) * W;
+                    for (int x = 0; x < W; x++) dst[x] = 0;
+                    for (int k = 0; k < SSIM_WIN; k++) {
+                        int yy = y + k - R;
+                        if (yy < 0 || yy >= H) continue;
+                        const real *src = hb + ((size_t)f * HR + (yy - h0)) * ws;
+                        real gk = g[k];
+                        for (int x = 0; x < W; x++) dst[x] += gk * src[x];
+                    }
+                }
+        }
+    }
+}
+
 void ssim_target_stats(LossCtx *l, const real *gt, real *mu2, real *e22) {
-    size_t n = (size_t)3 * l->w * l->h;
-    ssim_blur(l, gt, mu2, 3);
-    for (size_t i = 0; i < n; i++) l->da[i] = gt[i] * gt[i];
-    ssim_blur(l, l->da, e22, 3);
+    const real *a[2] = {gt, gt}, *b[2] = {NULL, gt};
+    real *out[2] = {mu2, e22};
+    ssim_blur_fields(l, 2, a, b, out);
 }
 
 double ssim_forward_backward(LossCtx *l, const real *x, const real *y, const real *gt_mu,
@@ -78,10 +134,11 @@ double ssim_forward_backward(LossCtx *l, const real *x, const real *y, const rea
     const real C1 = (real)(0.01 * 0.01), C2 = (real)(0.03 * 0.03);
     const real *mu2 = gt_mu, *e22 = gt_e2;
     if (!mu2 || !e22) { ssim_target_stats(l, y, l->mu2, l->e22); mu2 = l->mu2; e22 = l->e22; }
-    ssim_blur(l, x, l->mu1, 3);
-    for (size_t i = 0; i < n; i++) { l->da[i] = x[i] * x[i]; l->db[i] = x[i] * y[i]; }
-    ssim_blur(l, l->da, l->e11, 3);
-    ssim_blur(l, l->db, l->e12, 3);
+    {
+        const real *a[3] = {x, x, x}, *b[3] = {NULL, x, y};
+        real *out[3] = {l->mu1, l->e11, l->e12};
+        ssim_blur_fields(l, 3, a, b, out);
+    }
     double total = 0;
     real inv = (real)(1.0 / (double)n);
 #pragma omp parallel for schedule(static) num_threads(l->threads) reduction(+ : total)
@@ -106,31 +163,47 @@ double ssim_forward_backward(LossCtx *l, const real *x, const real *y, const rea
         total += rowsum;
     }
     if (d_img) {
-        ssim_blur(l, l->da, l->mu1, 3);   /* mu1/e11/e12 are free now */
-        ssim_blur(l, l->db, l->e11, 3);
-        ssim_blur(l, l->dc, l->e12, 3);
+        const real *a[3] = {l->da, l->db, l->dc}, *b[3] = {NULL, NULL, NULL};
+        real *out[3] = {l->mu1, l->e11, l->e12};   /* mu1/e11/e12 are free now */
+        ssim_blur_fields(l, 3, a, b, out);
 #pragma omp parallel for schedule(static) num_threads(l->threads)
         for (size_t i = 0; i < n; i++) d_img[i] += l->mu1[i] + 2 * x[i] * l->e11[i] + y[i] * l->e12[i];
     }
     return total / (double)n;
 }
 
-double l1_forward_backward(int n, const real *x, const real *y, real *d_img, real scale) {
-    double s = 0;
+/* in chunks of L1_CHUNK elements, each summed alone and then in chunk order: the same
+ * value for every thread count */
+#define L1_CHUNK 4096
+/* assign = 1: writes d_img instead of adding to it */
+static double l1_chunked(int n, const real *x, const real *y, real *d_img, real scale, int threads, int assign) {
     real g = scale / (real)n;
-    for (int i = 0; i < n; i++) {
-        real d = x[i] - y[i];
-        s += d < 0 ? -d : d;
-        if (d_img) d_img[i] += d > 0 ? g : d < 0 ? -g : 0;
+    int nc = (n + L1_CHUNK - 1) / L1_CHUNK;
+    double part[nc > 0 ? nc : 1];
+#pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : 1)
+    for (int c = 0; c < nc; c++) {
+        int i1 = (c + 1) * L1_CHUNK < n ? (c + 1) * L1_CHUNK : n;
+        double s = 0;
+        for (int i = c * L1_CHUNK; i < i1; i++) {
+            real d = x[i] - y[i];
+            s += d < 0 ? -d : d;
+            real gi = d > 0 ? g : d < 0 ? -g : 0;
+            if (d_img) d_img[i] = assign ? gi : d_img[i] + gi;
+        }
+        part[c] = s;
     }
+    double s = 0;
+    for (int c = 0; c < nc; c++) s += part[c];
     return s / n;
+}
+double l1_forward_backward(int n, const real *x, const real *y, real *d_img, real scale) {
+    return l1_chunked(n, x, y, d_img, scale, 1, 0);
 }
 
 double photometric_loss(LossCtx *l, const real *img, const real *gt, const real *gt_mu,
                         const real *gt_e2, real lambda, real *d_img, double *l1, double *ssim) {
     int n = 3 * l->w * l->h;
-    if (d_img) memset(d_img, 0, (size_t)n * sizeof(real));
-    double a = l1_forward_backward(n, img, gt, d_img, 1 - lambda);
+    double a = l1_chunked(n, img, gt, d_img, 1 - lambda, l->threads, 1);
     double b = ssim_forward_backward(l, img, gt, gt_mu, gt_e2, d_img, -lambda);
     if (l1) *l1 = a;
     if (ssim) *ssim = b;

@@ -12,13 +12,24 @@ typedef struct {
     int w, h, threads;
     real win[SSIM_WIN];
     real *mu1, *mu2, *e11, *e22, *e12, *tmp, *da, *db, *dc;  /* [3,h,w] scratch */
+    int wcap;                   /* widths up to this fit the band buffers */
+    real *band;                 /* [threads][SSIM_FIELDS][SSIM_BAND + SSIM_WIN - 1][wcap + ...] */
 } LossCtx;
+
+/* the blurs of the training loss run in bands of SSIM_BAND output rows per channel: a thread
+ * blurs horizontally the rows its band needs (band + 10 halo rows, kept in cache), then
+ * vertically, for up to SSIM_FIELDS images at once */
+#define SSIM_BAND 32
+#define SSIM_FIELDS 3
 
 int loss_init(LossCtx *l, int w, int h, int threads);
 void loss_free(LossCtx *l);
 
 /* Blur with the normalized separable Gaussian window, zero padding; nch planes [h,w]. */
 void ssim_blur(const LossCtx *l, const real *in, real *out, int nch);
+/* The same blur of nf <= SSIM_FIELDS images [3,h,w] at once, banded: out[f] = G*(a[f] b[f]),
+ * or G*a[f] where b[f] is NULL. Equal to ssim_blur of the product image, bit for bit. */
+void ssim_blur_fields(const LossCtx *l, int nf, const real *const a[], const real *const b[], real *const out[]);
 
 /* Precomputable statistics of the target image: mu2 = G*y, e22 = G*(y^2); each [3,h,w]. */
 void ssim_target_stats(LossCtx *l, const real *gt, real *mu2, real *e22);

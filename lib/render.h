@@ -107,6 +107,18 @@ int render_backward(RenderCtx *c, const GaussIn *g, const Cam *cam, const real b
 /* The stages, exposed for tests and benchmarks. */
 void project_forward(RenderCtx *c, const GaussIn *g, const Cam *cam);
 void project_backward(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad *d);
+/* project's two implementations: one Gaussian at a time (render_project.c: the double build
+ * and the reference of the other) and eight at a time (render_project_v8.c: the float build
+ * on AVX2, which project_forward/backward call there) */
+#if !defined(TG_DOUBLE) && defined(__AVX2__)
+#define PROJECT_V8 1
+void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam);
+void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad *d);
+#else
+#define PROJECT_V8 0
+#endif
+void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam);
+void project_backward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad *d);
 int bin_tiles(RenderCtx *c, int n);
 void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out);
 void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb);

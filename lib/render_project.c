@@ -150,51 +150,11 @@ void conic_vjp(const real cov[3], const real dcn[3], real dcov[3]) {
     dcov[2] = i2 * (-b * b * dcn[0] + a * b * dcn[1] - a * a * dcn[2]);
 }
 
-/* ---- spherical harmonics, degree <= 3 (constants of the reference) */
-static const real SH_C0 = 0.28209479177387814;
-static const real SH_C1 = 0.4886025119029199;
-static const real SH_C2[5] = {1.0925484305920792, -1.0925484305920792, 0.31539156525252005,
-                              -1.0925484305920792, 0.5462742152960396};
-static const real SH_C3[7] = {-0.5900435899266435, 2.890611442640554, -0.4570457994644658,
-                              0.3731763325901154, -0.4570457994644658, 1.445305721320277,
-                              -0.5900435899266435};
-
-/* basis values b[16] and, if db != NULL, their derivatives w.r.t. the unit direction */
-static void sh_basis(int deg, real x, real y, real z, real b[16], real db[16][3]) {
-    b[0] = SH_C0;
-    if (db) memset(db, 0, sizeof(real) * 48);
-    if (deg < 1) return;
-    b[1] = -SH_C1 * y; b[2] = SH_C1 * z; b[3] = -SH_C1 * x;
-    if (db) { db[1][1] = -SH_C1; db[2][2] = SH_C1; db[3][0] = -SH_C1; }
-    if (deg < 2) return;
-    real xx = x * x, yy = y * y, zz = z * z, xy = x * y, yz = y * z, xz = x * z;
-    b[4] = SH_C2[0] * xy; b[5] = SH_C2[1] * yz; b[6] = SH_C2[2] * (2 * zz - xx - yy);
-    b[7] = SH_C2[3] * xz; b[8] = SH_C2[4] * (xx - yy);
-    if (db) {
-        db[4][0] = SH_C2[0] * y; db[4][1] = SH_C2[0] * x;
-        db[5][1] = SH_C2[1] * z; db[5][2] = SH_C2[1] * y;
-        db[6][0] = -2 * SH_C2[2] * x; db[6][1] = -2 * SH_C2[2] * y; db[6][2] = 4 * SH_C2[2] * z;
-        db[7][0] = SH_C2[3] * z; db[7][2] = SH_C2[3] * x;
-        db[8][0] = 2 * SH_C2[4] * x; db[8][1] = -2 * SH_C2[4] * y;
-    }
-    if (deg < 3) return;
-    b[9] = SH_C3[0] * y * (3 * xx - yy);
-    b[10] = SH_C3[1] * xy * z;
-    b[11] = SH_C3[2] * y * (4 * zz - xx - yy);
-    b[12] = SH_C3[3] * z * (2 * zz - 3 * xx - 3 * yy);
-    b[13] = SH_C3[4] * x * (4 * zz - xx - yy);
-    b[14] = SH_C3[5] * z * (xx - yy);
-    b[15] = SH_C3[6] * x * (xx - 3 * yy);
-    if (db) {
-        db[9][0] = SH_C3[0] * 6 * xy; db[9][1] = SH_C3[0] * (3 * xx - 3 * yy);
-        db[10][0] = SH_C3[1] * yz; db[10][1] = SH_C3[1] * xz; db[10][2] = SH_C3[1] * xy;
-        db[11][0] = -SH_C3[2] * 2 * xy; db[11][1] = SH_C3[2] * (4 * zz - xx - 3 * yy); db[11][2] = SH_C3[2] * 8 * yz;
-        db[12][0] = -SH_C3[3] * 6 * xz; db[12][1] = -SH_C3[3] * 6 * yz; db[12][2] = SH_C3[3] * (6 * zz - 3 * xx - 3 * yy);
-        db[13][0] = SH_C3[4] * (4 * zz - 3 * xx - yy); db[13][1] = -SH_C3[4] * 2 * xy; db[13][2] = SH_C3[4] * 8 * xz;
-        db[14][0] = SH_C3[5] * 2 * xz; db[14][1] = -SH_C3[5] * 2 * yz; db[14][2] = SH_C3[5] * (xx - yy);
-        db[15][0] = SH_C3[6] * (3 * xx - 3 * yy); db[15][1] = -SH_C3[6] * 6 * xy;
-    }
-}
+/* ---- spherical harmonics, degree <= 3: sh_basis from the shared template */
+#define SHB_T real
+#define SHB_S real
+#define SHB_FN sh_basis
+#include "render_sh_basis.h"
 static int sh_count(int deg) { return (deg + 1) * (deg + 1); }
 
 void sh_forward(int deg, const real *sh, const real d[3], real rgb[3], uint8_t clamped[3]) {
@@ -232,8 +192,24 @@ void sh_vjp(int deg, const real *sh, const real d[3], const uint8_t clamped[3],
 
 static inline real sigmoid(real x) { return 1 / (1 + exp(-x)); }
 
-/* ---- the project stage over all Gaussians */
+/* ---- the project stage over all Gaussians: the float build runs the eight-lane version of
+ * render_project_v8.c; these per-Gaussian loops are the double build's and its reference */
 void project_forward(RenderCtx *c, const GaussIn *g, const Cam *cam) {
+#if PROJECT_V8
+    project_forward_v8(c, g, cam);
+#else
+    project_forward_scalar(c, g, cam);
+#endif
+}
+void project_backward(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad *d) {
+#if PROJECT_V8
+    project_backward_v8(c, g, cam, d);
+#else
+    project_backward_scalar(c, g, cam, d);
+#endif
+}
+
+void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam) {
     int tw = c->tw, th = c->th;
     const real *R = cam->R;
 #pragma omp parallel for schedule(static) num_threads(c->threads)
@@ -285,7 +261,7 @@ void project_forward(RenderCtx *c, const GaussIn *g, const Cam *cam) {
 }
 
 /* Reads c->dsplat (reduced into thread slot 0 by blend_backward); recomputes cov, T, SH. */
-void project_backward(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad *d) {
+void project_backward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad *d) {
     const real *R = cam->R;
 #pragma omp parallel for schedule(static) num_threads(c->threads)
     for (int i = 0; i < g->n; i++) {

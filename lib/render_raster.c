@@ -269,12 +269,12 @@ static inline vf splat_G(vf power) {
     return vexp(vsel(x < (real)BLEND_POWER_FLOOR, (vf){0} + (real)BLEND_POWER_FLOOR, x));
 }
 
-/* ---- blend forward */
-void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
-    int W = c->w, H = c->h, ntiles = c->tw * c->th;
+/* ---- blend forward: one tile; want_depth is a constant at each call (training renders
+ * no depth, which saves an accumulator per lane vector) */
+static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, int t, const real bg[3], RenderOut *out, const int want_depth) {
+    int W = c->w, H = c->h;
     uint64_t pairs = 0;
-#pragma omp parallel for schedule(dynamic, 1) num_threads(c->threads) reduction(+ : pairs)
-    for (int t = 0; t < ntiles; t++) {
+    {
         int ox = (t % c->tw) * TILE, oy = (t / c->tw) * TILE;
         vf T[NVT], C0[NVT], C1[NVT], C2[NVT], D[NVT], last[NVT], px[NVR];
         vi act[NVT];
@@ -312,7 +312,8 @@ void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
                     vi f = ok & (tT < (real)1e-4);
                     vi acc = ok & ~f;
                     vf w = vsel(acc, al * T[p], (vf){0});
-                    C0[p] += w * cr; C1[p] += w * cg; C2[p] += w * cb; D[p] += w * z;
+                    C0[p] += w * cr; C1[p] += w * cg; C2[p] += w * cb;
+                    if (want_depth) D[p] += w * z;
                     T[p] = vsel(acc, tT, T[p]);
                     last[p] = vsel(acc, (vf){0} + kk, last[p]);
                     act[p] &= ~f;
@@ -334,10 +335,17 @@ void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
             out->rgb[i] = C0[v][l] + Tp * bg[0];
             out->rgb[(size_t)W * H + i] = C1[v][l] + Tp * bg[1];
             out->rgb[2 * (size_t)W * H + i] = C2[v][l] + Tp * bg[2];
-            if (out->depth) out->depth[i] = D[v][l];
+            if (want_depth) out->depth[i] = D[v][l];
             if (out->alpha) out->alpha[i] = 1 - Tp;
         }
     }
+    return pairs;
+}
+void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
+    int ntiles = c->tw * c->th;
+    uint64_t pairs = 0;
+#pragma omp parallel for schedule(dynamic, 1) num_threads(c->threads) reduction(+ : pairs)
+    for (int t = 0; t < ntiles; t++) pairs += out->depth ? blend_tile(c, t, bg, out, 1) : blend_tile(c, t, bg, out, 0);
     c->pairs_blended = pairs;
 }
 
@@ -356,7 +364,7 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
             /* n0..n2: the colour behind the next contributor to meet (back to front),
              * n_next = a c + (1 - a) n after each contributor (alpha a, colour c) */
             vf T[NVT], Tf[NVT], n0v[NVT], n1v[NVT], n2v[NVT];
-            vf g0[NVT], g1[NVT], g2[NVT], bgd[NVT], last[NVT], px[NVR];
+            vf g0[NVT], g1[NVT], g2[NVT], bgTf[NVT], last[NVT], px[NVR];
             uint32_t maxlast = 0;
             for (int v = 0; v < NVT; v++) {
                 for (int l = 0; l < VW; l++) {
@@ -369,7 +377,7 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                     g1[v][l] = in ? d_rgb[(size_t)W * H + i] : 0;
                     g2[v][l] = in ? d_rgb[2 * (size_t)W * H + i] : 0;
                 }
-                bgd[v] = bg[0] * g0[v] + bg[1] * g1[v] + bg[2] * g2[v];
+                bgTf[v] = -Tf[v] * (bg[0] * g0[v] + bg[1] * g1[v] + bg[2] * g2[v]);   /* dL/dalpha's background term / (1 - alpha) */
                 n0v[v] = n1v[v] = n2v[v] = (vf){0};
             }
             for (int v = 0; v < NVR; v++)
@@ -384,6 +392,8 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                 if (!pair_box(s, ox, oy, &r0, &r1, &v0, &v1)) continue;
                 const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
                 const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k;
+                /* with q = G dL/dalpha per lane: acc = sums of q dx, q dy, q dx^2, q dx dy,
+                 * q dy^2, q, and w g_c; the conic/position terms are assembled from them below */
                 vf acc[9];
                 for (int j = 0; j < 9; j++) acc[j] = (vf){0};
                 for (int r = r0; r <= r1; r++) {
@@ -400,16 +410,16 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                         vf Tn = T[p] * iom;
                         vf e0 = cr - n0v[p], e1 = cg - n1v[p], e2 = cb - n2v[p];
                         vf dal = (e0 * g0[p] + e1 * g1[p] + e2 * g2[p]) * Tn;
-                        dal += -Tf[p] * iom * bgd[p];
+                        dal += iom * bgTf[p];
                         dal = vsel(ok, dal, (vf){0});              /* lanes the entry does not reach: no gradient */
                         vf w = vsel(ok, al * Tn, (vf){0});
-                        vf dG = o * dal, gdx = G * dx, gdy = G * dy;
-                        acc[0] += dG * (-gdx * A - gdy * B);
-                        acc[1] += dG * (-gdy * Cc - gdx * B);
-                        acc[2] += (real)-0.5 * gdx * dx * dG;
-                        acc[3] += -gdx * dy * dG;
-                        acc[4] += (real)-0.5 * gdy * dy * dG;
-                        acc[5] += G * dal;
+                        vf q = G * dal, qdx = q * dx, qdy = q * dy;
+                        acc[0] += qdx;
+                        acc[1] += qdy;
+                        acc[2] += qdx * dx;
+                        acc[3] += qdx * dy;
+                        acc[4] += qdy * dy;
+                        acc[5] += q;
                         acc[6] += w * g0[p];
                         acc[7] += w * g1[p];
                         acc[8] += w * g2[p];
@@ -419,8 +429,16 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                         T[p] = vsel(ok, Tn, T[p]);
                     }
                 }
-                real *d = dsp + 9 * (size_t)gi;
-                hsum8_add(acc, d);
+                /* dalpha/dx = o G (-A dx - B dy), dalpha/dA = -0.5 o G dx^2, ..., dalpha/do = G */
+                real sm[8] = {0}, *d = dsp + 9 * (size_t)gi;
+                hsum8_add(acc, sm);
+                d[0] -= o * (A * sm[0] + B * sm[1]);
+                d[1] -= o * (Cc * sm[1] + B * sm[0]);
+                d[2] -= (real)0.5 * o * sm[2];
+                d[3] -= o * sm[3];
+                d[4] -= (real)0.5 * o * sm[4];
+                d[5] += sm[5];
+                d[6] += sm[6]; d[7] += sm[7];
                 d[8] += hsum(acc[8]);
             }
         }

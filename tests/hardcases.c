@@ -108,7 +108,116 @@ static double alpha_rule_error(Set *s, int *nfar, int *ndrawn) {
     return worst;
 }
 
+/* the project stage's eight-lane version (the float build's) against the per-Gaussian code:
+ * 1003 random Gaussians (a tail block of 3) with some behind the camera, beyond the fov
+ * clamp, needle-thin, zero quaternions, colours that clamp; every SH degree. The two round
+ * differently (other FMA contractions), which the conic of an ill-conditioned 2D covariance
+ * (det = a c - b^2 cancelling: a needle seen from the side) amplifies by its condition
+ * kappa = (a c + b^2) / |a c - b^2|: conic and reach must agree to 1e-5 kappa (relative),
+ * position and depth to 1e-5 relative, opacity and colour to 1e-5 absolute. The backward
+ * is compared where such rounding noise stays small: kappa < 100 and axis scales within
+ * 100x of each other (the log-scale gradient of a needle's thin axis is mostly that noise);
+ * the others must give finite gradients. */
+static double relerr(const float *a, const float *b, size_t n) {
+    double m = 0, e = 0;
+    for (size_t i = 0; i < n; i++) { m = fmax(m, fabs(b[i])); e = fmax(e, fabs((double)a[i] - b[i])); }
+    return m > 0 ? e / m : e;
+}
+static void project_v8_check(void) {
+#if PROJECT_V8
+    const int n = 1003;
+    Set s;
+    set_zeros(&s, n);
+    tg_rng r; tg_rng_seed(&r, 11);
+    for (int i = 0; i < n; i++) {
+        s.mean[3 * i] = 3 * tg_rng_normal(&r); s.mean[3 * i + 1] = 3 * tg_rng_normal(&r);
+        s.mean[3 * i + 2] = -1 + 11 * tg_rng_uniform(&r);
+        float base = -7 + 6 * tg_rng_uniform(&r);
+        for (int k = 0; k < 3; k++) s.scale[3 * i + k] = base + (i % 5 ? 1 : 8) * tg_rng_uniform(&r);
+        if (i % 17 == 0) s.scale[3 * i] = -18;                     /* needle */
+        for (int k = 0; k < 4; k++) s.rot[4 * i + k] = i % 29 == 0 ? 0 : tg_rng_normal(&r);
+        s.opac[i] = -8 + 16 * tg_rng_uniform(&r);
+        for (int k = 0; k < SH_STRIDE; k++) s.sh[(size_t)i * SH_STRIDE + k] = 0.6f * tg_rng_normal(&r);
+    }
+    Cam cam = camera();
+    for (int deg = 0; deg <= 3; deg++) {
+        RenderCtx rc;
+        render_ctx_init(&rc, 2);
+        size_t np = (size_t)cam.w * cam.h;
+        float *img = malloc(np * 3 * 4), bg[3] = {0, 0, 0};
+        GaussIn g = {n, deg, s.mean, s.scale, s.rot, s.opac, s.sh};
+        RenderOut out = {img, NULL, NULL};
+        render_forward(&rc, &g, &cam, bg, &out);                    /* sizes the context */
+        project_forward_v8(&rc, &g, &cam);
+        Splat *sp = malloc(sizeof(Splat) * n);
+        int *rad = malloc(sizeof(int) * n), *rect = malloc(sizeof(int) * 4 * n);
+        uint8_t *cl = malloc(3 * (size_t)n);
+        double *kappa = calloc((size_t)n, sizeof(double));
+        memcpy(sp, rc.splat, sizeof(Splat) * n); memcpy(rad, rc.radius, sizeof(int) * n);
+        memcpy(rect, rc.rect, sizeof(int) * 4 * n); memcpy(cl, rc.clamped, 3 * (size_t)n);
+        project_forward_scalar(&rc, &g, &cam);
+        int drawn = 0, radius_off = 0, rect_off = 0, clamp_off = 0, nclamp = 0, illcond = 0;
+        double worst = 0;
+        for (int i = 0; i < n; i++) {
+            if ((rad[i] != 0) != (rc.radius[i] != 0)) { radius_off += 1000; continue; }
+            if (!rad[i]) continue;
+            drawn++;
+            radius_off += rad[i] != rc.radius[i];
+            rect_off += rad[i] == rc.radius[i] && memcmp(rect + 4 * i, rc.rect + 4 * i, 4 * sizeof(int));
+            for (int k = 0; k < 3; k++) { clamp_off += cl[3 * i + k] != rc.clamped[3 * i + k]; nclamp += cl[3 * i + k]; }
+            const Splat *b = &rc.splat[i];
+            kappa[i] = ((double)b->ca * b->cc + (double)b->cb * b->cb) / fabs((double)b->ca * b->cc - (double)b->cb * b->cb);
+            const Splat *a = &sp[i];
+            float sa[3] = {s.scale[3 * i], s.scale[3 * i + 1], s.scale[3 * i + 2]};
+            float lo = fminf(sa[0], fminf(sa[1], sa[2])), hi = fmaxf(sa[0], fmaxf(sa[1], sa[2]));
+            if (kappa[i] >= 100 || hi - lo >= logf(100)) kappa[i] = -kappa[i];   /* not in the backward comparison */
+            illcond += kappa[i] < 0;
+            double k = fabs(kappa[i]);
+#define REL(f, m) worst = fmax(worst, fabs((double)a->f - b->f) / (fabs((double)b->f) + 1e-30) / (m))
+#define ABS(f) worst = fmax(worst, fabs((double)a->f - b->f))
+            REL(x, 1); REL(y, 1); REL(depth, 1); REL(ca, k); REL(cb, k); REL(cc, k); REL(reach_x, k); REL(reach_y, k);
+            ABS(o); ABS(r); ABS(g); ABS(b);
+#undef REL
+#undef ABS
+        }
+        CHECK(drawn > 100 && radius_off <= 1 && !rect_off && !clamp_off && nclamp > 0 && worst < 1e-5,
+              "project, 8 lanes vs per Gaussian, SH degree %d: %d of %d drawn (%d ill-conditioned), radii differ %d (float vs double ceil), rects %d, clamp flags %d (%d clamped), worst record err %.1e",
+              deg, drawn, n, illcond, radius_off, rect_off, clamp_off, nclamp, worst);
+        /* backward from one random dL/dsplat, on the scalar forward's records */
+        for (int i = 0; i < n; i++)
+            for (int k = 0; k < 9; k++) { float v = tg_rng_normal(&r); rc.dsplat[9 * (size_t)i + k] = kappa[i] > 0 ? v : 0; }
+        Set ga, gb;
+        set_zeros(&ga, n); set_zeros(&gb, n);
+        float *m2a = calloc(2 * (size_t)n, 4), *m2b = calloc(2 * (size_t)n, 4);
+        GaussGrad da = {ga.mean, ga.scale, ga.rot, ga.opac, ga.sh, m2a}, db = {gb.mean, gb.scale, gb.rot, gb.opac, gb.sh, m2b};
+        project_backward_v8(&rc, &g, &cam, &da);
+        project_backward_scalar(&rc, &g, &cam, &db);
+        double e[6] = {relerr(ga.mean, gb.mean, 3 * (size_t)n), relerr(ga.scale, gb.scale, 3 * (size_t)n),
+                       relerr(ga.rot, gb.rot, 4 * (size_t)n), relerr(ga.opac, gb.opac, n),
+                       relerr(ga.sh, gb.sh, SH_STRIDE * (size_t)n), relerr(m2a, m2b, 2 * (size_t)n)};
+        int fin = finite_all(ga.mean, 3 * (size_t)n) && finite_all(ga.rot, 4 * (size_t)n) && finite_all(ga.sh, SH_STRIDE * (size_t)n);
+        double we = 0;
+        for (int k = 0; k < 6; k++) we = fmax(we, e[k]);
+        CHECK(fin && we < 1e-5 && drawn - illcond > 300, "project backward, 8 lanes vs per Gaussian, SH degree %d, %d well-conditioned: rel err (to each array's max) mean %.1e scale %.1e rot %.1e opacity %.1e sh %.1e mean2d %.1e",
+              deg, drawn - illcond, e[0], e[1], e[2], e[3], e[4], e[5]);
+        for (int i = 0; i < n; i++)
+            for (int k = 0; k < 9; k++) rc.dsplat[9 * (size_t)i + k] = kappa[i] < 0 ? tg_rng_normal(&r) : 0;
+        project_backward_v8(&rc, &g, &cam, &da);
+        fin = finite_all(ga.mean, 3 * (size_t)n) && finite_all(ga.scale, 3 * (size_t)n) && finite_all(ga.rot, 4 * (size_t)n) &&
+              finite_all(ga.opac, n) && finite_all(ga.sh, SH_STRIDE * (size_t)n);
+        CHECK(fin, "project backward, 8 lanes, SH degree %d: the %d ill-conditioned Gaussians give finite gradients", deg, illcond);
+        set_free(&ga); set_free(&gb); free(m2a); free(m2b);
+        free(sp); free(rad); free(rect); free(cl); free(img); free(kappa);
+        render_ctx_free(&rc);
+    }
+    set_free(&s);
+#else
+    printf("skip project 8 lanes vs per Gaussian: this build has no eight-lane project (no AVX2)\n");
+#endif
+}
+
 int main(void) {
+    project_v8_check();
     double cover, col;
     Set s;
     /* near plane: z = 0.2 exactly, 0.2 - 1e-7, 0 and -5 are culled; 0.2 + 1e-3 is drawn */

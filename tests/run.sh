@@ -59,6 +59,7 @@ done
 echo "== flow init (two textured planes with known depth, 3 cameras) and train presets"
 run "flowcheck" $B/tests/flowcheck; sed 's/^/     /' "$T/out.txt"
 run "unit presets" $B/tests/unit presets; sed 's/^/     /' "$T/out.txt"
+run "unit loss: the banded SSIM blur" $B/tests/unit loss; sed 's/^/     /' "$T/out.txt"
 
 echo "== topology: Gaussian graph and repair cycle (synthetic scenes with known answers)"
 run "topocheck" $B/tests/topocheck; sed 's/^/     /' "$T/out.txt"

@@ -16,6 +16,7 @@
 #include "colmap.h"
 #include "gauss.h"
 #include "import.h"
+#include "loss.h"
 #include "optim.h"
 #include "ply.h"
 #include "scene.h"
@@ -456,6 +457,39 @@ static int ckpt_finite(const char *path) {
     return 0;
 }
 
+/* the banded multi-image blur of the training loss against the plain two-pass ssim_blur of
+ * each product image: bit-equal, at sizes that leave partial bands, with 1 and 2 threads,
+ * also with a context allocated wider and taller than the image (the trainer's case) */
+static int test_loss(void) {
+    const int sizes[][2] = {{37, 29}, {64, 33}, {11, 70}, {5, 4}};
+    for (int si = 0; si < 4; si++)
+        for (int th = 1; th <= 2; th++) {
+            int w = sizes[si][0], h = sizes[si][1];
+            size_t n = (size_t)3 * w * h;
+            LossCtx l;
+            if (loss_init(&l, w + 7, h + 5, th) < 0) { CHECK(0, "loss_init: %s", tg_errmsg()); return 1; }
+            l.w = w; l.h = h;
+            real *x = tg_alloc(n * sizeof(real)), *y = tg_alloc(n * sizeof(real)), *p = tg_alloc(n * sizeof(real));
+            real *ref = tg_alloc(n * sizeof(real)), *o[3];
+            for (int f = 0; f < 3; f++) o[f] = tg_alloc(n * sizeof(real));
+            tg_rng r; tg_rng_seed(&r, 7 + si);
+            for (size_t i = 0; i < n; i++) { x[i] = (real)tg_rng_uniform(&r); y[i] = (real)tg_rng_uniform(&r); }
+            const real *a[3] = {x, x, x}, *b[3] = {NULL, x, y};
+            ssim_blur_fields(&l, 3, a, b, o);
+            int same = 1;
+            for (int f = 0; f < 3; f++) {
+                for (size_t i = 0; i < n; i++) p[i] = b[f] ? x[i] * b[f][i] : x[i];
+                ssim_blur(&l, p, ref, 3);
+                same &= !memcmp(ref, o[f], n * sizeof(real));
+            }
+            CHECK(same, "loss: banded 3-image blur == ssim_blur of x, x^2, xy bit for bit (%dx%d, %d thread%s)", w, h, th, th > 1 ? "s" : "");
+            tg_free(x); tg_free(y); tg_free(p); tg_free(ref);
+            for (int f = 0; f < 3; f++) tg_free(o[f]);
+            loss_free(&l);
+        }
+    return 0;
+}
+
 int main(int argc, char **argv) {
     if (argc < 2) { fprintf(stderr, "usage: unit split|colmap|files|ply|reproj ...\n"); return 2; }
     if (!strcmp(argv[1], "split")) test_split();
@@ -466,6 +500,7 @@ int main(int argc, char **argv) {
     else if (!strcmp(argv[1], "scenediff") && argc == 4) test_scenediff(argv[2], argv[3]);
     else if (!strcmp(argv[1], "flowcmp") && argc == 4) test_flowcmp(argv[2], argv[3]);
     else if (!strcmp(argv[1], "presets")) test_presets();
+    else if (!strcmp(argv[1], "loss")) test_loss();
     else if (!strcmp(argv[1], "colmap-seed") && argc == 3) colmap_seed(argv[2]);
     else if (!strcmp(argv[1], "ckpt-finite") && argc == 3) ckpt_finite(argv[2]);
     else if (!strcmp(argv[1], "labels") && argc == 4) test_labels(argv[2], argv[3]);
