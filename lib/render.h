@@ -69,7 +69,7 @@ typedef struct {
     int tw, th, tcap;           /* tiles in x, y */
     uint32_t *tile_start;       /* [tw*th+1] */
     uint32_t *list;             /* [npairs] Gaussian indices, per tile sorted by depth */
-    uint64_t *keys;             /* [npairs] (depth bits << 32 | index) while sorting */
+    uint64_t *keys;             /* [visible] (depth bits << 32 | index), sorted */
     Splat *psplat;              /* [npairs] the splat of each list entry, gathered in tile order */
     uint8_t *pused;             /* [npairs] forward: did the entry colour any pixel (backward skips it if not) */
     uint32_t *cursor;           /* [tiles] fill cursor */
@@ -81,7 +81,7 @@ typedef struct {
     uint32_t *n_contrib;        /* [h*w] last contributor, 1-based position in the tile list */
     /* backward per-thread accumulators [threads][ncap][9]: x y ca cb cc o r g b */
     real *dsplat;
-    /* scratch for sorting, per thread */
+    /* scratch for sorting */
     uint64_t *sort_tmp;
     size_t sort_cap;
     uint64_t pairs_blended;     /* statistic: Gaussian-pixel (lane) evaluations in the last forward */

@@ -97,54 +97,64 @@ static void sort_keys(uint64_t *a, uint64_t *tmp, size_t n) {
 
 static inline uint32_t depth_bits(float z) { uint32_t u; memcpy(&u, &z, 4); return u; }
 
+/* The tile lists: every visible Gaussian is sorted once by (depth, index), then appended in
+ * that order to the list of each tile its rect covers, so each list comes out in (depth,
+ * index) order without a sort per tile (the reference sorts (tile, depth) keys; same lists). */
 int bin_tiles(RenderCtx *c, int n) {
-    int ntiles = c->tw * c->th;
+    int ntiles = c->tw * c->th, tw = c->tw, th = c->th, nth = c->threads > 0 ? c->threads : 1;
+    if (nth > th) nth = th;
     uint32_t *start = c->tile_start;
     memset(start, 0, (ntiles + 1) * sizeof *start);
-    size_t total = 0;
+    size_t total = 0, nvis = 0;
     for (int i = 0; i < n; i++) {
         if (!c->radius[i]) continue;
         const int *r = c->rect + 4 * i;
-        for (int ty = r[1]; ty < r[3]; ty++)
-            for (int tx = r[0]; tx < r[2]; tx++) start[ty * c->tw + tx + 1]++;
         total += (size_t)(r[2] - r[0]) * (r[3] - r[1]);
+        nvis++;
     }
     if (total > 0xffffffffu) return tg_err("too many Gaussian-tile pairs (%zu)", total);
-    size_t maxlen = 0;
-    for (int t = 0; t < ntiles; t++) {
-        if (start[t + 1] > maxlen) maxlen = start[t + 1];
-        start[t + 1] += start[t];
-    }
     c->npairs = total;
     if (grow((void **)&c->list, &c->pcap, total + 1, sizeof(uint32_t)) < 0 ||
-        grow((void **)&c->keys, &c->kcap, total + 1, sizeof(uint64_t)) < 0 ||
+        grow((void **)&c->keys, &c->kcap, nvis + 1, sizeof(uint64_t)) < 0 ||
         grow((void **)&c->psplat, &c->pscap, total + 1, sizeof(Splat)) < 0 ||
         grow((void **)&c->pused, &c->pucap, total + 1, 1) < 0 ||
         grow((void **)&c->cursor, &c->ccap, ntiles, sizeof(uint32_t)) < 0 ||
-        grow((void **)&c->sort_tmp, &c->sort_cap, maxlen * (size_t)c->threads + 1, sizeof(uint64_t)) < 0)
+        grow((void **)&c->sort_tmp, &c->sort_cap, nvis + 1, sizeof(uint64_t)) < 0)
         return -1;
     uint64_t *keys = c->keys;
+    size_t k = 0;
+    for (int i = 0; i < n; i++)
+        if (c->radius[i]) keys[k++] = (uint64_t)depth_bits((float)c->splat[i].depth) << 32 | (uint32_t)i;
+    sort_keys(keys, c->sort_tmp, nvis);
     uint32_t *cur = c->cursor;
-    memcpy(cur, start, ntiles * sizeof *cur);
-    for (int i = 0; i < n; i++) {
-        if (!c->radius[i]) continue;
-        const int *r = c->rect + 4 * i;
-        uint64_t key = (uint64_t)depth_bits((float)c->splat[i].depth) << 32 | (uint32_t)i;
-        for (int ty = r[1]; ty < r[3]; ty++)
-            for (int tx = r[0]; tx < r[2]; tx++) keys[cur[ty * c->tw + tx]++] = key;
+    /* each thread owns a band of tile rows: counts, then appends, for the tiles of its band
+     * only, so no two threads touch one tile */
+#pragma omp parallel num_threads(nth)
+    {
+        int tid = omp_get_thread_num(), y0 = th * tid / nth, y1 = th * (tid + 1) / nth;
+        for (size_t j = 0; j < nvis; j++) {
+            const int *r = c->rect + 4 * (size_t)(uint32_t)keys[j];
+            int a0 = r[1] > y0 ? r[1] : y0, a1 = r[3] < y1 ? r[3] : y1;
+            for (int ty = a0; ty < a1; ty++)
+                for (int tx = r[0]; tx < r[2]; tx++) start[ty * tw + tx + 1]++;
+        }
+#pragma omp barrier
+#pragma omp single
+        {
+            for (int t = 0; t < ntiles; t++) start[t + 1] += start[t];
+            memcpy(cur, start, ntiles * sizeof *cur);
+        }
+        for (size_t j = 0; j < nvis; j++) {
+            uint32_t i = (uint32_t)keys[j];
+            const int *r = c->rect + 4 * (size_t)i;
+            int a0 = r[1] > y0 ? r[1] : y0, a1 = r[3] < y1 ? r[3] : y1;
+            for (int ty = a0; ty < a1; ty++)
+                for (int tx = r[0]; tx < r[2]; tx++) c->list[cur[ty * tw + tx]++] = i;
+        }
     }
-#pragma omp parallel for schedule(dynamic, 4) num_threads(c->threads)
-    for (int t = 0; t < ntiles; t++) {
-        uint64_t *tmp = c->sort_tmp + (size_t)omp_get_thread_num() * maxlen;
-        sort_keys(keys + start[t], tmp, start[t + 1] - start[t]);
-    }
-    /* gather the splats in tile order: blend then streams them instead of chasing indices */
+    /* the splats in tile order: blend then streams them instead of chasing indices */
 #pragma omp parallel for schedule(static) num_threads(c->threads)
-    for (size_t i = 0; i < total; i++) {
-        uint32_t g = (uint32_t)keys[i];
-        c->list[i] = g;
-        c->psplat[i] = c->splat[g];
-    }
+    for (size_t i = 0; i < total; i++) c->psplat[i] = c->splat[c->list[i]];
     return 0;
 }
 
@@ -165,7 +175,16 @@ typedef int64_t vi __attribute__((vector_size(VB), aligned(VB)));
 typedef int32_t vi __attribute__((vector_size(VB), aligned(VB)));
 #endif
 static inline vf vsel(vi m, vf a, vf b) { return (vf)(((vi)a & m) | ((vi)b & ~m)); }
+static inline vf vand(vi m, vf a) { return (vf)((vi)a & m); }   /* a where m, else +0 (one AND, no blend) */
+/* a < b ? a : b and a > b ? a : b (b where either is NaN): one instruction on AVX */
+#if VB == 32 && defined(__AVX__) && !defined(TG_DOUBLE)
+static inline vf vmin(vf a, vf b) { return (vf)_mm256_min_ps((__m256)a, (__m256)b); }
+static inline vf vmax(vf a, vf b) { return (vf)_mm256_max_ps((__m256)a, (__m256)b); }
+#else
 static inline vf vmin(vf a, vf b) { return vsel(a < b, a, b); }
+static inline vf vmax(vf a, vf b) { return vsel(a > b, a, b); }
+#endif
+/* exp of x in [BLEND_POWER_FLOOR, 0] (no clamp: splat_G floors its argument) */
 static inline vf vexp(vf x) {
 #ifdef TG_DOUBLE
     vf r;
@@ -173,13 +192,17 @@ static inline vf vexp(vf x) {
     return r;
 #else
     /* the same steps as tg_expf, lane-wise */
-    x = vsel(x < -87.0f, x - x - 87.0f, x);
     vf n = x * 1.44269504f + 0.5f;
+#if VB == 32 && defined(__AVX__)
+    vf k = (vf)_mm256_floor_ps((__m256)n);
+    vi ki = __builtin_convertvector(k, vi);
+#else
     vi ki = __builtin_convertvector(n, vi);
     vf k = __builtin_convertvector(ki, vf);
     vi adj = k > n;                 /* trunc -> floor for negative n */
     ki += adj;
     k = __builtin_convertvector(ki, vf);
+#endif
     vf r = x - k * 0.693359375f + k * 2.12194440e-4f;
     vf p = r * 1.9875691500e-4f + 1.3981999507e-3f;
     p = p * r + 8.3334519073e-3f;
@@ -251,7 +274,10 @@ static inline int pair_box(const Splat *s, int ox, int oy, int *r0, int *r1, int
 /* The Gaussian falloff of one splat at a row of lanes, and its clamped alpha: the one
  * place forward and backward compute them, so both passes see the same alpha bits. */
 static inline vf splat_power(vf dx, real dy, real A, real B, real C) {
-    return (real)-0.5 * (A * dx * dx + C * dy * dy) - B * dx * dy;
+    /* -0.5 (A dx^2 + C dy^2) - B dx dy in Horner form: two FMAs per lane vector, the dy
+     * terms are constants of the row */
+    real b1 = -B * dy, c0 = (real)-0.5 * C * dy * dy;
+    return dx * ((real)-0.5 * A * dx + b1) + c0;
 }
 static inline vf splat_alpha(vf G, real o) { return vmin(o * G, (vf){0} + (real)0.99); }
 /* Both passes take exp(min(power, 0)) in splat_G: lanes with power > 0 fail the test and
@@ -265,8 +291,7 @@ static inline vf splat_alpha(vf G, real o) { return vmin(o * G, (vf){0} + (real)
  * small splat would reach (power -100 and below): x86 multiplies on subnormals take a
  * microcode assist of about a hundred cycles, and a tile row of lanes is mostly far. */
 static inline vf splat_G(vf power) {
-    vf x = vmin(power, (vf){0});
-    return vexp(vsel(x < (real)BLEND_POWER_FLOOR, (vf){0} + (real)BLEND_POWER_FLOOR, x));
+    return vexp(vmax(vmin(power, (vf){0}), (vf){0} + (real)BLEND_POWER_FLOOR));
 }
 
 /* ---- blend forward: one tile; want_depth is a constant at each call (training renders
@@ -311,7 +336,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                     vf tT = T[p] * (1 - al);
                     vi f = ok & (tT < (real)1e-4);
                     vi acc = ok & ~f;
-                    vf w = vsel(acc, al * T[p], (vf){0});
+                    vf w = vand(acc, al * T[p]);
                     C0[p] += w * cr; C1[p] += w * cg; C2[p] += w * cb;
                     if (want_depth) D[p] += w * z;
                     T[p] = vsel(acc, tT, T[p]);
@@ -411,8 +436,9 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                         vf e0 = cr - n0v[p], e1 = cg - n1v[p], e2 = cb - n2v[p];
                         vf dal = (e0 * g0[p] + e1 * g1[p] + e2 * g2[p]) * Tn;
                         dal += iom * bgTf[p];
-                        dal = vsel(ok, dal, (vf){0});              /* lanes the entry does not reach: no gradient */
-                        vf w = vsel(ok, al * Tn, (vf){0});
+                        dal = vand(ok, dal);                       /* lanes the entry does not reach: no gradient */
+                        vf alk = vand(ok, al);                     /* and no alpha: the updates below add 0 there */
+                        vf w = alk * Tn;
                         vf q = G * dal, qdx = q * dx, qdy = q * dy;
                         acc[0] += qdx;
                         acc[1] += qdy;
@@ -423,9 +449,9 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                         acc[6] += w * g0[p];
                         acc[7] += w * g1[p];
                         acc[8] += w * g2[p];
-                        n0v[p] = vsel(ok, n0v[p] + al * e0, n0v[p]);
-                        n1v[p] = vsel(ok, n1v[p] + al * e1, n1v[p]);
-                        n2v[p] = vsel(ok, n2v[p] + al * e2, n2v[p]);
+                        n0v[p] += alk * e0;
+                        n1v[p] += alk * e1;
+                        n2v[p] += alk * e2;
                         T[p] = vsel(ok, Tn, T[p]);
                     }
                 }
