@@ -102,7 +102,7 @@ static inline uint32_t depth_bits(float z) { uint32_t u; memcpy(&u, &z, 4); retu
  * index) order without a sort per tile (the reference sorts (tile, depth) keys; same lists). */
 int bin_tiles(RenderCtx *c, int n) {
     int ntiles = c->tw * c->th, tw = c->tw, th = c->th, nth = c->threads > 0 ? c->threads : 1;
-    if (nth > th) nth = th;
+    if (nth > th) nth = th > 0 ? th : 1;
     uint32_t *start = c->tile_start;
     memset(start, 0, (ntiles + 1) * sizeof *start);
     size_t total = 0, nvis = 0;
