@@ -9,9 +9,10 @@
  * scattered back per lane. A block past the end repeats the last Gaussian in its dead
  * lanes and writes nothing for them. tests/hardcases checks it against the scalar code
  * (project_forward_scalar / project_backward_scalar) on random and degenerate Gaussians.
- * The only differences from the scalar float code: the radius is 3 sqrt(lambda1) rounded
- * up in float (the reference's float arithmetic; the scalar code takes it in double) and
- * the sigmoid uses tg_expf. */
+ * Differences from the scalar float code: the radius is 3 sqrt(lambda1) rounded up in float
+ * (the reference's float arithmetic; the scalar code takes it in double), the sigmoid uses
+ * tg_expf, and the compiler contracts other products into FMAs, so results agree to float
+ * rounding (amplified where the 2D covariance is ill-conditioned), not bit for bit. */
 #include "render.h"
 #if PROJECT_V8
 #include <immintrin.h>
