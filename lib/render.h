@@ -55,7 +55,25 @@ typedef struct {
     real r, g, b;               /* colour (after SH, +0.5, clamp at 0) */
     real depth;                 /* view-space z */
     real reach_x, reach_y;      /* half-extents of {alpha >= 1/255} (+1 px), < 0: none */
+    /* the rows of that region (splat_chord): at pixel row py, v = py - y, alpha >= 1/255 is
+     * possible only for px within x - ch_b v +- (sqrt(max(0, ch_k - ch_det v^2)) ch_ia + 1) */
+    real ch_ia, ch_b, ch_k, ch_det;
 } Splat;
+/* The chord fields from the conic and L = ln(255 o) > 0. The ellipse d^T Q d <= 2L meets row
+ * v in x - (cb/ca) v +- sqrt(2 L ca - det v^2) / ca, det = ca cc - cb^2 taken without
+ * cancellation (double here, a compensated FMA product in the eight-lane project). 2 L ca
+ * is widened by 1e-5 + 4e-6 ca cc / det, relative: the float falloff of a pixel on the
+ * ellipse has rounding error below 2e-6 L ca cc / det (its terms sum to at most 8 L ca cc /
+ * det), and the 1 px of the chord covers the float pixel offsets. A conic that is not
+ * positive definite gets a chord over the whole row (no culling). */
+static inline void splat_chord(Splat *s, real L, double det) {
+    if (det > 0 && s->ca > 0) {
+        s->ch_ia = 1 / s->ca; s->ch_b = s->cb / s->ca; s->ch_det = (real)det;
+        s->ch_k = (real)(2 * L * s->ca * (1 + 1e-5 + 4e-6 * s->ca * s->cc / det));
+    } else {
+        s->ch_ia = 1; s->ch_b = 0; s->ch_det = 0; s->ch_k = (real)1e30;
+    }
+}
 
 typedef struct {
     int threads;
@@ -64,6 +82,7 @@ typedef struct {
     Splat *splat;               /* [n] */
     int *radius;                /* [n] 0 = culled */
     int *rect;                  /* [n,4] tile rect x0,y0,x1,y1 (exclusive) */
+    int *brect;                 /* [n,4] bin: the tiles of rect that reach_x/y reach */
     uint8_t *clamped;           /* [n,3] colour clamped at 0 (gradient blocked) */
     /* tile lists */
     int tw, th, tcap;           /* tiles in x, y */

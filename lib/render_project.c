@@ -251,9 +251,12 @@ void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         s->o = sigmoid(g->opac[i]);
         /* half-extents of {o exp(power) >= 1/255}: power >= -L, L = log(255 o); the ellipse
          * d^T Q d <= 2L has |dy| <= sqrt(2L Q^-1_yy), |dx| <= sqrt(2L Q^-1_xx) */
-        real L = R_LOG(255 * s->o), cdet = s->ca * s->cc - s->cb * s->cb;
+        real L = R_LOG(255 * s->o);
+        double ddet = (double)s->ca * s->cc - (double)s->cb * s->cb;
+        real cdet = (real)ddet;
         s->reach_y = !(L > 0) ? -1 : (cdet > 0 && s->ca > 0) ? R_SQRT(2 * L * s->ca / cdet) + 1 : (real)1e30;
         s->reach_x = !(L > 0) ? -1 : (cdet > 0 && s->cc > 0) ? R_SQRT(2 * L * s->cc / cdet) + 1 : (real)1e30;
+        splat_chord(s, L, ddet);
         s->depth = t[2];
         c->radius[i] = radius;
         rect[0] = x0; rect[1] = y0; rect[2] = x1; rect[3] = y1;

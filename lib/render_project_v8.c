@@ -221,7 +221,9 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         /* half-extents of {o exp(power) >= 1/255} as in the scalar code */
         v8 L;
         for (int l = 0; l < 8; l++) L[l] = logf(255 * o[l]);
-        v8 cdet = ca * cc - cb * cb;
+        /* ca cc - cb^2 compensated (Kahan): w = cb^2 rounded, e its rounding error, exact */
+        v8 w2 = cb * cb, e2 = (v8)_mm256_fmsub_ps((__m256)cb, (__m256)cb, (__m256)w2);
+        v8 cdet = (v8)_mm256_fmsub_ps((__m256)ca, (__m256)cc, (__m256)w2) - e2;
         v8i Lpos = L > 0, good = (cdet > 0);
         v8 ry = sel8(Lpos, sel8(good & (ca > 0), sqrt8(2 * L * ca / cdet) + 1, V8(1e30f)), V8(-1));
         v8 rx = sel8(Lpos, sel8(good & (cc > 0), sqrt8(2 * L * cc / cdet) + 1, V8(1e30f)), V8(-1));
@@ -234,6 +236,7 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
             s->r = rgb[0][l]; s->g = rgb[1][l]; s->b = rgb[2][l];
             s->o = o[l];
             s->reach_x = rx[l]; s->reach_y = ry[l];
+            splat_chord(s, L[l], cdet[l]);
             s->depth = e.t[2][l];
             for (int ch = 0; ch < 3; ch++) c->clamped[3 * (size_t)i + ch] = clamp[ch][l] != 0;
             c->radius[i] = radius[l];

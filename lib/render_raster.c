@@ -1,16 +1,18 @@
 /* render_raster.c - bin and blend stages of the 3DGS rasterizer, forward and backward.
  *
  * bin: every splat is listed in each 16x16 tile its 3-sigma rectangle touches, per tile
- * sorted by (depth, index), the order of the reference's (tile|depth) radix sort.
+ * sorted by (depth, index), the order of the reference's (tile|depth) radix sort; tiles
+ * that its alpha >= 1/255 region misses are left out (they would blend nothing).
  * blend: front-to-back compositing C = sum_i c_i a_i T_i, T_{i+1} = T_i (1 - a_i),
  * a_i = min(0.99, o_i exp(power_i)), skipped when power > 0 or a_i < 1/255, and the pixel
  * stops when T (1 - a_i) < 1e-4 (Eq. 2-3 of Kerbl et al.). Backward walks each pixel's
  * list back to front from its last contributor, recovering T_i = T_{i+1} / (1 - a_i).
  *
  * CPU layout: a thread owns a tile; the pixels of a tile row are vector lanes (GCC vector
- * extensions, branch-free selects). Per list entry only the rows and lane groups inside the
- * box where alpha >= 1/255 is possible are evaluated, and the backward skips entries that
- * coloured no pixel in the forward; both are exact (the skipped work contributes nothing).
+ * extensions, branch-free selects). Per list entry only the lane vectors that meet its
+ * alpha >= 1/255 region (its rows, and in each row its chord) are evaluated, and the
+ * backward skips entries that coloured no pixel in the forward; both are exact (the skipped
+ * work contributes nothing).
  * The forward gathers the splats in tile order so the blend streams them. Backward
  * accumulates per thread (static tile assignment: deterministic for a given thread count)
  * and reduces the thread slots in a fixed order. */
@@ -38,7 +40,7 @@ int render_ctx_init(RenderCtx *c, int threads) {
     return 0;
 }
 void render_ctx_free(RenderCtx *c) {
-    tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->clamped);
+    tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->brect); tg_free(c->clamped);
     tg_free(c->tile_start); tg_free(c->list); tg_free(c->T_final); tg_free(c->n_contrib);
     tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat); tg_free(c->pused);
     memset(c, 0, sizeof *c);
@@ -47,13 +49,14 @@ void render_ctx_free(RenderCtx *c) {
 static int ctx_reserve(RenderCtx *c, int n, int w, int h) {
     if ((size_t)n > (size_t)c->ncap) {
         size_t nc = (size_t)n + n / 4 + 256;
-        tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->clamped); tg_free(c->dsplat);
+        tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->brect); tg_free(c->clamped); tg_free(c->dsplat);
         c->splat = tg_alloc(nc * sizeof(Splat));
         c->radius = tg_alloc(nc * sizeof(int));
         c->rect = tg_alloc(nc * 4 * sizeof(int));
+        c->brect = tg_alloc(nc * 4 * sizeof(int));
         c->clamped = tg_alloc(nc * 3);
         c->dsplat = tg_alloc(nc * 9 * sizeof(real) * (size_t)c->threads);
-        if (!c->splat || !c->radius || !c->rect || !c->clamped || !c->dsplat) { c->ncap = 0; return -1; }
+        if (!c->splat || !c->radius || !c->rect || !c->brect || !c->clamped || !c->dsplat) { c->ncap = 0; return -1; }
         c->ncap = (int)nc;
     }
     c->w = w; c->h = h;
@@ -97,20 +100,45 @@ static void sort_keys(uint64_t *a, uint64_t *tmp, size_t n) {
 
 static inline uint32_t depth_bits(float z) { uint32_t u; memcpy(&u, &z, 4); return u; }
 
+/* The tiles of a splat's rect that its alpha >= 1/255 box (reach_x, reach_y) meets: the
+ * blend's box test (splat_span) rejects the others in every pixel, so listing them changes
+ * nothing. The same test with 1/4 px to spare (other roundings); huge or infinite reaches
+ * clamp to the rect. */
+static void bin_rect(const Splat *s, const int *r, int *b) {
+    b[0] = b[1] = b[2] = b[3] = 0;
+    real ex = s->reach_x, ey = s->reach_y;
+    if (!(ey >= 0)) return;
+    /* tile t's pixels [TILE t, TILE t + TILE - 1] meet [x - ex, x + ex] */
+    real fx0 = (s->x - ex - (TILE - 1) - (real)0.25) / TILE, fx1 = (s->x + ex + (real)0.25) / TILE + 1;
+    real fy0 = (s->y - ey - (TILE - 1) - (real)0.25) / TILE, fy1 = (s->y + ey + (real)0.25) / TILE + 1;
+    if (!(fx0 < r[2] && fx1 > r[0] && fy0 < r[3] && fy1 > r[1])) return;
+    int x0 = fx0 <= r[0] ? r[0] : (int)R_CEIL(fx0), x1 = fx1 >= r[2] ? r[2] : (int)fx1;
+    int y0 = fy0 <= r[1] ? r[1] : (int)R_CEIL(fy0), y1 = fy1 >= r[3] ? r[3] : (int)fy1;
+    if (x0 >= x1 || y0 >= y1) return;
+    b[0] = x0; b[1] = y0; b[2] = x1; b[3] = y1;
+}
+
 /* The tile lists: every visible Gaussian is sorted once by (depth, index), then appended in
  * that order to the list of each tile its rect covers, so each list comes out in (depth,
- * index) order without a sort per tile (the reference sorts (tile, depth) keys; same lists). */
+ * index) order without a sort per tile (the reference sorts (tile, depth) keys; same lists,
+ * less the tiles bin_rect shows it cannot colour). */
 int bin_tiles(RenderCtx *c, int n) {
     int ntiles = c->tw * c->th, tw = c->tw, th = c->th, nth = c->threads > 0 ? c->threads : 1;
     if (nth > th) nth = th > 0 ? th : 1;
     uint32_t *start = c->tile_start;
     memset(start, 0, (ntiles + 1) * sizeof *start);
+#pragma omp parallel for schedule(static) num_threads(c->threads)
+    for (int i = 0; i < n; i++) {
+        int *b = c->brect + 4 * (size_t)i;
+        if (c->radius[i]) bin_rect(&c->splat[i], c->rect + 4 * (size_t)i, b);
+        else b[0] = b[1] = b[2] = b[3] = 0;
+    }
     size_t total = 0, nvis = 0;
     for (int i = 0; i < n; i++) {
-        if (!c->radius[i]) continue;
-        const int *r = c->rect + 4 * i;
-        total += (size_t)(r[2] - r[0]) * (r[3] - r[1]);
-        nvis++;
+        const int *r = c->brect + 4 * i;
+        size_t a = (size_t)(r[2] - r[0]) * (r[3] - r[1]);
+        total += a;
+        nvis += a > 0;
     }
     if (total > 0xffffffffu) return tg_err("too many Gaussian-tile pairs (%zu)", total);
     c->npairs = total;
@@ -123,8 +151,10 @@ int bin_tiles(RenderCtx *c, int n) {
         return -1;
     uint64_t *keys = c->keys;
     size_t k = 0;
-    for (int i = 0; i < n; i++)
-        if (c->radius[i]) keys[k++] = (uint64_t)depth_bits((float)c->splat[i].depth) << 32 | (uint32_t)i;
+    for (int i = 0; i < n; i++) {
+        const int *r = c->brect + 4 * i;
+        if (r[2] > r[0] && r[3] > r[1]) keys[k++] = (uint64_t)depth_bits((float)c->splat[i].depth) << 32 | (uint32_t)i;
+    }
     sort_keys(keys, c->sort_tmp, nvis);
     uint32_t *cur = c->cursor;
     /* each thread owns a band of tile rows: counts, then appends, for the tiles of its band
@@ -133,7 +163,7 @@ int bin_tiles(RenderCtx *c, int n) {
     {
         int tid = omp_get_thread_num(), y0 = th * tid / nth, y1 = th * (tid + 1) / nth;
         for (size_t j = 0; j < nvis; j++) {
-            const int *r = c->rect + 4 * (size_t)(uint32_t)keys[j];
+            const int *r = c->brect + 4 * (size_t)(uint32_t)keys[j];
             int a0 = r[1] > y0 ? r[1] : y0, a1 = r[3] < y1 ? r[3] : y1;
             for (int ty = a0; ty < a1; ty++)
                 for (int tx = r[0]; tx < r[2]; tx++) start[ty * tw + tx + 1]++;
@@ -146,7 +176,7 @@ int bin_tiles(RenderCtx *c, int n) {
         }
         for (size_t j = 0; j < nvis; j++) {
             uint32_t i = (uint32_t)keys[j];
-            const int *r = c->rect + 4 * (size_t)i;
+            const int *r = c->brect + 4 * (size_t)i;
             int a0 = r[1] > y0 ? r[1] : y0, a1 = r[3] < y1 ? r[3] : y1;
             for (int ty = a0; ty < a1; ty++)
                 for (int tx = r[0]; tx < r[2]; tx++) c->list[cur[ty * tw + tx]++] = i;
@@ -255,20 +285,66 @@ static inline void hsum8_add(const vf a[8], real *d) {
 #endif
 }
 
-/* The part of the tile the splat can reach with alpha >= 1/255: its ellipse
- * o exp(power) = 1/255 has half-extents reach_x, reach_y (from project, +1 px margin), so
- * rows [r0, r1] and lane vectors [v0, v1] cover every pixel that could pass the alpha test.
- * Exact: the skipped pixels would be skipped by the alpha test anyway. */
-static inline int pair_box(const Splat *s, int ox, int oy, int *r0, int *r1, int *v0, int *v1) {
-    real ex = s->reach_x, ey = s->reach_y;
-    if (ey < 0) return 0;
+/* vector sqrt and lane sign mask, one instruction where the ISA has it */
+static inline vf vsqrt(vf x) {
+#if VB == 32 && defined(__AVX__) && !defined(TG_DOUBLE)
+    return (vf)_mm256_sqrt_ps((__m256)x);
+#elif VB == 32 && defined(__AVX__)
+    return (vf)_mm256_sqrt_pd((__m256d)x);
+#elif VB == 64 && defined(__AVX512F__)
+    return (vf)_mm512_sqrt_ps((__m512)x);
+#else
+    for (int l = 0; l < VW; l++) x[l] = R_SQRT(x[l]);
+    return x;
+#endif
+}
+static inline uint64_t vmask(vi m) {
+#if VB == 32 && defined(__AVX__) && !defined(TG_DOUBLE)
+    return (uint32_t)_mm256_movemask_ps((__m256)m);
+#elif VB == 32 && defined(__AVX__)
+    return (uint32_t)_mm256_movemask_pd((__m256d)m);
+#elif VB == 64 && defined(__AVX512F__)
+    return _mm512_movepi32_mask((__m512i)m);
+#else
+    uint64_t r = 0;
+    for (int l = 0; l < VW; l++) r |= (uint64_t)(m[l] != 0) << l;
+    return r;
+#endif
+}
+
+/* The pixel state of a tile is NVT vectors, column-block major: vector p = q TILE + r holds
+ * row r, columns q VW .. q VW + VW - 1 (so the vectors of one column block are consecutive
+ * bits of a span mask). */
+#define PIX_X(p, l) ((p) / TILE * VW + (l))
+#define PIX_Y(p) ((p) % TILE)
+
+/* The lane vectors of the tile a splat can reach with alpha >= 1/255, as a mask over the
+ * state vectors (bit p): the rows of its reach box and, in each, the column blocks its
+ * chord meets (splat_chord, render.h: at row v = py - y the pixels x - b v +- (h + 1)). All
+ * sixteen rows at once in vectors; dyr[r] = y - py for the blend. Exact: the
+ * lanes left out would fail the alpha test: the reach box (+1 px) holds the ellipse o
+ * exp(power) = 1/255, and the chords hold its rows. */
+#define NRV (TILE / VW)          /* vectors of rows */
+static inline uint64_t splat_span(const Splat *s, int ox, int oy, real *dyr) {
+    real ey = s->reach_y, ex = s->reach_x;
     real ylo = s->y - ey - oy, yhi = s->y + ey - oy, xlo = s->x - ex - ox, xhi = s->x + ex - ox;
-    if (yhi < 0 || ylo > TILE - 1 || xhi < 0 || xlo > TILE - 1) return 0;
-    *r0 = ylo <= 0 ? 0 : (int)R_CEIL(ylo);
-    *r1 = yhi >= TILE - 1 ? TILE - 1 : (int)yhi;
-    int c0 = xlo <= 0 ? 0 : (int)R_CEIL(xlo), c1 = xhi >= TILE - 1 ? TILE - 1 : (int)xhi;
-    *v0 = c0 / VW; *v1 = c1 / VW;
-    return *r0 <= *r1 && c0 <= c1;
+    if (!(ey >= 0) || yhi < 0 || ylo > TILE - 1 || xhi < 0 || xlo > TILE - 1) return 0;
+    const real xc = s->x - ox, ia = s->ch_ia, b = s->ch_b, k = s->ch_k, det = s->ch_det;
+    uint64_t m = 0;
+    for (int j = 0; j < NRV; j++) {
+        vf row;
+        for (int l = 0; l < VW; l++) row[l] = (real)(j * VW + l);
+        vf v = (row + (real)oy) - s->y;
+        vf h = vsqrt(vmax(k - det * v * v, (vf){0})) * ia + 1, mid = xc - b * v;
+        vf lo = mid - h, hi = mid + h;
+        vi rows = (row >= ylo) & (row <= yhi);
+        for (int l = 0; l < VW; l++) dyr[j * VW + l] = -v[l];
+        for (int q = 0; q < NVR; q++) {
+            vi need = rows & (hi >= (real)(q * VW)) & (lo <= (real)(q * VW + VW - 1));
+            m |= vmask(need) << (q * TILE + j * VW);
+        }
+    }
+    return m;
 }
 
 /* The Gaussian falloff of one splat at a row of lanes, and its clamped alpha: the one
@@ -306,7 +382,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
         int nact = 0;
         for (int v = 0; v < NVT; v++) {
             for (int l = 0; l < VW; l++) {
-                int p = v * VW + l, x = ox + p % TILE, y = oy + p / TILE, in = x < W && y < H;
+                int x = ox + PIX_X(v, l), y = oy + PIX_Y(v), in = x < W && y < H;
                 act[v][l] = in ? -1 : 0;
                 nact += in;
             }
@@ -318,18 +394,19 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
         memset(c->pused + s0, 0, s1 - s0);
         for (uint32_t k = s0; k < s1 && nact > 0; k++) {
             const Splat *s = &c->psplat[k];
-            int r0, r1, v0, v1;
-            if (!pair_box(s, ox, oy, &r0, &r1, &v0, &v1)) continue;
+            real dyr[TILE];
+            uint64_t span = splat_span(s, ox, oy, dyr);
+            if (!span) continue;
             vi used = {0};
             const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
             const real cr = s->r, cg = s->g, cb = s->b, z = s->depth, kk = (real)(k - s0 + 1);
             vi fin = {0};
-            for (int r = r0; r <= r1; r++) {
-                real dy = s->y - (real)(oy + r);
-                pairs += (uint64_t)(v1 - v0 + 1) * VW;
-                for (int v = v0; v <= v1; v++) {
-                    int p = r * NVR + v;
-                    vf dx = gx - px[v];
+            pairs += (uint64_t)__builtin_popcountll(span) * VW;
+            {
+                for (; span; span &= span - 1) {
+                    int p = __builtin_ctzll(span);
+                    real dy = dyr[PIX_Y(p)];
+                    vf dx = gx - px[p / TILE];
                     vf power = splat_power(dx, dy, A, B, Cc);
                     vf al = splat_alpha(splat_G(power), o);
                     vi ok = (power <= 0) & (al >= (real)(1.0 / 255.0)) & act[p];
@@ -349,10 +426,10 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
             c->pused[k] = (uint8_t)vany(used);
             if (vany(fin)) nact -= hsum_i(fin);
         }
-        for (int p = 0; p < NPIX; p++) {
-            int x = ox + p % TILE, y = oy + p / TILE;
+        for (int v = 0; v < NVT; v++)
+        for (int l = 0; l < VW; l++) {
+            int x = ox + PIX_X(v, l), y = oy + PIX_Y(v);
             if (x >= W || y >= H) continue;
-            int v = p / VW, l = p % VW;
             size_t i = (size_t)y * W + x;
             real Tp = T[v][l];
             c->T_final[i] = Tp;
@@ -375,6 +452,9 @@ void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
 }
 
 /* ---- blend backward: per-thread dsplat slots, reduced into slot 0 */
+#ifndef BWD_PREFETCH
+#define BWD_PREFETCH 4
+#endif
 void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
     int W = c->w, H = c->h, ntiles = c->tw * c->th, nth = c->threads;
     size_t slot = (size_t)c->ncap * 9;
@@ -393,7 +473,7 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
             uint32_t maxlast = 0;
             for (int v = 0; v < NVT; v++) {
                 for (int l = 0; l < VW; l++) {
-                    int p = v * VW + l, x = ox + p % TILE, y = oy + p / TILE, in = x < W && y < H;
+                    int x = ox + PIX_X(v, l), y = oy + PIX_Y(v), in = x < W && y < H;
                     size_t i = in ? (size_t)y * W + x : 0;
                     T[v][l] = Tf[v][l] = in ? c->T_final[i] : 1;
                     last[v][l] = in ? (real)c->n_contrib[i] : 0;
@@ -409,24 +489,31 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                 for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
             uint32_t s0 = c->tile_start[t];
             for (int64_t k = (int64_t)maxlast - 1; k >= 0; k--) {
+                /* the gradient slots are scattered by Gaussian index (a cache miss each):
+                 * fetch a few entries ahead */
+                if (k >= BWD_PREFETCH) {
+                    const real *dn = dsp + 9 * (size_t)c->list[s0 + k - BWD_PREFETCH];
+                    __builtin_prefetch(dn, 1, 3); __builtin_prefetch(dn + 8, 1, 3);
+                }
                 /* an entry that coloured no pixel in the forward has no gradient: skip (exact) */
                 if (!c->pused[s0 + k]) continue;
                 uint32_t gi = c->list[s0 + k];
                 const Splat *s = &c->psplat[s0 + k];
-                int r0, r1, v0, v1;
-                if (!pair_box(s, ox, oy, &r0, &r1, &v0, &v1)) continue;
+                real dyr[TILE];
+                uint64_t span = splat_span(s, ox, oy, dyr);
+                if (!span) continue;
                 const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
                 const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k;
                 /* with q = G dL/dalpha per lane: acc = sums of q dx, q dy, q dx^2, q dx dy,
                  * q dy^2, q, and w g_c; the conic/position terms are assembled from them below */
                 vf acc[9];
                 for (int j = 0; j < 9; j++) acc[j] = (vf){0};
-                for (int r = r0; r <= r1; r++) {
-                    real dy = s->y - (real)(oy + r);
-                    bpairs += (uint64_t)(v1 - v0 + 1) * VW;
-                    for (int v = v0; v <= v1; v++) {
-                        int p = r * NVR + v;
-                        vf dx = gx - px[v];
+                bpairs += (uint64_t)__builtin_popcountll(span) * VW;
+                {
+                    for (; span; span &= span - 1) {
+                        int p = __builtin_ctzll(span);
+                        real dy = dyr[PIX_Y(p)];
+                        vf dx = gx - px[p / TILE];
                         vf power = splat_power(dx, dy, A, B, Cc);
                         vf G = splat_G(power);
                         vf al = splat_alpha(G, o);
