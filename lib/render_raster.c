@@ -221,25 +221,21 @@ static inline vf vexp(vf x) {
     for (int i = 0; i < VW; i++) r[i] = exp(x[i]);
     return r;
 #else
-    /* the same steps as tg_expf, lane-wise */
-    vf n = x * 1.44269504f + 0.5f;
-#if VB == 32 && defined(__AVX__)
-    vf k = (vf)_mm256_floor_ps((__m256)n);
-    vi ki = __builtin_convertvector(k, vi);
-#else
-    vi ki = __builtin_convertvector(n, vi);
-    vf k = __builtin_convertvector(ki, vf);
-    vi adj = k > n;                 /* trunc -> floor for negative n */
-    ki += adj;
-    k = __builtin_convertvector(ki, vf);
-#endif
+    /* exp(x) = 2^k e^r: k = rint(x log2 e) by adding 1.5 2^23 (k lands in the low mantissa
+     * bits, so its integer is the bit difference), r = x - k ln 2 in two parts, and e^r =
+     * 1 + r + r^2 p(r) with tg_expf's degree-5 p, evaluated in Estrin's form (three FMA
+     * levels instead of Horner's five: the blend is bound by this chain's latency). */
+    const vf shift = (vf){0} + 12582912.0f;
+    vf n = x * 1.44269504f + shift;
+    vf k = n - shift;
+    vi ki = (vi)n - (vi)shift;
     vf r = x - k * 0.693359375f + k * 2.12194440e-4f;
-    vf p = r * 1.9875691500e-4f + 1.3981999507e-3f;
-    p = p * r + 8.3334519073e-3f;
-    p = p * r + 4.1665795894e-2f;
-    p = p * r + 1.6666665459e-1f;
-    p = p * r + 5.0000001201e-1f;
-    p = p * r * r + r + 1.0f;
+    vf r2 = r * r, r4 = r2 * r2;
+    vf t0 = r * 1.6666665459e-1f + 5.0000001201e-1f;
+    vf t1 = r * 8.3334519073e-3f + 4.1665795894e-2f;
+    vf t2 = r * 1.9875691500e-4f + 1.3981999507e-3f;
+    vf p = (t0 + r2 * t1) + r4 * t2;
+    p = r2 * p + (r + 1.0f);
     vi e = (ki + 127) << 23;
     return p * (vf)e;
 #endif
@@ -403,13 +399,22 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
             vi fin = {0};
             pairs += (uint64_t)__builtin_popcountll(span) * VW;
             {
-                for (; span; span &= span - 1) {
-                    int p = __builtin_ctzll(span);
+                /* two passes: the alphas of every vector first (independent of each other and
+                 * of the pixel state: the out-of-order core overlaps their long exp chains),
+                 * then the compositing, whose chain through T is short; alv = 0 off the test */
+                vf alv[NVT];
+                for (uint64_t sp = span; sp; sp &= sp - 1) {
+                    int p = __builtin_ctzll(sp);
                     real dy = dyr[PIX_Y(p)];
                     vf dx = gx - px[p / TILE];
                     vf power = splat_power(dx, dy, A, B, Cc);
                     vf al = splat_alpha(splat_G(power), o);
-                    vi ok = (power <= 0) & (al >= (real)(1.0 / 255.0)) & act[p];
+                    alv[p] = vand((power <= 0) & (al >= (real)(1.0 / 255.0)), al);
+                }
+                for (; span; span &= span - 1) {
+                    int p = __builtin_ctzll(span);
+                    vf al = alv[p];
+                    vi ok = (al > 0) & act[p];
                     vf tT = T[p] * (1 - al);
                     vi f = ok & (tT < (real)1e-4);
                     vi acc = ok & ~f;
@@ -489,11 +494,12 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                 for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
             uint32_t s0 = c->tile_start[t];
             for (int64_t k = (int64_t)maxlast - 1; k >= 0; k--) {
-                /* the gradient slots are scattered by Gaussian index (a cache miss each):
-                 * fetch a few entries ahead */
+                /* the gradient slots are scattered by Gaussian index (a cache miss each),
+                 * and the records are read back to front: fetch a few entries ahead */
                 if (k >= BWD_PREFETCH) {
                     const real *dn = dsp + 9 * (size_t)c->list[s0 + k - BWD_PREFETCH];
                     __builtin_prefetch(dn, 1, 3); __builtin_prefetch(dn + 8, 1, 3);
+                    __builtin_prefetch(&c->psplat[s0 + k - BWD_PREFETCH], 0, 3);
                 }
                 /* an entry that coloured no pixel in the forward has no gradient: skip (exact) */
                 if (!c->pused[s0 + k]) continue;
@@ -510,21 +516,31 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                 for (int j = 0; j < 9; j++) acc[j] = (vf){0};
                 bpairs += (uint64_t)__builtin_popcountll(span) * VW;
                 {
-                    for (; span; span &= span - 1) {
-                        int p = __builtin_ctzll(span);
+                    /* two passes, as in the forward: the falloff, alpha and 1/(1 - alpha) of
+                     * every vector (no dependence on the pixel state), then the state updates */
+                    vf Gv[NVT], alv[NVT], iomv[NVT];
+                    for (uint64_t sp = span; sp; sp &= sp - 1) {
+                        int p = __builtin_ctzll(sp);
                         real dy = dyr[PIX_Y(p)];
                         vf dx = gx - px[p / TILE];
                         vf power = splat_power(dx, dy, A, B, Cc);
                         vf G = splat_G(power);
                         vf al = splat_alpha(G, o);
                         vi ok = (kf < last[p]) & (power <= 0) & (al >= (real)(1.0 / 255.0));
-                        vf iom = 1 / (1 - al);
+                        vf alk = vand(ok, al);                     /* lanes the entry does not reach: alpha 0 */
+                        Gv[p] = G; alv[p] = alk; iomv[p] = 1 / (1 - alk);
+                    }
+                    for (; span; span &= span - 1) {
+                        int p = __builtin_ctzll(span);
+                        real dy = dyr[PIX_Y(p)];
+                        vf dx = gx - px[p / TILE];
+                        vf G = Gv[p], alk = alv[p], iom = iomv[p];
+                        vi ok = alk > 0;
                         vf Tn = T[p] * iom;
                         vf e0 = cr - n0v[p], e1 = cg - n1v[p], e2 = cb - n2v[p];
                         vf dal = (e0 * g0[p] + e1 * g1[p] + e2 * g2[p]) * Tn;
                         dal += iom * bgTf[p];
-                        dal = vand(ok, dal);                       /* lanes the entry does not reach: no gradient */
-                        vf alk = vand(ok, al);                     /* and no alpha: the updates below add 0 there */
+                        dal = vand(ok, dal);                       /* no gradient there, and the updates below add 0 */
                         vf w = alk * Tn;
                         vf q = G * dal, qdx = q * dx, qdy = q * dy;
                         acc[0] += qdx;

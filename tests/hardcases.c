@@ -108,6 +108,63 @@ static double alpha_rule_error(Set *s, int *nfar, int *ndrawn) {
     return worst;
 }
 
+/* The blend evaluates only the lanes inside each splat's alpha >= 1/255 region: bin leaves
+ * out the tiles its reach box misses, and the blend the lane vectors off its row chords
+ * (render.h, splat_chord). That must drop no pixel the rule draws. 600 random splats, each
+ * rendered alone: sizes from sub-pixel to larger than the image, anisotropic and needle-thin
+ * at every angle, opacities from just above 1/255 to 1, centres on and off the image. Every
+ * pixel's alpha is compared with the rule in double (inside the splat's 3-sigma tile rect,
+ * as the reference); pixels within 1e-4 (relative) of the 1/255 cutoff are set aside, as
+ * float and double may round those either way. */
+static void culling_check(void) {
+    Cam cam = camera();
+    size_t np = (size_t)cam.w * cam.h;
+    float *img = malloc(np * 3 * 4), *alp = malloc(np * 4), bg[3] = {0, 0, 0};
+    tg_rng r; tg_rng_seed(&r, 5);
+    int missed = 0, drawn = 0, border = 0, splats = 0;
+    double worst = 0, lanes = 0;
+    for (int it = 0; it < 600; it++) {
+        Set s;
+        set_alloc(&s, 1);
+        s.mean[0] = 2.8f * (tg_rng_uniform(&r) - 0.5f); s.mean[1] = 2.2f * (tg_rng_uniform(&r) - 0.5f);
+        s.mean[2] = 1 + 3 * tg_rng_uniform(&r);
+        float base = logf(1e-3f) + (logf(0.5f) - logf(1e-3f)) * tg_rng_uniform(&r);
+        for (int k = 0; k < 3; k++) s.scale[k] = base + 3 * (tg_rng_uniform(&r) - 0.5f);
+        if (it % 4 == 0) { s.scale[it % 3] = logf(1e-5f); s.scale[(it + 1) % 3] = logf(0.6f); }   /* needle or disc */
+        for (int k = 0; k < 4; k++) s.rot[k] = tg_rng_normal(&r);
+        s.opac[0] = -5.4f + 11.4f * tg_rng_uniform(&r);
+        GaussIn g = {1, 0, s.mean, s.scale, s.rot, s.opac, s.sh};
+        RenderCtx rc;
+        render_ctx_init(&rc, 1);
+        RenderOut out = {img, NULL, alp};
+        if (render_forward(&rc, &g, &cam, bg, &out) < 0) { missed += 1000000; break; }
+        lanes += (double)rc.pairs_blended;
+        const Splat *sp = &rc.splat[0];
+        splats += rc.radius[0] != 0;
+        for (int y = 0; y < cam.h; y++)
+            for (int x = 0; x < cam.w; x++) {
+                double dx = sp->x - x, dy = sp->y - y;
+                double pw = -0.5 * (sp->ca * dx * dx + sp->cc * dy * dy) - sp->cb * dx * dy;
+                double a = fmin(0.99, sp->o * exp(pw)), got = alp[(size_t)y * cam.w + x];
+                const int *rt = rc.rect;                     /* the reference draws only in its 3-sigma tile rect */
+                int intile = x / TILE >= rt[0] && x / TILE < rt[2] && y / TILE >= rt[1] && y / TILE < rt[3];
+                if (!rc.radius[0] || pw > 0 || !intile) a = 0;
+                if (fabs(a * 255 - 1) < 1e-4) { border++; continue; }
+                if (a < 1.0 / 255) a = 0;
+                drawn += a > 0;
+                missed += a > 0 && got == 0;
+                worst = fmax(worst, fabs(a - got));
+            }
+        render_ctx_free(&rc);
+        set_free(&s);
+    }
+    CHECK(missed == 0 && worst < 3e-5 && drawn > 20000 && splats > 400,
+          "culling: %d random splats alone, %d pixels drawn by the rule, %d of them missed, worst alpha error %.2g "
+          "(%d pixels at the cutoff set aside; %.0f lane evaluations for %.0f image pixels)",
+          splats, drawn, missed, worst, border, lanes, 600.0 * np);
+    free(img); free(alp);
+}
+
 /* the project stage's eight-lane version (the float build's) against the per-Gaussian code:
  * 1003 random Gaussians (a tail block of 3) with some behind the camera, beyond the fov
  * clamp, needle-thin, zero quaternions, colours that clamp; every SH degree. The two round
@@ -218,6 +275,7 @@ static void project_v8_check(void) {
 
 int main(void) {
     project_v8_check();
+    culling_check();
     double cover, col;
     Set s;
     /* near plane: z = 0.2 exactly, 0.2 - 1e-7, 0 and -5 are culled; 0.2 + 1e-3 is drawn */
