@@ -69,15 +69,41 @@ void ssim_blur(const LossCtx *l, const real *in, real *out, int nch) {
     }
 }
 
-/* one row of the horizontal blur: dst[x] = sum_k g[k] src[x + k - R], zero outside [0, W) */
-static inline void hblur_row(const real *g, const real *src, real *dst, int W) {
-    const int R = SSIM_WIN / 2;
-    for (int x = 0; x < W; x++) dst[x] = 0;
-    for (int k = 0; k < SSIM_WIN; k++) {
-        int x0 = R - k > 0 ? R - k : 0, x1 = W + R - k < W ? W + R - k : W;
-        real gk = g[k];
-        const real *sk = src + k - R;
-        for (int x = x0; x < x1; x++) dst[x] += gk * sk[x];
+/* The banded blur's two passes, with the sums kept in registers: each output vector adds
+ * its 11 taps in order k = 0..10, the order of the plain blur's passes over the row (which
+ * keeps the results bit-equal to ssim_blur, `unit loss`). */
+typedef real vr __attribute__((vector_size(32)));
+#define VL ((int)(32 / sizeof(real)))
+static inline vr ldu(const real *p) { vr v; memcpy(&v, p, sizeof v); return v; }
+static inline void stu(real *p, vr v) { memcpy(p, &v, sizeof v); }
+
+/* one row of the horizontal blur: dst[x] = sum_k g[k] pad[x + k], pad = the source row with
+ * R zeros on each side (zero padding) */
+static inline void hblur_row(const real *g, const real *pad, real *dst, int W) {
+    int x = 0;
+    for (; x + VL <= W; x += VL) {
+        vr acc = {0};
+        for (int k = 0; k < SSIM_WIN; k++) acc += g[k] * ldu(pad + x + k);
+        stu(dst + x, acc);
+    }
+    for (; x < W; x++) {
+        real acc = 0;
+        for (int k = 0; k < SSIM_WIN; k++) acc += g[k] * pad[x + k];
+        dst[x] = acc;
+    }
+}
+/* one output row of the vertical blur from the taps' rows rows[k0..k1) */
+static inline void vblur_row(const real *g, const real *const *rows, int k0, int k1, real *dst, int W) {
+    int x = 0;
+    for (; x + VL <= W; x += VL) {
+        vr acc = {0};
+        for (int k = k0; k < k1; k++) acc += g[k] * ldu(rows[k] + x);
+        stu(dst + x, acc);
+    }
+    for (; x < W; x++) {
+        real acc = 0;
+        for (int k = k0; k < k1; k++) acc += g[k] * rows[k][x];
+        dst[x] = acc;
     }
 }
 
@@ -89,7 +115,8 @@ void ssim_blur_fields(const LossCtx *l, int nf, const real *const a[], const rea
 #pragma omp parallel num_threads(l->threads)
     {
         real *hb = l->band + per * (size_t)omp_get_thread_num();   /* [nf][HR][ws] */
-        real *prod = hb + (size_t)SSIM_FIELDS * HR * ws;              /* one product row */
+        real *pad = hb + (size_t)SSIM_FIELDS * HR * ws;               /* one padded source row */
+        for (int i = 0; i < R; i++) pad[i] = pad[R + W + i] = 0;
 #pragma omp for schedule(static)
         for (int item = 0; item < 3 * nband; item++) {
             int c = item / nband, y0 = (item % nband) * SSIM_BAND;
@@ -101,22 +128,18 @@ void ssim_blur_fields(const LossCtx *l, int nf, const real *const a[], const rea
                     const real *src = a[f] + o;
                     if (b[f]) {
                         const real *sb = b[f] + o;
-                        for (int x = 0; x < W; x++) prod[x] = src[x] * sb[x];
-                        src = prod;
+                        for (int x = 0; x < W; x++) pad[R + x] = src[x] * sb[x];
+                    } else {
+                        memcpy(pad + R, src, W * sizeof(real));
                     }
-                    hblur_row(g, src, hb + ((size_t)f * HR + (yy - h0)) * ws, W);
+                    hblur_row(g, pad, hb + ((size_t)f * HR + (yy - h0)) * ws, W);
                 }
             for (int f = 0; f < nf; f++)
                 for (int y = y0; y < y1; y++) {
-                    real *dst = out[f] + ((size_t)c * H + y) * W;
-                    for (int x = 0; x < W; x++) dst[x] = 0;
-                    for (int k = 0; k < SSIM_WIN; k++) {
-                        int yy = y + k - R;
-                        if (yy < 0 || yy >= H) continue;
-                        const real *src = hb + ((size_t)f * HR + (yy - h0)) * ws;
-                        real gk = g[k];
-                        for (int x = 0; x < W; x++) dst[x] += gk * src[x];
-                    }
+                    const real *rows[SSIM_WIN];
+                    int k0 = R - y > 0 ? R - y : 0, k1 = H + R - y < SSIM_WIN ? H + R - y : SSIM_WIN;
+                    for (int k = k0; k < k1; k++) rows[k] = hb + ((size_t)f * HR + (y + k - R - h0)) * ws;
+                    vblur_row(g, rows, k0, k1, out[f] + ((size_t)c * H + y) * W, W);
                 }
         }
     }
@@ -128,10 +151,39 @@ void ssim_target_stats(LossCtx *l, const real *gt, real *mu2, real *e22) {
     ssim_blur_fields(l, 2, a, b, out);
 }
 
+/* sum of v[0..n) in double: four interleaved partial sums (independent add chains), fixed order */
+static double sum4(const real *v, int n) {
+    double s[4] = {0, 0, 0, 0};
+    int i = 0;
+    for (; i + 4 <= n; i += 4) for (int k = 0; k < 4; k++) s[k] += v[i + k];
+    for (; i < n; i++) s[0] += v[i];
+    return (s[0] + s[1]) + (s[2] + s[3]);
+}
+/* one row of the SSIM map s and of its derivatives (a function of its own, with restrict
+ * pointers, so it vectorizes) */
+static void ssim_map_row(int w, const real *restrict M1, const real *restrict M2, const real *restrict E11,
+                         const real *restrict E22, const real *restrict E12, real sc,
+                         real *restrict SM, real *restrict DA, real *restrict DB, real *restrict DC) {
+    const real C1 = (real)(0.01 * 0.01), C2 = (real)(0.03 * 0.03);
+    for (int i = 0; i < w; i++) {
+        real m1 = M1[i], m2 = M2[i];
+        real s11 = E11[i] - m1 * m1, s22 = E22[i] - m2 * m2, s12 = E12[i] - m1 * m2;
+        real A1 = 2 * m1 * m2 + C1, A2 = 2 * s12 + C2;
+        real B1 = m1 * m1 + m2 * m2 + C1, B2 = s11 + s22 + C2;
+        real s = (A1 * A2) / (B1 * B2);
+        SM[i] = s;
+        real d_m1 = (2 * m2 * A2) / (B1 * B2) - s * 2 * m1 / B1;
+        real d_s11 = -s / B2;
+        real d_s12 = 2 * A1 / (B1 * B2);
+        DA[i] = (d_m1 - 2 * m1 * d_s11 - m2 * d_s12) * sc;
+        DB[i] = d_s11 * sc;
+        DC[i] = d_s12 * sc;
+    }
+}
+
 double ssim_forward_backward(LossCtx *l, const real *x, const real *y, const real *gt_mu,
                              const real *gt_e2, real *d_img, real scale) {
     const size_t n = (size_t)3 * l->w * l->h;
-    const real C1 = (real)(0.01 * 0.01), C2 = (real)(0.03 * 0.03);
     const real *mu2 = gt_mu, *e22 = gt_e2;
     if (!mu2 || !e22) { ssim_target_stats(l, y, l->mu2, l->e22); mu2 = l->mu2; e22 = l->e22; }
     {
@@ -143,24 +195,9 @@ double ssim_forward_backward(LossCtx *l, const real *x, const real *y, const rea
     real inv = (real)(1.0 / (double)n);
 #pragma omp parallel for schedule(static) num_threads(l->threads) reduction(+ : total)
     for (int row = 0; row < 3 * l->h; row++) {
-        double rowsum = 0;
-        for (size_t i = (size_t)row * l->w; i < (size_t)(row + 1) * l->w; i++) {
-            real m1 = l->mu1[i], m2 = mu2[i];
-            real s11 = l->e11[i] - m1 * m1, s22 = e22[i] - m2 * m2, s12 = l->e12[i] - m1 * m2;
-            real A1 = 2 * m1 * m2 + C1, A2 = 2 * s12 + C2;
-            real B1 = m1 * m1 + m2 * m2 + C1, B2 = s11 + s22 + C2;
-            real s = (A1 * A2) / (B1 * B2);
-            rowsum += s;
-            if (d_img) {
-                real d_m1 = (2 * m2 * A2) / (B1 * B2) - s * 2 * m1 / B1;
-                real d_s11 = -s / B2;
-                real d_s12 = 2 * A1 / (B1 * B2);
-                l->da[i] = (d_m1 - 2 * m1 * d_s11 - m2 * d_s12) * scale * inv;
-                l->db[i] = d_s11 * scale * inv;
-                l->dc[i] = d_s12 * scale * inv;
-            }
-        }
-        total += rowsum;
+        size_t o = (size_t)row * l->w;
+        ssim_map_row(l->w, l->mu1 + o, mu2 + o, l->e11 + o, e22 + o, l->e12 + o, scale * inv, l->tmp + o, l->da + o, l->db + o, l->dc + o);
+        total += sum4(l->tmp + o, l->w);
     }
     if (d_img) {
         const real *a[3] = {l->da, l->db, l->dc}, *b[3] = {NULL, NULL, NULL};
@@ -175,22 +212,31 @@ double ssim_forward_backward(LossCtx *l, const real *x, const real *y, const rea
 /* in chunks of L1_CHUNK elements, each summed alone and then in chunk order: the same
  * value for every thread count */
 #define L1_CHUNK 4096
+/* one chunk: |x - y| into ad, and the gradient sign(x - y) g into d (assign) or added to it */
+static void l1_run(int n, const real *restrict x, const real *restrict y, real *restrict ad, real *restrict d, real g, int assign) {
+    for (int i = 0; i < n; i++) {
+        real e = x[i] - y[i];
+        ad[i] = e < 0 ? -e : e;
+        real gi = e > 0 ? g : e < 0 ? -g : 0;
+        if (d) d[i] = assign ? gi : d[i] + gi;
+    }
+}
 /* assign = 1: writes d_img instead of adding to it */
 static double l1_chunked(int n, const real *x, const real *y, real *d_img, real scale, int threads, int assign) {
     real g = scale / (real)n;
     int nc = (n + L1_CHUNK - 1) / L1_CHUNK;
     double part[nc > 0 ? nc : 1];
-#pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : 1)
-    for (int c = 0; c < nc; c++) {
-        int i1 = (c + 1) * L1_CHUNK < n ? (c + 1) * L1_CHUNK : n;
-        double s = 0;
-        for (int i = c * L1_CHUNK; i < i1; i++) {
-            real d = x[i] - y[i];
-            s += d < 0 ? -d : d;
-            real gi = d > 0 ? g : d < 0 ? -g : 0;
-            if (d_img) d_img[i] = assign ? gi : d_img[i] + gi;
+#pragma omp parallel num_threads(threads > 0 ? threads : 1)
+    {
+        real ad[L1_CHUNK];
+#pragma omp for schedule(static)
+        for (int c = 0; c < nc; c++) {
+            int i0 = c * L1_CHUNK, m = (c + 1) * L1_CHUNK < n ? L1_CHUNK : n - i0;
+            if (!d_img) l1_run(m, x + i0, y + i0, ad, NULL, g, 0);
+            else if (assign) l1_run(m, x + i0, y + i0, ad, d_img + i0, g, 1);
+            else l1_run(m, x + i0, y + i0, ad, d_img + i0, g, 0);
+            part[c] = sum4(ad, m);
         }
-        part[c] = s;
     }
     double s = 0;
     for (int c = 0; c < nc; c++) s += part[c];

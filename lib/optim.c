@@ -205,18 +205,25 @@ void adam_step(Gaussians *gs, const AdamLr *lr, int threads) {
         float sq2 = (float)sqrt(bc2);
         int dim = gs_dim[g];
         float s0 = (float)(lr->lr[g] / bc1), s1 = (float)((g == P_SH ? lr->lr_sh_rest : lr->lr[g]) / bc1);
-        float *p = gs->p[g], *gr = gs->g[g], *m = gs->m[g], *v = gs->v[g];
-        int split = g == P_SH ? 3 : dim;     /* SH: the DC columns [0,3) take s0, the rest s1 */
+        float *restrict p = gs->p[g], *restrict m = gs->m[g], *restrict v = gs->v[g];
+        const float *restrict gr = gs->g[g];
+        /* the update of element k at step size s, as torch.optim.Adam (denominator
+         * sqrt(v) / sqrt(bc2) + eps); the loops below are contiguous so they vectorize */
+#define ADAM_AT(k, s) do { float gi = gr[k], mi = b1 * m[k] + (1 - b1) * gi, vi = b2 * v[k] + (1 - b2) * gi * gi; \
+                           m[k] = mi; v[k] = vi; p[k] -= (s) * mi / (sqrtf(vi) / sq2 + eps); } while (0)
+        if (g == P_SH) {   /* the DC columns [0,3) of each row take s0, the rest s1 */
 #pragma omp parallel for schedule(static) num_threads(threads)
-        for (int i = 0; i < gs->n; i++)
-            for (int j = 0; j < dim; j++) {
-                size_t k = (size_t)i * dim + j;
-                float gi = gr[k];
-                float mi = b1 * m[k] + (1 - b1) * gi;
-                float vi = b2 * v[k] + (1 - b2) * gi * gi;
-                m[k] = mi; v[k] = vi;
-                p[k] -= (j < split ? s0 : s1) * mi / (sqrtf(vi) / sq2 + eps);
+            for (int i = 0; i < gs->n; i++) {
+                size_t o = (size_t)i * dim;
+                for (size_t k = o; k < o + 3; k++) ADAM_AT(k, s0);
+                for (size_t k = o + 3; k < o + dim; k++) ADAM_AT(k, s1);
             }
+        } else {
+            size_t len = (size_t)gs->n * dim;
+#pragma omp parallel for schedule(static) num_threads(threads)
+            for (size_t k = 0; k < len; k++) ADAM_AT(k, s0);
+        }
+#undef ADAM_AT
     }
 }
 

@@ -157,13 +157,22 @@ int bin_tiles(RenderCtx *c, int n) {
     }
     sort_keys(keys, c->sort_tmp, nvis);
     uint32_t *cur = c->cursor;
+    /* the rects in sorted order (16-bit tile coordinates, in the sort's scratch), so the
+     * two passes below stream them instead of looking each up by Gaussian index */
+    int16_t (*srect)[4] = (int16_t (*)[4])c->sort_tmp;
+    if (tw > INT16_MAX || th > INT16_MAX) return tg_err("image too large (%d x %d tiles)", tw, th);
+#pragma omp parallel for schedule(static) num_threads(c->threads)
+    for (size_t j = 0; j < nvis; j++) {
+        const int *r = c->brect + 4 * (size_t)(uint32_t)keys[j];
+        for (int q = 0; q < 4; q++) srect[j][q] = (int16_t)r[q];
+    }
     /* each thread owns a band of tile rows: counts, then appends, for the tiles of its band
      * only, so no two threads touch one tile */
 #pragma omp parallel num_threads(nth)
     {
         int tid = omp_get_thread_num(), y0 = th * tid / nth, y1 = th * (tid + 1) / nth;
         for (size_t j = 0; j < nvis; j++) {
-            const int *r = c->brect + 4 * (size_t)(uint32_t)keys[j];
+            const int16_t *r = srect[j];
             int a0 = r[1] > y0 ? r[1] : y0, a1 = r[3] < y1 ? r[3] : y1;
             for (int ty = a0; ty < a1; ty++)
                 for (int tx = r[0]; tx < r[2]; tx++) start[ty * tw + tx + 1]++;
@@ -176,7 +185,7 @@ int bin_tiles(RenderCtx *c, int n) {
         }
         for (size_t j = 0; j < nvis; j++) {
             uint32_t i = (uint32_t)keys[j];
-            const int *r = c->brect + 4 * (size_t)i;
+            const int16_t *r = srect[j];
             int a0 = r[1] > y0 ? r[1] : y0, a1 = r[3] < y1 ? r[3] : y1;
             for (int ty = a0; ty < a1; ty++)
                 for (int tx = r[0]; tx < r[2]; tx++) c->list[cur[ty * tw + tx]++] = i;
@@ -189,9 +198,10 @@ int bin_tiles(RenderCtx *c, int n) {
 }
 
 /* ---- explicit SIMD over the pixels of a row: GCC vector extensions, 32-byte vectors
- * (AVX2: 8 floats, AVX-512: 16; the double-precision test build: 4 doubles) */
-#if defined(__AVX512F__) && !defined(TG_DOUBLE)
-#define VB 64                    /* NATIVE=1 on AVX-512 machines: one vector per tile row */
+ * (8 floats; the double-precision test build: 4 doubles). -DBLEND_VB64 on AVX-512 takes
+ * 64-byte vectors, one per tile row: measured slower (results/bench/README.md). */
+#if defined(__AVX512F__) && !defined(TG_DOUBLE) && defined(BLEND_VB64)
+#define VB 64
 #else
 #define VB 32
 #endif

@@ -284,8 +284,14 @@ int trainer_step(Trainer *t) {
         /* a non-finite gradient would make its parameters non-finite through Adam: such a
          * Gaussian's gradients are zeroed for this step (it keeps its parameters), the rest
          * of the step goes on */
-        int nbad = 0, first = -1;
-        for (int i = 0; i < t->gs.n; i++) {
+        int nbad = 0, first = -1, any = 0;
+        for (int g = 0; g < P_GROUPS; g++) {   /* the common case first: one parallel pass finds none */
+            const float *gr = t->gs.g[g];
+            size_t len = (size_t)t->gs.n * gs_dim[g];
+#pragma omp parallel for schedule(static) num_threads(t->threads) reduction(| : any)
+            for (size_t k = 0; k < len; k++) any |= !isfinite(gr[k]);
+        }
+        for (int i = 0; any && i < t->gs.n; i++) {
             int bad = 0;
             for (int g = 0; g < P_GROUPS && !bad; g++)
                 for (int k = 0; k < gs_dim[g]; k++) if (!isfinite(t->gs.g[g][(size_t)i * gs_dim[g] + k])) { bad = 1; break; }
@@ -334,9 +340,16 @@ int trainer_step(Trainer *t) {
     t->t_forward += t1 - t0; t->t_loss += t2 - t1; t->t_backward += t3 - t2;
     t->t_densify += t4 - t3; t->t_adam += t5 - t4;
     t->last_loss = loss;
-    double mse = 0;
+    /* the train PSNR in 64 fixed chunks summed in order: the same bits at any thread count */
+    double part[64], mse = 0;
     size_t n = (size_t)3 * m->w * m->h;
-    for (size_t i = 0; i < n; i++) { double d = t->render[i] - ti->rgb[i]; mse += d * d; }
+#pragma omp parallel for schedule(static) num_threads(t->threads)
+    for (int c = 0; c < 64; c++) {
+        double s = 0;
+        for (size_t i = n * c / 64; i < n * (c + 1) / 64; i++) { double d = t->render[i] - ti->rgb[i]; s += d * d; }
+        part[c] = s;
+    }
+    for (int c = 0; c < 64; c++) mse += part[c];
     t->last_psnr = -10 * log10(mse / n + 1e-20);
     t->iter = it;
     /* topology cycle at the end of the iteration; one due at a run's last iteration is
