@@ -77,7 +77,9 @@ int gs_append_copy(Gaussians *gs, int src) {
 }
 
 void gs_zero_grad(Gaussians *gs) {
-    for (int g = 0; g < P_GROUPS; g++) memset(gs->g[g], 0, (size_t)gs->n * gs_dim[g] * sizeof(float));
+    if (!gs->grad_zero)
+        for (int g = 0; g < P_GROUPS; g++) memset(gs->g[g], 0, (size_t)gs->n * gs_dim[g] * sizeof(float));
+    gs->grad_zero = 1;
     memset(gs->grad2d, 0, (size_t)gs->n * 2 * sizeof(float));
 }
 
@@ -86,6 +88,7 @@ GaussIn gs_view(const Gaussians *gs) {
     return (GaussIn){gs->n, gs->sh_degree, gs->p[P_MEAN], gs->p[P_SCALE], gs->p[P_ROT], gs->p[P_OPAC], gs->p[P_SH]};
 }
 GaussGrad gs_grad(Gaussians *gs) {
+    gs->grad_zero = 0;
     return (GaussGrad){gs->g[P_MEAN], gs->g[P_SCALE], gs->g[P_ROT], gs->g[P_OPAC], gs->g[P_SH], gs->grad2d};
 }
 #endif

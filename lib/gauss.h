@@ -25,6 +25,7 @@ typedef struct {
     int32_t *protect_until;     /* [n] iteration until which pruning skips it (0 = none) */
     float *score;               /* [n] GNN survival score in (0,1); < 0: never scored (gnn.h) */
     uint64_t adam_step[P_GROUPS];
+    int grad_zero;              /* g[] is known to be all zero (adam_step leaves it so) */
 } Gaussians;
 
 int gs_reserve(Gaussians *gs, int cap);     /* keeps contents */
@@ -33,9 +34,10 @@ void gs_free(Gaussians *gs);
 void gs_compact(Gaussians *gs, const uint8_t *keep);
 /* appends a copy of Gaussian src (parameters and survival score; moments and statistics zero) */
 int gs_append_copy(Gaussians *gs, int src);
+/* zeroes the gradients (g[] only when not known to be zero already) and grad2d */
 void gs_zero_grad(Gaussians *gs);
 GaussIn gs_view(const Gaussians *gs);
-GaussGrad gs_grad(Gaussians *gs);
+GaussGrad gs_grad(Gaussians *gs);   /* the gradient buffers, for accumulation (clears grad_zero) */
 
 /* initial Gaussians from points: scale = sqrt(mean squared distance to the 3 nearest
  * neighbours) (clamped at 1e-7 squared), identity rotation, opacity 0.1, DC colour. */

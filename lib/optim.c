@@ -199,18 +199,20 @@ double lr_expon(double init, double final, double delay_mult, int max_steps, int
 void adam_step(Gaussians *gs, const AdamLr *lr, int threads) {
     const float b1 = 0.9f, b2 = 0.999f, eps = 1e-15f;
     for (int g = 0; g < P_GROUPS; g++) {
-        if (lr->skip[g]) continue;
+        if (lr->skip[g]) {
+            memset(gs->g[g], 0, (size_t)gs->n * gs_dim[g] * sizeof(float));
+            continue;
+        }
         uint64_t t = ++gs->adam_step[g];
         double bc1 = 1 - pow(0.9, (double)t), bc2 = 1 - pow(0.999, (double)t);
         float sq2 = (float)sqrt(bc2);
         int dim = gs_dim[g];
         float s0 = (float)(lr->lr[g] / bc1), s1 = (float)((g == P_SH ? lr->lr_sh_rest : lr->lr[g]) / bc1);
-        float *restrict p = gs->p[g], *restrict m = gs->m[g], *restrict v = gs->v[g];
-        const float *restrict gr = gs->g[g];
+        float *restrict p = gs->p[g], *restrict m = gs->m[g], *restrict v = gs->v[g], *restrict gr = gs->g[g];
         /* the update of element k at step size s, as torch.optim.Adam (denominator
          * sqrt(v) / sqrt(bc2) + eps); the loops below are contiguous so they vectorize */
 #define ADAM_AT(k, s) do { float gi = gr[k], mi = b1 * m[k] + (1 - b1) * gi, vi = b2 * v[k] + (1 - b2) * gi * gi; \
-                           m[k] = mi; v[k] = vi; p[k] -= (s) * mi / (sqrtf(vi) / sq2 + eps); } while (0)
+                           m[k] = mi; v[k] = vi; p[k] -= (s) * mi / (sqrtf(vi) / sq2 + eps); gr[k] = 0; } while (0)
         if (g == P_SH) {   /* the DC columns [0,3) of each row take s0, the rest s1 */
 #pragma omp parallel for schedule(static) num_threads(threads)
             for (int i = 0; i < gs->n; i++) {
@@ -225,6 +227,7 @@ void adam_step(Gaussians *gs, const AdamLr *lr, int threads) {
         }
 #undef ADAM_AT
     }
+    gs->grad_zero = 1;
 }
 
 void densify_stats(Gaussians *gs, const int *radius, int w, int h) {

@@ -66,7 +66,9 @@ int train_opts_set(TrainOpts *o, const char *name, const char *value);
 double lr_expon(double init, double final, double delay_mult, int max_steps, int step);
 
 typedef struct { double lr[P_GROUPS]; double lr_sh_rest; int skip[P_GROUPS]; } AdamLr;
-/* torch.optim.Adam (betas 0.9/0.999, eps 1e-15) over all Gaussians, one step counter per group */
+/* torch.optim.Adam (betas 0.9/0.999, eps 1e-15) over all Gaussians, one step counter per group.
+ * It consumes the gradients: g[] is zero afterwards (skipped groups too), so the next
+ * gs_zero_grad has nothing to clear there (the zeros are written while the lines are hot). */
 void adam_step(Gaussians *gs, const AdamLr *lr, int threads);
 
 /* accumulate densification statistics of one view (reference add_densification_stats) */

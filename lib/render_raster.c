@@ -540,10 +540,8 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                         vf alk = vand(ok, al);                     /* lanes the entry does not reach: alpha 0 */
                         Gv[p] = G; alv[p] = alk; iomv[p] = 1 / (1 - alk);
                     }
-                    for (; span; span &= span - 1) {
-                        int p = __builtin_ctzll(span);
-                        real dy = dyr[PIX_Y(p)];
-                        vf dx = gx - px[p / TILE];
+                    for (uint64_t sp = span; sp; sp &= sp - 1) {
+                        int p = __builtin_ctzll(sp);
                         vf G = Gv[p], alk = alv[p], iom = iomv[p];
                         vi ok = alk > 0;
                         vf Tn = T[p] * iom;
@@ -552,7 +550,19 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                         dal += iom * bgTf[p];
                         dal = vand(ok, dal);                       /* no gradient there, and the updates below add 0 */
                         vf w = alk * Tn;
-                        vf q = G * dal, qdx = q * dx, qdy = q * dy;
+                        alv[p] = G * dal;
+                        Gv[p] = w;
+                        n0v[p] += alk * e0;
+                        n1v[p] += alk * e1;
+                        n2v[p] += alk * e2;
+                        T[p] = vsel(ok, Tn, T[p]);
+                    }
+                    /* the sums in a third pass, apart from the state updates */
+                    for (; span; span &= span - 1) {
+                        int p = __builtin_ctzll(span);
+                        real dy = dyr[PIX_Y(p)];
+                        vf dx = gx - px[p / TILE];
+                        vf w = Gv[p], q = alv[p], qdx = q * dx, qdy = q * dy;
                         acc[0] += qdx;
                         acc[1] += qdy;
                         acc[2] += qdx * dx;
@@ -562,10 +572,6 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                         acc[6] += w * g0[p];
                         acc[7] += w * g1[p];
                         acc[8] += w * g2[p];
-                        n0v[p] += alk * e0;
-                        n1v[p] += alk * e1;
-                        n2v[p] += alk * e2;
-                        T[p] = vsel(ok, Tn, T[p]);
                     }
                 }
                 /* dalpha/dx = o G (-A dx - B dy), dalpha/dA = -0.5 o G dx^2, ..., dalpha/do = G */
