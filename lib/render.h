@@ -90,7 +90,8 @@ typedef struct {
     uint32_t *list;             /* [npairs] Gaussian indices, per tile sorted by depth */
     uint64_t *keys;             /* [visible] (depth bits << 32 | index), sorted */
     Splat *psplat;              /* [npairs] the splat of each list entry, gathered in tile order */
-    uint8_t *pused;             /* [npairs] forward: did the entry colour any pixel (backward skips it if not) */
+    uint64_t *pvec;             /* [npairs] forward: the lane vectors (bits, as blend's span) in which the
+                                 * entry coloured a pixel; the backward evaluates only these (0: skips it) */
     uint32_t *cursor;           /* [tiles] fill cursor */
     size_t npairs, pcap, kcap, ccap, pscap, pucap;
     /* per pixel (capacity pxcap) */

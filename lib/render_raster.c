@@ -42,7 +42,7 @@ int render_ctx_init(RenderCtx *c, int threads) {
 void render_ctx_free(RenderCtx *c) {
     tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->brect); tg_free(c->clamped);
     tg_free(c->tile_start); tg_free(c->list); tg_free(c->T_final); tg_free(c->n_contrib);
-    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat); tg_free(c->pused);
+    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat); tg_free(c->pvec);
     memset(c, 0, sizeof *c);
 }
 
@@ -145,7 +145,7 @@ int bin_tiles(RenderCtx *c, int n) {
     if (grow((void **)&c->list, &c->pcap, total + 1, sizeof(uint32_t)) < 0 ||
         grow((void **)&c->keys, &c->kcap, nvis + 1, sizeof(uint64_t)) < 0 ||
         grow((void **)&c->psplat, &c->pscap, total + 1, sizeof(Splat)) < 0 ||
-        grow((void **)&c->pused, &c->pucap, total + 1, 1) < 0 ||
+        grow((void **)&c->pvec, &c->pucap, total + 1, sizeof(uint64_t)) < 0 ||
         grow((void **)&c->cursor, &c->ccap, ntiles, sizeof(uint32_t)) < 0 ||
         grow((void **)&c->sort_tmp, &c->sort_cap, nvis + 1, sizeof(uint64_t)) < 0)
         return -1;
@@ -324,14 +324,26 @@ static inline uint64_t vmask(vi m) {
 #define PIX_X(p, l) ((p) / TILE * VW + (l))
 #define PIX_Y(p) ((p) % TILE)
 
+#define NRV (TILE / VW)          /* vectors of rows */
+/* The falloff's row constants: at row r of the tile (dy = y - py), power = dx (-0.5 A dx +
+ * b1[r]) + c0[r] with b1 = -B dy, c0 = -0.5 C dy^2 (the blend then spends two FMAs per
+ * lane vector). All sixteen rows at once. */
+static inline void splat_rows(const Splat *s, int oy, real *b1, real *c0) {
+    for (int j = 0; j < NRV; j++) {
+        vf row;
+        for (int l = 0; l < VW; l++) row[l] = (real)(j * VW + l);
+        vf dy = s->y - (row + (real)oy);
+        vf vb = -s->cb * dy, vc = (real)-0.5 * s->cc * dy * dy;
+        memcpy(b1 + j * VW, &vb, sizeof vb); memcpy(c0 + j * VW, &vc, sizeof vc);
+    }
+}
+
 /* The lane vectors of the tile a splat can reach with alpha >= 1/255, as a mask over the
  * state vectors (bit p): the rows of its reach box and, in each, the column blocks its
  * chord meets (splat_chord, render.h: at row v = py - y the pixels x - b v +- (h + 1)). All
- * sixteen rows at once in vectors; dyr[r] = y - py for the blend. Exact: the
- * lanes left out would fail the alpha test: the reach box (+1 px) holds the ellipse o
- * exp(power) = 1/255, and the chords hold its rows. */
-#define NRV (TILE / VW)          /* vectors of rows */
-static inline uint64_t splat_span(const Splat *s, int ox, int oy, real *dyr) {
+ * sixteen rows at once in vectors. Exact: the lanes left out would fail the alpha test: the
+ * reach box (+1 px) holds the ellipse o exp(power) = 1/255, and the chords hold its rows. */
+static inline uint64_t splat_span(const Splat *s, int ox, int oy) {
     real ey = s->reach_y, ex = s->reach_x;
     real ylo = s->y - ey - oy, yhi = s->y + ey - oy, xlo = s->x - ex - ox, xhi = s->x + ex - ox;
     if (!(ey >= 0) || yhi < 0 || ylo > TILE - 1 || xhi < 0 || xlo > TILE - 1) return 0;
@@ -344,7 +356,6 @@ static inline uint64_t splat_span(const Splat *s, int ox, int oy, real *dyr) {
         vf h = vsqrt(vmax(k - det * v * v, (vf){0})) * ia + 1, mid = xc - b * v;
         vf lo = mid - h, hi = mid + h;
         vi rows = (row >= ylo) & (row <= yhi);
-        for (int l = 0; l < VW; l++) dyr[j * VW + l] = -v[l];
         for (int q = 0; q < NVR; q++) {
             vi need = rows & (hi >= (real)(q * VW)) & (lo <= (real)(q * VW + VW - 1));
             m |= vmask(need) << (q * TILE + j * VW);
@@ -355,10 +366,8 @@ static inline uint64_t splat_span(const Splat *s, int ox, int oy, real *dyr) {
 
 /* The Gaussian falloff of one splat at a row of lanes, and its clamped alpha: the one
  * place forward and backward compute them, so both passes see the same alpha bits. */
-static inline vf splat_power(vf dx, real dy, real A, real B, real C) {
-    /* -0.5 (A dx^2 + C dy^2) - B dx dy in Horner form: two FMAs per lane vector, the dy
-     * terms are constants of the row */
-    real b1 = -B * dy, c0 = (real)-0.5 * C * dy * dy;
+static inline vf splat_power(vf dx, real A, real b1, real c0) {
+    /* -0.5 (A dx^2 + C dy^2) - B dx dy in Horner form, b1 and c0 from splat_rows */
     return dx * ((real)-0.5 * A * dx + b1) + c0;
 }
 static inline vf splat_alpha(vf G, real o) { return vmin(o * G, (vf){0} + (real)0.99); }
@@ -397,14 +406,15 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
         for (int v = 0; v < NVR; v++)
             for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
         uint32_t s0 = c->tile_start[t], s1 = c->tile_start[t + 1];
-        memset(c->pused + s0, 0, s1 - s0);
+        memset(c->pvec + s0, 0, (s1 - s0) * sizeof *c->pvec);
         for (uint32_t k = s0; k < s1 && nact > 0; k++) {
             const Splat *s = &c->psplat[k];
-            real dyr[TILE];
-            uint64_t span = splat_span(s, ox, oy, dyr);
+            uint64_t span = splat_span(s, ox, oy);
             if (!span) continue;
-            vi used = {0};
-            const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
+            real b1r[TILE], c0r[TILE];
+            splat_rows(s, oy, b1r, c0r);
+            uint64_t used = 0;
+            const real gx = s->x, A = s->ca, o = s->o;
             const real cr = s->r, cg = s->g, cb = s->b, z = s->depth, kk = (real)(k - s0 + 1);
             vi fin = {0};
             pairs += (uint64_t)__builtin_popcountll(span) * VW;
@@ -415,9 +425,8 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                 vf alv[NVT];
                 for (uint64_t sp = span; sp; sp &= sp - 1) {
                     int p = __builtin_ctzll(sp);
-                    real dy = dyr[PIX_Y(p)];
                     vf dx = gx - px[p / TILE];
-                    vf power = splat_power(dx, dy, A, B, Cc);
+                    vf power = splat_power(dx, A, b1r[PIX_Y(p)], c0r[PIX_Y(p)]);
                     vf al = splat_alpha(splat_G(power), o);
                     alv[p] = vand((power <= 0) & (al >= (real)(1.0 / 255.0)), al);
                 }
@@ -435,10 +444,10 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                     last[p] = vsel(acc, (vf){0} + kk, last[p]);
                     act[p] &= ~f;
                     fin -= f;
-                    used |= acc;
+                    used |= (uint64_t)(vmask(acc) != 0) << p;
                 }
             }
-            c->pused[k] = (uint8_t)vany(used);
+            c->pvec[k] = used;
             if (vany(fin)) nact -= hsum_i(fin);
         }
         for (int v = 0; v < NVT; v++)
@@ -511,29 +520,29 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                     __builtin_prefetch(dn, 1, 3); __builtin_prefetch(dn + 8, 1, 3);
                     __builtin_prefetch(&c->psplat[s0 + k - BWD_PREFETCH], 0, 3);
                 }
-                /* an entry that coloured no pixel in the forward has no gradient: skip (exact) */
-                if (!c->pused[s0 + k]) continue;
+                /* only the lane vectors where the entry coloured a pixel in the forward have
+                 * gradients (the lanes the backward takes, kf < last and the alpha test, are
+                 * those the forward composited): the others are skipped, exactly */
+                uint64_t span = c->pvec[s0 + k];
+                if (!span) continue;
                 uint32_t gi = c->list[s0 + k];
                 const Splat *s = &c->psplat[s0 + k];
-                real dyr[TILE];
-                uint64_t span = splat_span(s, ox, oy, dyr);
-                if (!span) continue;
                 const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
                 const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k;
                 /* with q = G dL/dalpha per lane: acc = sums of q dx, q dy, q dx^2, q dx dy,
                  * q dy^2, q, and w g_c; the conic/position terms are assembled from them below */
                 vf acc[9];
-                for (int j = 0; j < 9; j++) acc[j] = (vf){0};
                 bpairs += (uint64_t)__builtin_popcountll(span) * VW;
                 {
                     /* two passes, as in the forward: the falloff, alpha and 1/(1 - alpha) of
                      * every vector (no dependence on the pixel state), then the state updates */
                     vf Gv[NVT], alv[NVT], iomv[NVT];
+                    real b1r[TILE], c0r[TILE];
+                    splat_rows(s, oy, b1r, c0r);
                     for (uint64_t sp = span; sp; sp &= sp - 1) {
                         int p = __builtin_ctzll(sp);
-                        real dy = dyr[PIX_Y(p)];
                         vf dx = gx - px[p / TILE];
-                        vf power = splat_power(dx, dy, A, B, Cc);
+                        vf power = splat_power(dx, A, b1r[PIX_Y(p)], c0r[PIX_Y(p)]);
                         vf G = splat_G(power);
                         vf al = splat_alpha(G, o);
                         vi ok = (kf < last[p]) & (power <= 0) & (al >= (real)(1.0 / 255.0));
@@ -557,22 +566,27 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                         n2v[p] += alk * e2;
                         T[p] = vsel(ok, Tn, T[p]);
                     }
-                    /* the sums in a third pass, apart from the state updates */
+                    /* the sums in a third pass, apart from the state updates, in named
+                     * locals (an indexed array of them stays in memory: a store-to-load
+                     * chain per sum and vector) */
+                    vf a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0}, a4 = {0}, a5 = {0}, a6 = {0}, a7 = {0}, a8 = {0};
                     for (; span; span &= span - 1) {
                         int p = __builtin_ctzll(span);
-                        real dy = dyr[PIX_Y(p)];
+                        real dy = s->y - (real)(oy + PIX_Y(p));
                         vf dx = gx - px[p / TILE];
                         vf w = Gv[p], q = alv[p], qdx = q * dx, qdy = q * dy;
-                        acc[0] += qdx;
-                        acc[1] += qdy;
-                        acc[2] += qdx * dx;
-                        acc[3] += qdx * dy;
-                        acc[4] += qdy * dy;
-                        acc[5] += q;
-                        acc[6] += w * g0[p];
-                        acc[7] += w * g1[p];
-                        acc[8] += w * g2[p];
+                        a0 += qdx;
+                        a1 += qdy;
+                        a2 += qdx * dx;
+                        a3 += qdx * dy;
+                        a4 += qdy * dy;
+                        a5 += q;
+                        a6 += w * g0[p];
+                        a7 += w * g1[p];
+                        a8 += w * g2[p];
                     }
+                    acc[0] = a0; acc[1] = a1; acc[2] = a2; acc[3] = a3; acc[4] = a4;
+                    acc[5] = a5; acc[6] = a6; acc[7] = a7; acc[8] = a8;
                 }
                 /* dalpha/dx = o G (-A dx - B dy), dalpha/dA = -0.5 o G dx^2, ..., dalpha/do = G */
                 real sm[8] = {0}, *d = dsp + 9 * (size_t)gi;
