@@ -233,6 +233,7 @@ static void project_v8_check(void) {
 #define REL(f, m) worst = fmax(worst, fabs((double)a->f - b->f) / (fabs((double)b->f) + 1e-30) / (m))
 #define ABS(f) worst = fmax(worst, fabs((double)a->f - b->f))
             REL(x, 1); REL(y, 1); REL(depth, 1); REL(ca, k); REL(cb, k); REL(cc, k); REL(reach_x, k); REL(reach_y, k);
+            REL(ch_ia, k); REL(ch_b, k); REL(ch_k, k); REL(ch_det, k);
             ABS(o); ABS(r); ABS(g); ABS(b);
 #undef REL
 #undef ABS
