@@ -291,6 +291,7 @@ static inline void hsum8_add(const vf a[8], real *d) {
 #endif
 }
 
+static inline vf vabs(vf x) { return vmax(x, -x); }
 /* vector sqrt and lane sign mask, one instruction where the ISA has it */
 static inline vf vsqrt(vf x) {
 #if VB == 32 && defined(__AVX__) && !defined(TG_DOUBLE)
@@ -352,10 +353,13 @@ static inline uint64_t splat_span(const Splat *s, int ox, int oy) {
     for (int j = 0; j < NRV; j++) {
         vf row;
         for (int l = 0; l < VW; l++) row[l] = (real)(j * VW + l);
-        vf v = (row + (real)oy) - s->y;
-        vf h = vsqrt(vmax(k - det * v * v, (vf){0})) * ia + 1, mid = xc - b * v;
-        vf lo = mid - h, hi = mid + h;
-        vi rows = (row >= ylo) & (row <= yhi);
+        vf v = (row + (real)oy) - s->y, hh = k - det * v * v, bv = b * v;
+        vf h = vsqrt(vmax(hh, (vf){0})) * ia, mid = xc - bv;
+        /* the chord's pad covers the rounding of the pixel coordinates here and in the
+         * blend (dx = x - px), relative to the terms' size */
+        vf pad = (real)1e-3 + (real)4e-7 * ((xc < 0 ? -xc : xc) + vabs(bv) + h + (real)TILE);
+        vf lo = mid - h - pad, hi = mid + h + pad;
+        vi rows = (row >= ylo) & (row <= yhi) & (hh >= 0);
         for (int q = 0; q < NVR; q++) {
             vi need = rows & (hi >= (real)(q * VW)) & (lo <= (real)(q * VW + VW - 1));
             m |= vmask(need) << (q * TILE + j * VW);
