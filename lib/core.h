@@ -17,12 +17,14 @@ typedef double real;
 #define R_SQRT(x) sqrt(x)
 #define R_CEIL(x) ceil(x)
 #define R_LOG(x) log(x)
+#define R_ABS(x) fabs(x)
 #else
 typedef float real;
 #define R_EXP(x) tg_expf(x)
 #define R_SQRT(x) sqrtf(x)
 #define R_CEIL(x) ceilf(x)
 #define R_LOG(x) logf(x)
+#define R_ABS(x) fabsf(x)
 #endif
 
 /* ---- errors: lib functions return <0 and set a message; commands print it */

@@ -54,22 +54,27 @@ typedef struct {
     real o;                     /* opacity (after sigmoid) */
     real r, g, b;               /* colour (after SH, +0.5, clamp at 0) */
     real depth;                 /* view-space z */
-    real reach_x, reach_y;      /* half-extents of {alpha >= 1/255} (+1 px), < 0: none */
+    real reach_x, reach_y;      /* half-extents of {alpha >= 1/255}, widened as the chords (+ pad), < 0: none */
     /* the rows of that region (splat_chord): at pixel row py, v = py - y, alpha >= 1/255 is
      * possible only for px within x - ch_b v +- (sqrt(max(0, ch_k - ch_det v^2)) ch_ia + 1) */
     real ch_ia, ch_b, ch_k, ch_det;
 } Splat;
+/* The pad of the reach box and the chords (in pixels): the float rounding of pixel
+ * coordinates of size m, with room to spare */
+#define SPLAT_PAD(m) ((real)1e-3 + (real)4e-7 * (m))
 /* The chord fields from the conic and L = ln(255 o) > 0. The ellipse d^T Q d <= 2L meets row
  * v in x - (cb/ca) v +- sqrt(2 L ca - det v^2) / ca, det = ca cc - cb^2 taken without
  * cancellation (double here, a compensated FMA product in the eight-lane project). 2 L ca
  * is widened by 1e-5 + 4e-6 ca cc / det, relative: the float falloff of a pixel on the
  * ellipse has rounding error below 2e-6 L ca cc / det (its terms sum to at most 8 L ca cc /
- * det), and the 1 px of the chord covers the float pixel offsets. A conic that is not
- * positive definite gets a chord over the whole row (no culling). */
+ * det), and SPLAT_PAD on the chord (the blend's splat_span) covers the float pixel
+ * offsets. The reach box is the extent of the same widened ellipse, padded likewise. A
+ * conic that is not positive definite gets a chord over the whole row (no culling). */
+static inline double splat_widen(double ca, double cc, double det) { return 1 + 1e-5 + 4e-6 * ca * cc / det; }
 static inline void splat_chord(Splat *s, real L, double det) {
     if (det > 0 && s->ca > 0) {
         s->ch_ia = 1 / s->ca; s->ch_b = s->cb / s->ca; s->ch_det = (real)det;
-        s->ch_k = (real)(2 * L * s->ca * (1 + 1e-5 + 4e-6 * s->ca * s->cc / det));
+        s->ch_k = (real)(2 * L * s->ca * splat_widen(s->ca, s->cc, det));
     } else {
         s->ch_ia = 1; s->ch_b = 0; s->ch_det = 0; s->ch_k = (real)1e30;
     }

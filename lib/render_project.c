@@ -254,8 +254,13 @@ void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         real L = R_LOG(255 * s->o);
         double ddet = (double)s->ca * s->cc - (double)s->cb * s->cb;
         real cdet = (real)ddet;
-        s->reach_y = !(L > 0) ? -1 : (cdet > 0 && s->ca > 0) ? R_SQRT(2 * L * s->ca / cdet) + 1 : (real)1e30;
-        s->reach_x = !(L > 0) ? -1 : (cdet > 0 && s->cc > 0) ? R_SQRT(2 * L * s->cc / cdet) + 1 : (real)1e30;
+        /* the extents of the widened ellipse (splat_chord's margin), + the rounding pad */
+        real wid = cdet > 0 ? (real)splat_widen(s->ca, s->cc, ddet) : 1, ext;
+        real pm = R_ABS(s->x) + R_ABS(s->y);
+        ext = R_SQRT(2 * L * wid * s->ca / cdet);
+        s->reach_y = !(L > 0) ? -1 : (cdet > 0 && s->ca > 0) ? ext + SPLAT_PAD(pm + ext) : (real)1e30;
+        ext = R_SQRT(2 * L * wid * s->cc / cdet);
+        s->reach_x = !(L > 0) ? -1 : (cdet > 0 && s->cc > 0) ? ext + SPLAT_PAD(pm + ext) : (real)1e30;
         splat_chord(s, L, ddet);
         s->depth = t[2];
         c->radius[i] = radius;

@@ -27,6 +27,7 @@ static inline v8 sqrt8(v8 x) { return (v8)_mm256_sqrt_ps((__m256)x); }
 /* a > b ? a : b, as the scalar `disc > 0.1 ? disc : 0.1` (NaN -> b) */
 static inline v8 max8(v8 a, v8 b) { return (v8)_mm256_max_ps((__m256)a, (__m256)b); }
 static inline v8 exp8(v8 x) { v8 r; for (int l = 0; l < 8; l++) r[l] = tg_expf(x[l]); return r; }
+static inline v8 abs8(v8 x) { return max8(x, -x); }
 static inline v8i finite8(v8 x) { return (x - x) == 0; }   /* inf - inf and NaN - NaN are NaN */
 static inline int any8(v8i m) { return !_mm256_testz_si256((__m256i)m, (__m256i)m); }
 static inline v8 vdot3(const v8 a[3], const v8 b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
@@ -225,8 +226,11 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         v8 w2 = cb * cb, e2 = (v8)_mm256_fmsub_ps((__m256)cb, (__m256)cb, (__m256)w2);
         v8 cdet = (v8)_mm256_fmsub_ps((__m256)ca, (__m256)cc, (__m256)w2) - e2;
         v8i Lpos = L > 0, good = (cdet > 0);
-        v8 ry = sel8(Lpos, sel8(good & (ca > 0), sqrt8(2 * L * ca / cdet) + 1, V8(1e30f)), V8(-1));
-        v8 rx = sel8(Lpos, sel8(good & (cc > 0), sqrt8(2 * L * cc / cdet) + 1, V8(1e30f)), V8(-1));
+        /* the extents of the widened ellipse (splat_chord's margin), + the rounding pad */
+        v8 wid = 1 + 1e-5f + 4e-6f * ca * cc / cdet, pm = abs8(sx) + abs8(sy);
+        v8 ey = sqrt8(2 * L * wid * ca / cdet), ex = sqrt8(2 * L * wid * cc / cdet);
+        v8 ry = sel8(Lpos, sel8(good & (ca > 0), ey + (1e-3f + 4e-7f * (pm + ey)), V8(1e30f)), V8(-1));
+        v8 rx = sel8(Lpos, sel8(good & (cc > 0), ex + (1e-3f + 4e-7f * (pm + ex)), V8(1e30f)), V8(-1));
         for (int l = 0; l < 8; l++) {
             if (!(lb >> l & 1)) continue;
             int i = idx[l];

@@ -343,7 +343,7 @@ static inline void splat_rows(const Splat *s, int oy, real *b1, real *c0) {
  * state vectors (bit p): the rows of its reach box and, in each, the column blocks its
  * chord meets (splat_chord, render.h: at row v = py - y the pixels x - b v +- (h + 1)). All
  * sixteen rows at once in vectors. Exact: the lanes left out would fail the alpha test: the
- * reach box (+1 px) holds the ellipse o exp(power) = 1/255, and the chords hold its rows. */
+ * reach box (padded) holds the ellipse o exp(power) = 1/255, and the chords hold its rows. */
 static inline uint64_t splat_span(const Splat *s, int ox, int oy) {
     real ey = s->reach_y, ex = s->reach_x;
     real ylo = s->y - ey - oy, yhi = s->y + ey - oy, xlo = s->x - ex - ox, xhi = s->x + ex - ox;
@@ -357,7 +357,7 @@ static inline uint64_t splat_span(const Splat *s, int ox, int oy) {
         vf h = vsqrt(vmax(hh, (vf){0})) * ia, mid = xc - bv;
         /* the chord's pad covers the rounding of the pixel coordinates here and in the
          * blend (dx = x - px), relative to the terms' size */
-        vf pad = (real)1e-3 + (real)4e-7 * ((xc < 0 ? -xc : xc) + vabs(bv) + h + (real)TILE);
+        vf pad = SPLAT_PAD((xc < 0 ? -xc : xc) + vabs(bv) + h + (real)TILE);
         vf lo = mid - h - pad, hi = mid + h + pad;
         vi rows = (row >= ylo) & (row <= yhi) & (hh >= 0);
         for (int q = 0; q < NVR; q++) {
