@@ -98,7 +98,8 @@ typedef struct {
     uint64_t *pvec;             /* [npairs] forward: the lane vectors (bits, as blend's span) in which the
                                  * entry coloured a pixel; the backward evaluates only these (0: skips it) */
     uint32_t *cursor;           /* [tiles] fill cursor */
-    size_t npairs, pcap, kcap, ccap, pscap, pucap;
+    uint32_t *tile_cost;        /* [tiles] forward: the backward's work in the tile (its vectors), to split it */
+    size_t npairs, pcap, kcap, ccap, pscap, pucap, tccap;
     /* per pixel (capacity pxcap) */
     int w, h;
     size_t pxcap;

@@ -42,7 +42,7 @@ int render_ctx_init(RenderCtx *c, int threads) {
 void render_ctx_free(RenderCtx *c) {
     tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->brect); tg_free(c->clamped);
     tg_free(c->tile_start); tg_free(c->list); tg_free(c->T_final); tg_free(c->n_contrib);
-    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat); tg_free(c->pvec);
+    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat); tg_free(c->pvec); tg_free(c->tile_cost);
     memset(c, 0, sizeof *c);
 }
 
@@ -147,6 +147,7 @@ int bin_tiles(RenderCtx *c, int n) {
         grow((void **)&c->psplat, &c->pscap, total + 1, sizeof(Splat)) < 0 ||
         grow((void **)&c->pvec, &c->pucap, total + 1, sizeof(uint64_t)) < 0 ||
         grow((void **)&c->cursor, &c->ccap, ntiles, sizeof(uint32_t)) < 0 ||
+        grow((void **)&c->tile_cost, &c->tccap, ntiles, sizeof(uint32_t)) < 0 ||
         grow((void **)&c->sort_tmp, &c->sort_cap, nvis + 1, sizeof(uint64_t)) < 0)
         return -1;
     uint64_t *keys = c->keys;
@@ -411,6 +412,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
             for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
         uint32_t s0 = c->tile_start[t], s1 = c->tile_start[t + 1];
         memset(c->pvec + s0, 0, (s1 - s0) * sizeof *c->pvec);
+        uint32_t cost = 1;
         for (uint32_t k = s0; k < s1 && nact > 0; k++) {
             const Splat *s = &c->psplat[k];
             uint64_t span = splat_span(s, ox, oy);
@@ -452,8 +454,10 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                 }
             }
             c->pvec[k] = used;
+            cost += used ? 2 + (uint32_t)__builtin_popcountll(used) : 0;
             if (vany(fin)) nact -= hsum_i(fin);
         }
+        c->tile_cost[t] = cost;
         for (int v = 0; v < NVT; v++)
         for (int l = 0; l < VW; l++) {
             int x = ox + PIX_X(v, l), y = oy + PIX_Y(v);
@@ -488,11 +492,18 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
     size_t slot = (size_t)c->ncap * 9;
     memset(c->dsplat, 0, slot * nth * sizeof(real));
     uint64_t bpairs = 0;
+    uint64_t total = 0;
+    for (int t = 0; t < ntiles; t++) total += c->tile_cost[t];
 #pragma omp parallel num_threads(nth) reduction(+ : bpairs)
     {
-        real *dsp = c->dsplat + slot * omp_get_thread_num();
-#pragma omp for schedule(static, 1)
-        for (int t = 0; t < ntiles; t++) {
+        int tid = omp_get_thread_num();
+        real *dsp = c->dsplat + slot * tid;
+        /* each thread takes a run of tiles with an equal share of the work the forward
+         * counted (a function of the forward alone: deterministic for a thread count) */
+        uint64_t before = 0;
+        for (int t = 0; t < ntiles; before += c->tile_cost[t], t++) {
+            uint64_t mid = 2 * before + c->tile_cost[t];   /* twice the tile's midpoint */
+            if ((int)(mid * (uint64_t)nth / (2 * total)) != tid) continue;
             int ox = (t % c->tw) * TILE, oy = (t / c->tw) * TILE;
             /* n0..n2: the colour behind the next contributor to meet (back to front),
              * n_next = a c + (1 - a) n after each contributor (alpha a, colour c) */
@@ -605,7 +616,8 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                 d[8] += hsum(acc[8]);
             }
         }
-        /* reduce the thread slots into slot 0, fixed order */
+        /* reduce the thread slots into slot 0, fixed order, once every thread is done */
+#pragma omp barrier
 #pragma omp for schedule(static)
         for (int i = 0; i < n; i++)
             for (int tt = 1; tt < nth; tt++)
