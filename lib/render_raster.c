@@ -14,8 +14,9 @@
  * backward skips entries that coloured no pixel in the forward; both are exact (the skipped
  * work contributes nothing).
  * The forward gathers the splats in tile order so the blend streams them. Backward
- * accumulates per thread (static tile assignment: deterministic for a given thread count)
- * and reduces the thread slots in a fixed order. */
+ * accumulates per thread (each a run of tiles with an equal share of the work the forward
+ * counted: deterministic for a given thread count) and reduces the thread slots in a fixed
+ * order. */
 #include "render.h"
 #include <immintrin.h>
 #include <omp.h>
