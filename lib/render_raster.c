@@ -582,9 +582,9 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                         n2v[p] += alk * e2;
                         T[p] = vsel(ok, Tn, T[p]);
                     }
-                    /* the sums in a third pass, apart from the state updates, in named
-                     * locals (an indexed array of them stays in memory: a store-to-load
-                     * chain per sum and vector) */
+                    /* the sums in a third pass, apart from the state updates (in named
+                     * locals, which stay in registers; an indexed array of them was kept in
+                     * memory, at the same measured speed) */
                     vf a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0}, a4 = {0}, a5 = {0}, a6 = {0}, a7 = {0}, a8 = {0};
                     for (; span; span &= span - 1) {
                         int p = __builtin_ctzll(span);
