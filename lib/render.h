@@ -56,12 +56,15 @@ typedef struct {
     real depth;                 /* view-space z */
     real reach_x, reach_y;      /* half-extents of {alpha >= 1/255}, widened as the chords (+ pad), < 0: none */
     /* the rows of that region (splat_chord): at pixel row py, v = py - y, alpha >= 1/255 is
-     * possible only for px within x - ch_b v +- (sqrt(max(0, ch_k - ch_det v^2)) ch_ia + 1) */
+     * possible only for px within x - ch_b v +- (sqrt(max(0, ch_k - ch_det v^2)) ch_ia + pad) */
     real ch_ia, ch_b, ch_k, ch_det;
 } Splat;
 /* The pad of the reach box and the chords (in pixels): the float rounding of pixel
  * coordinates of size m, with room to spare */
 #define SPLAT_PAD(m) ((real)1e-3 + (real)4e-7 * (m))
+/* The relative widening of 2 L ca (below), 1e-5 + 4e-6 ca cc / det, with constants of type
+ * T: a macro so the eight-lane project takes it on float vectors too */
+#define SPLAT_WIDEN(T, ca, cc, det) ((T)1 + (T)1e-5 + (T)4e-6 * (ca) * (cc) / (det))
 /* The chord fields from the conic and L = ln(255 o) > 0. The ellipse d^T Q d <= 2L meets row
  * v in x - (cb/ca) v +- sqrt(2 L ca - det v^2) / ca, det = ca cc - cb^2 taken without
  * cancellation (double here, a compensated FMA product in the eight-lane project). 2 L ca
@@ -70,7 +73,7 @@ typedef struct {
  * det), and SPLAT_PAD on the chord (the blend's splat_span) covers the float pixel
  * offsets. The reach box is the extent of the same widened ellipse, padded likewise. A
  * conic that is not positive definite gets a chord over the whole row (no culling). */
-static inline double splat_widen(double ca, double cc, double det) { return 1 + 1e-5 + 4e-6 * ca * cc / det; }
+static inline double splat_widen(double ca, double cc, double det) { return SPLAT_WIDEN(double, ca, cc, det); }
 static inline void splat_chord(Splat *s, real L, double det) {
     if (det > 0 && s->ca > 0) {
         s->ch_ia = 1 / s->ca; s->ch_b = s->cb / s->ca; s->ch_det = (real)det;

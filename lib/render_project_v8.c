@@ -227,10 +227,10 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         v8 cdet = (v8)_mm256_fmsub_ps((__m256)ca, (__m256)cc, (__m256)w2) - e2;
         v8i Lpos = L > 0, good = (cdet > 0);
         /* the extents of the widened ellipse (splat_chord's margin), + the rounding pad */
-        v8 wid = 1 + 1e-5f + 4e-6f * ca * cc / cdet, pm = abs8(sx) + abs8(sy);
+        v8 wid = SPLAT_WIDEN(float, ca, cc, cdet), pm = abs8(sx) + abs8(sy);
         v8 ey = sqrt8(2 * L * wid * ca / cdet), ex = sqrt8(2 * L * wid * cc / cdet);
-        v8 ry = sel8(Lpos, sel8(good & (ca > 0), ey + (1e-3f + 4e-7f * (pm + ey)), V8(1e30f)), V8(-1));
-        v8 rx = sel8(Lpos, sel8(good & (cc > 0), ex + (1e-3f + 4e-7f * (pm + ex)), V8(1e30f)), V8(-1));
+        v8 ry = sel8(Lpos, sel8(good & (ca > 0), ey + SPLAT_PAD(pm + ey), V8(1e30f)), V8(-1));
+        v8 rx = sel8(Lpos, sel8(good & (cc > 0), ex + SPLAT_PAD(pm + ex), V8(1e30f)), V8(-1));
         for (int l = 0; l < 8; l++) {
             if (!(lb >> l & 1)) continue;
             int i = idx[l];
