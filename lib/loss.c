@@ -77,21 +77,6 @@ typedef real vr __attribute__((vector_size(32)));
 static inline vr ldu(const real *p) { vr v; memcpy(&v, p, sizeof v); return v; }
 static inline void stu(real *p, vr v) { memcpy(p, &v, sizeof v); }
 
-/* one row of the horizontal blur: dst[x] = sum_k g[k] pad[x + k], pad = the source row with
- * R zeros on each side (zero padding) */
-static inline void hblur_row(const real *g, const real *pad, real *dst, int W) {
-    int x = 0;
-    for (; x + VL <= W; x += VL) {
-        vr acc = {0};
-        for (int k = 0; k < SSIM_WIN; k++) acc += g[k] * ldu(pad + x + k);
-        stu(dst + x, acc);
-    }
-    for (; x < W; x++) {
-        real acc = 0;
-        for (int k = 0; k < SSIM_WIN; k++) acc += g[k] * pad[x + k];
-        dst[x] = acc;
-    }
-}
 /* one output row of the vertical blur from the taps' rows rows[k0..k1) */
 static inline void vblur_row(const real *g, const real *const *rows, int k0, int k1, real *dst, int W) {
     int x = 0;
@@ -105,6 +90,13 @@ static inline void vblur_row(const real *g, const real *const *rows, int k0, int
         for (int k = k0; k < k1; k++) acc += g[k] * rows[k][x];
         dst[x] = acc;
     }
+}
+/* one row of the horizontal blur: dst[x] = sum_k g[k] pad[x + k], pad = the source row with
+ * R zeros on each side (zero padding): the vertical blur's sum over the taps' shifted rows */
+static inline void hblur_row(const real *g, const real *pad, real *dst, int W) {
+    const real *rows[SSIM_WIN];
+    for (int k = 0; k < SSIM_WIN; k++) rows[k] = pad + k;
+    vblur_row(g, rows, 0, SSIM_WIN, dst, W);
 }
 
 void ssim_blur_fields(const LossCtx *l, int nf, const real *const a[], const real *const b[], real *const out[]) {
@@ -232,9 +224,7 @@ static double l1_chunked(int n, const real *x, const real *y, real *d_img, real 
 #pragma omp for schedule(static)
         for (int c = 0; c < nc; c++) {
             int i0 = c * L1_CHUNK, m = (c + 1) * L1_CHUNK < n ? L1_CHUNK : n - i0;
-            if (!d_img) l1_run(m, x + i0, y + i0, ad, NULL, g, 0);
-            else if (assign) l1_run(m, x + i0, y + i0, ad, d_img + i0, g, 1);
-            else l1_run(m, x + i0, y + i0, ad, d_img + i0, g, 0);
+            l1_run(m, x + i0, y + i0, ad, d_img ? d_img + i0 : NULL, g, assign);
             part[c] = sum4(ad, m);
         }
     }

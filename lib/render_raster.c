@@ -126,6 +126,7 @@ static void bin_rect(const Splat *s, const int *r, int *b) {
 int bin_tiles(RenderCtx *c, int n) {
     int ntiles = c->tw * c->th, tw = c->tw, th = c->th, nth = c->threads > 0 ? c->threads : 1;
     if (nth > th) nth = th > 0 ? th : 1;
+    if (tw > INT16_MAX || th > INT16_MAX) return tg_err("image too large (%d x %d tiles)", tw, th);   /* srect below */
     uint32_t *start = c->tile_start;
     memset(start, 0, (ntiles + 1) * sizeof *start);
 #pragma omp parallel for schedule(static) num_threads(c->threads)
@@ -162,7 +163,6 @@ int bin_tiles(RenderCtx *c, int n) {
     /* the rects in sorted order (16-bit tile coordinates, in the sort's scratch), so the
      * two passes below stream them instead of looking each up by Gaussian index */
     int16_t (*srect)[4] = (int16_t (*)[4])c->sort_tmp;
-    if (tw > INT16_MAX || th > INT16_MAX) return tg_err("image too large (%d x %d tiles)", tw, th);
 #pragma omp parallel for schedule(static) num_threads(c->threads)
     for (size_t j = 0; j < nvis; j++) {
         const int *r = c->brect + 4 * (size_t)(uint32_t)keys[j];
@@ -343,7 +343,7 @@ static inline void splat_rows(const Splat *s, int oy, real *b1, real *c0) {
 
 /* The lane vectors of the tile a splat can reach with alpha >= 1/255, as a mask over the
  * state vectors (bit p): the rows of its reach box and, in each, the column blocks its
- * chord meets (splat_chord, render.h: at row v = py - y the pixels x - b v +- (h + 1)). All
+ * chord meets (splat_chord, render.h: at row v = py - y the pixels x - b v +- (h + pad)). All
  * sixteen rows at once in vectors. Exact: the lanes left out would fail the alpha test: the
  * reach box (padded) holds the ellipse o exp(power) = 1/255, and the chords hold its rows. */
 static inline uint64_t splat_span(const Splat *s, int ox, int oy) {
