@@ -89,7 +89,7 @@ GaussIn gs_view(const Gaussians *gs) {
 }
 GaussGrad gs_grad(Gaussians *gs) {
     gs->grad_zero = 0;
-    return (GaussGrad){gs->g[P_MEAN], gs->g[P_SCALE], gs->g[P_ROT], gs->g[P_OPAC], gs->g[P_SH], gs->grad2d};
+    return (GaussGrad){gs->g[P_MEAN], gs->g[P_SCALE], gs->g[P_ROT], gs->g[P_OPAC], gs->g[P_SH], gs->grad2d, NULL};
 }
 #endif
 

@@ -80,6 +80,17 @@ static inline void stu(real *p, vr v) { memcpy(p, &v, sizeof v); }
 /* one output row of the vertical blur from the taps' rows rows[k0..k1) */
 static inline void vblur_row(const real *g, const real *const *rows, int k0, int k1, real *dst, int W) {
     int x = 0;
+    /* four output vectors at a time: four independent chains of FMAs (one chain alone waits
+     * on the FMA latency at every tap) */
+    for (; x + 4 * VL <= W; x += 4 * VL) {
+        vr a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0};
+        for (int k = k0; k < k1; k++) {
+            const real *r = rows[k] + x;
+            real gk = g[k];
+            a0 += gk * ldu(r); a1 += gk * ldu(r + VL); a2 += gk * ldu(r + 2 * VL); a3 += gk * ldu(r + 3 * VL);
+        }
+        stu(dst + x, a0); stu(dst + x + VL, a1); stu(dst + x + 2 * VL, a2); stu(dst + x + 3 * VL, a3);
+    }
     for (; x + VL <= W; x += VL) {
         vr acc = {0};
         for (int k = k0; k < k1; k++) acc += g[k] * ldu(rows[k] + x);

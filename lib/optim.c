@@ -196,38 +196,101 @@ double lr_expon(double init, double final, double delay_mult, int max_steps, int
     return exp(log(init) * (1 - t) + log(final) * t);
 }
 
-void adam_step(Gaussians *gs, const AdamLr *lr, int threads) {
+/* The update of a run of len elements at step size s, as torch.optim.Adam (denominator
+ * sqrt(v) / sqrt(bc2) + eps); it zeroes the gradients it reads. Contiguous: it vectorizes.
+ * adam_step and the fused step both take every element through here. */
+static inline void adam_run(float *restrict p, float *restrict m, float *restrict v, float *restrict gr,
+                            size_t len, float s, float sq2) {
     const float b1 = 0.9f, b2 = 0.999f, eps = 1e-15f;
+    for (size_t k = 0; k < len; k++) {
+        float gi = gr[k], mi = b1 * m[k] + (1 - b1) * gi, vi = b2 * v[k] + (1 - b2) * gi * gi;
+        m[k] = mi; v[k] = vi; p[k] -= s * mi / (sqrtf(vi) / sq2 + eps); gr[k] = 0;
+    }
+}
+
+/* one SH row: element k at step size sc[k] */
+static inline void adam_cols(float *restrict p, float *restrict m, float *restrict v, float *restrict gr,
+                             const float *restrict sc, float sq2) {
+    const float b1 = 0.9f, b2 = 0.999f, eps = 1e-15f;
+    for (int k = 0; k < SH_STRIDE; k++) {
+        float gi = gr[k], mi = b1 * m[k] + (1 - b1) * gi, vi = b2 * v[k] + (1 - b2) * gi * gi;
+        m[k] = mi; v[k] = vi; p[k] -= sc[k] * mi / (sqrtf(vi) / sq2 + eps); gr[k] = 0;
+    }
+}
+
+void adam_plan(AdamPlan *pl, Gaussians *gs, const AdamLr *lr) {
     for (int g = 0; g < P_GROUPS; g++) {
-        if (lr->skip[g]) {
-            memset(gs->g[g], 0, (size_t)gs->n * gs_dim[g] * sizeof(float));
-            continue;
-        }
+        pl->skip[g] = lr->skip[g];
+        pl->s0[g] = pl->s1[g] = pl->sq2[g] = 0;
+        if (lr->skip[g]) continue;
         uint64_t t = ++gs->adam_step[g];
         double bc1 = 1 - pow(0.9, (double)t), bc2 = 1 - pow(0.999, (double)t);
-        float sq2 = (float)sqrt(bc2);
-        int dim = gs_dim[g];
-        float s0 = (float)(lr->lr[g] / bc1), s1 = (float)((g == P_SH ? lr->lr_sh_rest : lr->lr[g]) / bc1);
-        float *restrict p = gs->p[g], *restrict m = gs->m[g], *restrict v = gs->v[g], *restrict gr = gs->g[g];
-        /* the update of element k at step size s, as torch.optim.Adam (denominator
-         * sqrt(v) / sqrt(bc2) + eps); the loops below are contiguous so they vectorize */
-#define ADAM_AT(k, s) do { float gi = gr[k], mi = b1 * m[k] + (1 - b1) * gi, vi = b2 * v[k] + (1 - b2) * gi * gi; \
-                           m[k] = mi; v[k] = vi; p[k] -= (s) * mi / (sqrtf(vi) / sq2 + eps); gr[k] = 0; } while (0)
-        if (g == P_SH) {   /* the DC columns [0,3) of each row take s0, the rest s1 */
-#pragma omp parallel for schedule(static) num_threads(threads)
-            for (int i = 0; i < gs->n; i++) {
-                size_t o = (size_t)i * dim;
-                for (size_t k = o; k < o + 3; k++) ADAM_AT(k, s0);
-                for (size_t k = o + 3; k < o + dim; k++) ADAM_AT(k, s1);
-            }
-        } else {
-            size_t len = (size_t)gs->n * dim;
-#pragma omp parallel for schedule(static) num_threads(threads)
-            for (size_t k = 0; k < len; k++) ADAM_AT(k, s0);
+        pl->sq2[g] = (float)sqrt(bc2);
+        pl->s0[g] = (float)(lr->lr[g] / bc1);
+        pl->s1[g] = (float)((g == P_SH ? lr->lr_sh_rest : lr->lr[g]) / bc1);
+    }
+}
+
+/* group g of Gaussians [i0, i0 + n) */
+static void adam_group_rows(const AdamPlan *pl, Gaussians *gs, int g, int i0, int n, float *gg) {
+    size_t dim = (size_t)gs_dim[g], o = (size_t)i0 * dim;
+    if (pl->skip[g]) { memset(gg, 0, (size_t)n * dim * sizeof(float)); return; }
+    float *p = gs->p[g] + o, *m = gs->m[g] + o, *v = gs->v[g] + o;
+    if (g == P_SH) {   /* the DC columns [0,3) of each row take s0, the rest s1: whole rows
+                        * with a step size per column (48 = 6 vectors, no scalar tails) */
+        float sc[SH_STRIDE];
+        for (int k = 0; k < SH_STRIDE; k++) sc[k] = k < 3 ? pl->s0[g] : pl->s1[g];
+        for (size_t r = 0; r < (size_t)n * SH_STRIDE; r += SH_STRIDE)
+            adam_cols(p + r, m + r, v + r, gg + r, sc, pl->sq2[g]);
+    } else adam_run(p, m, v, gg, (size_t)n * dim, pl->s0[g], pl->sq2[g]);
+}
+
+void adam_rows(const AdamPlan *pl, Gaussians *gs, int i0, int n, float *const gr[P_GROUPS]) {
+    for (int g = 0; g < P_GROUPS; g++) adam_group_rows(pl, gs, g, i0, n, gr[g]);
+}
+
+void adam_step(Gaussians *gs, const AdamLr *lr, int threads) {
+    AdamPlan pl;
+    adam_plan(&pl, gs, lr);
+    /* a group at a time, each thread one contiguous share of the rows: four streams */
+    for (int g = 0; g < P_GROUPS; g++) {
+#pragma omp parallel num_threads(threads)
+        {
+            int nt = omp_get_num_threads(), id = omp_get_thread_num();
+            int i0 = (int)((int64_t)gs->n * id / nt), i1 = (int)((int64_t)gs->n * (id + 1) / nt);
+            adam_group_rows(&pl, gs, g, i0, i1 - i0, gs->g[g] + (size_t)i0 * gs_dim[g]);
         }
-#undef ADAM_AT
     }
     gs->grad_zero = 1;
+}
+
+/* the fused step's sink: the train rule for non-finite gradients, then the Adam rows */
+static void adam_sink_fn(GradSink *s, int i0, int n, float *mean, float *scale, float *rot, float *opac, float *sh) {
+    AdamSink *a = (AdamSink *)s;
+    float *gr[P_GROUPS] = {mean, scale, rot, opac, sh};
+    for (int r = 0; r < n; r++) {
+        float z = 0;   /* NaN iff one is not finite */
+        for (int g = 0; g < P_GROUPS; g++)
+            for (int k = 0; k < gs_dim[g]; k++) z += gr[g][(size_t)r * gs_dim[g] + k] * 0.0f;
+        if (z == 0) continue;
+        for (int g = 0; g < P_GROUPS; g++) memset(gr[g] + (size_t)r * gs_dim[g], 0, sizeof(float) * gs_dim[g]);
+        int i = i0 + r;
+        a->gs->grad2d[2 * (size_t)i] = a->gs->grad2d[2 * (size_t)i + 1] = 0;
+#pragma omp critical(adam_sink_bad)
+        {
+            a->nbad++;
+            if (a->first_bad < 0 || i < a->first_bad) a->first_bad = i;
+        }
+    }
+    adam_rows(&a->plan, a->gs, i0, n, gr);
+}
+
+void adam_fuse_begin(AdamSink *a, Gaussians *gs, const AdamLr *lr) {
+    a->sink.fn = adam_sink_fn;
+    a->gs = gs;
+    a->nbad = 0;
+    a->first_bad = -1;
+    adam_plan(&a->plan, gs, lr);
 }
 
 void densify_stats(Gaussians *gs, const int *radius, int w, int h) {

@@ -70,6 +70,20 @@ typedef struct { double lr[P_GROUPS]; double lr_sh_rest; int skip[P_GROUPS]; } A
  * It consumes the gradients: g[] is zero afterwards (skipped groups too), so the next
  * gs_zero_grad has nothing to clear there (the zeros are written while the lines are hot). */
 void adam_step(Gaussians *gs, const AdamLr *lr, int threads);
+/* One step's constants: per group its columns' step sizes lr / bc1 and sqrt(bc2). adam_plan
+ * advances the step counters of the groups not skipped. adam_rows steps Gaussians
+ * [i0, i0 + n) with the gradients gr[g] (their rows from i0 on) and zeroes those. */
+typedef struct { float s0[P_GROUPS], s1[P_GROUPS], sq2[P_GROUPS]; int skip[P_GROUPS]; } AdamPlan;
+void adam_plan(AdamPlan *pl, Gaussians *gs, const AdamLr *lr);
+void adam_rows(const AdamPlan *pl, Gaussians *gs, int i0, int n, float *const gr[P_GROUPS]);
+/* Adam fused into the render backward: with &a->sink in GaussGrad.sink (render.h),
+ * project_backward hands over each Gaussian's gradients as they are finished and Adam steps
+ * its rows at once, so the gradients never reach gs->g and the parameters and moments are
+ * read and written once. The arithmetic of adam_step on the same gradients (bit-identical).
+ * A Gaussian with a non-finite gradient is stepped with a zero one and its grad2d zeroed
+ * (train's rule for adam_step), counted in nbad (first_bad: the smallest such index). */
+typedef struct { GradSink sink; Gaussians *gs; AdamPlan plan; long nbad; int first_bad; } AdamSink;
+void adam_fuse_begin(AdamSink *a, Gaussians *gs, const AdamLr *lr);
 
 /* accumulate densification statistics of one view (reference add_densification_stats) */
 void densify_stats(Gaussians *gs, const int *radius, int w, int h);

@@ -12,6 +12,7 @@
 #ifndef TG_RENDER_H
 #define TG_RENDER_H
 #include "core.h"
+#include <string.h>
 
 #define TILE 16
 /* the blend evaluates exp() of the falloff exponent floored here (render_raster.c, splat_G):
@@ -41,10 +42,22 @@ typedef struct {
     const real *sh;             /* [n,16,3] SH coefficients, coefficient-major */
 } GaussIn;
 
-/* Gradients, accumulated (+=) into buffers the caller zeroes. */
+/* A consumer of finished per-Gaussian gradients (the optimizer's fused step, optim.h). */
+typedef struct GradSink {
+    /* the gradients of Gaussians [i0, i0 + n), rows laid out as GaussIn's from row i0 on;
+     * fn may overwrite them, and leaves them zero */
+    void (*fn)(struct GradSink *s, int i0, int n, real *mean, real *scale, real *rot, real *opac, real *sh);
+} GradSink;
+
+/* Gradients, accumulated (+=) into buffers the caller zeroes. With sink set, project_backward
+ * instead hands each Gaussian's gradient to sink->fn exactly once (the Gaussians it culled
+ * too, with zeros), in runs of rows from several threads at once (disjoint runs), after
+ * adding its mean2d. mean..sh are still zeroed buffers: the eight-lane project keeps each
+ * run in scratch of its own and never touches them, the one-at-a-time one fills them first. */
 typedef struct {
     real *mean, *scale, *rot, *opac, *sh;   /* shapes as GaussIn */
     real *mean2d;               /* [n,2] dL/d(screen position) in pixels, for densification */
+    GradSink *sink;
 } GaussGrad;
 
 /* Per-Gaussian screen record written by project, read by bin/blend. */
@@ -83,6 +96,31 @@ static inline void splat_chord(Splat *s, real L, double det) {
     }
 }
 
+/* The tiles of a splat's rect r that its alpha >= 1/255 box (reach_x, reach_y) meets, into
+ * b (x0,y0,x1,y1; all 0: none): the blend's box test (splat_span) rejects the others in
+ * every pixel, so bin leaves them out. The same test with 1/4 px to spare (other
+ * roundings); huge or infinite reaches clamp to the rect. Project writes it. */
+static inline void splat_bin_rect(const Splat *s, const int *r, int *b) {
+    b[0] = b[1] = b[2] = b[3] = 0;
+    real ex = s->reach_x, ey = s->reach_y;
+    if (!(ey >= 0)) return;
+    /* tile t's pixels [TILE t, TILE t + TILE - 1] meet [x - ex, x + ex] */
+    real fx0 = (s->x - ex - (TILE - 1) - (real)0.25) / TILE, fx1 = (s->x + ex + (real)0.25) / TILE + 1;
+    real fy0 = (s->y - ey - (TILE - 1) - (real)0.25) / TILE, fy1 = (s->y + ey + (real)0.25) / TILE + 1;
+    if (!(fx0 < r[2] && fx1 > r[0] && fy0 < r[3] && fy1 > r[1])) return;
+    int x0 = fx0 <= r[0] ? r[0] : (int)R_CEIL(fx0), x1 = fx1 >= r[2] ? r[2] : (int)fx1;
+    int y0 = fy0 <= r[1] ? r[1] : (int)R_CEIL(fy0), y1 = fy1 >= r[3] ? r[3] : (int)fy1;
+    if (x0 >= x1 || y0 >= y1) return;
+    b[0] = x0; b[1] = y0; b[2] = x1; b[3] = y1;
+}
+/* bin's sort key of Gaussian i: (depth, index), the float bits of depth > 0 ordering as it */
+static inline uint64_t splat_key(const Splat *s, uint32_t i) {
+    float z = (float)s->depth;
+    uint32_t u;
+    memcpy(&u, &z, 4);
+    return (uint64_t)u << 32 | i;
+}
+
 typedef struct {
     int threads;
     /* per Gaussian (capacity ncap) */
@@ -90,7 +128,8 @@ typedef struct {
     Splat *splat;               /* [n] */
     int *radius;                /* [n] 0 = culled */
     int *rect;                  /* [n,4] tile rect x0,y0,x1,y1 (exclusive) */
-    int *brect;                 /* [n,4] bin: the tiles of rect that reach_x/y reach */
+    int *brect;                 /* [n,4] the tiles of rect that reach_x/y reach (splat_bin_rect), empty: none */
+    uint64_t *dkey;             /* [n] bin's sort key (splat_key) where brect is not empty */
     uint8_t *clamped;           /* [n,3] colour clamped at 0 (gradient blocked) */
     /* tile lists */
     int tw, th, tcap;           /* tiles in x, y */
@@ -100,7 +139,9 @@ typedef struct {
     Splat *psplat;              /* [npairs] the splat of each list entry, gathered in tile order */
     uint64_t *pvec;             /* [npairs] forward: the lane vectors (bits, as blend's span) in which the
                                  * entry coloured a pixel; the backward evaluates only these (0: skips it) */
-    uint32_t *cursor;           /* [tiles] fill cursor */
+    uint32_t *cursor;           /* [threads][tiles] bin: each thread's tile counts, then fill cursors */
+    size_t *hist;               /* [threads][256] bin: radix histograms, then [threads][2] share sizes */
+    size_t hcap, nvis;          /* nvis: Gaussians listed in some tile */
     uint32_t *tile_cost;        /* [tiles] forward: the backward's work in the tile (its vectors), to split it */
     size_t npairs, pcap, kcap, ccap, pscap, pucap, tccap;
     /* per pixel (capacity pxcap) */
@@ -108,8 +149,11 @@ typedef struct {
     size_t pxcap;
     real *T_final;              /* [h*w] */
     uint32_t *n_contrib;        /* [h*w] last contributor, 1-based position in the tile list */
-    /* backward per-thread accumulators [threads][ncap][9]: x y ca cb cc o r g b */
+    /* backward per-thread accumulators [threads][ncap][9]: x y ca cb cc o r g b; dL/dsplat
+     * of Gaussian i is the sum of its rows in slots 0..dslots-1, in that order (project
+     * backward takes it so; tests may fill slot 0 alone, with dslots 1) */
     real *dsplat;
+    int dslots;
     /* scratch for sorting */
     uint64_t *sort_tmp;
     size_t sort_cap;

@@ -218,8 +218,9 @@ void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         real t[3];
         for (int k = 0; k < 3; k++) t[k] = R[3 * k] * p[0] + R[3 * k + 1] * p[1] + R[3 * k + 2] * p[2] + cam->t[k];
         c->radius[i] = 0;
-        int *rect = c->rect + 4 * i;
+        int *rect = c->rect + 4 * i, *brect = c->brect + 4 * i;
         rect[0] = rect[1] = rect[2] = rect[3] = 0;
+        brect[0] = brect[1] = brect[2] = brect[3] = 0;
         if (!(t[2] > (real)0.2)) continue;               /* near cull z <= 0.2 */
         real S[9], cov[3];
         cov3d_forward(g->scale + 3 * i, g->rot + 4 * i, S);
@@ -265,16 +266,21 @@ void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         s->depth = t[2];
         c->radius[i] = radius;
         rect[0] = x0; rect[1] = y0; rect[2] = x1; rect[3] = y1;
+        splat_bin_rect(s, rect, brect);
+        c->dkey[i] = splat_key(s, (uint32_t)i);
     }
 }
 
-/* Reads c->dsplat (reduced into thread slot 0 by blend_backward); recomputes cov, T, SH. */
-void project_backward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad *d) {
+/* Reads c->dsplat (the sum of blend_backward's thread slots); recomputes cov, T, SH. */
+static void project_backward_add(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad *d) {
     const real *R = cam->R;
 #pragma omp parallel for schedule(static) num_threads(c->threads)
     for (int i = 0; i < g->n; i++) {
         if (c->radius[i] == 0) continue;
-        const real *ds = c->dsplat + 9 * (size_t)i;
+        real ds[9];
+        for (int j = 0; j < 9; j++) ds[j] = c->dsplat[9 * (size_t)i + j];
+        for (int t = 1; t < c->dslots; t++)   /* the backward's thread slots, in order */
+            for (int j = 0; j < 9; j++) ds[j] += c->dsplat[(size_t)c->ncap * 9 * t + 9 * (size_t)i + j];
         const real *p = g->mean + 3 * i;
         real t[3];
         for (int k = 0; k < 3; k++) t[k] = R[3 * k] * p[0] + R[3 * k + 1] * p[1] + R[3 * k + 2] * p[2] + cam->t[k];
@@ -305,5 +311,19 @@ void project_backward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam, Gau
         /* view space -> world: p_view = R p + t  =>  dp = R^T dt */
         for (int k = 0; k < 3; k++)
             d->mean[3 * i + k] += R[k] * dt[0] + R[3 + k] * dt[1] + R[6 + k] * dt[2] + ddir[k];
+    }
+}
+
+/* with a sink (render.h), it fills the buffers and then hands them over in runs of rows */
+void project_backward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad *d) {
+    project_backward_add(c, g, cam, d);
+    GradSink *sink = d->sink;
+    if (!sink) return;
+    enum { RUN = 64 };
+#pragma omp parallel for schedule(static) num_threads(c->threads)
+    for (int i0 = 0; i0 < g->n; i0 += RUN) {
+        size_t i = (size_t)i0;
+        sink->fn(sink, i0, g->n - i0 < RUN ? g->n - i0 : RUN, d->mean + 3 * i, d->scale + 3 * i,
+                 d->rot + 4 * i, d->opac + i, d->sh + SH_STRIDE * i);
     }
 }

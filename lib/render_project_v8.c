@@ -202,6 +202,7 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
             int i = idx[l];
             c->radius[i] = 0;
             memset(c->rect + 4 * (size_t)i, 0, 4 * sizeof(int));
+            memset(c->brect + 4 * (size_t)i, 0, 4 * sizeof(int));
         }
         if (!lb) continue;
         /* colour: SH at the view direction, +0.5, clamped at 0 */
@@ -231,6 +232,24 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         v8 ey = sqrt8(2 * L * wid * ca / cdet), ex = sqrt8(2 * L * wid * cc / cdet);
         v8 ry = sel8(Lpos, sel8(good & (ca > 0), ey + SPLAT_PAD(pm + ey), V8(1e30f)), V8(-1));
         v8 rx = sel8(Lpos, sel8(good & (cc > 0), ex + SPLAT_PAD(pm + ex), V8(1e30f)), V8(-1));
+        /* splat_bin_rect (render.h) in eight lanes, the same operations in the same order */
+        v8i bx0, by0, bx1, by1;
+        {
+            v8 rxv = rx, ryv = ry;
+            v8 fx0 = (sx - rxv - (TILE - 1) - 0.25f) / TILE, fx1 = (sx + rxv + 0.25f) / TILE + 1;
+            v8 fy0 = (sy - ryv - (TILE - 1) - 0.25f) / TILE, fy1 = (sy + ryv + 0.25f) / TILE + 1;
+            v8 X0 = __builtin_convertvector(x0, v8), X1 = __builtin_convertvector(x1, v8);
+            v8 Y0 = __builtin_convertvector(y0, v8), Y1 = __builtin_convertvector(y1, v8);
+            v8i meet = (ryv >= 0) & (fx0 < X1) & (fx1 > X0) & (fy0 < Y1) & (fy1 > Y0);
+            /* fx1 etc. may be huge or inf where they clamp: convert only the selected values */
+            v8 cx0 = sel8(fx0 <= X0, X0, (v8)_mm256_ceil_ps((__m256)sel8(meet, fx0, V8(0))));
+            v8 cy0 = sel8(fy0 <= Y0, Y0, (v8)_mm256_ceil_ps((__m256)sel8(meet, fy0, V8(0))));
+            v8 cx1 = sel8(fx1 >= X1, X1, sel8(meet, fx1, V8(0))), cy1 = sel8(fy1 >= Y1, Y1, sel8(meet, fy1, V8(0)));
+            bx0 = __builtin_convertvector(cx0, v8i); by0 = __builtin_convertvector(cy0, v8i);
+            bx1 = __builtin_convertvector(cx1, v8i); by1 = __builtin_convertvector(cy1, v8i);
+            meet &= (bx0 < bx1) & (by0 < by1);
+            bx0 &= meet; by0 &= meet; bx1 &= meet; by1 &= meet;
+        }
         for (int l = 0; l < 8; l++) {
             if (!(lb >> l & 1)) continue;
             int i = idx[l];
@@ -246,6 +265,9 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
             c->radius[i] = radius[l];
             int *rect = c->rect + 4 * (size_t)i;
             rect[0] = x0[l]; rect[1] = y0[l]; rect[2] = x1[l]; rect[3] = y1[l];
+            int *br = c->brect + 4 * (size_t)i;
+            br[0] = bx0[l]; br[1] = by0[l]; br[2] = bx1[l]; br[3] = by1[l];
+            c->dkey[i] = splat_key(s, (uint32_t)i);
         }
     }
 }
@@ -261,9 +283,34 @@ void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGr
         block_lanes(8 * blk, g->n, idx, &live);
         for (int l = 0; l < 8; l++) live[l] = live[l] && c->radius[idx[l]] != 0 ? -1 : 0;
         int lb = mask_bits(live);
-        if (!lb) continue;
+        /* with a sink, the block's gradients go to scratch rows (row l = Gaussian 8 blk + l)
+         * and then to the sink, culled Gaussians included */
+        float sm[8 * 3], ssc[8 * 3], sr[8 * 4], so[8], ssh[8 * SH_STRIDE];
+        const int nrow = g->n - 8 * blk < 8 ? g->n - 8 * blk : 8;
+        if (d->sink) {
+            memset(sm, 0, sizeof sm); memset(ssc, 0, sizeof ssc); memset(sr, 0, sizeof sr);
+            memset(so, 0, sizeof so); memset(ssh, 0, sizeof ssh);
+        }
+        if (!lb) {
+            if (d->sink) d->sink->fn(d->sink, 8 * blk, nrow, sm, ssc, sr, so, ssh);
+            continue;
+        }
         v8 ds[9], p[3], ls[3], q[4], o;
-        gather(c->dsplat, 9, idx, 9, ds);
+        /* dL/dsplat: the sum of the backward's thread slots, in slot order */
+        const float *dsrc = c->dsplat;
+        const int *didx = idx;
+        float dsum[8 * 9];
+        static const int lane[8] = {0, 1, 2, 3, 4, 5, 6, 7};
+        if (c->dslots > 1) {
+            for (int l = 0; l < 8; l++)
+                for (int j = 0; j < 9; j++) {
+                    float v = c->dsplat[9 * (size_t)idx[l] + j];
+                    for (int t = 1; t < c->dslots; t++) v += c->dsplat[(size_t)c->ncap * 9 * t + 9 * (size_t)idx[l] + j];
+                    dsum[9 * l + j] = v;
+                }
+            dsrc = dsum; didx = lane;
+        }
+        gather(dsrc, 9, didx, 9, ds);
         for (int j = 0; j < 9; j++) ds[j] = sel8(live, ds[j], V8(0));
         gather(g->mean, 3, idx, 3, p);
         gather(g->scale, 3, idx, 3, ls);
@@ -345,17 +392,25 @@ void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGr
         for (int j = 3 * K; j < 8 * ng; j++) dsh[j] = V8(0);
         v8 udu = vdot3(u, du), dmean[3];
         for (int k = 0; k < 3; k++) dmean[k] = W[k] * dt[0] + W[3 + k] * dt[1] + W[6 + k] * dt[2] + (du[k] - u[k] * udu) * inv;
-        /* scatter: += into the gradient arrays, live lanes only */
+        /* scatter: += into the gradient arrays (or the scratch rows), live lanes only */
+        float *gm = d->mean, *gsc = d->scale, *grt = d->rot, *gop = d->opac, *gsh = d->sh;
+        int ridx[8];
+        for (int l = 0; l < 8; l++) ridx[l] = idx[l];
+        if (d->sink) {
+            gm = sm; gsc = ssc; grt = sr; gop = so; gsh = ssh;
+            for (int l = 0; l < 8; l++) ridx[l] = l;
+        }
         for (int l = 0; l < 8; l++) {
             if (!(lb >> l & 1)) continue;
-            size_t i = (size_t)idx[l];
+            size_t i = (size_t)idx[l], r = (size_t)ridx[l];
             if (d->mean2d) { d->mean2d[2 * i] += ds[0][l]; d->mean2d[2 * i + 1] += ds[1][l]; }
-            for (int k = 0; k < 3; k++) d->scale[3 * i + k] += dls[k][l];
-            for (int k = 0; k < 4; k++) d->rot[4 * i + k] += dq[k][l];
-            d->opac[i] += dop[l];
-            for (int k = 0; k < 3; k++) d->mean[3 * i + k] += dmean[k][l];
+            for (int k = 0; k < 3; k++) gsc[3 * r + k] += dls[k][l];
+            for (int k = 0; k < 4; k++) grt[4 * r + k] += dq[k][l];
+            gop[r] += dop[l];
+            for (int k = 0; k < 3; k++) gm[3 * r + k] += dmean[k][l];
         }
-        sh_scatter_add(d->sh, idx, lb, ng, dsh);
+        sh_scatter_add(gsh, ridx, lb, ng, dsh);
+        if (d->sink) d->sink->fn(d->sink, 8 * blk, nrow, sm, ssc, sr, so, ssh);
     }
 }
 #endif

@@ -38,26 +38,28 @@ static int grow(void **p, size_t *cap, size_t need, size_t elem) {
 int render_ctx_init(RenderCtx *c, int threads) {
     memset(c, 0, sizeof *c);
     c->threads = threads > 0 ? threads : omp_get_max_threads();
+    c->dslots = 1;
     return 0;
 }
 void render_ctx_free(RenderCtx *c) {
     tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->brect); tg_free(c->clamped);
     tg_free(c->tile_start); tg_free(c->list); tg_free(c->T_final); tg_free(c->n_contrib);
-    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat); tg_free(c->pvec); tg_free(c->tile_cost);
+    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat); tg_free(c->pvec); tg_free(c->tile_cost); tg_free(c->hist); tg_free(c->dkey);
     memset(c, 0, sizeof *c);
 }
 
 static int ctx_reserve(RenderCtx *c, int n, int w, int h) {
     if ((size_t)n > (size_t)c->ncap) {
         size_t nc = (size_t)n + n / 4 + 256;
-        tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->brect); tg_free(c->clamped); tg_free(c->dsplat);
+        tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->brect); tg_free(c->clamped); tg_free(c->dsplat); tg_free(c->dkey);
         c->splat = tg_alloc(nc * sizeof(Splat));
         c->radius = tg_alloc(nc * sizeof(int));
         c->rect = tg_alloc(nc * 4 * sizeof(int));
         c->brect = tg_alloc(nc * 4 * sizeof(int));
         c->clamped = tg_alloc(nc * 3);
+        c->dkey = tg_alloc(nc * sizeof(uint64_t));
         c->dsplat = tg_alloc(nc * 9 * sizeof(real) * (size_t)c->threads);
-        if (!c->splat || !c->radius || !c->rect || !c->brect || !c->clamped || !c->dsplat) { c->ncap = 0; return -1; }
+        if (!c->splat || !c->radius || !c->rect || !c->brect || !c->clamped || !c->dsplat || !c->dkey) { c->ncap = 0; return -1; }
         c->ncap = (int)nc;
     }
     c->w = w; c->h = h;
@@ -99,104 +101,134 @@ static void sort_keys(uint64_t *a, uint64_t *tmp, size_t n) {
     }
 }
 
-static inline uint32_t depth_bits(float z) { uint32_t u; memcpy(&u, &z, 4); return u; }
-
-/* The tiles of a splat's rect that its alpha >= 1/255 box (reach_x, reach_y) meets: the
- * blend's box test (splat_span) rejects the others in every pixel, so listing them changes
- * nothing. The same test with 1/4 px to spare (other roundings); huge or infinite reaches
- * clamp to the rect. */
-static void bin_rect(const Splat *s, const int *r, int *b) {
-    b[0] = b[1] = b[2] = b[3] = 0;
-    real ex = s->reach_x, ey = s->reach_y;
-    if (!(ey >= 0)) return;
-    /* tile t's pixels [TILE t, TILE t + TILE - 1] meet [x - ex, x + ex] */
-    real fx0 = (s->x - ex - (TILE - 1) - (real)0.25) / TILE, fx1 = (s->x + ex + (real)0.25) / TILE + 1;
-    real fy0 = (s->y - ey - (TILE - 1) - (real)0.25) / TILE, fy1 = (s->y + ey + (real)0.25) / TILE + 1;
-    if (!(fx0 < r[2] && fx1 > r[0] && fy0 < r[3] && fy1 > r[1])) return;
-    int x0 = fx0 <= r[0] ? r[0] : (int)R_CEIL(fx0), x1 = fx1 >= r[2] ? r[2] : (int)fx1;
-    int y0 = fy0 <= r[1] ? r[1] : (int)R_CEIL(fy0), y1 = fy1 >= r[3] ? r[3] : (int)fy1;
-    if (x0 >= x1 || y0 >= y1) return;
-    b[0] = x0; b[1] = y0; b[2] = x1; b[3] = y1;
+/* The same sort by a team of g threads (every thread of the region calls it, thread id):
+ * each pass histograms each thread's share, then scatters it behind the shares before it
+ * within each digit, so the result is the serial sort's. Returns the buffer that holds the
+ * sorted keys (a or tmp). hist: [g][256] scratch. */
+static uint64_t *sort_keys_team(uint64_t *a, uint64_t *tmp, size_t n, size_t *hist, int id, int g) {
+    if (n < 8192 || g == 1) {
+#pragma omp single
+        sort_keys(a, tmp, n);
+        return a;
+    }
+    size_t j0 = n * id / g, j1 = n * (id + 1) / g, *h = hist + 256 * id;
+    for (int shift = 32; shift < 64; shift += 8) {
+        memset(h, 0, 256 * sizeof *h);
+        for (size_t j = j0; j < j1; j++) h[(a[j] >> shift) & 255]++;
+#pragma omp barrier
+        size_t same = 0, off[256], s = 0;
+        for (int t = 0; t < g; t++) same += hist[256 * t + ((a[0] >> shift) & 255)];
+        if (same != n)   /* else every key has this digit: the pass would not move one */
+            for (int b = 0; b < 256; b++)
+                for (int t = 0; t < g; t++) {
+                    if (t == id) off[b] = s;
+                    s += hist[256 * t + b];
+                }
+#pragma omp barrier   /* every thread has read the histograms before the next pass clears them */
+        if (same == n) continue;
+        for (size_t j = j0; j < j1; j++) tmp[off[(a[j] >> shift) & 255]++] = a[j];
+#pragma omp barrier
+        uint64_t *x = a; a = tmp; tmp = x;
+    }
+    return a;
 }
 
 /* The tile lists: every visible Gaussian is sorted once by (depth, index), then appended in
  * that order to the list of each tile its rect covers, so each list comes out in (depth,
  * index) order without a sort per tile (the reference sorts (tile, depth) keys; same lists,
- * less the tiles bin_rect shows it cannot colour). */
+ * less the tiles splat_bin_rect shows it cannot colour). One team of threads does it all, each
+ * on a share: the pair counts and keys of its Gaussians (project wrote their binned rects
+ * and keys), its part of the sort, then the list entries of its share of the sorted
+ * Gaussians, placed behind those of the shares before it in each tile (per-thread tile
+ * counts), and last its share of the entries' splats, copied in list order so the blend
+ * streams them (copied in the fill instead, they would be written scattered: slower). The
+ * lists do not depend on the thread count. */
 int bin_tiles(RenderCtx *c, int n) {
-    int ntiles = c->tw * c->th, tw = c->tw, th = c->th, nth = c->threads > 0 ? c->threads : 1;
-    if (nth > th) nth = th > 0 ? th : 1;
+    int ntiles = c->tw * c->th, tw = c->tw, th = c->th, nt = c->threads > 0 ? c->threads : 1;
     if (tw > INT16_MAX || th > INT16_MAX) return tg_err("image too large (%d x %d tiles)", tw, th);   /* srect below */
-    uint32_t *start = c->tile_start;
-    memset(start, 0, (ntiles + 1) * sizeof *start);
-#pragma omp parallel for schedule(static) num_threads(c->threads)
-    for (int i = 0; i < n; i++) {
-        int *b = c->brect + 4 * (size_t)i;
-        if (c->radius[i]) bin_rect(&c->splat[i], c->rect + 4 * (size_t)i, b);
-        else b[0] = b[1] = b[2] = b[3] = 0;
-    }
-    size_t total = 0, nvis = 0;
-    for (int i = 0; i < n; i++) {
-        const int *r = c->brect + 4 * i;
-        size_t a = (size_t)(r[2] - r[0]) * (r[3] - r[1]);
-        total += a;
-        nvis += a > 0;
-    }
-    if (total > 0xffffffffu) return tg_err("too many Gaussian-tile pairs (%zu)", total);
-    c->npairs = total;
-    if (grow((void **)&c->list, &c->pcap, total + 1, sizeof(uint32_t)) < 0 ||
-        grow((void **)&c->keys, &c->kcap, nvis + 1, sizeof(uint64_t)) < 0 ||
-        grow((void **)&c->psplat, &c->pscap, total + 1, sizeof(Splat)) < 0 ||
-        grow((void **)&c->pvec, &c->pucap, total + 1, sizeof(uint64_t)) < 0 ||
-        grow((void **)&c->cursor, &c->ccap, ntiles, sizeof(uint32_t)) < 0 ||
-        grow((void **)&c->tile_cost, &c->tccap, ntiles, sizeof(uint32_t)) < 0 ||
-        grow((void **)&c->sort_tmp, &c->sort_cap, nvis + 1, sizeof(uint64_t)) < 0)
+    if (grow((void **)&c->cursor, &c->ccap, (size_t)nt * ntiles, sizeof(uint32_t)) < 0 ||
+        grow((void **)&c->hist, &c->hcap, (size_t)nt * 258, sizeof(size_t)) < 0 ||
+        grow((void **)&c->tile_cost, &c->tccap, ntiles, sizeof(uint32_t)) < 0)
         return -1;
-    uint64_t *keys = c->keys;
-    size_t k = 0;
-    for (int i = 0; i < n; i++) {
-        const int *r = c->brect + 4 * i;
-        if (r[2] > r[0] && r[3] > r[1]) keys[k++] = (uint64_t)depth_bits((float)c->splat[i].depth) << 32 | (uint32_t)i;
-    }
-    sort_keys(keys, c->sort_tmp, nvis);
-    uint32_t *cur = c->cursor;
-    /* the rects in sorted order (16-bit tile coordinates, in the sort's scratch), so the
-     * two passes below stream them instead of looking each up by Gaussian index */
-    int16_t (*srect)[4] = (int16_t (*)[4])c->sort_tmp;
-#pragma omp parallel for schedule(static) num_threads(c->threads)
-    for (size_t j = 0; j < nvis; j++) {
-        const int *r = c->brect + 4 * (size_t)(uint32_t)keys[j];
-        for (int q = 0; q < 4; q++) srect[j][q] = (int16_t)r[q];
-    }
-    /* each thread owns a band of tile rows: counts, then appends, for the tiles of its band
-     * only, so no two threads touch one tile */
-#pragma omp parallel num_threads(nth)
+    uint32_t *start = c->tile_start;
+    size_t *hist = c->hist;
+    int fail = 0;
+#pragma omp parallel num_threads(nt)
     {
-        int tid = omp_get_thread_num(), y0 = th * tid / nth, y1 = th * (tid + 1) / nth;
-        for (size_t j = 0; j < nvis; j++) {
-            const int16_t *r = srect[j];
-            int a0 = r[1] > y0 ? r[1] : y0, a1 = r[3] < y1 ? r[3] : y1;
-            for (int ty = a0; ty < a1; ty++)
-                for (int tx = r[0]; tx < r[2]; tx++) start[ty * tw + tx + 1]++;
+        int id = omp_get_thread_num(), g = omp_get_num_threads();
+        int i0 = (int)((int64_t)n * id / g), i1 = (int)((int64_t)n * (id + 1) / g);
+        size_t tot = 0, vis = 0;
+        for (int i = i0; i < i1; i++) {   /* project wrote the binned rects (splat_bin_rect) */
+            const int *b = c->brect + 4 * (size_t)i;
+            size_t a = (size_t)(b[2] - b[0]) * (b[3] - b[1]);
+            tot += a;
+            vis += a > 0;
         }
+        hist[256 * g + 2 * id] = tot; hist[256 * g + 2 * id + 1] = vis;   /* past the sort's histograms */
 #pragma omp barrier
 #pragma omp single
         {
-            for (int t = 0; t < ntiles; t++) start[t + 1] += start[t];
-            memcpy(cur, start, ntiles * sizeof *cur);
+            size_t total = 0, nvis = 0;
+            for (int t = 0; t < g; t++) { total += hist[256 * g + 2 * t]; nvis += hist[256 * g + 2 * t + 1]; }
+            c->npairs = total;
+            c->nvis = nvis;
+            if (total > 0xffffffffu) fail = tg_err("too many Gaussian-tile pairs (%zu)", total);
+            else if (grow((void **)&c->list, &c->pcap, total + 1, sizeof(uint32_t)) < 0 ||
+                     grow((void **)&c->keys, &c->kcap, nvis + 1, sizeof(uint64_t)) < 0 ||
+                     grow((void **)&c->psplat, &c->pscap, total + 1, sizeof(Splat)) < 0 ||
+                     grow((void **)&c->pvec, &c->pucap, total + 1, sizeof(uint64_t)) < 0 ||
+                     grow((void **)&c->sort_tmp, &c->sort_cap, nvis + 1, sizeof(uint64_t)) < 0)
+                fail = -1;
         }
-        for (size_t j = 0; j < nvis; j++) {
-            uint32_t i = (uint32_t)keys[j];
-            const int16_t *r = srect[j];
-            int a0 = r[1] > y0 ? r[1] : y0, a1 = r[3] < y1 ? r[3] : y1;
-            for (int ty = a0; ty < a1; ty++)
-                for (int tx = r[0]; tx < r[2]; tx++) c->list[cur[ty * tw + tx]++] = i;
+        if (!fail) {
+            /* the keys of this share at its offset: index order overall */
+            size_t k = 0, nvis = c->nvis;
+            for (int t = 0; t < id; t++) k += hist[256 * g + 2 * t + 1];
+            for (int i = i0; i < i1; i++) {
+                const int *r = c->brect + 4 * (size_t)i;
+                if (r[2] > r[0] && r[3] > r[1]) c->keys[k++] = c->dkey[i];
+            }
+#pragma omp barrier
+            uint64_t *keys = sort_keys_team(c->keys, c->sort_tmp, nvis, hist, id, g);
+            /* this share's rects in sorted order (16-bit tile coordinates, in the other
+             * buffer), so the fill streams them; and its counts per tile */
+            int16_t (*srect)[4] = (int16_t (*)[4])(keys == c->keys ? c->sort_tmp : c->keys);
+            uint32_t *cnt = c->cursor + (size_t)ntiles * id;
+            memset(cnt, 0, ntiles * sizeof *cnt);
+            size_t j0 = nvis * id / g, j1 = nvis * (id + 1) / g;
+            for (size_t j = j0; j < j1; j++) {
+                const int *r = c->brect + 4 * (size_t)(uint32_t)keys[j];
+                for (int q = 0; q < 4; q++) srect[j][q] = (int16_t)r[q];
+                for (int ty = r[1]; ty < r[3]; ty++)
+                    for (int tx = r[0]; tx < r[2]; tx++) cnt[ty * tw + tx]++;
+            }
+#pragma omp barrier
+#pragma omp single
+            {   /* tile starts, and each share's first slot in each tile */
+                uint32_t s = 0;
+                for (int t = 0; t < ntiles; t++) {
+                    start[t] = s;
+                    for (int q = 0; q < g; q++) {
+                        uint32_t m = c->cursor[(size_t)ntiles * q + t];
+                        c->cursor[(size_t)ntiles * q + t] = s;
+                        s += m;
+                    }
+                }
+                start[ntiles] = s;
+            }
+            for (size_t j = j0; j < j1; j++) {
+                uint32_t i = (uint32_t)keys[j];
+                const int16_t *r = srect[j];
+                for (int ty = r[1]; ty < r[3]; ty++)
+                    for (int tx = r[0]; tx < r[2]; tx++) c->list[cnt[ty * tw + tx]++] = i;
+            }
+            /* the splats in tile order (written in order: the blend then streams them) */
+#pragma omp barrier
+            size_t total = c->npairs;
+            for (size_t q = total * id / g; q < total * (id + 1) / g; q++) c->psplat[q] = c->splat[c->list[q]];
         }
     }
-    /* the splats in tile order: blend then streams them instead of chasing indices */
-#pragma omp parallel for schedule(static) num_threads(c->threads)
-    for (size_t i = 0; i < total; i++) c->psplat[i] = c->splat[c->list[i]];
-    return 0;
+    return fail ? -1 : 0;
 }
 
 /* ---- explicit SIMD over the pixels of a row: GCC vector extensions, 32-byte vectors
@@ -415,6 +447,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
         memset(c->pvec + s0, 0, (s1 - s0) * sizeof *c->pvec);
         uint32_t cost = 1;
         for (uint32_t k = s0; k < s1 && nact > 0; k++) {
+            __builtin_prefetch(&c->psplat[k + 8], 0, 3);   /* harmless past the end: a hint */
             const Splat *s = &c->psplat[k];
             uint64_t span = splat_span(s, ox, oy);
             if (!span) continue;
@@ -484,27 +517,29 @@ void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
     c->pairs_blended = pairs;
 }
 
-/* ---- blend backward: per-thread dsplat slots, reduced into slot 0 */
+/* ---- blend backward: per-thread dsplat slots, which project_backward sums */
 #ifndef BWD_PREFETCH
 #define BWD_PREFETCH 4
 #endif
+
 void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
     int W = c->w, H = c->h, ntiles = c->tw * c->th, nth = c->threads;
     size_t slot = (size_t)c->ncap * 9;
-    memset(c->dsplat, 0, slot * nth * sizeof(real));
     uint64_t bpairs = 0;
     uint64_t total = 0;
     for (int t = 0; t < ntiles; t++) total += c->tile_cost[t];
 #pragma omp parallel num_threads(nth) reduction(+ : bpairs)
     {
-        int tid = omp_get_thread_num();
+        int tid = omp_get_thread_num(), g = omp_get_num_threads();
+        if (tid == 0) c->dslots = g;
         real *dsp = c->dsplat + slot * tid;
+        memset(dsp, 0, (size_t)n * 9 * sizeof(real));
         /* each thread takes a run of tiles with an equal share of the work the forward
          * counted (a function of the forward alone: deterministic for a thread count) */
         uint64_t before = 0;
         for (int t = 0; t < ntiles; before += c->tile_cost[t], t++) {
             uint64_t mid = 2 * before + c->tile_cost[t];   /* twice the tile's midpoint */
-            if ((int)(mid * (uint64_t)nth / (2 * total)) != tid) continue;
+            if ((int)(mid * (uint64_t)g / (2 * total)) != tid) continue;
             int ox = (t % c->tw) * TILE, oy = (t / c->tw) * TILE;
             /* n0..n2: the colour behind the next contributor to meet (back to front),
              * n_next = a c + (1 - a) n after each contributor (alpha a, colour c) */
@@ -617,12 +652,6 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
                 d[8] += hsum(acc[8]);
             }
         }
-        /* reduce the thread slots into slot 0, fixed order, once every thread is done */
-#pragma omp barrier
-#pragma omp for schedule(static)
-        for (int i = 0; i < n; i++)
-            for (int tt = 1; tt < nth; tt++)
-                for (int j = 0; j < 9; j++) c->dsplat[9 * (size_t)i + j] += c->dsplat[slot * tt + 9 * (size_t)i + j];
     }
     c->pairs_backward = bpairs;
 }

@@ -198,14 +198,16 @@ static int drop_nonfinite(Trainer *t, int it) {
     return nbad;
 }
 
-/* test hook: TASGS_INJECT="grad:N" or "param:N" puts NaN/Inf into gradients after the
+/* test hooks: TASGS_INJECT="grad:N" or "param:N" puts NaN/Inf into gradients after the
  * backward, or into parameters before the forward, of iteration N; "loss:N" makes that
- * iteration's loss NaN (tests/run.sh). Read once, by trainer_common. */
+ * iteration's loss NaN. TASGS_NOFUSE (any value) keeps Adam out of the backward, which must
+ * not change a bit (tests/run.sh). Read once, by trainer_common. */
 static void inject_parse(Trainer *t) {
     const char *e = getenv("TASGS_INJECT");
     t->inject = !e ? INJECT_NONE : !strncmp(e, "grad:", 5) ? INJECT_GRAD : !strncmp(e, "param:", 6) ? INJECT_PARAM
               : !strncmp(e, "loss:", 5) ? INJECT_LOSS : INJECT_NONE;
     t->inject_iter = t->inject ? atoi(strchr(e, ':') + 1) : 0;
+    t->fuse_adam = !getenv("TASGS_NOFUSE");
 }
 static void inject_fault(Trainer *t, int it, int kind) {
     if (t->inject != kind || t->inject_iter != it || t->gs.n < 4) return;
@@ -217,6 +219,23 @@ static void inject_fault(Trainer *t, int it, int kind) {
     a[P_OPAC][0] = NAN;
     fprintf(stderr, "train: test: injected NaN/Inf into the %s of 4 Gaussians at iteration %d\n",
             kind == INJECT_GRAD ? "gradients" : "parameters", it);
+}
+
+/* the gradient fault of inject_fault for a fused step: the same four values, put into the
+ * gradient rows on their way to Adam (tests/run.sh checks both paths agree) */
+typedef struct { GradSink sink; AdamSink *adam; int n; } InjectSink;
+static void inject_sink_fn(GradSink *s, int i0, int n, float *mean, float *scale, float *rot, float *opac, float *sh) {
+    InjectSink *q = (InjectSink *)s;
+    int at[4] = {q->n / 3, q->n / 2, q->n - 1, 0};
+    for (int j = 0; j < 4; j++) {
+        if (at[j] < i0 || at[j] >= i0 + n) continue;
+        size_t r = (size_t)(at[j] - i0);
+        if (j == 0) mean[3 * r] = NAN;
+        if (j == 1) scale[3 * r + 1] = INFINITY;
+        if (j == 2) sh[48 * r + 2] = -INFINITY;
+        if (j == 3) opac[r] = NAN;
+    }
+    q->adam->sink.fn(&q->adam->sink, i0, n, mean, scale, rot, opac, sh);
 }
 
 int trainer_save(Trainer *t, const char *path) {
@@ -233,6 +252,17 @@ int trainer_save(Trainer *t, const char *path) {
     if (rc == 0) rc = ckpt_write(path, &t->gs, meta);
     free(meta);
     return rc;
+}
+
+/* the step's learning rates (the position schedule at iteration it) */
+static void step_lr(const Trainer *t, int it, AdamLr *lr) {
+    const TrainOpts *o = &t->o;
+    lr->lr[P_MEAN] = lr_expon(o->lr_pos_init * t->extent, o->lr_pos_final * t->extent, o->lr_pos_delay_mult, o->lr_pos_steps, it);
+    lr->lr[P_SCALE] = o->lr_scaling;
+    lr->lr[P_ROT] = o->lr_rotation;
+    lr->lr[P_OPAC] = o->lr_opacity;
+    lr->lr[P_SH] = o->lr_feature;
+    lr->lr_sh_rest = o->lr_feature / 20;
 }
 
 int trainer_step(Trainer *t) {
@@ -264,15 +294,38 @@ int trainer_step(Trainer *t) {
         loss += o->lambda_sem * srb_l1_forward_backward(t->srb, ti->lab, m->w, m->h, t->render, ti->rgb, t->d_render,
                                                         (real)o->lambda_sem, t->threads);
     double t2 = tg_now();
+    if (t->inject == INJECT_LOSS && t->inject_iter == it) loss = NAN;
+    /* Adam fused into the backward (optim.h: bit-identical, and the gradients never go
+     * through memory) in the plain steps: a finite loss, no other gradient to add, and no
+     * densification or opacity reset, which come between the backward and Adam */
+    int densify_now = it < o->densify_until && it > o->densify_from && o->densify_interval > 0 && it % o->densify_interval == 0;
+    int fused = t->fuse_adam && isfinite(loss) && !(o->lambda_opacity > 0) && !densify_now && !reset_due(o, it);
+    AdamLr lr = {{0}, 0, {0}};
+    step_lr(t, it, &lr);
+    AdamSink as;
+    InjectSink is = {{inject_sink_fn}, &as, t->gs.n};
     gs_zero_grad(&t->gs);
     GaussGrad gg = gs_grad(&t->gs);
+    if (fused) {
+        adam_fuse_begin(&as, &t->gs, &lr);
+        gg.sink = t->inject == INJECT_GRAD && t->inject_iter == it && t->gs.n >= 4 ? &is.sink : &as.sink;
+        if (gg.sink == &is.sink)
+            fprintf(stderr, "train: test: injected NaN/Inf into the gradients of 4 Gaussians at iteration %d\n", it);
+    }
     render_backward(&t->rc, &gin, &cam, bg, t->d_render, &gg);
+    if (fused) t->gs.grad_zero = 1;   /* the sink left gs->g as it was: zero */
     if (o->lambda_opacity > 0) loss += opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->lambda_opacity, gg.opac);
-    inject_fault(t, it, INJECT_GRAD);
-    if (t->inject == INJECT_LOSS && t->inject_iter == it) loss = NAN;
+    if (!fused) inject_fault(t, it, INJECT_GRAD);
     double t3 = tg_now();
-    AdamLr lr = {{0}, 0, {0}};
-    if (!isfinite(loss)) {
+    if (fused) {
+        if (as.nbad) {
+            t->check_params = 1;
+            t->nonfinite_grads += as.nbad;
+            fprintf(stderr, "train: warning: iteration %d: %ld Gaussian(s) with non-finite gradients (first %d) zeroed for this step\n",
+                    it, as.nbad, as.first_bad);
+        }
+        if (it < o->densify_until) densify_stats(&t->gs, t->rc.radius, m->w, m->h);
+    } else if (!isfinite(loss)) {
         fprintf(stderr, "train: warning: non-finite loss at iteration %d, step skipped\n", it);
         t->skipped_steps++;
         /* the step is skipped (no update, no statistics, no densification); a Gaussian with
@@ -309,7 +362,7 @@ int trainer_step(Trainer *t) {
         }
     }
     /* densification */
-    if (it < o->densify_until && isfinite(loss)) {
+    if (!fused && it < o->densify_until && isfinite(loss)) {
         densify_stats(&t->gs, t->rc.radius, m->w, m->h);
         if (it > o->densify_from && o->densify_interval > 0 && it % o->densify_interval == 0) {
             int first_reset = o->opacity_reset_first > 0 ? o->opacity_reset_first : o->opacity_reset;
@@ -324,18 +377,12 @@ int trainer_step(Trainer *t) {
      * reference saves its model before that iteration's reset, and a run that ends on one
      * (3000 iterations of 3DGS) would otherwise save a transparent model. The opacity step is
      * skipped either way, so the resumed run equals the straight one. */
-    if (reset_due(o, it)) {
+    if (!fused && reset_due(o, it)) {
         if (it < o->iters) reset_opacity(&t->gs, o->opacity_reset_value);
         lr.skip[P_OPAC] = 1;
     }
     double t4 = tg_now();
-    lr.lr[P_MEAN] = lr_expon(o->lr_pos_init * t->extent, o->lr_pos_final * t->extent, o->lr_pos_delay_mult, o->lr_pos_steps, it);
-    lr.lr[P_SCALE] = o->lr_scaling;
-    lr.lr[P_ROT] = o->lr_rotation;
-    lr.lr[P_OPAC] = o->lr_opacity;
-    lr.lr[P_SH] = o->lr_feature;
-    lr.lr_sh_rest = o->lr_feature / 20;
-    adam_step(&t->gs, &lr, t->threads);
+    if (!fused) adam_step(&t->gs, &lr, t->threads);
     double t5 = tg_now();
     t->t_forward += t1 - t0; t->t_loss += t2 - t1; t->t_backward += t3 - t2;
     t->t_densify += t4 - t3; t->t_adam += t5 - t4;

@@ -49,6 +49,7 @@ typedef struct {
     int check_params;           /* look for non-finite parameters before the next step */
     const char *snap_dir;       /* train --snapshots: a checkpoint per --save-every, and times.csv */
     int inject, inject_iter;    /* the TASGS_INJECT test hook (train.c), read once */
+    int fuse_adam;              /* Adam fused into the backward in plain steps (0: TASGS_NOFUSE set, for tests) */
     double last_loss, last_psnr;
     int verbose;
 } Trainer;

@@ -1,5 +1,7 @@
 /* bench - per-stage timing of one training iteration on a real scene and checkpoint:
- * project, bin (sort), blend forward, loss, blend backward, project backward, Adam.
+ * project, bin (sort), blend forward, loss, blend backward, project backward, Adam, and
+ * project backward with Adam fused (train's plain step; ms_iter counts it, ms_iter_unfused
+ * the separate stages of a densification step).
  * Prints one JSON object (medians over the repeats, ms). Not a test: `make bench` runs it. */
 #include "train.h"
 #include <omp.h>
@@ -34,6 +36,7 @@ int main(int argc, char **argv) {
     double *tp = calloc(reps, sizeof(double)), *tb = calloc(reps, sizeof(double)), *tf = calloc(reps, sizeof(double));
     double *tl = calloc(reps, sizeof(double)), *tbb = calloc(reps, sizeof(double)), *tpb = calloc(reps, sizeof(double));
     double *ta = calloc(reps, sizeof(double)), *tt = calloc(reps, sizeof(double));
+    double *tfu = calloc(reps, sizeof(double)), *ttu = calloc(reps, sizeof(double));
     uint64_t pairs = 0, bpairs = 0;
     for (int r = 0; r < reps; r++) {
         int view = r % t->n_train;
@@ -64,9 +67,16 @@ int main(int argc, char **argv) {
         AdamLr lr = {{1e-6, 1e-6, 1e-6, 1e-6, 1e-6}, 1e-7, {0}};
         adam_step(&t->gs, &lr, t->threads);
         double i = tg_now();
+        /* train's plain step: Adam fused into project backward (optim.h), on the same dsplat */
+        AdamSink as;
+        adam_fuse_begin(&as, &t->gs, &lr);
+        gg.sink = &as.sink;
+        project_backward(&t->rc, &gin, &cam, &gg);
+        double j = tg_now();
         (void)a;
         tp[r] = 1e3 * (c - b); tb[r] = 1e3 * (d - c); tf[r] = 1e3 * (e - d); tl[r] = 1e3 * (f - e);
-        tbb[r] = 1e3 * (g - f); tpb[r] = 1e3 * (h - g); ta[r] = 1e3 * (i - h); tt[r] = 1e3 * (i - b);
+        tbb[r] = 1e3 * (g - f); tpb[r] = 1e3 * (h - g); ta[r] = 1e3 * (i - h); tfu[r] = 1e3 * (j - i);
+        tt[r] = 1e3 * (g - b) + tfu[r]; ttu[r] = 1e3 * (i - b);
         pairs += t->rc.pairs_blended;
         bpairs += t->rc.pairs_backward;
     }
@@ -76,11 +86,11 @@ int main(int argc, char **argv) {
     double bw = median(tbb, reps) + median(tpb, reps);
     printf("{\"n_gaussians\": %d, \"threads\": %d, \"repeats\": %d, \"width\": %d, \"height\": %d, "
            "\"ms_project\": %.3f, \"ms_bin_sort\": %.3f, \"ms_blend_fwd\": %.3f, \"ms_forward\": %.3f, \"ms_loss\": %.3f, "
-           "\"ms_blend_bwd\": %.3f, \"ms_project_bwd\": %.3f, \"ms_backward\": %.3f, \"ms_adam\": %.3f, \"ms_iter\": %.3f, "
+           "\"ms_blend_bwd\": %.3f, \"ms_project_bwd\": %.3f, \"ms_backward\": %.3f, \"ms_adam\": %.3f, \"ms_project_bwd_adam\": %.3f, \"ms_iter\": %.3f, \"ms_iter_unfused\": %.3f, "
            "\"tile_pairs\": %zu, \"pixel_evals_per_iter\": %.0f, \"pixel_evals_backward\": %.0f, \"gauss_pixel_evals_per_s\": %.4g, \"peak_rss_mb\": %.1f}\n",
            t->gs.n, t->threads, reps, t->scene.img[t->train_idx[0]].w, t->scene.img[t->train_idx[0]].h,
            median(tp, reps), median(tb, reps), median(tf, reps), fw, median(tl, reps), median(tbb, reps), median(tpb, reps), bw,
-           median(ta, reps), median(tt, reps), t->rc.npairs, (double)pairs / reps, (double)bpairs / reps,
+           median(ta, reps), median(tfu, reps), median(tt, reps), median(ttu, reps), t->rc.npairs, (double)pairs / reps, (double)bpairs / reps,
            (double)pairs / reps / (median(tf, reps) * 1e-3), ru.ru_maxrss / 1024.0);
     trainer_free(t);
     return 0;

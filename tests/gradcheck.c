@@ -99,7 +99,7 @@ static void v_render(const double *x, const double *u, double *dx, void *c) {
     RenderOut o = {img, NULL, NULL};
     render_forward(&RC, &g, &CAM, BG, &o);
     memset(dx, 0, NG * 59 * sizeof(double));
-    GaussGrad d = {dx, dx + 3 * NG, dx + 6 * NG, dx + 10 * NG, dx + 11 * NG, NULL};
+    GaussGrad d = {dx, dx + 3 * NG, dx + 6 * NG, dx + 10 * NG, dx + 11 * NG, NULL, NULL};
     render_backward(&RC, &g, &CAM, BG, u, &d);
     free(img);
 }

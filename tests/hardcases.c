@@ -60,7 +60,7 @@ static int run(const char *name, Set *s, int sh_degree, double *cover, double *c
     int ok = render_forward(&rc, &g, &cam, bg, &out) == 0;
     Set d; set_zeros(&d, s->n);
     float *m2d = calloc((size_t)s->n * 2, 4);
-    GaussGrad gg = {d.mean, d.scale, d.rot, d.opac, d.sh, m2d};
+    GaussGrad gg = {d.mean, d.scale, d.rot, d.opac, d.sh, m2d, NULL};
     ok = ok && render_backward(&rc, &g, &cam, bg, dimg, &gg) == 0;
     int fin_img = finite_all(img, np * 3) && finite_all(dep, np) && finite_all(alp, np);
     int fin_grad = finite_all(d.mean, (size_t)s->n * 3) && finite_all(d.scale, (size_t)s->n * 3) && finite_all(d.rot, (size_t)s->n * 4) &&
@@ -180,6 +180,46 @@ static double relerr(const float *a, const float *b, size_t n) {
     for (size_t i = 0; i < n; i++) { m = fmax(m, fabs(b[i])); e = fmax(e, fabs((double)a[i] - b[i])); }
     return m > 0 ? e / m : e;
 }
+/* a GradSink (render.h) that copies the rows it is handed into a Set and counts them */
+typedef struct { GradSink sink; Set *to; int *seen; } CopySink;
+static void copy_sink_fn(GradSink *gs, int i0, int n, float *mean, float *scale, float *rot, float *opac, float *sh) {
+    CopySink *k = (CopySink *)gs;
+    memcpy(k->to->mean + 3 * (size_t)i0, mean, 12 * (size_t)n);
+    memcpy(k->to->scale + 3 * (size_t)i0, scale, 12 * (size_t)n);
+    memcpy(k->to->rot + 4 * (size_t)i0, rot, 16 * (size_t)n);
+    memcpy(k->to->opac + (size_t)i0, opac, 4 * (size_t)n);
+    memcpy(k->to->sh + SH_STRIDE * (size_t)i0, sh, 4 * SH_STRIDE * (size_t)n);
+    for (int r = 0; r < n; r++) {
+#pragma omp atomic
+        k->seen[i0 + r]++;
+    }
+    memset(mean, 0, 12 * (size_t)n); memset(scale, 0, 12 * (size_t)n); memset(rot, 0, 16 * (size_t)n);
+    memset(opac, 0, 4 * (size_t)n); memset(sh, 0, 4 * SH_STRIDE * (size_t)n);
+}
+static int set_same(const Set *a, const Set *b, int n) {
+    return !memcmp(a->mean, b->mean, 12 * (size_t)n) && !memcmp(a->scale, b->scale, 12 * (size_t)n) &&
+           !memcmp(a->rot, b->rot, 16 * (size_t)n) && !memcmp(a->opac, b->opac, 4 * (size_t)n) &&
+           !memcmp(a->sh, b->sh, 4 * SH_STRIDE * (size_t)n);
+}
+/* project backward with a sink against the accumulating pass (acc, from zero buffers): the
+ * same bits, every row handed over once, the buffers left zero */
+static void sink_check(RenderCtx *rc, const GaussIn *g, const Cam *cam, const Set *acc, int v8, int deg) {
+    int n = g->n;
+    Set got, buf, zero;
+    set_zeros(&got, n); set_zeros(&buf, n); set_zeros(&zero, n);
+    int *seen = calloc((size_t)n, sizeof(int)), once = 1;
+    float *m2 = calloc(2 * (size_t)n, 4);
+    CopySink k = {{copy_sink_fn}, &got, seen};
+    GaussGrad d = {buf.mean, buf.scale, buf.rot, buf.opac, buf.sh, m2, &k.sink};
+    if (v8) project_backward_v8(rc, g, cam, &d);
+    else project_backward_scalar(rc, g, cam, &d);
+    for (int i = 0; i < n; i++) once &= seen[i] == 1;
+    CHECK(once && set_same(&got, acc, n) && set_same(&buf, &zero, n),
+          "project backward (%s), SH degree %d, with a gradient sink: every row handed over once (%s), bit-identical to the accumulated gradients (%s), buffers left zero (%s)",
+          v8 ? "8 lanes" : "per Gaussian", deg, once ? "yes" : "no", set_same(&got, acc, n) ? "yes" : "no", set_same(&buf, &zero, n) ? "yes" : "no");
+    set_free(&got); set_free(&buf); set_free(&zero); free(seen); free(m2);
+}
+
 static void project_v8_check(void) {
 #if PROJECT_V8
     const int n = 1003;
@@ -206,6 +246,16 @@ static void project_v8_check(void) {
         RenderOut out = {img, NULL, NULL};
         render_forward(&rc, &g, &cam, bg, &out);                    /* sizes the context */
         project_forward_v8(&rc, &g, &cam);
+        /* its binned rects and keys are splat_bin_rect and splat_key of its own records */
+        int brect_off = 0, binned = 0;
+        for (int i = 0; i < n; i++) {
+            int b[4] = {0, 0, 0, 0};
+            if (rc.radius[i]) splat_bin_rect(&rc.splat[i], rc.rect + 4 * (size_t)i, b);
+            binned += b[2] > b[0];
+            brect_off += memcmp(b, rc.brect + 4 * (size_t)i, sizeof b) != 0 || (b[2] > b[0] && rc.dkey[i] != splat_key(&rc.splat[i], (uint32_t)i));
+        }
+        CHECK(!brect_off && binned > 100, "project, 8 lanes, SH degree %d: binned rects and sort keys == splat_bin_rect, splat_key of its records (%d binned, %d differ)",
+              deg, binned, brect_off);
         Splat *sp = malloc(sizeof(Splat) * n);
         int *rad = malloc(sizeof(int) * n), *rect = malloc(sizeof(int) * 4 * n);
         uint8_t *cl = malloc(3 * (size_t)n);
@@ -247,7 +297,7 @@ static void project_v8_check(void) {
         Set ga, gb;
         set_zeros(&ga, n); set_zeros(&gb, n);
         float *m2a = calloc(2 * (size_t)n, 4), *m2b = calloc(2 * (size_t)n, 4);
-        GaussGrad da = {ga.mean, ga.scale, ga.rot, ga.opac, ga.sh, m2a}, db = {gb.mean, gb.scale, gb.rot, gb.opac, gb.sh, m2b};
+        GaussGrad da = {ga.mean, ga.scale, ga.rot, ga.opac, ga.sh, m2a, NULL}, db = {gb.mean, gb.scale, gb.rot, gb.opac, gb.sh, m2b, NULL};
         project_backward_v8(&rc, &g, &cam, &da);
         project_backward_scalar(&rc, &g, &cam, &db);
         double e[6] = {relerr(ga.mean, gb.mean, 3 * (size_t)n), relerr(ga.scale, gb.scale, 3 * (size_t)n),
@@ -258,6 +308,8 @@ static void project_v8_check(void) {
         for (int k = 0; k < 6; k++) we = fmax(we, e[k]);
         CHECK(fin && we < 1e-5 && drawn - illcond > 300, "project backward, 8 lanes vs per Gaussian, SH degree %d, %d well-conditioned: rel err (to each array's max) mean %.1e scale %.1e rot %.1e opacity %.1e sh %.1e mean2d %.1e",
               deg, drawn - illcond, e[0], e[1], e[2], e[3], e[4], e[5]);
+        sink_check(&rc, &g, &cam, &ga, 1, deg);
+        sink_check(&rc, &g, &cam, &gb, 0, deg);
         for (int i = 0; i < n; i++)
             for (int k = 0; k < 9; k++) rc.dsplat[9 * (size_t)i + k] = kappa[i] < 0 ? tg_rng_normal(&r) : 0;
         project_backward_v8(&rc, &g, &cam, &da);

@@ -107,6 +107,8 @@ else grep -q "does not give the options" "$T/fx.err" && [ ! -e "$T/fx.ckpt" ] &&
 echo "== determinism, resume, checkpoint <-> PLY"
 $BIN/train --scene "$T/s.scene" --out "$T/b.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
 cmp -s "$T/a.ckpt" "$T/b.ckpt" && ok "same seed + threads: bit-identical checkpoint" || bad "two identical runs differ"
+TASGS_NOFUSE=1 $BIN/train --scene "$T/s.scene" --out "$T/nf.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
+cmp -s "$T/a.ckpt" "$T/nf.ckpt" && ok "Adam fused into the backward == render backward + adam_step (TASGS_NOFUSE): bit-identical checkpoint" || bad "the fused Adam step differs from the separate one"
 $BIN/train --scene "$T/s.scene" --out "$T/c.ckpt" --iters 250 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
 $BIN/train --scene "$T/s.scene" --out "$T/c.ckpt" --resume "$T/c.ckpt" --iters 600 --threads "$THREADS" --quiet > /dev/null
 cmp -s "$T/a.ckpt" "$T/c.ckpt" && ok "stop at 250 + --resume to 600 == 600 straight (bit-identical)" || bad "resume differs from an uninterrupted run"
@@ -164,6 +166,12 @@ for inj in grad:50 param:50 loss:50; do
         ok "injected $inj: warned ('${warn#train: warning: }'), finished, checkpoint finite ($(grep -o '[0-9]* Gaussians' "$T/u.txt"))"
     else bad "injected $inj: rc $irc, '$warn', $(cat "$T/u.txt" 2>/dev/null)"; fi
 done
+# the gradient fault at a plain step goes through the fused Adam's own guard (optim.h)
+TASGS_NOFUSE=1 TASGS_INJECT=grad:50 $BIN/train --scene "$T/s.scene" --out "$T/injn.ckpt" --iters 150 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null 2> "$T/injn.err"
+TASGS_INJECT=grad:50 $BIN/train --scene "$T/s.scene" --out "$T/injf.ckpt" --iters 150 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null 2> "$T/injf.err"
+cmp -s "$T/injn.ckpt" "$T/injf.ckpt" && [ "$(grep warning "$T/injn.err")" = "$(grep warning "$T/injf.err")" ] && \
+    ok "injected grad:50: the fused step's guard == train's guard before adam_step (same warning, bit-identical checkpoint)" || \
+    bad "injected grad:50: fused and separate guards differ: $(grep warning "$T/injf.err") / $(grep warning "$T/injn.err")"
 run "hard cases: near plane, border and fov clamp, scales 1e-8/1e4, det -> 0, logits +-30, zero quaternions, 10^6 on a pixel, saturated colours; the graph's" $B/tests/hardcases
 sed 's/^/     /' "$T/out.txt" | grep -v '^     ok'
 
