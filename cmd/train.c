@@ -88,10 +88,10 @@ int main(int argc, char **argv) {
     int done = t->iter - start;
     printf("{\"checkpoint\": \"%s\", \"iter\": %d, \"n_gaussians\": %d, \"train_seconds\": %.3f, "
            "\"ms_per_iter\": %.3f, \"ms_forward\": %.3f, \"ms_loss\": %.3f, \"ms_backward\": %.3f, \"ms_densify\": %.3f, "
-           "\"ms_adam\": %.3f, \"last_loss\": %.6f, \"last_train_psnr\": %.4f, \"interrupted\": %s",
+           "\"ms_adam\": %.3f, \"adam_fused_steps\": %ld, \"last_loss\": %.6f, \"last_train_psnr\": %.4f, \"interrupted\": %s",
            out, t->iter, t->gs.n, secs, done ? 1e3 * secs / done : 0, done ? 1e3 * t->t_forward / done : 0,
            done ? 1e3 * t->t_loss / done : 0, done ? 1e3 * t->t_backward / done : 0, done ? 1e3 * t->t_densify / done : 0,
-           done ? 1e3 * t->t_adam / done : 0, t->last_loss, t->last_psnr, rc == 1 ? "true" : "false");
+           done ? 1e3 * t->t_adam / done : 0, t->fused_steps, t->last_loss, t->last_psnr, rc == 1 ? "true" : "false");
     if (t->nonfinite_grads) printf(", \"nonfinite_gradient_zeroed\": %ld", t->nonfinite_grads);
     if (t->nonfinite_params) printf(", \"nonfinite_gaussians_removed\": %ld", t->nonfinite_params);
     if (t->skipped_steps) printf(", \"steps_skipped\": %ld", t->skipped_steps);

@@ -268,7 +268,10 @@ void adam_step(Gaussians *gs, const AdamLr *lr, int threads) {
 static void adam_sink_fn(GradSink *s, int i0, int n, float *mean, float *scale, float *rot, float *opac, float *sh) {
     AdamSink *a = (AdamSink *)s;
     float *gr[P_GROUPS] = {mean, scale, rot, opac, sh};
-    for (int r = 0; r < n; r++) {
+    int any = 0;   /* the common case first: one pass (it vectorizes) finds none */
+    for (int g = 0; g < P_GROUPS; g++)
+        for (size_t k = 0; k < (size_t)n * gs_dim[g]; k++) any |= !isfinite(gr[g][k]);
+    for (int r = 0; any && r < n; r++) {
         float z = 0;   /* NaN iff one is not finite */
         for (int g = 0; g < P_GROUPS; g++)
             for (int k = 0; k < gs_dim[g]; k++) z += gr[g][(size_t)r * gs_dim[g] + k] * 0.0f;

@@ -276,141 +276,145 @@ void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGr
     const int nb = (g->n + 7) / 8;
     const int K = (g->sh_degree + 1) * (g->sh_degree + 1), ng = (3 * K + 7) / 8;
     const float *W = cam->R;
+    /* with a sink, each run of RUNB blocks writes its gradients to scratch rows (row r =
+     * Gaussian 8 RUNB run + r), which then go to the sink in one call, culled Gaussians
+     * included (long runs: the sink's streams over its arrays stay long) */
+    enum { RUNB = 8 };
+    const int nrun = (nb + RUNB - 1) / RUNB;
 #pragma omp parallel for schedule(static) num_threads(c->threads)
-    for (int blk = 0; blk < nb; blk++) {
-        int idx[8];
-        v8i live;
-        block_lanes(8 * blk, g->n, idx, &live);
-        for (int l = 0; l < 8; l++) live[l] = live[l] && c->radius[idx[l]] != 0 ? -1 : 0;
-        int lb = mask_bits(live);
-        /* with a sink, the block's gradients go to scratch rows (row l = Gaussian 8 blk + l)
-         * and then to the sink, culled Gaussians included */
-        float sm[8 * 3], ssc[8 * 3], sr[8 * 4], so[8], ssh[8 * SH_STRIDE];
-        const int nrow = g->n - 8 * blk < 8 ? g->n - 8 * blk : 8;
+    for (int run = 0; run < nrun; run++) {
+        float sm[RUNB * 8 * 3], ssc[RUNB * 8 * 3], sr[RUNB * 8 * 4], so[RUNB * 8], ssh[RUNB * 8 * SH_STRIDE];
+        const int b0 = run * RUNB, b1 = b0 + RUNB < nb ? b0 + RUNB : nb;
         if (d->sink) {
             memset(sm, 0, sizeof sm); memset(ssc, 0, sizeof ssc); memset(sr, 0, sizeof sr);
             memset(so, 0, sizeof so); memset(ssh, 0, sizeof ssh);
         }
-        if (!lb) {
-            if (d->sink) d->sink->fn(d->sink, 8 * blk, nrow, sm, ssc, sr, so, ssh);
-            continue;
-        }
-        v8 ds[9], p[3], ls[3], q[4], o;
-        /* dL/dsplat: the sum of the backward's thread slots, in slot order */
-        const float *dsrc = c->dsplat;
-        const int *didx = idx;
-        float dsum[8 * 9];
-        static const int lane[8] = {0, 1, 2, 3, 4, 5, 6, 7};
-        if (c->dslots > 1) {
-            for (int l = 0; l < 8; l++)
-                for (int j = 0; j < 9; j++) {
-                    float v = c->dsplat[9 * (size_t)idx[l] + j];
-                    for (int t = 1; t < c->dslots; t++) v += c->dsplat[(size_t)c->ncap * 9 * t + 9 * (size_t)idx[l] + j];
-                    dsum[9 * l + j] = v;
-                }
-            dsrc = dsum; didx = lane;
-        }
-        gather(dsrc, 9, didx, 9, ds);
-        for (int j = 0; j < 9; j++) ds[j] = sel8(live, ds[j], V8(0));
-        gather(g->mean, 3, idx, 3, p);
-        gather(g->scale, 3, idx, 3, ls);
-        gather(g->rot, 4, idx, 4, q);
-        for (int l = 0; l < 8; l++) o[l] = c->splat[idx[l]].o;
-        Geo8 e;
-        geo8(cam, p, ls, q, &e);
-        const v8 *t = e.t;
-        /* screen position u = fx tx/tz + cx - 0.5 */
-        v8 iz = 1 / t[2], dt[3];
-        dt[0] = ds[0] * cam->fx * iz;
-        dt[1] = ds[1] * cam->fy * iz;
-        dt[2] = -(ds[0] * cam->fx * t[0] + ds[1] * cam->fy * t[1]) * iz * iz;
-        /* conic_vjp */
-        v8 a = e.cov[0], bb = e.cov[1], cc = e.cov[2];
-        v8 det = a * cc - bb * bb, i2 = 1 / (det * det + 1e-7f);
-        v8 ga = i2 * (-cc * cc * ds[2] + bb * cc * ds[3] - bb * bb * ds[4]);
-        v8 gb = i2 * (2 * bb * cc * ds[2] - (det + 2 * bb * bb) * ds[3] + 2 * a * bb * ds[4]);
-        v8 gc = i2 * (-bb * bb * ds[2] + a * bb * ds[3] - a * a * ds[4]);
-        /* cov2d_vjp */
-        const v8 *T0 = e.T, *T1 = e.T + 3, *S = e.S;
-        v8 dS[9], dT[6];
-        for (int i = 0; i < 3; i++)
-            for (int j = 0; j < 3; j++) dS[i * 3 + j] = ga * T0[i] * T0[j] + gb * T1[i] * T0[j] + gc * T1[i] * T1[j];
-        for (int i = 0; i < 3; i++) {
-            v8 s0 = S[i * 3] * T0[0] + S[i * 3 + 1] * T0[1] + S[i * 3 + 2] * T0[2];
-            v8 s1 = S[i * 3] * T1[0] + S[i * 3 + 1] * T1[1] + S[i * 3 + 2] * T1[2];
-            dT[i] = 2 * ga * s0 + gb * s1;
-            dT[3 + i] = 2 * gc * s1 + gb * s0;
-        }
-        v8 dJ00 = dT[0] * W[0] + dT[1] * W[1] + dT[2] * W[2];
-        v8 dJ02 = dT[0] * W[6] + dT[1] * W[7] + dT[2] * W[8];
-        v8 dJ11 = dT[3] * W[3] + dT[4] * W[4] + dT[5] * W[5];
-        v8 dJ12 = dT[3] * W[6] + dT[4] * W[7] + dT[5] * W[8];
-        v8 z = t[2], z2 = 1 / (z * z), z3 = z2 / z;
-        dt[0] += sel8(e.mx, -cam->fx * z2 * dJ02, V8(0));
-        dt[1] += sel8(e.my, -cam->fy * z2 * dJ12, V8(0));
-        dt[2] += -cam->fx * z2 * dJ00 - cam->fy * z2 * dJ11 + 2 * cam->fx * e.txc * z3 * dJ02 + 2 * cam->fy * e.tyc * z3 * dJ12;
-        /* cov3d_vjp: dM = (dS + dS^T) M, then through M = R diag(s) */
-        const v8 *M = e.M, *R = e.R;
-        v8 dR[9], dls[3];
-        for (int j = 0; j < 3; j++) {
-            v8 dsj = V8(0);
-            for (int i = 0; i < 3; i++) {
-                v8 dM = V8(0);
-                for (int k = 0; k < 3; k++) dM += (dS[i * 3 + k] + dS[k * 3 + i]) * M[k * 3 + j];
-                dR[i * 3 + j] = dM * e.s[j];
-                dsj += dM * R[i * 3 + j];
+        for (int blk = b0; blk < b1; blk++) {
+            int idx[8];
+            v8i live;
+            block_lanes(8 * blk, g->n, idx, &live);
+            for (int l = 0; l < 8; l++) live[l] = live[l] && c->radius[idx[l]] != 0 ? -1 : 0;
+            int lb = mask_bits(live);
+            if (!lb) continue;
+            v8 ds[9], p[3], ls[3], q[4], o;
+            /* dL/dsplat: the sum of the backward's thread slots, in slot order */
+            const float *dsrc = c->dsplat;
+            const int *didx = idx;
+            float dsum[8 * 9];
+            static const int lane[8] = {0, 1, 2, 3, 4, 5, 6, 7};
+            if (c->dslots > 1) {
+                for (int l = 0; l < 8; l++)
+                    for (int j = 0; j < 9; j++) {
+                        float v = c->dsplat[9 * (size_t)idx[l] + j];
+                        for (int t = 1; t < c->dslots; t++) v += c->dsplat[(size_t)c->ncap * 9 * t + 9 * (size_t)idx[l] + j];
+                        dsum[9 * l + j] = v;
+                    }
+                dsrc = dsum; didx = lane;
             }
-            dls[j] = dsj * e.s[j];
+            gather(dsrc, 9, didx, 9, ds);
+            for (int j = 0; j < 9; j++) ds[j] = sel8(live, ds[j], V8(0));
+            gather(g->mean, 3, idx, 3, p);
+            gather(g->scale, 3, idx, 3, ls);
+            gather(g->rot, 4, idx, 4, q);
+            for (int l = 0; l < 8; l++) o[l] = c->splat[idx[l]].o;
+            Geo8 e;
+            geo8(cam, p, ls, q, &e);
+            const v8 *t = e.t;
+            /* screen position u = fx tx/tz + cx - 0.5 */
+            v8 iz = 1 / t[2], dt[3];
+            dt[0] = ds[0] * cam->fx * iz;
+            dt[1] = ds[1] * cam->fy * iz;
+            dt[2] = -(ds[0] * cam->fx * t[0] + ds[1] * cam->fy * t[1]) * iz * iz;
+            /* conic_vjp */
+            v8 a = e.cov[0], bb = e.cov[1], cc = e.cov[2];
+            v8 det = a * cc - bb * bb, i2 = 1 / (det * det + 1e-7f);
+            v8 ga = i2 * (-cc * cc * ds[2] + bb * cc * ds[3] - bb * bb * ds[4]);
+            v8 gb = i2 * (2 * bb * cc * ds[2] - (det + 2 * bb * bb) * ds[3] + 2 * a * bb * ds[4]);
+            v8 gc = i2 * (-bb * bb * ds[2] + a * bb * ds[3] - a * a * ds[4]);
+            /* cov2d_vjp */
+            const v8 *T0 = e.T, *T1 = e.T + 3, *S = e.S;
+            v8 dS[9], dT[6];
+            for (int i = 0; i < 3; i++)
+                for (int j = 0; j < 3; j++) dS[i * 3 + j] = ga * T0[i] * T0[j] + gb * T1[i] * T0[j] + gc * T1[i] * T1[j];
+            for (int i = 0; i < 3; i++) {
+                v8 s0 = S[i * 3] * T0[0] + S[i * 3 + 1] * T0[1] + S[i * 3 + 2] * T0[2];
+                v8 s1 = S[i * 3] * T1[0] + S[i * 3 + 1] * T1[1] + S[i * 3 + 2] * T1[2];
+                dT[i] = 2 * ga * s0 + gb * s1;
+                dT[3 + i] = 2 * gc * s1 + gb * s0;
+            }
+            v8 dJ00 = dT[0] * W[0] + dT[1] * W[1] + dT[2] * W[2];
+            v8 dJ02 = dT[0] * W[6] + dT[1] * W[7] + dT[2] * W[8];
+            v8 dJ11 = dT[3] * W[3] + dT[4] * W[4] + dT[5] * W[5];
+            v8 dJ12 = dT[3] * W[6] + dT[4] * W[7] + dT[5] * W[8];
+            v8 z = t[2], z2 = 1 / (z * z), z3 = z2 / z;
+            dt[0] += sel8(e.mx, -cam->fx * z2 * dJ02, V8(0));
+            dt[1] += sel8(e.my, -cam->fy * z2 * dJ12, V8(0));
+            dt[2] += -cam->fx * z2 * dJ00 - cam->fy * z2 * dJ11 + 2 * cam->fx * e.txc * z3 * dJ02 + 2 * cam->fy * e.tyc * z3 * dJ12;
+            /* cov3d_vjp: dM = (dS + dS^T) M, then through M = R diag(s) */
+            const v8 *M = e.M, *R = e.R;
+            v8 dR[9], dls[3];
+            for (int j = 0; j < 3; j++) {
+                v8 dsj = V8(0);
+                for (int i = 0; i < 3; i++) {
+                    v8 dM = V8(0);
+                    for (int k = 0; k < 3; k++) dM += (dS[i * 3 + k] + dS[k * 3 + i]) * M[k * 3 + j];
+                    dR[i * 3 + j] = dM * e.s[j];
+                    dsj += dM * R[i * 3 + j];
+                }
+                dls[j] = dsj * e.s[j];
+            }
+            /* quat_to_rotmat_vjp */
+            v8 w = e.qu[0], x = e.qu[1], y = e.qu[2], zq = e.qu[3];
+            v8 gw = 2 * (-zq * dR[1] + y * dR[2] + zq * dR[3] - x * dR[5] - y * dR[6] + x * dR[7]);
+            v8 gx = 2 * (y * dR[1] + zq * dR[2] + y * dR[3] - 2 * x * dR[4] - w * dR[5] + zq * dR[6] + w * dR[7] - 2 * x * dR[8]);
+            v8 gy = 2 * (-2 * y * dR[0] + x * dR[1] + w * dR[2] + x * dR[3] + zq * dR[5] - w * dR[6] + zq * dR[7] - 2 * y * dR[8]);
+            v8 gz = 2 * (-2 * zq * dR[0] - w * dR[1] + x * dR[2] + w * dR[3] - 2 * zq * dR[4] + y * dR[5] + x * dR[6] + y * dR[7]);
+            v8 dot = w * gw + x * gx + y * gy + zq * gz;
+            v8i qpos = e.qn > 0;
+            v8 dq[4] = {sel8(qpos, (gw - w * dot) * e.qinv, V8(0)), sel8(qpos, (gx - x * dot) * e.qinv, V8(0)),
+                        sel8(qpos, (gy - y * dot) * e.qinv, V8(0)), sel8(qpos, (gz - zq * dot) * e.qinv, V8(0))};
+            v8 dop = ds[5] * o * (1 - o);
+            /* sh_vjp: dsh[k][c] = b_k g_c; du = sum_k (sum_c sh[k][c] g_c) db_k; through u = d/|d| */
+            v8 u[3], sh[48], b[16], db[16][3], gcol[3], dsh[48];
+            v8 inv = sh_dir(cam, p, u);
+            sh_basis8(g->sh_degree, u[0], u[1], u[2], b, db);
+            sh_gather(g->sh, idx, ng, sh);
+            for (int ch = 0; ch < 3; ch++) {
+                v8i cl;
+                for (int l = 0; l < 8; l++) cl[l] = c->clamped[3 * (size_t)idx[l] + ch] ? -1 : 0;
+                gcol[ch] = sel8(cl, V8(0), ds[6 + ch]);
+            }
+            v8 du[3] = {V8(0), V8(0), V8(0)};
+            for (int k = 0; k < K; k++) {
+                v8 s = V8(0);
+                for (int ch = 0; ch < 3; ch++) { dsh[k * 3 + ch] = b[k] * gcol[ch]; s += sh[k * 3 + ch] * gcol[ch]; }
+                for (int ax = 0; ax < 3; ax++) du[ax] += s * db[k][ax];
+            }
+            for (int j = 3 * K; j < 8 * ng; j++) dsh[j] = V8(0);
+            v8 udu = vdot3(u, du), dmean[3];
+            for (int k = 0; k < 3; k++) dmean[k] = W[k] * dt[0] + W[3 + k] * dt[1] + W[6 + k] * dt[2] + (du[k] - u[k] * udu) * inv;
+            /* scatter: += into the gradient arrays (or the scratch rows), live lanes only */
+            float *gm = d->mean, *gsc = d->scale, *grt = d->rot, *gop = d->opac, *gsh = d->sh;
+            int ridx[8];
+            for (int l = 0; l < 8; l++) ridx[l] = idx[l];
+            if (d->sink)
+                for (int l = 0; l < 8; l++) ridx[l] = 8 * (blk - b0) + l;
+            if (d->sink) { gm = sm; gsc = ssc; grt = sr; gop = so; gsh = ssh; }
+            for (int l = 0; l < 8; l++) {
+                if (!(lb >> l & 1)) continue;
+                size_t i = (size_t)idx[l], r = (size_t)ridx[l];
+                if (d->mean2d) { d->mean2d[2 * i] += ds[0][l]; d->mean2d[2 * i + 1] += ds[1][l]; }
+                for (int k = 0; k < 3; k++) gsc[3 * r + k] += dls[k][l];
+                for (int k = 0; k < 4; k++) grt[4 * r + k] += dq[k][l];
+                gop[r] += dop[l];
+                for (int k = 0; k < 3; k++) gm[3 * r + k] += dmean[k][l];
+            }
+            sh_scatter_add(gsh, ridx, lb, ng, dsh);
         }
-        /* quat_to_rotmat_vjp */
-        v8 w = e.qu[0], x = e.qu[1], y = e.qu[2], zq = e.qu[3];
-        v8 gw = 2 * (-zq * dR[1] + y * dR[2] + zq * dR[3] - x * dR[5] - y * dR[6] + x * dR[7]);
-        v8 gx = 2 * (y * dR[1] + zq * dR[2] + y * dR[3] - 2 * x * dR[4] - w * dR[5] + zq * dR[6] + w * dR[7] - 2 * x * dR[8]);
-        v8 gy = 2 * (-2 * y * dR[0] + x * dR[1] + w * dR[2] + x * dR[3] + zq * dR[5] - w * dR[6] + zq * dR[7] - 2 * y * dR[8]);
-        v8 gz = 2 * (-2 * zq * dR[0] - w * dR[1] + x * dR[2] + w * dR[3] - 2 * zq * dR[4] + y * dR[5] + x * dR[6] + y * dR[7]);
-        v8 dot = w * gw + x * gx + y * gy + zq * gz;
-        v8i qpos = e.qn > 0;
-        v8 dq[4] = {sel8(qpos, (gw - w * dot) * e.qinv, V8(0)), sel8(qpos, (gx - x * dot) * e.qinv, V8(0)),
-                    sel8(qpos, (gy - y * dot) * e.qinv, V8(0)), sel8(qpos, (gz - zq * dot) * e.qinv, V8(0))};
-        v8 dop = ds[5] * o * (1 - o);
-        /* sh_vjp: dsh[k][c] = b_k g_c; du = sum_k (sum_c sh[k][c] g_c) db_k; through u = d/|d| */
-        v8 u[3], sh[48], b[16], db[16][3], gcol[3], dsh[48];
-        v8 inv = sh_dir(cam, p, u);
-        sh_basis8(g->sh_degree, u[0], u[1], u[2], b, db);
-        sh_gather(g->sh, idx, ng, sh);
-        for (int ch = 0; ch < 3; ch++) {
-            v8i cl;
-            for (int l = 0; l < 8; l++) cl[l] = c->clamped[3 * (size_t)idx[l] + ch] ? -1 : 0;
-            gcol[ch] = sel8(cl, V8(0), ds[6 + ch]);
-        }
-        v8 du[3] = {V8(0), V8(0), V8(0)};
-        for (int k = 0; k < K; k++) {
-            v8 s = V8(0);
-            for (int ch = 0; ch < 3; ch++) { dsh[k * 3 + ch] = b[k] * gcol[ch]; s += sh[k * 3 + ch] * gcol[ch]; }
-            for (int ax = 0; ax < 3; ax++) du[ax] += s * db[k][ax];
-        }
-        for (int j = 3 * K; j < 8 * ng; j++) dsh[j] = V8(0);
-        v8 udu = vdot3(u, du), dmean[3];
-        for (int k = 0; k < 3; k++) dmean[k] = W[k] * dt[0] + W[3 + k] * dt[1] + W[6 + k] * dt[2] + (du[k] - u[k] * udu) * inv;
-        /* scatter: += into the gradient arrays (or the scratch rows), live lanes only */
-        float *gm = d->mean, *gsc = d->scale, *grt = d->rot, *gop = d->opac, *gsh = d->sh;
-        int ridx[8];
-        for (int l = 0; l < 8; l++) ridx[l] = idx[l];
         if (d->sink) {
-            gm = sm; gsc = ssc; grt = sr; gop = so; gsh = ssh;
-            for (int l = 0; l < 8; l++) ridx[l] = l;
+            int r0 = 8 * b0, r1 = 8 * b1 < g->n ? 8 * b1 : g->n;
+            d->sink->fn(d->sink, r0, r1 - r0, sm, ssc, sr, so, ssh);
         }
-        for (int l = 0; l < 8; l++) {
-            if (!(lb >> l & 1)) continue;
-            size_t i = (size_t)idx[l], r = (size_t)ridx[l];
-            if (d->mean2d) { d->mean2d[2 * i] += ds[0][l]; d->mean2d[2 * i + 1] += ds[1][l]; }
-            for (int k = 0; k < 3; k++) gsc[3 * r + k] += dls[k][l];
-            for (int k = 0; k < 4; k++) grt[4 * r + k] += dq[k][l];
-            gop[r] += dop[l];
-            for (int k = 0; k < 3; k++) gm[3 * r + k] += dmean[k][l];
-        }
-        sh_scatter_add(gsh, ridx, lb, ng, dsh);
-        if (d->sink) d->sink->fn(d->sink, 8 * blk, nrow, sm, ssc, sr, so, ssh);
     }
 }
 #endif

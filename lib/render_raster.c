@@ -225,7 +225,12 @@ int bin_tiles(RenderCtx *c, int n) {
             /* the splats in tile order (written in order: the blend then streams them) */
 #pragma omp barrier
             size_t total = c->npairs;
-            for (size_t q = total * id / g; q < total * (id + 1) / g; q++) c->psplat[q] = c->splat[c->list[q]];
+            size_t q1 = total * (id + 1) / g;
+            for (size_t q = total * id / g; q < q1; q++) {
+                /* the sources are scattered (sorted by depth, listed by tile): fetch ahead */
+                if (q + 16 < q1) __builtin_prefetch(&c->splat[c->list[q + 16]], 0, 3);
+                c->psplat[q] = c->splat[c->list[q]];
+            }
         }
     }
     return fail ? -1 : 0;

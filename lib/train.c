@@ -307,6 +307,7 @@ int trainer_step(Trainer *t) {
     gs_zero_grad(&t->gs);
     GaussGrad gg = gs_grad(&t->gs);
     if (fused) {
+        t->fused_steps++;
         adam_fuse_begin(&as, &t->gs, &lr);
         gg.sink = t->inject == INJECT_GRAD && t->inject_iter == it && t->gs.n >= 4 ? &is.sink : &as.sink;
         if (gg.sink == &is.sink)

@@ -35,6 +35,7 @@ typedef struct {
     int iter;                   /* completed iterations */
     /* timing, seconds, accumulated over the run */
     double t_forward, t_loss, t_backward, t_adam, t_densify, t_topo;
+    long fused_steps;           /* steps whose Adam ran inside the backward (its time in t_backward) */
     TopoReport topo;            /* topology cycles of this process, summed */
     int topo_cycles;
     Gnn *gnn;                   /* appearance GNN (created by the first refinement, or from the checkpoint) */

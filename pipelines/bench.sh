@@ -39,12 +39,16 @@ rows = [json.loads(l) for l in open(f"{out}/bench.jsonl")]
 cpu = subprocess.run("lscpu | grep 'Model name' | cut -d: -f2", shell=True, capture_output=True, text=True).stdout.strip()
 L = ["# Training-iteration benchmark (fern, 504x378)", "",
      f"CPU: {cpu}; build: {open(out + '/build.txt').read().strip()}; medians over the repeats of one run; all numbers from `make bench`.", "",
-     "| Gaussians | threads | project | bin+sort | blend fwd | loss | blend bwd | project bwd | Adam | **iteration** | lane evals/iter | evals/s (fwd) | peak RSS MB |",
-     "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+     "| Gaussians | threads | project | bin+sort | blend fwd | loss | blend bwd | project bwd | Adam | project bwd + Adam, fused | **iteration** | densification step | lane evals/iter | evals/s (fwd) | peak RSS MB |",
+     "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+na = lambda r, k: f"{r[k]:.1f}" if k in r else "-"   # binaries older than the fused step lack these
 for r in rows:
     L.append(f"| {r['n_gaussians']} | {r['threads']} | {r['ms_project']:.1f} | {r['ms_bin_sort']:.1f} | {r['ms_blend_fwd']:.1f} | "
-             f"{r['ms_loss']:.1f} | {r['ms_blend_bwd']:.1f} | {r['ms_project_bwd']:.1f} | {r['ms_adam']:.1f} | **{r['ms_iter']:.1f}** | "
-             f"{r['pixel_evals_per_iter']/1e6:.1f} M | {r['gauss_pixel_evals_per_s']/1e9:.2f} G | {r['peak_rss_mb']:.0f} |")
+             f"{r['ms_loss']:.1f} | {r['ms_blend_bwd']:.1f} | {r['ms_project_bwd']:.1f} | {r['ms_adam']:.1f} | {na(r, 'ms_project_bwd_adam')} | **{r['ms_iter']:.1f}** | "
+             f"{na(r, 'ms_iter_unfused')} | {r['pixel_evals_per_iter']/1e6:.1f} M | {r['gauss_pixel_evals_per_s']/1e9:.2f} G | {r['peak_rss_mb']:.0f} |")
+L += ["", "iteration = project + bin + blend fwd + loss + blend bwd + the fused project bwd + Adam (train's plain step); "
+      "densification step = the same with project bwd and Adam apart (train fuses them except at densification and opacity-reset "
+      "steps and with other gradient terms; a binary from before the fused step reports its separate stages)."]
 by = {(r['n_gaussians'], r['threads']): r for r in rows}
 L += ["", "Speed-up from 1 to 2 threads (iteration): " + ", ".join(
     f"{n}: {by[(n,1)]['ms_iter']/by[(n,2)]['ms_iter']:.2f}x" for n in sorted({r['n_gaussians'] for r in rows}) if (n,1) in by and (n,2) in by)]
