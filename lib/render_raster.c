@@ -497,7 +497,19 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
             if (vany(fin)) nact -= hsum_i(fin);
         }
         c->tile_cost[t] = cost;
-        for (int v = 0; v < NVT; v++)
+        const int full = ox + TILE <= W && oy + TILE <= H;
+        for (int v = 0; v < NVT && full; v++) {   /* whole rows of lanes: vector stores */
+            size_t i = (size_t)(oy + PIX_Y(v)) * W + ox + PIX_X(v, 0);
+            vf r0 = C0[v] + T[v] * bg[0], r1 = C1[v] + T[v] * bg[1], r2 = C2[v] + T[v] * bg[2];
+            memcpy(c->T_final + i, &T[v], sizeof(vf));
+            memcpy(out->rgb + i, &r0, sizeof(vf));
+            memcpy(out->rgb + (size_t)W * H + i, &r1, sizeof(vf));
+            memcpy(out->rgb + 2 * (size_t)W * H + i, &r2, sizeof(vf));
+            for (int l = 0; l < VW; l++) c->n_contrib[i + l] = (uint32_t)last[v][l];
+            if (want_depth) memcpy(out->depth + i, &D[v], sizeof(vf));
+            if (out->alpha) { vf a = 1 - T[v]; memcpy(out->alpha + i, &a, sizeof(vf)); }
+        }
+        for (int v = 0; v < NVT && !full; v++)
         for (int l = 0; l < VW; l++) {
             int x = ox + PIX_X(v, l), y = oy + PIX_Y(v);
             if (x >= W || y >= H) continue;
@@ -527,12 +539,157 @@ void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
 #define BWD_PREFETCH 4
 #endif
 
+/* one tile of the backward into the thread's slot dsp; has_bg is a constant at each call (a
+ * black background, the training default, adds nothing to dL/dalpha) */
+static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *c, int t, const real bg[3], const real *d_rgb,
+                                                                      real *dsp, const int has_bg) {
+    int W = c->w, H = c->h, ntiles = c->tw * c->th;
+    uint64_t bpairs = 0;
+    int ox = (t % c->tw) * TILE, oy = (t / c->tw) * TILE;
+    if (t + 1 < ntiles) {   /* the next tile's pixel rows (this thread's next tile, mostly) */
+        int nx = ((t + 1) % c->tw) * TILE, ny = ((t + 1) / c->tw) * TILE;
+        for (int r = 0; r < TILE && ny + r < H; r++) {
+            size_t i = (size_t)(ny + r) * W + nx;
+            __builtin_prefetch(c->T_final + i, 0, 3); __builtin_prefetch(c->n_contrib + i, 0, 3);
+            __builtin_prefetch(d_rgb + i, 0, 3); __builtin_prefetch(d_rgb + (size_t)W * H + i, 0, 3);
+            __builtin_prefetch(d_rgb + 2 * (size_t)W * H + i, 0, 3);
+        }
+    }
+    /* n0..n2: the colour behind the next contributor to meet (back to front),
+     * n_next = a c + (1 - a) n after each contributor (alpha a, colour c) */
+    vf T[NVT], Tf[NVT], n0v[NVT], n1v[NVT], n2v[NVT];
+    vf g0[NVT], g1[NVT], g2[NVT], bgTf[NVT], last[NVT], px[NVR];
+    uint32_t maxlast = 0;
+    const int full = ox + TILE <= W && oy + TILE <= H;
+    for (int v = 0; v < NVT; v++) {
+        if (full) {   /* whole rows of lanes: vector loads (the lane by lane path stalls on them) */
+            size_t i = (size_t)(oy + PIX_Y(v)) * W + ox + PIX_X(v, 0);
+            real lr[VW];
+            memcpy(&T[v], c->T_final + i, sizeof(vf)); Tf[v] = T[v];
+            memcpy(&g0[v], d_rgb + i, sizeof(vf));
+            memcpy(&g1[v], d_rgb + (size_t)W * H + i, sizeof(vf));
+            memcpy(&g2[v], d_rgb + 2 * (size_t)W * H + i, sizeof(vf));
+            for (int l = 0; l < VW; l++) {
+                uint32_t nc = c->n_contrib[i + l];
+                lr[l] = (real)nc;
+                maxlast = nc > maxlast ? nc : maxlast;
+            }
+            memcpy(&last[v], lr, sizeof(vf));
+        } else
+        for (int l = 0; l < VW; l++) {
+            int x = ox + PIX_X(v, l), y = oy + PIX_Y(v), in = x < W && y < H;
+            size_t i = in ? (size_t)y * W + x : 0;
+            T[v][l] = Tf[v][l] = in ? c->T_final[i] : 1;
+            last[v][l] = in ? (real)c->n_contrib[i] : 0;
+            if (in && c->n_contrib[i] > maxlast) maxlast = c->n_contrib[i];
+            g0[v][l] = in ? d_rgb[i] : 0;
+            g1[v][l] = in ? d_rgb[(size_t)W * H + i] : 0;
+            g2[v][l] = in ? d_rgb[2 * (size_t)W * H + i] : 0;
+        }
+        if (has_bg) bgTf[v] = -Tf[v] * (bg[0] * g0[v] + bg[1] * g1[v] + bg[2] * g2[v]);   /* dL/dalpha's background term / (1 - alpha) */
+        n0v[v] = n1v[v] = n2v[v] = (vf){0};
+    }
+    for (int v = 0; v < NVR; v++)
+        for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
+    uint32_t s0 = c->tile_start[t];
+    for (int64_t k = (int64_t)maxlast - 1; k >= 0; k--) {
+        /* the gradient slots are scattered by Gaussian index (a cache miss each),
+         * and the records are read back to front: fetch a few entries ahead */
+        if (k >= BWD_PREFETCH) {
+            const real *dn = dsp + 9 * (size_t)c->list[s0 + k - BWD_PREFETCH];
+            __builtin_prefetch(dn, 1, 3); __builtin_prefetch(dn + 8, 1, 3);
+            __builtin_prefetch(&c->psplat[s0 + k - BWD_PREFETCH], 0, 3);
+        }
+        /* only the lane vectors where the entry coloured a pixel in the forward have
+         * gradients (the lanes the backward takes, kf < last and the alpha test, are
+         * those the forward composited): the others are skipped, exactly */
+        uint64_t span = c->pvec[s0 + k];
+        if (!span) continue;
+        uint32_t gi = c->list[s0 + k];
+        const Splat *s = &c->psplat[s0 + k];
+        const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
+        const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k;
+        /* with q = G dL/dalpha per lane: acc = sums of q dx, q dy, q dx^2, q dx dy,
+         * q dy^2, q, and w g_c; the conic/position terms are assembled from them below */
+        vf acc[9];
+        bpairs += (uint64_t)__builtin_popcountll(span) * VW;
+        {
+            /* two passes, as in the forward: the falloff, alpha and 1/(1 - alpha) of
+             * every vector (no dependence on the pixel state), then the state updates */
+            vf Gv[NVT], alv[NVT], iomv[NVT];
+            real b1r[TILE], c0r[TILE];
+            splat_rows(s, oy, b1r, c0r);
+            for (uint64_t sp = span; sp; sp &= sp - 1) {
+                int p = __builtin_ctzll(sp);
+                vf dx = gx - px[p / TILE];
+                vf power = splat_power(dx, A, b1r[PIX_Y(p)], c0r[PIX_Y(p)]);
+                vf G = splat_G(power);
+                vf al = splat_alpha(G, o);
+                vi ok = (kf < last[p]) & (power <= 0) & (al >= (real)(1.0 / 255.0));
+                vf alk = vand(ok, al);                     /* lanes the entry does not reach: alpha 0 */
+                Gv[p] = G; alv[p] = alk; iomv[p] = 1 / (1 - alk);
+            }
+            for (uint64_t sp = span; sp; sp &= sp - 1) {
+                int p = __builtin_ctzll(sp);
+                vf G = Gv[p], alk = alv[p], iom = iomv[p];
+                vi ok = alk > 0;
+                vf Tn = T[p] * iom;
+                vf e0 = cr - n0v[p], e1 = cg - n1v[p], e2 = cb - n2v[p];
+                vf dal = (e0 * g0[p] + e1 * g1[p] + e2 * g2[p]) * Tn;
+                if (has_bg) dal += iom * bgTf[p];   /* a black background adds 0 */
+                dal = vand(ok, dal);                       /* no gradient there, and the updates below add 0 */
+                vf w = alk * Tn;
+                alv[p] = G * dal;
+                Gv[p] = w;
+                n0v[p] += alk * e0;
+                n1v[p] += alk * e1;
+                n2v[p] += alk * e2;
+                T[p] = vsel(ok, Tn, T[p]);
+            }
+            /* the sums in a third pass, apart from the state updates (in named
+             * locals, which stay in registers; an indexed array of them was kept in
+             * memory, at the same measured speed) */
+            vf a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0}, a4 = {0}, a5 = {0}, a6 = {0}, a7 = {0}, a8 = {0};
+            for (; span; span &= span - 1) {
+                int p = __builtin_ctzll(span);
+                real dy = s->y - (real)(oy + PIX_Y(p));
+                vf dx = gx - px[p / TILE];
+                vf w = Gv[p], q = alv[p], qdx = q * dx, qdy = q * dy;
+                a0 += qdx;
+                a1 += qdy;
+                a2 += qdx * dx;
+                a3 += qdx * dy;
+                a4 += qdy * dy;
+                a5 += q;
+                a6 += w * g0[p];
+                a7 += w * g1[p];
+                a8 += w * g2[p];
+            }
+            acc[0] = a0; acc[1] = a1; acc[2] = a2; acc[3] = a3; acc[4] = a4;
+            acc[5] = a5; acc[6] = a6; acc[7] = a7; acc[8] = a8;
+        }
+        /* dalpha/dx = o G (-A dx - B dy), dalpha/dA = -0.5 o G dx^2, ..., dalpha/do = G */
+        real sm[8] = {0}, *d = dsp + 9 * (size_t)gi;
+        hsum8_add(acc, sm);
+        d[0] -= o * (A * sm[0] + B * sm[1]);
+        d[1] -= o * (Cc * sm[1] + B * sm[0]);
+        d[2] -= (real)0.5 * o * sm[2];
+        d[3] -= o * sm[3];
+        d[4] -= (real)0.5 * o * sm[4];
+        d[5] += sm[5];
+        d[6] += sm[6]; d[7] += sm[7];
+        d[8] += hsum(acc[8]);
+    }
+    return bpairs;
+}
+
 void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
-    int W = c->w, H = c->h, ntiles = c->tw * c->th, nth = c->threads;
+    int ntiles = c->tw * c->th, nth = c->threads;
     size_t slot = (size_t)c->ncap * 9;
     uint64_t bpairs = 0;
     uint64_t total = 0;
     for (int t = 0; t < ntiles; t++) total += c->tile_cost[t];
+    const int has_bg = bg[0] != 0 || bg[1] != 0 || bg[2] != 0;
 #pragma omp parallel num_threads(nth) reduction(+ : bpairs)
     {
         int tid = omp_get_thread_num(), g = omp_get_num_threads();
@@ -545,117 +702,7 @@ void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
         for (int t = 0; t < ntiles; before += c->tile_cost[t], t++) {
             uint64_t mid = 2 * before + c->tile_cost[t];   /* twice the tile's midpoint */
             if ((int)(mid * (uint64_t)g / (2 * total)) != tid) continue;
-            int ox = (t % c->tw) * TILE, oy = (t / c->tw) * TILE;
-            /* n0..n2: the colour behind the next contributor to meet (back to front),
-             * n_next = a c + (1 - a) n after each contributor (alpha a, colour c) */
-            vf T[NVT], Tf[NVT], n0v[NVT], n1v[NVT], n2v[NVT];
-            vf g0[NVT], g1[NVT], g2[NVT], bgTf[NVT], last[NVT], px[NVR];
-            uint32_t maxlast = 0;
-            for (int v = 0; v < NVT; v++) {
-                for (int l = 0; l < VW; l++) {
-                    int x = ox + PIX_X(v, l), y = oy + PIX_Y(v), in = x < W && y < H;
-                    size_t i = in ? (size_t)y * W + x : 0;
-                    T[v][l] = Tf[v][l] = in ? c->T_final[i] : 1;
-                    last[v][l] = in ? (real)c->n_contrib[i] : 0;
-                    if (in && c->n_contrib[i] > maxlast) maxlast = c->n_contrib[i];
-                    g0[v][l] = in ? d_rgb[i] : 0;
-                    g1[v][l] = in ? d_rgb[(size_t)W * H + i] : 0;
-                    g2[v][l] = in ? d_rgb[2 * (size_t)W * H + i] : 0;
-                }
-                bgTf[v] = -Tf[v] * (bg[0] * g0[v] + bg[1] * g1[v] + bg[2] * g2[v]);   /* dL/dalpha's background term / (1 - alpha) */
-                n0v[v] = n1v[v] = n2v[v] = (vf){0};
-            }
-            for (int v = 0; v < NVR; v++)
-                for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
-            uint32_t s0 = c->tile_start[t];
-            for (int64_t k = (int64_t)maxlast - 1; k >= 0; k--) {
-                /* the gradient slots are scattered by Gaussian index (a cache miss each),
-                 * and the records are read back to front: fetch a few entries ahead */
-                if (k >= BWD_PREFETCH) {
-                    const real *dn = dsp + 9 * (size_t)c->list[s0 + k - BWD_PREFETCH];
-                    __builtin_prefetch(dn, 1, 3); __builtin_prefetch(dn + 8, 1, 3);
-                    __builtin_prefetch(&c->psplat[s0 + k - BWD_PREFETCH], 0, 3);
-                }
-                /* only the lane vectors where the entry coloured a pixel in the forward have
-                 * gradients (the lanes the backward takes, kf < last and the alpha test, are
-                 * those the forward composited): the others are skipped, exactly */
-                uint64_t span = c->pvec[s0 + k];
-                if (!span) continue;
-                uint32_t gi = c->list[s0 + k];
-                const Splat *s = &c->psplat[s0 + k];
-                const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
-                const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k;
-                /* with q = G dL/dalpha per lane: acc = sums of q dx, q dy, q dx^2, q dx dy,
-                 * q dy^2, q, and w g_c; the conic/position terms are assembled from them below */
-                vf acc[9];
-                bpairs += (uint64_t)__builtin_popcountll(span) * VW;
-                {
-                    /* two passes, as in the forward: the falloff, alpha and 1/(1 - alpha) of
-                     * every vector (no dependence on the pixel state), then the state updates */
-                    vf Gv[NVT], alv[NVT], iomv[NVT];
-                    real b1r[TILE], c0r[TILE];
-                    splat_rows(s, oy, b1r, c0r);
-                    for (uint64_t sp = span; sp; sp &= sp - 1) {
-                        int p = __builtin_ctzll(sp);
-                        vf dx = gx - px[p / TILE];
-                        vf power = splat_power(dx, A, b1r[PIX_Y(p)], c0r[PIX_Y(p)]);
-                        vf G = splat_G(power);
-                        vf al = splat_alpha(G, o);
-                        vi ok = (kf < last[p]) & (power <= 0) & (al >= (real)(1.0 / 255.0));
-                        vf alk = vand(ok, al);                     /* lanes the entry does not reach: alpha 0 */
-                        Gv[p] = G; alv[p] = alk; iomv[p] = 1 / (1 - alk);
-                    }
-                    for (uint64_t sp = span; sp; sp &= sp - 1) {
-                        int p = __builtin_ctzll(sp);
-                        vf G = Gv[p], alk = alv[p], iom = iomv[p];
-                        vi ok = alk > 0;
-                        vf Tn = T[p] * iom;
-                        vf e0 = cr - n0v[p], e1 = cg - n1v[p], e2 = cb - n2v[p];
-                        vf dal = (e0 * g0[p] + e1 * g1[p] + e2 * g2[p]) * Tn;
-                        dal += iom * bgTf[p];
-                        dal = vand(ok, dal);                       /* no gradient there, and the updates below add 0 */
-                        vf w = alk * Tn;
-                        alv[p] = G * dal;
-                        Gv[p] = w;
-                        n0v[p] += alk * e0;
-                        n1v[p] += alk * e1;
-                        n2v[p] += alk * e2;
-                        T[p] = vsel(ok, Tn, T[p]);
-                    }
-                    /* the sums in a third pass, apart from the state updates (in named
-                     * locals, which stay in registers; an indexed array of them was kept in
-                     * memory, at the same measured speed) */
-                    vf a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0}, a4 = {0}, a5 = {0}, a6 = {0}, a7 = {0}, a8 = {0};
-                    for (; span; span &= span - 1) {
-                        int p = __builtin_ctzll(span);
-                        real dy = s->y - (real)(oy + PIX_Y(p));
-                        vf dx = gx - px[p / TILE];
-                        vf w = Gv[p], q = alv[p], qdx = q * dx, qdy = q * dy;
-                        a0 += qdx;
-                        a1 += qdy;
-                        a2 += qdx * dx;
-                        a3 += qdx * dy;
-                        a4 += qdy * dy;
-                        a5 += q;
-                        a6 += w * g0[p];
-                        a7 += w * g1[p];
-                        a8 += w * g2[p];
-                    }
-                    acc[0] = a0; acc[1] = a1; acc[2] = a2; acc[3] = a3; acc[4] = a4;
-                    acc[5] = a5; acc[6] = a6; acc[7] = a7; acc[8] = a8;
-                }
-                /* dalpha/dx = o G (-A dx - B dy), dalpha/dA = -0.5 o G dx^2, ..., dalpha/do = G */
-                real sm[8] = {0}, *d = dsp + 9 * (size_t)gi;
-                hsum8_add(acc, sm);
-                d[0] -= o * (A * sm[0] + B * sm[1]);
-                d[1] -= o * (Cc * sm[1] + B * sm[0]);
-                d[2] -= (real)0.5 * o * sm[2];
-                d[3] -= o * sm[3];
-                d[4] -= (real)0.5 * o * sm[4];
-                d[5] += sm[5];
-                d[6] += sm[6]; d[7] += sm[7];
-                d[8] += hsum(acc[8]);
-            }
+            bpairs += has_bg ? blend_tile_bwd(c, t, bg, d_rgb, dsp, 1) : blend_tile_bwd(c, t, bg, d_rgb, dsp, 0);
         }
     }
     c->pairs_backward = bpairs;
