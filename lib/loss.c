@@ -20,17 +20,18 @@ int loss_init(LossCtx *l, int w, int h, int threads) {
     }
     for (int i = 0; i < SSIM_WIN; i++) l->win[i] = (real)(g[i] / sum);
     size_t n = (size_t)3 * w * h * sizeof(real);
-    real **bufs[] = {&l->mu1, &l->mu2, &l->e11, &l->e22, &l->e12, &l->tmp, &l->da, &l->db, &l->dc};
+    real **bufs[] = {&l->mu2, &l->e22, &l->tmp, &l->da, &l->db, &l->dc};
     for (size_t i = 0; i < sizeof bufs / sizeof *bufs; i++)
         if (!(*bufs[i] = tg_alloc(n))) { loss_free(l); return -1; }
+    if (!(l->rowsum = tg_alloc((size_t)3 * (h > 0 ? h : 1) * sizeof(double)))) { loss_free(l); return -1; }
     l->wcap = w;
-    size_t per = ((size_t)SSIM_FIELDS * (SSIM_BAND + SSIM_WIN - 1) + 1) * (size_t)(w + 16);
+    size_t per = ((size_t)SSIM_FIELDS * (2 * SSIM_BAND + SSIM_WIN - 1) + 2) * (size_t)(w + 16);
     if (!(l->band = tg_alloc(per * sizeof(real) * (size_t)(threads > 0 ? threads : 1)))) { loss_free(l); return -1; }
     return 0;
 }
 void loss_free(LossCtx *l) {
-    tg_free(l->mu1); tg_free(l->mu2); tg_free(l->e11); tg_free(l->e22); tg_free(l->e12);
-    tg_free(l->tmp); tg_free(l->da); tg_free(l->db); tg_free(l->dc); tg_free(l->band);
+    tg_free(l->mu2); tg_free(l->e22); tg_free(l->tmp); tg_free(l->da); tg_free(l->db); tg_free(l->dc);
+    tg_free(l->band); tg_free(l->rowsum);
     memset(l, 0, sizeof *l);
 }
 
@@ -110,15 +111,24 @@ static inline void hblur_row(const real *g, const real *pad, real *dst, int W) {
     vblur_row(g, rows, 0, SSIM_WIN, dst, W);
 }
 
-void ssim_blur_fields(const LossCtx *l, int nf, const real *const a[], const real *const b[], real *const out[]) {
+/* What a band's output goes to: band(ctx, c, y0, y1, vb, ws, row) gets the blurred rows
+ * [y0, y1) of channel c, field f's row y at vb[f] + (y - y0) ws, and a free scratch row of
+ * the width; called once per band, from the thread that blurred it. */
+typedef void (*BandFn)(void *ctx, int c, int y0, int y1, real *const vb[], size_t ws, real *row);
+
+static void blur_bands(const LossCtx *l, int nf, const real *const a[], const real *const b[], BandFn band, void *ctx) {
     const int W = l->w, H = l->h, R = SSIM_WIN / 2, HR = SSIM_BAND + SSIM_WIN - 1;
     const int nband = (H + SSIM_BAND - 1) / SSIM_BAND;
     const real *g = l->win;
-    const size_t ws = (size_t)l->wcap + 16, per = ((size_t)SSIM_FIELDS * HR + 1) * ws;
+    const size_t ws = (size_t)l->wcap + 16, per = ((size_t)SSIM_FIELDS * (2 * SSIM_BAND + SSIM_WIN - 1) + 2) * ws;
 #pragma omp parallel num_threads(l->threads)
     {
         real *hb = l->band + per * (size_t)omp_get_thread_num();   /* [nf][HR][ws] */
-        real *pad = hb + (size_t)SSIM_FIELDS * HR * ws;               /* one padded source row */
+        real *vbase = hb + (size_t)SSIM_FIELDS * HR * ws;             /* [nf][SSIM_BAND][ws] */
+        real *pad = vbase + (size_t)SSIM_FIELDS * SSIM_BAND * ws;     /* one padded source row */
+        real *row = pad + ws;                                         /* the band's scratch row */
+        real *vb[SSIM_FIELDS];
+        for (int f = 0; f < SSIM_FIELDS; f++) vb[f] = vbase + (size_t)f * SSIM_BAND * ws;
         for (int i = 0; i < R; i++) pad[i] = pad[R + W + i] = 0;
 #pragma omp for schedule(static)
         for (int item = 0; item < 3 * nband; item++) {
@@ -142,10 +152,23 @@ void ssim_blur_fields(const LossCtx *l, int nf, const real *const a[], const rea
                     const real *rows[SSIM_WIN];
                     int k0 = R - y > 0 ? R - y : 0, k1 = H + R - y < SSIM_WIN ? H + R - y : SSIM_WIN;
                     for (int k = k0; k < k1; k++) rows[k] = hb + ((size_t)f * HR + (y + k - R - h0)) * ws;
-                    vblur_row(g, rows, k0, k1, out[f] + ((size_t)c * H + y) * W, W);
+                    vblur_row(g, rows, k0, k1, vb[f] + (size_t)(y - y0) * ws, W);
                 }
+            band(ctx, c, y0, y1, vb, ws, row);
         }
     }
+}
+
+typedef struct { const LossCtx *l; int nf; real *const *out; } CopyBand;
+static void copy_band(void *ctx, int c, int y0, int y1, real *const vb[], size_t ws, real *row) {
+    const CopyBand *k = ctx;
+    int W = k->l->w, H = k->l->h;
+    for (int f = 0; f < k->nf; f++)
+        for (int y = y0; y < y1; y++) memcpy(k->out[f] + ((size_t)c * H + y) * W, vb[f] + (size_t)(y - y0) * ws, W * sizeof(real));
+}
+void ssim_blur_fields(const LossCtx *l, int nf, const real *const a[], const real *const b[], real *const out[]) {
+    CopyBand k = {l, nf, out};
+    blur_bands(l, nf, a, b, copy_band, &k);
 }
 
 void ssim_target_stats(LossCtx *l, const real *gt, real *mu2, real *e22) {
@@ -184,30 +207,51 @@ static void ssim_map_row(int w, const real *restrict M1, const real *restrict M2
     }
 }
 
+/* the SSIM map of a band's rows (mu1, e11, e12 blurred, in vb) and its derivatives da, db,
+ * dc; each row's sum of the map into rowsum */
+typedef struct { const LossCtx *l; const real *mu2, *e22; real sc; double *rowsum; } MapBand;
+static void map_band(void *ctx, int c, int y0, int y1, real *const vb[], size_t ws, real *row) {
+    const MapBand *k = ctx;
+    const LossCtx *l = k->l;
+    for (int y = y0; y < y1; y++) {
+        size_t o = ((size_t)c * l->h + y) * l->w, v = (size_t)(y - y0) * ws;
+        ssim_map_row(l->w, vb[0] + v, k->mu2 + o, vb[1] + v, k->e22 + o, vb[2] + v, k->sc, row, l->da + o, l->db + o, l->dc + o);
+        k->rowsum[(size_t)c * l->h + y] = sum4(row, l->w);
+    }
+}
+/* dSSIM/dx from the blurred derivatives of a band's rows: G*a + 2x G*b + y G*c */
+typedef struct { const LossCtx *l; const real *x, *y; real *d; } GradBand;
+static void grad_band(void *ctx, int c, int y0, int y1, real *const vb[], size_t ws, real *row) {
+    const GradBand *k = ctx;
+    int W = k->l->w;
+    for (int yy = y0; yy < y1; yy++) {
+        size_t o = ((size_t)c * k->l->h + yy) * W, v = (size_t)(yy - y0) * ws;
+        const real *ga = vb[0] + v, *gb = vb[1] + v, *gc = vb[2] + v, *x = k->x + o, *y = k->y + o;
+        real *d = k->d + o;
+        for (int i = 0; i < W; i++) d[i] += ga[i] + 2 * x[i] * gb[i] + y[i] * gc[i];
+    }
+}
+
 double ssim_forward_backward(LossCtx *l, const real *x, const real *y, const real *gt_mu,
                              const real *gt_e2, real *d_img, real scale) {
     const size_t n = (size_t)3 * l->w * l->h;
     const real *mu2 = gt_mu, *e22 = gt_e2;
     if (!mu2 || !e22) { ssim_target_stats(l, y, l->mu2, l->e22); mu2 = l->mu2; e22 = l->e22; }
+    /* the blurs of x, x^2, xy, and per band the map and its derivatives (the blurred
+     * fields stay in the band's cache); the map's row sums are added in row order, so the
+     * value does not depend on the thread count */
+    double *rowsum = l->rowsum;
     {
         const real *a[3] = {x, x, x}, *b[3] = {NULL, x, y};
-        real *out[3] = {l->mu1, l->e11, l->e12};
-        ssim_blur_fields(l, 3, a, b, out);
+        MapBand k = {l, mu2, e22, scale * (real)(1.0 / (double)n), rowsum};
+        blur_bands(l, 3, a, b, map_band, &k);
     }
     double total = 0;
-    real inv = (real)(1.0 / (double)n);
-#pragma omp parallel for schedule(static) num_threads(l->threads) reduction(+ : total)
-    for (int row = 0; row < 3 * l->h; row++) {
-        size_t o = (size_t)row * l->w;
-        ssim_map_row(l->w, l->mu1 + o, mu2 + o, l->e11 + o, e22 + o, l->e12 + o, scale * inv, l->tmp + o, l->da + o, l->db + o, l->dc + o);
-        total += sum4(l->tmp + o, l->w);
-    }
+    for (int r = 0; r < 3 * l->h; r++) total += rowsum[r];
     if (d_img) {
         const real *a[3] = {l->da, l->db, l->dc}, *b[3] = {NULL, NULL, NULL};
-        real *out[3] = {l->mu1, l->e11, l->e12};   /* mu1/e11/e12 are free now */
-        ssim_blur_fields(l, 3, a, b, out);
-#pragma omp parallel for schedule(static) num_threads(l->threads)
-        for (size_t i = 0; i < n; i++) d_img[i] += l->mu1[i] + 2 * x[i] * l->e11[i] + y[i] * l->e12[i];
+        GradBand k = {l, x, y, d_img};
+        blur_bands(l, 3, a, b, grad_band, &k);
     }
     return total / (double)n;
 }

@@ -11,14 +11,16 @@
 typedef struct {
     int w, h, threads;
     real win[SSIM_WIN];
-    real *mu1, *mu2, *e11, *e22, *e12, *tmp, *da, *db, *dc;  /* [3,h,w] scratch */
+    real *mu2, *e22, *tmp, *da, *db, *dc;  /* [3,h,w] scratch */
+    double *rowsum;             /* [3h] the SSIM map's row sums */
     int wcap;                   /* widths up to this fit the band buffers */
     real *band;                 /* [threads][SSIM_FIELDS][SSIM_BAND + SSIM_WIN - 1][wcap + ...] */
 } LossCtx;
 
 /* the blurs of the training loss run in bands of SSIM_BAND output rows per channel: a thread
  * blurs horizontally the rows its band needs (band + 10 halo rows, kept in cache), then
- * vertically, for up to SSIM_FIELDS images at once */
+ * vertically, for up to SSIM_FIELDS images at once, and uses the band's output while it is
+ * in cache (the SSIM map, the gradient) */
 #define SSIM_BAND 32
 #define SSIM_FIELDS 3
 
