@@ -196,26 +196,23 @@ double lr_expon(double init, double final, double delay_mult, int max_steps, int
     return exp(log(init) * (1 - t) + log(final) * t);
 }
 
-/* The update of a run of len elements at step size s, as torch.optim.Adam (denominator
- * sqrt(v) / sqrt(bc2) + eps); it zeroes the gradients it reads. Contiguous: it vectorizes.
- * adam_step and the fused step both take every element through here. */
+/* The update of one element at step size s, as torch.optim.Adam (denominator sqrt(v) /
+ * sqrt(bc2) + eps); it zeroes the gradient it reads. adam_step and the fused step both take
+ * every element through here, in contiguous loops that vectorize. */
+static inline void adam_elem(float *p, float *m, float *v, float *gr, float s, float sq2) {
+    const float b1 = 0.9f, b2 = 0.999f, eps = 1e-15f;
+    float gi = *gr, mi = b1 * *m + (1 - b1) * gi, vi = b2 * *v + (1 - b2) * gi * gi;
+    *m = mi; *v = vi; *p -= s * mi / (sqrtf(vi) / sq2 + eps); *gr = 0;
+}
+/* a run of len elements at step size s */
 static inline void adam_run(float *restrict p, float *restrict m, float *restrict v, float *restrict gr,
                             size_t len, float s, float sq2) {
-    const float b1 = 0.9f, b2 = 0.999f, eps = 1e-15f;
-    for (size_t k = 0; k < len; k++) {
-        float gi = gr[k], mi = b1 * m[k] + (1 - b1) * gi, vi = b2 * v[k] + (1 - b2) * gi * gi;
-        m[k] = mi; v[k] = vi; p[k] -= s * mi / (sqrtf(vi) / sq2 + eps); gr[k] = 0;
-    }
+    for (size_t k = 0; k < len; k++) adam_elem(p + k, m + k, v + k, gr + k, s, sq2);
 }
-
 /* one SH row: element k at step size sc[k] */
 static inline void adam_cols(float *restrict p, float *restrict m, float *restrict v, float *restrict gr,
                              const float *restrict sc, float sq2) {
-    const float b1 = 0.9f, b2 = 0.999f, eps = 1e-15f;
-    for (int k = 0; k < SH_STRIDE; k++) {
-        float gi = gr[k], mi = b1 * m[k] + (1 - b1) * gi, vi = b2 * v[k] + (1 - b2) * gi * gi;
-        m[k] = mi; v[k] = vi; p[k] -= sc[k] * mi / (sqrtf(vi) / sq2 + eps); gr[k] = 0;
-    }
+    for (int k = 0; k < SH_STRIDE; k++) adam_elem(p + k, m + k, v + k, gr + k, sc[k], sq2);
 }
 
 void adam_plan(AdamPlan *pl, Gaussians *gs, const AdamLr *lr) {

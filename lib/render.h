@@ -161,6 +161,13 @@ typedef struct {
     uint64_t pairs_backward;    /* statistic: lane evaluations in the last backward */
 } RenderCtx;
 
+/* dL/dsplat of Gaussian i: its rows of the backward's thread slots, summed in slot order */
+static inline void dsplat_sum(const RenderCtx *c, size_t i, real out[9]) {
+    for (int j = 0; j < 9; j++) out[j] = c->dsplat[9 * i + j];
+    for (int t = 1; t < c->dslots; t++)
+        for (int j = 0; j < 9; j++) out[j] += c->dsplat[(size_t)c->ncap * 9 * t + 9 * i + j];
+}
+
 int render_ctx_init(RenderCtx *c, int threads);
 void render_ctx_free(RenderCtx *c);
 

@@ -278,9 +278,7 @@ static void project_backward_add(RenderCtx *c, const GaussIn *g, const Cam *cam,
     for (int i = 0; i < g->n; i++) {
         if (c->radius[i] == 0) continue;
         real ds[9];
-        for (int j = 0; j < 9; j++) ds[j] = c->dsplat[9 * (size_t)i + j];
-        for (int t = 1; t < c->dslots; t++)   /* the backward's thread slots, in order */
-            for (int j = 0; j < 9; j++) ds[j] += c->dsplat[(size_t)c->ncap * 9 * t + 9 * (size_t)i + j];
+        dsplat_sum(c, (size_t)i, ds);
         const real *p = g->mean + 3 * i;
         real t[3];
         for (int k = 0; k < 3; k++) t[k] = R[3 * k] * p[0] + R[3 * k + 1] * p[1] + R[3 * k + 2] * p[2] + cam->t[k];

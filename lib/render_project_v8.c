@@ -303,12 +303,7 @@ void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGr
             float dsum[8 * 9];
             static const int lane[8] = {0, 1, 2, 3, 4, 5, 6, 7};
             if (c->dslots > 1) {
-                for (int l = 0; l < 8; l++)
-                    for (int j = 0; j < 9; j++) {
-                        float v = c->dsplat[9 * (size_t)idx[l] + j];
-                        for (int t = 1; t < c->dslots; t++) v += c->dsplat[(size_t)c->ncap * 9 * t + 9 * (size_t)idx[l] + j];
-                        dsum[9 * l + j] = v;
-                    }
+                for (int l = 0; l < 8; l++) dsplat_sum(c, (size_t)idx[l], dsum + 9 * l);
                 dsrc = dsum; didx = lane;
             }
             gather(dsrc, 9, didx, 9, ds);

@@ -452,7 +452,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
         memset(c->pvec + s0, 0, (s1 - s0) * sizeof *c->pvec);
         uint32_t cost = 1;
         for (uint32_t k = s0; k < s1 && nact > 0; k++) {
-            __builtin_prefetch(&c->psplat[k + 8], 0, 3);   /* harmless past the end: a hint */
+            if (k + 8 < s1) __builtin_prefetch(&c->psplat[k + 8], 0, 3);   /* the record's first load stalled */
             const Splat *s = &c->psplat[k];
             uint64_t span = splat_span(s, ox, oy);
             if (!span) continue;

@@ -298,7 +298,7 @@ int trainer_step(Trainer *t) {
     /* Adam fused into the backward (optim.h: bit-identical, and the gradients never go
      * through memory) in the plain steps: a finite loss, no other gradient to add, and no
      * densification or opacity reset, which come between the backward and Adam */
-    int densify_now = it < o->densify_until && it > o->densify_from && o->densify_interval > 0 && it % o->densify_interval == 0;
+    const int densify_now = it < o->densify_until && it > o->densify_from && o->densify_interval > 0 && it % o->densify_interval == 0;
     int fused = t->fuse_adam && isfinite(loss) && !(o->lambda_opacity > 0) && !densify_now && !reset_due(o, it);
     AdamLr lr = {{0}, 0, {0}};
     step_lr(t, it, &lr);
@@ -365,7 +365,7 @@ int trainer_step(Trainer *t) {
     /* densification */
     if (!fused && it < o->densify_until && isfinite(loss)) {
         densify_stats(&t->gs, t->rc.radius, m->w, m->h);
-        if (it > o->densify_from && o->densify_interval > 0 && it % o->densify_interval == 0) {
+        if (densify_now) {
             int first_reset = o->opacity_reset_first > 0 ? o->opacity_reset_first : o->opacity_reset;
             double size_thr = (o->opacity_reset > 0 && it > first_reset) ? o->prune_screen : 0;
             DensifyReport rep;
