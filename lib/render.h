@@ -143,12 +143,14 @@ typedef struct {
     size_t *hist;               /* [threads][256] bin: radix histograms, then [threads][2] share sizes */
     size_t hcap, nvis;          /* nvis: Gaussians listed in some tile */
     uint32_t *tile_cost;        /* [tiles] forward: the backward's work in the tile (its vectors), to split it */
-    size_t npairs, pcap, kcap, ccap, pscap, pucap, tccap;
+    uint32_t *tile_kend;        /* [tiles] forward: 1 + the position of the tile's last entry that coloured a pixel (0: none) */
+    size_t npairs, pcap, kcap, ccap, pscap, pucap, tccap, tkcap;
     /* per pixel (capacity pxcap) */
     int w, h;
     size_t pxcap;
     real *T_final;              /* [h*w] */
-    uint32_t *n_contrib;        /* [h*w] last contributor, 1-based position in the tile list */
+    uint32_t *n_contrib;        /* [h*w] the pixel took (at most) the entries of its tile list before this
+                                 * position: the entry at which T fell below 1e-4, or the list's length */
     /* backward per-thread accumulators [threads][ncap][9]: x y ca cb cc o r g b; dL/dsplat
      * of Gaussian i is the sum of its rows in slots 0..dslots-1, in that order (project
      * backward takes it so; tests may fill slot 0 alone, with dslots 1) */

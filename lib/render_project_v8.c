@@ -162,6 +162,9 @@ static inline v8 sh_dir(const Cam *cam, const v8 p[3], v8 u[3]) {
     return inv;
 }
 
+#ifndef PF_AHEAD
+#define PF_AHEAD 1
+#endif
 void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
     const int tw = c->tw, th = c->th, nb = (g->n + 7) / 8;
     const int K = (g->sh_degree + 1) * (g->sh_degree + 1), ng = (3 * K + 7) / 8;
@@ -170,6 +173,10 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         int idx[8];
         v8i live;
         int bits = block_lanes(8 * blk, g->n, idx, &live);
+        if (blk + PF_AHEAD < nb) {   /* the SH rows of a block ahead: their loads were project's largest stall */
+            const char *a = (const char *)(g->sh + (size_t)SH_STRIDE * 8 * (blk + PF_AHEAD));
+            for (int j = 0; j < 8 * SH_STRIDE * (int)sizeof(float); j += 64) __builtin_prefetch(a + j, 0, 3);
+        }
         v8 p[3], ls[3], q[4], op;
         gather(g->mean, 3, idx, 3, p);
         gather(g->scale, 3, idx, 3, ls);
@@ -293,6 +300,14 @@ void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGr
             int idx[8];
             v8i live;
             block_lanes(8 * blk, g->n, idx, &live);
+            if (blk + 1 < nb) {   /* the next block's SH rows and gradient slots */
+                const char *a = (const char *)(g->sh + (size_t)SH_STRIDE * 8 * (blk + 1));
+                for (int j = 0; j < 8 * SH_STRIDE * (int)sizeof(float); j += 64) __builtin_prefetch(a + j, 0, 3);
+                for (int t = 0; t < c->dslots; t++) {
+                    const char *ds = (const char *)(c->dsplat + (size_t)c->ncap * 9 * t + 9 * 8 * (size_t)(blk + 1));
+                    for (int j = 0; j < 8 * 9 * (int)sizeof(float); j += 64) __builtin_prefetch(ds + j, 0, 3);
+                }
+            }
             for (int l = 0; l < 8; l++) live[l] = live[l] && c->radius[idx[l]] != 0 ? -1 : 0;
             int lb = mask_bits(live);
             if (!lb) continue;

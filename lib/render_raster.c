@@ -44,7 +44,7 @@ int render_ctx_init(RenderCtx *c, int threads) {
 void render_ctx_free(RenderCtx *c) {
     tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->brect); tg_free(c->clamped);
     tg_free(c->tile_start); tg_free(c->list); tg_free(c->T_final); tg_free(c->n_contrib);
-    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat); tg_free(c->pvec); tg_free(c->tile_cost); tg_free(c->hist); tg_free(c->dkey);
+    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat); tg_free(c->pvec); tg_free(c->tile_cost); tg_free(c->tile_kend); tg_free(c->hist); tg_free(c->dkey);
     memset(c, 0, sizeof *c);
 }
 
@@ -148,7 +148,8 @@ int bin_tiles(RenderCtx *c, int n) {
     if (tw > INT16_MAX || th > INT16_MAX) return tg_err("image too large (%d x %d tiles)", tw, th);   /* srect below */
     if (grow((void **)&c->cursor, &c->ccap, (size_t)nt * ntiles, sizeof(uint32_t)) < 0 ||
         grow((void **)&c->hist, &c->hcap, (size_t)nt * 258, sizeof(size_t)) < 0 ||
-        grow((void **)&c->tile_cost, &c->tccap, ntiles, sizeof(uint32_t)) < 0)
+        grow((void **)&c->tile_cost, &c->tccap, ntiles, sizeof(uint32_t)) < 0 ||
+        grow((void **)&c->tile_kend, &c->tkcap, ntiles, sizeof(uint32_t)) < 0)
         return -1;
     uint32_t *start = c->tile_start;
     size_t *hist = c->hist;
@@ -253,7 +254,13 @@ typedef int64_t vi __attribute__((vector_size(VB), aligned(VB)));
 #else
 typedef int32_t vi __attribute__((vector_size(VB), aligned(VB)));
 #endif
+/* a where m, else b (m's lanes all ones or all zeros, as comparisons give them): one
+ * blend on AVX (it reads the lanes' sign bits), else two logic ops and an or */
+#if VB == 32 && defined(__AVX__) && !defined(TG_DOUBLE)
+static inline vf vsel(vi m, vf a, vf b) { return (vf)_mm256_blendv_ps((__m256)b, (__m256)a, (__m256)m); }
+#else
 static inline vf vsel(vi m, vf a, vf b) { return (vf)(((vi)a & m) | ((vi)b & ~m)); }
+#endif
 static inline vf vand(vi m, vf a) { return (vf)((vi)a & m); }   /* a where m, else +0 (one AND, no blend) */
 /* a < b ? a : b and a > b ? a : b (b where either is NaN): one instruction on AVX */
 #if VB == 32 && defined(__AVX__) && !defined(TG_DOUBLE)
@@ -358,6 +365,18 @@ static inline uint64_t vmask(vi m) {
 #endif
 }
 
+/* the bits of span whose byte of lm is not zero */
+static inline uint64_t lane_any(const uint8_t *lm, uint64_t span) {
+#if VB == 32 && defined(__AVX2__) && !defined(TG_DOUBLE)   /* 32 vectors of 8 lanes */
+    __m256i z = _mm256_cmpeq_epi8(_mm256_load_si256((const __m256i *)lm), _mm256_setzero_si256());
+    return span & ~(uint64_t)(uint32_t)_mm256_movemask_epi8(z);
+#else
+    uint64_t u = 0;
+    for (; span; span &= span - 1) { int p = __builtin_ctzll(span); u |= (uint64_t)(lm[p] != 0) << p; }
+    return u;
+#endif
+}
+
 /* The pixel state of a tile is NVT vectors, column-block major: vector p = q TILE + r holds
  * row r, columns q VW .. q VW + VW - 1 (so the vectors of one column block are consecutive
  * bits of a span mask). */
@@ -436,6 +455,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
     {
         int ox = (t % c->tw) * TILE, oy = (t / c->tw) * TILE;
         vf T[NVT], C0[NVT], C1[NVT], C2[NVT], D[NVT], last[NVT], px[NVR];
+        uint32_t s0 = c->tile_start[t], s1 = c->tile_start[t + 1], kend = 0;
         vi act[NVT];
         int nact = 0;
         for (int v = 0; v < NVT; v++) {
@@ -444,11 +464,11 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                 act[v][l] = in ? -1 : 0;
                 nact += in;
             }
-            T[v] = (vf){0} + 1; C0[v] = C1[v] = C2[v] = D[v] = last[v] = (vf){0};
+            T[v] = (vf){0} + 1; C0[v] = C1[v] = C2[v] = D[v] = (vf){0};
+            last[v] = (vf){0} + (real)(s1 - s0);
         }
         for (int v = 0; v < NVR; v++)
             for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
-        uint32_t s0 = c->tile_start[t], s1 = c->tile_start[t + 1];
         memset(c->pvec + s0, 0, (s1 - s0) * sizeof *c->pvec);
         uint32_t cost = 1;
         for (uint32_t k = s0; k < s1 && nact > 0; k++) {
@@ -460,8 +480,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
             splat_rows(s, oy, b1r, c0r);
             uint64_t used = 0;
             const real gx = s->x, A = s->ca, o = s->o;
-            const real cr = s->r, cg = s->g, cb = s->b, z = s->depth, kk = (real)(k - s0 + 1);
-            vi fin = {0};
+            const real cr = s->r, cg = s->g, cb = s->b, z = s->depth, kk = (real)(k - s0);
             pairs += (uint64_t)__builtin_popcountll(span) * VW;
             {
                 /* two passes: the alphas of every vector first (independent of each other and
@@ -475,6 +494,8 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                     vf al = splat_alpha(splat_G(power), o);
                     alv[p] = vand((power <= 0) & (al >= (real)(1.0 / 255.0)), al);
                 }
+                uint8_t lm[NVT] __attribute__((aligned(32))) = {0};   /* per vector: its lanes that composited */
+                const uint64_t span0 = span;
                 for (; span; span &= span - 1) {
                     int p = __builtin_ctzll(span);
                     vf al = alv[p];
@@ -486,17 +507,21 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                     C0[p] += w * cr; C1[p] += w * cg; C2[p] += w * cb;
                     if (want_depth) D[p] += w * z;
                     T[p] = vsel(acc, tT, T[p]);
-                    last[p] = vsel(acc, (vf){0} + kk, last[p]);
-                    act[p] &= ~f;
-                    fin -= f;
-                    used |= (uint64_t)(vmask(acc) != 0) << p;
+                    if (vany(f)) {   /* once per pixel: it stops at entry kk */
+                        last[p] = vsel(f, (vf){0} + kk, last[p]);
+                        act[p] &= ~f;
+                        nact -= __builtin_popcountll(vmask(f));
+                    }
+                    lm[p] = (uint8_t)vmask(acc);
                 }
+                used = lane_any(lm, span0);
             }
             c->pvec[k] = used;
             cost += used ? 2 + (uint32_t)__builtin_popcountll(used) : 0;
-            if (vany(fin)) nact -= hsum_i(fin);
+            kend = used ? k - s0 + 1 : kend;
         }
         c->tile_cost[t] = cost;
+        c->tile_kend[t] = kend;
         const int full = ox + TILE <= W && oy + TILE <= H;
         for (int v = 0; v < NVT && full; v++) {   /* whole rows of lanes: vector stores */
             size_t i = (size_t)(oy + PIX_Y(v)) * W + ox + PIX_X(v, 0);
@@ -559,7 +584,6 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
      * n_next = a c + (1 - a) n after each contributor (alpha a, colour c) */
     vf T[NVT], Tf[NVT], n0v[NVT], n1v[NVT], n2v[NVT];
     vf g0[NVT], g1[NVT], g2[NVT], bgTf[NVT], last[NVT], px[NVR];
-    uint32_t maxlast = 0;
     const int full = ox + TILE <= W && oy + TILE <= H;
     for (int v = 0; v < NVT; v++) {
         if (full) {   /* whole rows of lanes: vector loads (the lane by lane path stalls on them) */
@@ -572,7 +596,6 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
             for (int l = 0; l < VW; l++) {
                 uint32_t nc = c->n_contrib[i + l];
                 lr[l] = (real)nc;
-                maxlast = nc > maxlast ? nc : maxlast;
             }
             memcpy(&last[v], lr, sizeof(vf));
         } else
@@ -581,7 +604,6 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
             size_t i = in ? (size_t)y * W + x : 0;
             T[v][l] = Tf[v][l] = in ? c->T_final[i] : 1;
             last[v][l] = in ? (real)c->n_contrib[i] : 0;
-            if (in && c->n_contrib[i] > maxlast) maxlast = c->n_contrib[i];
             g0[v][l] = in ? d_rgb[i] : 0;
             g1[v][l] = in ? d_rgb[(size_t)W * H + i] : 0;
             g2[v][l] = in ? d_rgb[2 * (size_t)W * H + i] : 0;
@@ -592,7 +614,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
     for (int v = 0; v < NVR; v++)
         for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
     uint32_t s0 = c->tile_start[t];
-    for (int64_t k = (int64_t)maxlast - 1; k >= 0; k--) {
+    for (int64_t k = (int64_t)c->tile_kend[t] - 1; k >= 0; k--) {
         /* the gradient slots are scattered by Gaussian index (a cache miss each),
          * and the records are read back to front: fetch a few entries ahead */
         if (k >= BWD_PREFETCH) {
@@ -650,9 +672,16 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
              * locals, which stay in registers; an indexed array of them was kept in
              * memory, at the same measured speed) */
             vf a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0}, a4 = {0}, a5 = {0}, a6 = {0}, a7 = {0}, a8 = {0};
+            real dyr[TILE];                                /* dy of each row, as splat_rows takes it */
+            for (int j = 0; j < NRV; j++) {
+                vf row;
+                for (int l = 0; l < VW; l++) row[l] = (real)(j * VW + l);
+                vf dyv = s->y - (row + (real)oy);
+                memcpy(dyr + j * VW, &dyv, sizeof dyv);
+            }
             for (; span; span &= span - 1) {
                 int p = __builtin_ctzll(span);
-                real dy = s->y - (real)(oy + PIX_Y(p));
+                real dy = dyr[PIX_Y(p)];
                 vf dx = gx - px[p / TILE];
                 vf w = Gv[p], q = alv[p], qdx = q * dx, qdy = q * dy;
                 a0 += qdx;
