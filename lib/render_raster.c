@@ -198,6 +198,7 @@ int bin_tiles(RenderCtx *c, int n) {
             memset(cnt, 0, ntiles * sizeof *cnt);
             size_t j0 = nvis * id / g, j1 = nvis * (id + 1) / g;
             for (size_t j = j0; j < j1; j++) {
+                if (j + 16 < j1) __builtin_prefetch(c->brect + 4 * (size_t)(uint32_t)keys[j + 16], 0, 3);   /* by depth: scattered */
                 const int *r = c->brect + 4 * (size_t)(uint32_t)keys[j];
                 for (int q = 0; q < 4; q++) srect[j][q] = (int16_t)r[q];
                 for (int ty = r[1]; ty < r[3]; ty++)
