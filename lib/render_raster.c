@@ -639,7 +639,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
         {
             /* two passes, as in the forward: the falloff, alpha and 1/(1 - alpha) of
              * every vector (no dependence on the pixel state), then the state updates */
-            vf Gv[NVT], alv[NVT], iomv[NVT];
+            vf Gv[NVT], alv[NVT];
             real b1r[TILE], c0r[TILE];
             splat_rows(s, oy, b1r, c0r);
             for (uint64_t sp = span; sp; sp &= sp - 1) {
@@ -650,11 +650,11 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
                 vf al = splat_alpha(G, o);
                 vi ok = (kf < last[p]) & (power <= 0) & (al >= (real)(1.0 / 255.0));
                 vf alk = vand(ok, al);                     /* lanes the entry does not reach: alpha 0 */
-                Gv[p] = G; alv[p] = alk; iomv[p] = 1 / (1 - alk);
+                Gv[p] = G; alv[p] = alk;
             }
             for (uint64_t sp = span; sp; sp &= sp - 1) {
                 int p = __builtin_ctzll(sp);
-                vf G = Gv[p], alk = alv[p], iom = iomv[p];
+                vf G = Gv[p], alk = alv[p], iom = 1 / (1 - alk);   /* here: off the falloff's long chain */
                 vi ok = alk > 0;
                 vf Tn = T[p] * iom;
                 vf e0 = cr - n0v[p], e1 = cg - n1v[p], e2 = cb - n2v[p];
