@@ -366,18 +366,6 @@ static inline uint64_t vmask(vi m) {
 #endif
 }
 
-/* the bits of span whose byte of lm is not zero */
-static inline uint64_t lane_any(const uint8_t *lm, uint64_t span) {
-#if VB == 32 && defined(__AVX2__) && !defined(TG_DOUBLE)   /* 32 vectors of 8 lanes */
-    __m256i z = _mm256_cmpeq_epi8(_mm256_load_si256((const __m256i *)lm), _mm256_setzero_si256());
-    return span & ~(uint64_t)(uint32_t)_mm256_movemask_epi8(z);
-#else
-    uint64_t u = 0;
-    for (; span; span &= span - 1) { int p = __builtin_ctzll(span); u |= (uint64_t)(lm[p] != 0) << p; }
-    return u;
-#endif
-}
-
 /* The pixel state of a tile is NVT vectors, column-block major: vector p = q TILE + r holds
  * row r, columns q VW .. q VW + VW - 1 (so the vectors of one column block are consecutive
  * bits of a span mask). */
@@ -495,8 +483,6 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                     vf al = splat_alpha(splat_G(power), o);
                     alv[p] = vand((power <= 0) & (al >= (real)(1.0 / 255.0)), al);
                 }
-                uint8_t lm[NVT] __attribute__((aligned(32))) = {0};   /* per vector: its lanes that composited */
-                const uint64_t span0 = span;
                 for (; span; span &= span - 1) {
                     int p = __builtin_ctzll(span);
                     vf al = alv[p];
@@ -513,9 +499,8 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                         act[p] &= ~f;
                         nact -= __builtin_popcountll(vmask(f));
                     }
-                    lm[p] = (uint8_t)vmask(acc);
+                    used |= (vmask(acc) + 255) >> 8 << p;   /* bit p: a lane composited (the mask is < 256) */
                 }
-                used = lane_any(lm, span0);
             }
             c->pvec[k] = used;
             cost += used ? 2 + (uint32_t)__builtin_popcountll(used) : 0;
