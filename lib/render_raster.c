@@ -307,10 +307,6 @@ static inline real hsum(vf v) {
     for (int h = VW / 2; h >= 1; h /= 2) ROTATE_ADD(v, h);
     return v[0];
 }
-static inline int hsum_i(vi v) {
-    for (int h = VW / 2; h >= 1; h /= 2) ROTATE_ADD(v, h);
-    return (int)v[0];
-}
 /* any lane set: one vptest instead of a horizontal sum */
 static inline int vany(vi m) {
 #if VB == 32 && defined(__AVX__)
@@ -633,6 +629,8 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
                 vf power = splat_power(dx, A, b1r[PIX_Y(p)], c0r[PIX_Y(p)]);
                 vf G = splat_G(power);
                 vf al = splat_alpha(G, o);
+                /* kf < last: the forward composited lane l at entry k iff it passes the alpha
+                 * test there and k is before the entry at which the pixel stopped (n_contrib) */
                 vi ok = (kf < last[p]) & (power <= 0) & (al >= (real)(1.0 / 255.0));
                 vf alk = vand(ok, al);                     /* lanes the entry does not reach: alpha 0 */
                 Gv[p] = G; alv[p] = alk;
