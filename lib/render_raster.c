@@ -495,7 +495,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                         act[p] &= ~f;
                         nact -= __builtin_popcountll(vmask(f));
                     }
-                    used |= (vmask(acc) + 255) >> 8 << p;   /* bit p: a lane composited (the mask is < 256) */
+                    used |= (vmask(acc) + ((1u << VW) - 1)) >> VW << p;   /* bit p: a lane composited (the mask is < 2^VW) */
                 }
             }
             c->pvec[k] = used;
@@ -618,8 +618,8 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
         vf acc[9];
         bpairs += (uint64_t)__builtin_popcountll(span) * VW;
         {
-            /* two passes, as in the forward: the falloff, alpha and 1/(1 - alpha) of
-             * every vector (no dependence on the pixel state), then the state updates */
+            /* two passes, as in the forward: the falloff and alpha of every vector (no
+             * dependence on the pixel state), then 1/(1 - alpha) and the state updates */
             vf Gv[NVT], alv[NVT];
             real b1r[TILE], c0r[TILE];
             splat_rows(s, oy, b1r, c0r);
