@@ -40,7 +40,7 @@ FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
 TEST_BIN := $(BUILD)/tests/hardcases $(BUILD)/tests/imgcmp $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
   $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz_%)
 
-.PHONY: all deps table2 table3 ablation flowinit speed-error test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench llff ablation-llff clean
+.PHONY: all deps table2 table3 ablation flowinit speed-error test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench bench-ab llff ablation-llff clean
 all: $(TOOL_BIN)
 
 # rebuild everything when the flags change (NATIVE=1 vs the portable default)
@@ -107,6 +107,14 @@ bench: all $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_g
 	DATA=$(DATA) bash pipelines/bench.sh
 	THREADS=$(THREADS) bash pipelines/bench_topo.sh
 	THREADS=$(THREADS) bash pipelines/bench_gnn.sh
+
+# paired A/B of two benchmark binaries on the model make bench uses (its runs/bench/fern9.*
+# unless BENCH_SCENE/BENCH_CKPT name one): BASE=old bench binary, results on stdout
+BENCH_SCENE ?= runs/bench/fern9.scene
+BENCH_CKPT ?= runs/bench/fern9.ckpt
+bench-ab: all $(BUILD)/tests/bench
+	@test -n "$(BASE)" || { echo "bench-ab: set BASE=path/to/an/older/build/tests/bench"; exit 2; }
+	bash pipelines/bench_ab.sh $(BASE) $(BUILD)/tests/bench $(BENCH_SCENE) $(BENCH_CKPT) $(THREADS) $(or $(GAUSSIANS),100000)
 
 # the ablation rows (LLFF fern, flower, 3 views): NexusGS base, + L_opacity, + topology
 # (ablation.sh), then + SRB, + appearance GNN and the full model from the + L_opacity run's

@@ -89,6 +89,13 @@ while d[i] != 0:
     j = d.index(b"\x00", i); names.append(d[i:j].decode()); i = j + 1 + 16
 assert names == ["A", "B", "G", "R", "Z"], names
 PY
+# make bench-ab's script: a binary against itself on the synthetic model, 2 rounds of one repeat
+if bash pipelines/bench_ab.sh $B/tests/bench $B/tests/bench "$T/s.scene" "$T/a.ckpt" 1 0 2 1 > "$T/ab.txt" 2>&1 &&
+   [ "$(grep -cE '^\| [a-z_]+ \| [0-9.]+ \| [0-9.]+ \| [0-9]+\.[0-9]{3} \| [0-9.]+-[0-9.]+ \|$' "$T/ab.txt")" = 7 ]; then
+    ok "bench_ab.sh: seven stage rows of paired ratios"
+else bad "bench_ab.sh"; sed 's/^/     /' "$T/ab.txt" | head; fi
+bash pipelines/bench_ab.sh $B/tests/bench $B/tests/bench "$T/none.scene" "$T/a.ckpt" > "$T/ab.txt" 2>&1
+[ $? -ne 0 ] && grep -q "none.scene: no such file" "$T/ab.txt" && ok "bench_ab.sh: a missing scene is named, exit non-zero" || bad "bench_ab.sh missing scene: $(head -c 200 "$T/ab.txt")"
 
 run "colmap-import --init flow, train --preset nexusgs --lambda-opacity 0.1 (runs)" bash -c \
     "$BIN/colmap-import --colmap '$T/synth' --init flow --views 4 --out '$T/f.scene' && $BIN/train --scene '$T/f.scene' --out '$T/f.ckpt' --preset nexusgs --iters 120 --lambda-opacity 0.1 --threads $THREADS --quiet"
