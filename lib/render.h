@@ -4,8 +4,9 @@
  *   project   world Gaussians -> screen ellipses, colours from SH   (render_project.c)
  *   bin       ellipses -> per-tile lists sorted by depth (16x16 tiles)
  *   blend     front-to-back alpha compositing per pixel              (render_raster.c)
- * Forward saves what backward needs: per pixel the final T and the index of the
- * last contributor; per Gaussian the screen record and the SH clamp flags.
+ * Forward saves what backward needs: per pixel the final T and the list position at
+ * which it stopped; per tile its last colouring entry; per list entry the lane vectors it
+ * coloured; per Gaussian the screen record and the SH clamp flags.
  * Backward recomputes alpha per pixel-Gaussian pair from the saved records.
  *
  * Everything is `real` (float, or double under -DTG_DOUBLE for gradient checks). */

@@ -5,8 +5,9 @@
  * that its alpha >= 1/255 region misses are left out (they would blend nothing).
  * blend: front-to-back compositing C = sum_i c_i a_i T_i, T_{i+1} = T_i (1 - a_i),
  * a_i = min(0.99, o_i exp(power_i)), skipped when power > 0 or a_i < 1/255, and the pixel
- * stops when T (1 - a_i) < 1e-4 (Eq. 2-3 of Kerbl et al.). Backward walks each pixel's
- * list back to front from its last contributor, recovering T_i = T_{i+1} / (1 - a_i).
+ * stops when T (1 - a_i) < 1e-4 (Eq. 2-3 of Kerbl et al.). Backward walks each tile's
+ * list back to front from its last colouring entry, each pixel taking the entries before
+ * the one at which it stopped, recovering T_i = T_{i+1} / (1 - a_i).
  *
  * CPU layout: a thread owns a tile; the pixels of a tile row are vector lanes (GCC vector
  * extensions, branch-free selects). Per list entry only the lane vectors that meet its
