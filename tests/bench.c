@@ -16,7 +16,8 @@ int main(int argc, char **argv) {
     if (argc < 5) { fprintf(stderr, "usage: bench SCENE CKPT THREADS REPEATS [TARGET_N]\n"); return 2; }
     int threads = atoi(argv[3]), reps = atoi(argv[4]), target = argc > 5 ? atoi(argv[5]) : 0;
     Trainer *t = calloc(1, sizeof *t);
-    if (trainer_resume(t, argv[1], argv[2], NULL, threads) < 0) { fprintf(stderr, "bench: %s\n", tg_errmsg()); return 1; }
+    if (!t) { fprintf(stderr, "bench: out of memory\n"); return 1; }
+    if (trainer_resume(t, argv[1], argv[2], NULL, threads) < 0) { fprintf(stderr, "bench: %s\n", tg_errmsg()); free(t); return 1; }
     /* grow or shrink to TARGET_N Gaussians: duplicate with jitter, or drop a stride */
     if (target > 0 && target != t->gs.n) {
         int n0 = t->gs.n;
@@ -93,5 +94,7 @@ int main(int argc, char **argv) {
            median(ta, reps), median(tfu, reps), median(tt, reps), median(ttu, reps), t->rc.npairs, (double)pairs / reps, (double)bpairs / reps,
            (double)pairs / reps / (median(tf, reps) * 1e-3), ru.ru_maxrss / 1024.0);
     trainer_free(t);
+    free(t);
+    free(tp); free(tb); free(tf); free(tl); free(tbb); free(tpb); free(ta); free(tt); free(tfu); free(ttu);
     return 0;
 }
