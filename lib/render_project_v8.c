@@ -162,9 +162,12 @@ static inline v8 sh_dir(const Cam *cam, const v8 p[3], v8 u[3]) {
     return inv;
 }
 
-#ifndef PF_AHEAD
-#define PF_AHEAD 1
-#endif
+/* prefetch the SH rows of block blk (8 Gaussians x 48 floats, contiguous): both projects
+ * take the next block's, whose loads were their largest stall */
+static inline void sh_prefetch_block(const GaussIn *g, int blk) {
+    const char *a = (const char *)(g->sh + (size_t)SH_STRIDE * 8 * blk);
+    for (int j = 0; j < 8 * SH_STRIDE * (int)sizeof(float); j += 64) __builtin_prefetch(a + j, 0, 3);
+}
 void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
     const int tw = c->tw, th = c->th, nb = (g->n + 7) / 8;
     const int K = (g->sh_degree + 1) * (g->sh_degree + 1), ng = (3 * K + 7) / 8;
@@ -173,10 +176,7 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         int idx[8];
         v8i live;
         int bits = block_lanes(8 * blk, g->n, idx, &live);
-        if (blk + PF_AHEAD < nb) {   /* the SH rows of a block ahead: their loads were project's largest stall */
-            const char *a = (const char *)(g->sh + (size_t)SH_STRIDE * 8 * (blk + PF_AHEAD));
-            for (int j = 0; j < 8 * SH_STRIDE * (int)sizeof(float); j += 64) __builtin_prefetch(a + j, 0, 3);
-        }
+        if (blk + 1 < nb) sh_prefetch_block(g, blk + 1);
         v8 p[3], ls[3], q[4], op;
         gather(g->mean, 3, idx, 3, p);
         gather(g->scale, 3, idx, 3, ls);
@@ -301,8 +301,7 @@ void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGr
             v8i live;
             block_lanes(8 * blk, g->n, idx, &live);
             if (blk + 1 < nb) {   /* the next block's SH rows and gradient slots */
-                const char *a = (const char *)(g->sh + (size_t)SH_STRIDE * 8 * (blk + 1));
-                for (int j = 0; j < 8 * SH_STRIDE * (int)sizeof(float); j += 64) __builtin_prefetch(a + j, 0, 3);
+                sh_prefetch_block(g, blk + 1);
                 for (int t = 0; t < c->dslots; t++) {
                     const char *ds = (const char *)(c->dsplat + (size_t)c->ncap * 9 * t + 9 * 8 * (size_t)(blk + 1));
                     for (int j = 0; j < 8 * 9 * (int)sizeof(float); j += 64) __builtin_prefetch(ds + j, 0, 3);

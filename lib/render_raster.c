@@ -372,14 +372,15 @@ static inline uint64_t vmask(vi m) {
 #define NRV (TILE / VW)          /* vectors of rows */
 /* The falloff's row constants: at row r of the tile (dy = y - py), power = dx (-0.5 A dx +
  * b1[r]) + c0[r] with b1 = -B dy, c0 = -0.5 C dy^2 (the blend then spends two FMAs per
- * lane vector). All sixteen rows at once. */
-static inline void splat_rows(const Splat *s, int oy, real *b1, real *c0) {
+ * lane vector). All sixteen rows at once; dyo (NULL: not wanted) gets dy itself. */
+static inline void splat_rows(const Splat *s, int oy, real *b1, real *c0, real *dyo) {
     for (int j = 0; j < NRV; j++) {
         vf row;
         for (int l = 0; l < VW; l++) row[l] = (real)(j * VW + l);
         vf dy = s->y - (row + (real)oy);
         vf vb = -s->cb * dy, vc = (real)-0.5 * s->cc * dy * dy;
         memcpy(b1 + j * VW, &vb, sizeof vb); memcpy(c0 + j * VW, &vc, sizeof vc);
+        if (dyo) memcpy(dyo + j * VW, &dy, sizeof dy);
     }
 }
 
@@ -463,7 +464,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
             uint64_t span = splat_span(s, ox, oy);
             if (!span) continue;
             real b1r[TILE], c0r[TILE];
-            splat_rows(s, oy, b1r, c0r);
+            splat_rows(s, oy, b1r, c0r, NULL);
             uint64_t used = 0;
             const real gx = s->x, A = s->ca, o = s->o;
             const real cr = s->r, cg = s->g, cb = s->b, z = s->depth, kk = (real)(k - s0);
@@ -622,8 +623,8 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
             /* two passes, as in the forward: the falloff and alpha of every vector (no
              * dependence on the pixel state), then 1/(1 - alpha) and the state updates */
             vf Gv[NVT], alv[NVT];
-            real b1r[TILE], c0r[TILE];
-            splat_rows(s, oy, b1r, c0r);
+            real b1r[TILE], c0r[TILE], dyr[TILE];         /* dyr: the sums' pass takes dy per row */
+            splat_rows(s, oy, b1r, c0r, dyr);
             for (uint64_t sp = span; sp; sp &= sp - 1) {
                 int p = __builtin_ctzll(sp);
                 vf dx = gx - px[p / TILE];
@@ -657,13 +658,6 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
              * locals, which stay in registers; an indexed array of them was kept in
              * memory, at the same measured speed) */
             vf a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0}, a4 = {0}, a5 = {0}, a6 = {0}, a7 = {0}, a8 = {0};
-            real dyr[TILE];                                /* dy of each row, as splat_rows takes it */
-            for (int j = 0; j < NRV; j++) {
-                vf row;
-                for (int l = 0; l < VW; l++) row[l] = (real)(j * VW + l);
-                vf dyv = s->y - (row + (real)oy);
-                memcpy(dyr + j * VW, &dyv, sizeof dyv);
-            }
             for (; span; span &= span - 1) {
                 int p = __builtin_ctzll(span);
                 real dy = dyr[PIX_Y(p)];
