@@ -281,18 +281,19 @@ static inline vf vexp(vf x) {
 #else
     /* exp(x) = 2^k e^r: k = rint(x log2 e) by adding 1.5 2^23 (k lands in the low mantissa
      * bits, so its integer is the bit difference), r = x - k ln 2 in two parts, and e^r =
-     * 1 + r + r^2 p(r) with tg_expf's degree-5 p, evaluated in Estrin's form (three FMA
-     * levels instead of Horner's five: the blend is bound by this chain's latency). */
+     * 1 + r + r^2 p(r) with p a cubic fitted for the least worst relative error on
+     * |r| <= ln2/2, in Estrin's form. Worst error over every float in [-32, 0]: 2.1e-7
+     * relative, 2.6 ulp (tg_expf's degree-5 p: 1.2e-7, 1.3 ulp; that p made the forward
+     * 1.07x and the backward 1.05x slower, paired runs in results/bench). */
     const vf shift = (vf){0} + 12582912.0f;
     vf n = x * 1.44269504f + shift;
     vf k = n - shift;
     vi ki = (vi)n - (vi)shift;
     vf r = x - k * 0.693359375f + k * 2.12194440e-4f;
-    vf r2 = r * r, r4 = r2 * r2;
-    vf t0 = r * 1.6666665459e-1f + 5.0000001201e-1f;
-    vf t1 = r * 8.3334519073e-3f + 4.1665795894e-2f;
-    vf t2 = r * 1.9875691500e-4f + 1.3981999507e-3f;
-    vf p = (t0 + r2 * t1) + r4 * t2;
+    vf r2 = r * r;
+    vf t0 = r * 0.16667114f + 0.49999234f;
+    vf t1 = r * 0.00831257f + 0.04189003f;
+    vf p = t0 + r2 * t1;
     p = r2 * p + (r + 1.0f);
     vi e = (ki + 127) << 23;
     return p * (vf)e;
