@@ -283,8 +283,8 @@ static inline vf vexp(vf x) {
      * bits, so its integer is the bit difference), r = x - k ln 2 in two parts, and e^r =
      * 1 + r + r^2 p(r) with p a cubic fitted for the least worst relative error on
      * |r| <= ln2/2, in Estrin's form. Worst error over every float in [-32, 0]: 2.1e-7
-     * relative, 2.6 ulp (tg_expf's degree-5 p: 1.2e-7, 1.3 ulp; that p made the forward
-     * 1.07x and the backward 1.05x slower, paired runs in results/bench). */
+     * relative, 2.6 ulp (tg_expf's degree-5 p: 1.2e-7, 1.3 ulp, and two FMAs and a
+     * multiply more; the blends were 0.89-1.01x with the cubic in paired runs, results/bench). */
     const vf shift = (vf){0} + 12582912.0f;
     vf n = x * 1.44269504f + shift;
     vf k = n - shift;
