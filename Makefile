@@ -40,7 +40,7 @@ FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
 TEST_BIN := $(BUILD)/tests/hardcases $(BUILD)/tests/imgcmp $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
   $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz_%)
 
-.PHONY: all deps table2 table3 ablation flowinit speed-error test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench bench-ab llff ablation-llff clean
+.PHONY: all deps table2 table3 ablation flowinit speed-error test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench bench-ab bench-ir llff ablation-llff clean
 all: $(TOOL_BIN)
 
 # rebuild everything when the flags change (NATIVE=1 vs the portable default)
@@ -115,6 +115,10 @@ BENCH_CKPT ?= runs/bench/fern9.ckpt
 bench-ab: all $(BUILD)/tests/bench
 	@test -n "$(BASE)" || { echo "bench-ab: set BASE=path/to/an/older/build/tests/bench"; exit 2; }
 	bash pipelines/bench_ab.sh $(BASE) $(BUILD)/tests/bench $(BENCH_SCENE) $(BENCH_CKPT) $(THREADS) $(or $(GAUSSIANS),100000)
+# the same two binaries' instructions per stage under cachegrind (exact; about 2 minutes)
+bench-ir: all $(BUILD)/tests/bench
+	@test -n "$(BASE)" || { echo "bench-ir: set BASE=path/to/an/older/build/tests/bench"; exit 2; }
+	bash pipelines/bench_ir.sh $(BASE) $(BUILD)/tests/bench $(BENCH_SCENE) $(BENCH_CKPT) $(or $(GAUSSIANS),100000)
 
 # the ablation rows (LLFF fern, flower, 3 views): NexusGS base, + L_opacity, + topology
 # (ablation.sh), then + SRB, + appearance GNN and the full model from the + L_opacity run's

@@ -657,22 +657,32 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
             }
             /* the sums in a third pass, apart from the state updates (in named
              * locals, which stay in registers; an indexed array of them was kept in
-             * memory, at the same measured speed) */
+             * memory, at the same measured speed). A column block's lanes share dx, and
+             * a vector's lanes share dy: per block, per lane, the sums of q, q dy and q dy^2
+             * over its rows; the moments in dx are taken from them once per block. */
             vf a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0}, a4 = {0}, a5 = {0}, a6 = {0}, a7 = {0}, a8 = {0};
-            for (; span; span &= span - 1) {
-                int p = __builtin_ctzll(span);
-                real dy = dyr[PIX_Y(p)];
-                vf dx = gx - px[p / TILE];
-                vf w = Gv[p], q = alv[p], qdx = q * dx, qdy = q * dy;
-                a0 += qdx;
-                a1 += qdy;
-                a2 += qdx * dx;
-                a3 += qdx * dy;
-                a4 += qdy * dy;
-                a5 += q;
-                a6 += w * g0[p];
-                a7 += w * g1[p];
-                a8 += w * g2[p];
+            for (int qb = 0; qb < NVR; qb++) {
+                uint64_t sb = span >> (qb * TILE) & ((1ull << TILE) - 1);
+                if (!sb) continue;
+                vf s0 = {0}, s1 = {0}, s2 = {0};
+                for (; sb; sb &= sb - 1) {
+                    int r = __builtin_ctzll(sb), p = qb * TILE + r;
+                    real dy = dyr[r];
+                    vf w = Gv[p], q = alv[p], qdy = q * dy;
+                    s0 += q;
+                    s1 += qdy;
+                    s2 += qdy * dy;
+                    a6 += w * g0[p];
+                    a7 += w * g1[p];
+                    a8 += w * g2[p];
+                }
+                vf dx = gx - px[qb], s0dx = s0 * dx;
+                a5 += s0;
+                a0 += s0dx;
+                a2 += s0dx * dx;
+                a1 += s1;
+                a3 += s1 * dx;
+                a4 += s2;
             }
             acc[0] = a0; acc[1] = a1; acc[2] = a2; acc[3] = a3; acc[4] = a4;
             acc[5] = a5; acc[6] = a6; acc[7] = a7; acc[8] = a8;

@@ -96,6 +96,15 @@ if bash pipelines/bench_ab.sh $B/tests/bench $B/tests/bench "$T/s.scene" "$T/a.c
 else bad "bench_ab.sh"; sed 's/^/     /' "$T/ab.txt" | head; fi
 bash pipelines/bench_ab.sh $B/tests/bench $B/tests/bench "$T/none.scene" "$T/a.ckpt" > "$T/ab.txt" 2>&1
 [ $? -ne 0 ] && grep -q "none.scene: no such file" "$T/ab.txt" && ok "bench_ab.sh: a missing scene is named, exit non-zero" || bad "bench_ab.sh missing scene: $(head -c 200 "$T/ab.txt")"
+# make bench-ir's script: a binary against itself counts the same instructions in every stage
+if command -v valgrind > /dev/null; then
+    if bash pipelines/bench_ir.sh $B/tests/bench $B/tests/bench "$T/s.scene" "$T/a.ckpt" 0 > "$T/ir.txt" 2>&1 &&
+       [ "$(grep -cE '^\| [a-z_0-9 ()]+ \| [1-9][0-9,]* \| [1-9][0-9,]* \| 1\.0000 \|$' "$T/ir.txt")" = 8 ]; then
+        ok "bench_ir.sh: eight stage rows, each B/A 1.0000 for a binary against itself"
+    else bad "bench_ir.sh"; sed 's/^/     /' "$T/ir.txt" | head -14; fi
+else skip "bench_ir.sh: no valgrind"; fi
+bash pipelines/bench_ir.sh $B/tests/bench $B/tests/bench "$T/s.scene" "$T/none.ckpt" > "$T/ir.txt" 2>&1
+[ $? -ne 0 ] && grep -q "none.ckpt: no such file" "$T/ir.txt" && ok "bench_ir.sh: a missing checkpoint is named, exit non-zero" || bad "bench_ir.sh missing checkpoint: $(head -c 200 "$T/ir.txt")"
 
 run "colmap-import --init flow, train --preset nexusgs --lambda-opacity 0.1 (runs)" bash -c \
     "$BIN/colmap-import --colmap '$T/synth' --init flow --views 4 --out '$T/f.scene' && $BIN/train --scene '$T/f.scene' --out '$T/f.ckpt' --preset nexusgs --iters 120 --lambda-opacity 0.1 --threads $THREADS --quiet"
