@@ -115,7 +115,7 @@ BENCH_CKPT ?= runs/bench/fern9.ckpt
 bench-ab: all $(BUILD)/tests/bench
 	@test -n "$(BASE)" || { echo "bench-ab: set BASE=path/to/an/older/build/tests/bench"; exit 2; }
 	bash pipelines/bench_ab.sh $(BASE) $(BUILD)/tests/bench $(BENCH_SCENE) $(BENCH_CKPT) $(THREADS) $(or $(GAUSSIANS),100000)
-# the same two binaries' instructions per stage under cachegrind (exact; about 2 minutes)
+# the same two binaries' instructions per stage under cachegrind (exact; about 3 minutes at 100k)
 bench-ir: all $(BUILD)/tests/bench
 	@test -n "$(BASE)" || { echo "bench-ir: set BASE=path/to/an/older/build/tests/bench"; exit 2; }
 	bash pipelines/bench_ir.sh $(BASE) $(BUILD)/tests/bench $(BENCH_SCENE) $(BENCH_CKPT) $(or $(GAUSSIANS),100000)

@@ -9,9 +9,9 @@
 set -euo pipefail
 [ $# -ge 4 ] || { echo "usage: bench_ir.sh A_BIN B_BIN SCENE CKPT [GAUSSIANS]" >&2; exit 2; }
 A=$1; B=$2; scene=$3; ckpt=$4; n=${5:-100000}
-command -v valgrind > /dev/null || { echo "bench_ir: needs valgrind (apt-get install valgrind)" >&2; exit 1; }
 for f in "$A" "$B"; do [ -x "$f" ] || { echo "bench_ir: $f: not an executable" >&2; exit 1; }; done
 for f in "$scene" "$ckpt"; do [ -f "$f" ] || { echo "bench_ir: $f: no such file" >&2; exit 1; }; done
+command -v valgrind > /dev/null || { echo "bench_ir: needs valgrind (apt-get install valgrind)" >&2; exit 1; }
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 for side in A B; do
