@@ -12,6 +12,9 @@ A=$1; B=$2; scene=$3; ckpt=$4; n=${5:-100000}
 for f in "$A" "$B"; do [ -x "$f" ] || { echo "bench_ir: $f: not an executable" >&2; exit 1; }; done
 for f in "$scene" "$ckpt"; do [ -f "$f" ] || { echo "bench_ir: $f: no such file" >&2; exit 1; }; done
 command -v valgrind > /dev/null || { echo "bench_ir: needs valgrind (apt-get install valgrind)" >&2; exit 1; }
+for f in "$A" "$B"; do   # a sanitizer's runtime and valgrind exclude each other
+    if ldd "$f" 2> /dev/null | grep -qE 'lib(a|t|ub)san'; then echo "bench_ir: $f is built with a sanitizer; valgrind cannot run it" >&2; exit 1; fi
+done
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 for side in A B; do

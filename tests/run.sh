@@ -97,7 +97,10 @@ else bad "bench_ab.sh"; sed 's/^/     /' "$T/ab.txt" | head; fi
 bash pipelines/bench_ab.sh $B/tests/bench $B/tests/bench "$T/none.scene" "$T/a.ckpt" > "$T/ab.txt" 2>&1
 [ $? -ne 0 ] && grep -q "none.scene: no such file" "$T/ab.txt" && ok "bench_ab.sh: a missing scene is named, exit non-zero" || bad "bench_ab.sh missing scene: $(head -c 200 "$T/ab.txt")"
 # make bench-ir's script: a binary against itself counts the same instructions in every stage
-if command -v valgrind > /dev/null; then
+if ldd $B/tests/bench 2> /dev/null | grep -qE 'lib(a|t|ub)san'; then
+    bash pipelines/bench_ir.sh $B/tests/bench $B/tests/bench "$T/s.scene" "$T/a.ckpt" 0 > "$T/ir.txt" 2>&1
+    [ $? -ne 0 ] && grep -q "built with a sanitizer" "$T/ir.txt" && ok "bench_ir.sh: a sanitizer build is refused, named (valgrind cannot run it)" || bad "bench_ir.sh on a sanitizer build: $(head -c 200 "$T/ir.txt")"
+elif command -v valgrind > /dev/null; then
     if bash pipelines/bench_ir.sh $B/tests/bench $B/tests/bench "$T/s.scene" "$T/a.ckpt" 0 > "$T/ir.txt" 2>&1 &&
        [ "$(grep -cE '^\| [a-z_0-9 ()]+ \| [1-9][0-9,]* \| [1-9][0-9,]* \| 1\.0000 \|$' "$T/ir.txt")" = 8 ]; then
         ok "bench_ir.sh: eight stage rows, each B/A 1.0000 for a binary against itself"
