@@ -130,7 +130,7 @@ static void blur_bands(const LossCtx *l, int nf, const real *const a[], const re
         real *vb[SSIM_FIELDS];
         for (int f = 0; f < SSIM_FIELDS; f++) vb[f] = vbase + (size_t)f * SSIM_BAND * ws;
         for (int i = 0; i < R; i++) pad[i] = pad[R + W + i] = 0;
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 1)   /* a band's output is its own: any thread may take it */
         for (int item = 0; item < 3 * nband; item++) {
             int c = item / nband, y0 = (item % nband) * SSIM_BAND;
             int y1 = y0 + SSIM_BAND < H ? y0 + SSIM_BAND : H;
@@ -276,7 +276,7 @@ static double l1_chunked(int n, const real *x, const real *y, real *d_img, real 
 #pragma omp parallel num_threads(threads > 0 ? threads : 1)
     {
         real ad[L1_CHUNK];
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 4)
         for (int c = 0; c < nc; c++) {
             int i0 = c * L1_CHUNK, m = (c + 1) * L1_CHUNK < n ? L1_CHUNK : n - i0;
             l1_run(m, x + i0, y + i0, ad, d_img ? d_img + i0 : NULL, g, assign);

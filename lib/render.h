@@ -143,33 +143,30 @@ typedef struct {
     uint32_t *cursor;           /* [threads][tiles] bin: each thread's tile counts, then fill cursors */
     size_t *hist;               /* [threads][256] bin: radix histograms, then [threads][2] share sizes */
     size_t hcap, nvis;          /* nvis: Gaussians listed in some tile */
-    uint32_t *tile_cost;        /* [tiles] forward: the backward's work in the tile (its vectors), to split it */
     uint32_t *tile_kend;        /* [tiles] forward: 1 + the position of the tile's last entry that coloured a pixel (0: none) */
-    size_t npairs, pcap, kcap, ccap, pscap, pucap, tccap, tkcap;
+    /* the backward's gradient records, one per list entry, laid out Gaussian-major: Gaussian
+     * i's entries, in tile order, are records goff[i] .. goff[i+1]-1; list entry q writes
+     * record rpos[q] (bin fills both) */
+    uint32_t *goff;             /* [n+1] */
+    uint32_t *rpos;             /* [npairs] */
+    real *drec;                 /* [npairs][9] dL/dsplat of each entry: x y ca cb cc o r g b */
+    size_t npairs, pcap, kcap, ccap, pscap, pucap, tkcap, gocap, rpcap, drcap;
     /* per pixel (capacity pxcap) */
     int w, h;
     size_t pxcap;
     real *T_final;              /* [h*w] */
     uint32_t *n_contrib;        /* [h*w] the pixel took (at most) the entries of its tile list before this
                                  * position: the entry at which T fell below 1e-4, or the list's length */
-    /* backward per-thread accumulators [threads][ncap][9]: x y ca cb cc o r g b; dL/dsplat
-     * of Gaussian i is the sum of its rows in slots 0..dslots-1, in that order (project
-     * backward takes it so; tests may fill slot 0 alone, with dslots 1) */
+    /* [ncap][9] dL/dsplat (x y ca cb cc o r g b) of each Gaussian: blend backward sums each
+     * one's records in tile order (the same bits for every thread count), project backward
+     * reads it (tests may fill it themselves) */
     real *dsplat;
-    int dslots;
     /* scratch for sorting */
     uint64_t *sort_tmp;
     size_t sort_cap;
     uint64_t pairs_blended;     /* statistic: Gaussian-pixel (lane) evaluations in the last forward */
     uint64_t pairs_backward;    /* statistic: lane evaluations in the last backward */
 } RenderCtx;
-
-/* dL/dsplat of Gaussian i: its rows of the backward's thread slots, summed in slot order */
-static inline void dsplat_sum(const RenderCtx *c, size_t i, real out[9]) {
-    for (int j = 0; j < 9; j++) out[j] = c->dsplat[9 * i + j];
-    for (int t = 1; t < c->dslots; t++)
-        for (int j = 0; j < 9; j++) out[j] += c->dsplat[(size_t)c->ncap * 9 * t + 9 * i + j];
-}
 
 int render_ctx_init(RenderCtx *c, int threads);
 void render_ctx_free(RenderCtx *c);

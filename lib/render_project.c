@@ -271,14 +271,13 @@ void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam) {
     }
 }
 
-/* Reads c->dsplat (the sum of blend_backward's thread slots); recomputes cov, T, SH. */
+/* Reads c->dsplat (blend_backward's sums); recomputes cov, T, SH. */
 static void project_backward_add(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad *d) {
     const real *R = cam->R;
 #pragma omp parallel for schedule(static) num_threads(c->threads)
     for (int i = 0; i < g->n; i++) {
         if (c->radius[i] == 0) continue;
-        real ds[9];
-        dsplat_sum(c, (size_t)i, ds);
+        const real *ds = c->dsplat + 9 * (size_t)i;
         const real *p = g->mean + 3 * i;
         real t[3];
         for (int k = 0; k < 3; k++) t[k] = R[3 * k] * p[0] + R[3 * k + 1] * p[1] + R[3 * k + 2] * p[2] + cam->t[k];

@@ -171,7 +171,9 @@ static inline void sh_prefetch_block(const GaussIn *g, int blk) {
 void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
     const int tw = c->tw, th = c->th, nb = (g->n + 7) / 8;
     const int K = (g->sh_degree + 1) * (g->sh_degree + 1), ng = (3 * K + 7) / 8;
-#pragma omp parallel for schedule(static) num_threads(c->threads)
+    /* dynamic: a block's records do not depend on which thread writes them, and on a shared
+     * machine one core can run slower than the other for a while */
+#pragma omp parallel for schedule(dynamic, 32) num_threads(c->threads)
     for (int blk = 0; blk < nb; blk++) {
         int idx[8];
         v8i live;
@@ -288,7 +290,7 @@ void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGr
      * included (long runs: the sink's streams over its arrays stay long) */
     enum { RUNB = 8 };
     const int nrun = (nb + RUNB - 1) / RUNB;
-#pragma omp parallel for schedule(static) num_threads(c->threads)
+#pragma omp parallel for schedule(dynamic, 4) num_threads(c->threads)   /* each run's gradients are its own */
     for (int run = 0; run < nrun; run++) {
         float sm[RUNB * 8 * 3], ssc[RUNB * 8 * 3], sr[RUNB * 8 * 4], so[RUNB * 8], ssh[RUNB * 8 * SH_STRIDE];
         const int b0 = run * RUNB, b1 = b0 + RUNB < nb ? b0 + RUNB : nb;
@@ -302,25 +304,14 @@ void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGr
             block_lanes(8 * blk, g->n, idx, &live);
             if (blk + 1 < nb) {   /* the next block's SH rows and gradient slots */
                 sh_prefetch_block(g, blk + 1);
-                for (int t = 0; t < c->dslots; t++) {
-                    const char *ds = (const char *)(c->dsplat + (size_t)c->ncap * 9 * t + 9 * 8 * (size_t)(blk + 1));
-                    for (int j = 0; j < 8 * 9 * (int)sizeof(float); j += 64) __builtin_prefetch(ds + j, 0, 3);
-                }
+                const char *ds = (const char *)(c->dsplat + 9 * 8 * (size_t)(blk + 1));
+                for (int j = 0; j < 8 * 9 * (int)sizeof(float); j += 64) __builtin_prefetch(ds + j, 0, 3);
             }
             for (int l = 0; l < 8; l++) live[l] = live[l] && c->radius[idx[l]] != 0 ? -1 : 0;
             int lb = mask_bits(live);
             if (!lb) continue;
             v8 ds[9], p[3], ls[3], q[4], o;
-            /* dL/dsplat: the sum of the backward's thread slots, in slot order */
-            const float *dsrc = c->dsplat;
-            const int *didx = idx;
-            float dsum[8 * 9];
-            static const int lane[8] = {0, 1, 2, 3, 4, 5, 6, 7};
-            if (c->dslots > 1) {
-                for (int l = 0; l < 8; l++) dsplat_sum(c, (size_t)idx[l], dsum + 9 * l);
-                dsrc = dsum; didx = lane;
-            }
-            gather(dsrc, 9, didx, 9, ds);
+            gather(c->dsplat, 9, idx, 9, ds);
             for (int j = 0; j < 9; j++) ds[j] = sel8(live, ds[j], V8(0));
             gather(g->mean, 3, idx, 3, p);
             gather(g->scale, 3, idx, 3, ls);

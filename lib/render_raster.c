@@ -14,10 +14,10 @@
  * alpha >= 1/255 region (its rows, and in each row its chord) are evaluated, and the
  * backward skips entries that coloured no pixel in the forward; both are exact (the skipped
  * work contributes nothing).
- * The forward gathers the splats in tile order so the blend streams them. Backward
- * accumulates per thread (each a run of tiles with an equal share of the work the forward
- * counted: deterministic for a given thread count) and reduces the thread slots in a fixed
- * order. */
+ * The forward gathers the splats in tile order so the blend streams them. The backward's
+ * tiles go to the threads dynamically; each list entry writes its gradient to a record of its
+ * own, and each Gaussian's records are summed in tile order (deterministic, and the same for
+ * every thread count). */
 #include "render.h"
 #include <immintrin.h>
 #include <omp.h>
@@ -39,13 +39,13 @@ static int grow(void **p, size_t *cap, size_t need, size_t elem) {
 int render_ctx_init(RenderCtx *c, int threads) {
     memset(c, 0, sizeof *c);
     c->threads = threads > 0 ? threads : omp_get_max_threads();
-    c->dslots = 1;
     return 0;
 }
 void render_ctx_free(RenderCtx *c) {
     tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->brect); tg_free(c->clamped);
     tg_free(c->tile_start); tg_free(c->list); tg_free(c->T_final); tg_free(c->n_contrib);
-    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat); tg_free(c->pvec); tg_free(c->tile_cost); tg_free(c->tile_kend); tg_free(c->hist); tg_free(c->dkey);
+    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat); tg_free(c->pvec); tg_free(c->tile_kend); tg_free(c->hist); tg_free(c->dkey);
+    tg_free(c->goff); tg_free(c->rpos); tg_free(c->drec);
     memset(c, 0, sizeof *c);
 }
 
@@ -59,7 +59,7 @@ static int ctx_reserve(RenderCtx *c, int n, int w, int h) {
         c->brect = tg_alloc(nc * 4 * sizeof(int));
         c->clamped = tg_alloc(nc * 3);
         c->dkey = tg_alloc(nc * sizeof(uint64_t));
-        c->dsplat = tg_alloc(nc * 9 * sizeof(real) * (size_t)c->threads);
+        c->dsplat = tg_alloc(nc * 9 * sizeof(real));
         if (!c->splat || !c->radius || !c->rect || !c->brect || !c->clamped || !c->dsplat || !c->dkey) { c->ncap = 0; return -1; }
         c->ncap = (int)nc;
     }
@@ -149,8 +149,8 @@ int bin_tiles(RenderCtx *c, int n) {
     if (tw > INT16_MAX || th > INT16_MAX) return tg_err("image too large (%d x %d tiles)", tw, th);   /* srect below */
     if (grow((void **)&c->cursor, &c->ccap, (size_t)nt * ntiles, sizeof(uint32_t)) < 0 ||
         grow((void **)&c->hist, &c->hcap, (size_t)nt * 258, sizeof(size_t)) < 0 ||
-        grow((void **)&c->tile_cost, &c->tccap, ntiles, sizeof(uint32_t)) < 0 ||
-        grow((void **)&c->tile_kend, &c->tkcap, ntiles, sizeof(uint32_t)) < 0)
+        grow((void **)&c->tile_kend, &c->tkcap, ntiles, sizeof(uint32_t)) < 0 ||
+        grow((void **)&c->goff, &c->gocap, (size_t)n + 1, sizeof(uint32_t)) < 0)
         return -1;
     uint32_t *start = c->tile_start;
     size_t *hist = c->hist;
@@ -179,17 +179,25 @@ int bin_tiles(RenderCtx *c, int n) {
                      grow((void **)&c->keys, &c->kcap, nvis + 1, sizeof(uint64_t)) < 0 ||
                      grow((void **)&c->psplat, &c->pscap, total + 1, sizeof(Splat)) < 0 ||
                      grow((void **)&c->pvec, &c->pucap, total + 1, sizeof(uint64_t)) < 0 ||
+                     grow((void **)&c->rpos, &c->rpcap, total + 1, sizeof(uint32_t)) < 0 ||
+                     grow((void **)&c->drec, &c->drcap, 9 * (total + 1), sizeof(real)) < 0 ||
                      grow((void **)&c->sort_tmp, &c->sort_cap, nvis + 1, sizeof(uint64_t)) < 0)
                 fail = -1;
         }
         if (!fail) {
-            /* the keys of this share at its offset: index order overall */
-            size_t k = 0, nvis = c->nvis;
-            for (int t = 0; t < id; t++) k += hist[256 * g + 2 * t + 1];
+            /* the keys of this share at its offset: index order overall; and the first
+             * gradient record of each of its Gaussians */
+            size_t k = 0, nvis = c->nvis, o = 0;
+            for (int t = 0; t < id; t++) { k += hist[256 * g + 2 * t + 1]; o += hist[256 * g + 2 * t]; }
             for (int i = i0; i < i1; i++) {
                 const int *r = c->brect + 4 * (size_t)i;
-                if (r[2] > r[0] && r[3] > r[1]) c->keys[k++] = c->dkey[i];
+                c->goff[i] = (uint32_t)o;
+                if (r[2] > r[0] && r[3] > r[1]) {
+                    c->keys[k++] = c->dkey[i];
+                    o += (size_t)(r[2] - r[0]) * (r[3] - r[1]);
+                }
             }
+            if (id == g - 1) c->goff[n] = (uint32_t)c->npairs;
 #pragma omp barrier
             uint64_t *keys = sort_keys_team(c->keys, c->sort_tmp, nvis, hist, id, g);
             /* this share's rects in sorted order (16-bit tile coordinates, in the other
@@ -219,11 +227,18 @@ int bin_tiles(RenderCtx *c, int n) {
                 }
                 start[ntiles] = s;
             }
+            uint32_t *restrict list = c->list, *restrict rpos = c->rpos, *restrict tcnt = cnt;
+            const uint32_t *goff = c->goff;
             for (size_t j = j0; j < j1; j++) {
-                uint32_t i = (uint32_t)keys[j];
+                if (j + 16 < j1) __builtin_prefetch(goff + (uint32_t)keys[j + 16], 0, 3);
+                uint32_t i = (uint32_t)keys[j], rec = goff[i];
                 const int16_t *r = srect[j];
                 for (int ty = r[1]; ty < r[3]; ty++)
-                    for (int tx = r[0]; tx < r[2]; tx++) c->list[cnt[ty * tw + tx]++] = i;
+                    for (int tx = r[0]; tx < r[2]; tx++) {
+                        uint32_t q = tcnt[ty * tw + tx]++;
+                        list[q] = i;
+                        rpos[q] = rec++;   /* in tile order within the Gaussian's records */
+                    }
             }
             /* the splats in tile order (written in order: the blend then streams them) */
 #pragma omp barrier
@@ -264,6 +279,7 @@ static inline vf vsel(vi m, vf a, vf b) { return (vf)_mm256_blendv_ps((__m256)b,
 static inline vf vsel(vi m, vf a, vf b) { return (vf)(((vi)a & m) | ((vi)b & ~m)); }
 #endif
 static inline vf vand(vi m, vf a) { return (vf)((vi)a & m); }   /* a where m, else +0 (one AND, no blend) */
+static inline vf vandn(vi m, vf a) { return (vf)((vi)a & ~m); }  /* +0 where m, else a (one ANDN) */
 /* a < b ? a : b and a > b ? a : b (b where either is NaN): one instruction on AVX */
 #if VB == 32 && defined(__AVX__) && !defined(TG_DOUBLE)
 static inline vf vmin(vf a, vf b) { return (vf)_mm256_min_ps((__m256)a, (__m256)b); }
@@ -458,7 +474,6 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
         for (int v = 0; v < NVR; v++)
             for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
         memset(c->pvec + s0, 0, (s1 - s0) * sizeof *c->pvec);
-        uint32_t cost = 1;
         for (uint32_t k = s0; k < s1 && nact > 0; k++) {
             if (k + 8 < s1) __builtin_prefetch(&c->psplat[k + 8], 0, 3);   /* the record's first load stalled */
             const Splat *s = &c->psplat[k];
@@ -473,39 +488,41 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
             {
                 /* two passes: the alphas of every vector first (independent of each other and
                  * of the pixel state: the out-of-order core overlaps their long exp chains),
-                 * then the compositing, whose chain through T is short; alv = 0 off the test */
+                 * then the compositing, whose chain through T is short. alv = 0 off the test
+                 * and at stopped (or outside) pixels, where the compositing then changes
+                 * nothing: T (1 - 0) = T >= 1e-4 (T only ever takes values >= 1e-4), so no
+                 * stop, and C += 0 */
                 vf alv[NVT];
                 for (uint64_t sp = span; sp; sp &= sp - 1) {
                     int p = __builtin_ctzll(sp);
                     vf dx = gx - px[p / TILE];
                     vf power = splat_power(dx, A, b1r[PIX_Y(p)], c0r[PIX_Y(p)]);
                     vf al = splat_alpha(splat_G(power), o);
-                    alv[p] = vand((power <= 0) & (al >= (real)(1.0 / 255.0)), al);
+                    vi ok = (power <= 0) & (al >= (real)(1.0 / 255.0)) & act[p];
+                    alv[p] = vand(ok, al);
+                    /* bit p: a lane took the entry, or stops at it (a superset of the lanes
+                     * composited; the backward's own test leaves the stopping ones out) */
+                    used |= (vmask(ok) + ((1u << VW) - 1)) >> VW << p;   /* the mask is < 2^VW */
                 }
                 for (; span; span &= span - 1) {
                     int p = __builtin_ctzll(span);
                     vf al = alv[p];
-                    vi ok = (al > 0) & act[p];
                     vf tT = T[p] * (1 - al);
-                    vi f = ok & (tT < (real)1e-4);
-                    vi acc = ok & ~f;
-                    vf w = vand(acc, al * T[p]);
+                    vi f = tT < (real)1e-4;
+                    vf w = vandn(f, al * T[p]);
                     C0[p] += w * cr; C1[p] += w * cg; C2[p] += w * cb;
                     if (want_depth) D[p] += w * z;
-                    T[p] = vsel(acc, tT, T[p]);
+                    T[p] = vsel(f, T[p], tT);
                     if (vany(f)) {   /* once per pixel: it stops at entry kk */
                         last[p] = vsel(f, (vf){0} + kk, last[p]);
                         act[p] &= ~f;
                         nact -= __builtin_popcountll(vmask(f));
                     }
-                    used |= (vmask(acc) + ((1u << VW) - 1)) >> VW << p;   /* bit p: a lane composited (the mask is < 2^VW) */
                 }
             }
             c->pvec[k] = used;
-            cost += used ? 2 + (uint32_t)__builtin_popcountll(used) : 0;
             kend = used ? k - s0 + 1 : kend;
         }
-        c->tile_cost[t] = cost;
         c->tile_kend[t] = kend;
         const int full = ox + TILE <= W && oy + TILE <= H;
         for (int v = 0; v < NVT && full; v++) {   /* whole rows of lanes: vector stores */
@@ -544,15 +561,16 @@ void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
     c->pairs_blended = pairs;
 }
 
-/* ---- blend backward: per-thread dsplat slots, which project_backward sums */
+/* ---- blend backward: a gradient record per list entry, then each Gaussian's summed */
 #ifndef BWD_PREFETCH
 #define BWD_PREFETCH 4
 #endif
 
-/* one tile of the backward into the thread's slot dsp; has_bg is a constant at each call (a
- * black background, the training default, adds nothing to dL/dalpha) */
+/* one tile of the backward: each entry that coloured a pixel writes its record (drec at
+ * rpos); has_bg is a constant at each call (a black background, the training default, adds
+ * nothing to dL/dalpha) */
 static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *c, int t, const real bg[3], const real *d_rgb,
-                                                                      real *dsp, const int has_bg) {
+                                                                      const int has_bg) {
     int W = c->w, H = c->h, ntiles = c->tw * c->th;
     uint64_t bpairs = 0;
     int ox = (t % c->tw) * TILE, oy = (t / c->tw) * TILE;
@@ -600,10 +618,10 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
         for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
     uint32_t s0 = c->tile_start[t];
     for (int64_t k = (int64_t)c->tile_kend[t] - 1; k >= 0; k--) {
-        /* the gradient slots are scattered by Gaussian index (a cache miss each),
-         * and the records are read back to front: fetch a few entries ahead */
+        /* the gradient records are scattered (Gaussian-major), and the splats are read
+         * back to front: fetch a few entries ahead */
         if (k >= BWD_PREFETCH) {
-            const real *dn = dsp + 9 * (size_t)c->list[s0 + k - BWD_PREFETCH];
+            const real *dn = c->drec + 9 * (size_t)c->rpos[s0 + k - BWD_PREFETCH];
             __builtin_prefetch(dn, 1, 3); __builtin_prefetch(dn + 8, 1, 3);
             __builtin_prefetch(&c->psplat[s0 + k - BWD_PREFETCH], 0, 3);
         }
@@ -612,7 +630,6 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
          * those the forward composited): the others are skipped, exactly */
         uint64_t span = c->pvec[s0 + k];
         if (!span) continue;
-        uint32_t gi = c->list[s0 + k];
         const Splat *s = &c->psplat[s0 + k];
         const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
         const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k;
@@ -688,40 +705,53 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
             acc[5] = a5; acc[6] = a6; acc[7] = a7; acc[8] = a8;
         }
         /* dalpha/dx = o G (-A dx - B dy), dalpha/dA = -0.5 o G dx^2, ..., dalpha/do = G */
-        real sm[8] = {0}, *d = dsp + 9 * (size_t)gi;
+        real sm[8] = {0}, *d = c->drec + 9 * (size_t)c->rpos[s0 + k];
         hsum8_add(acc, sm);
-        d[0] -= o * (A * sm[0] + B * sm[1]);
-        d[1] -= o * (Cc * sm[1] + B * sm[0]);
-        d[2] -= (real)0.5 * o * sm[2];
-        d[3] -= o * sm[3];
-        d[4] -= (real)0.5 * o * sm[4];
-        d[5] += sm[5];
-        d[6] += sm[6]; d[7] += sm[7];
-        d[8] += hsum(acc[8]);
+        d[0] = -(o * (A * sm[0] + B * sm[1]));
+        d[1] = -(o * (Cc * sm[1] + B * sm[0]));
+        d[2] = -((real)0.5 * o * sm[2]);
+        d[3] = -(o * sm[3]);
+        d[4] = -((real)0.5 * o * sm[4]);
+        d[5] = sm[5];
+        d[6] = sm[6]; d[7] = sm[7];
+        d[8] = hsum(acc[8]);
     }
     return bpairs;
 }
 
+/* The tiles go to the threads dynamically: each entry's record has a slot of its own, so
+ * no thread waits on another's share. Then each Gaussian's dL/dsplat is the sum of its
+ * records in tile order (from 0; x - y and x + (-y) round alike): the same bits for every
+ * thread count and schedule. Entries that coloured nothing keep zero records. */
 void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
     int ntiles = c->tw * c->th, nth = c->threads;
-    size_t slot = (size_t)c->ncap * 9;
     uint64_t bpairs = 0;
-    uint64_t total = 0;
-    for (int t = 0; t < ntiles; t++) total += c->tile_cost[t];
     const int has_bg = bg[0] != 0 || bg[1] != 0 || bg[2] != 0;
+    const size_t nrec = 9 * (size_t)c->npairs;
 #pragma omp parallel num_threads(nth) reduction(+ : bpairs)
     {
         int tid = omp_get_thread_num(), g = omp_get_num_threads();
-        if (tid == 0) c->dslots = g;
-        real *dsp = c->dsplat + slot * tid;
-        memset(dsp, 0, (size_t)n * 9 * sizeof(real));
-        /* each thread takes a run of tiles with an equal share of the work the forward
-         * counted (a function of the forward alone: deterministic for a thread count) */
-        uint64_t before = 0;
-        for (int t = 0; t < ntiles; before += c->tile_cost[t], t++) {
-            uint64_t mid = 2 * before + c->tile_cost[t];   /* twice the tile's midpoint */
-            if ((int)(mid * (uint64_t)g / (2 * total)) != tid) continue;
-            bpairs += has_bg ? blend_tile_bwd(c, t, bg, d_rgb, dsp, 1) : blend_tile_bwd(c, t, bg, d_rgb, dsp, 0);
+        memset(c->drec + nrec * tid / g, 0, (nrec * (tid + 1) / g - nrec * tid / g) * sizeof(real));
+#pragma omp barrier
+#pragma omp for schedule(dynamic, 1)
+        for (int t = 0; t < ntiles; t++)
+            bpairs += has_bg ? blend_tile_bwd(c, t, bg, d_rgb, 1) : blend_tile_bwd(c, t, bg, d_rgb, 0);
+        /* fields 0-7 in one 8-lane vector, field 8 alone */
+        typedef real v8r __attribute__((vector_size(8 * sizeof(real))));
+        const real *drec = c->drec;
+        const uint32_t *goff = c->goff;
+#pragma omp for schedule(static)
+        for (int i = 0; i < n; i++) {
+            v8r a = {0};
+            real a8 = 0;
+            for (const real *r = drec + 9 * (size_t)goff[i], *e = drec + 9 * (size_t)goff[i + 1]; r < e; r += 9) {
+                v8r v;
+                memcpy(&v, r, sizeof v);
+                a += v;
+                a8 += r[8];
+            }
+            memcpy(c->dsplat + 9 * (size_t)i, &a, sizeof a);
+            c->dsplat[9 * (size_t)i + 8] = a8;
         }
     }
     c->pairs_backward = bpairs;

@@ -3,7 +3,9 @@
 # model, for machines whose speed drifts from minute to minute (shared hosts). Each round
 # runs A, B, B, A with REPEATS repeats each; per stage the ratio B/A of the round's means,
 # and the median of those ratios over the rounds (with their range). A drift that lasts
-# longer than a round cancels in its ratio.
+# longer than a round cancels in its ratio. STAT=min compares instead each round's fastest
+# repeat of each stage (the bench's min_ fields; with BENCH_VIEW=k every repeat renders
+# view k, so the minimum is the least disturbed run of one workload).
 #   usage: bench_ab.sh A_BIN B_BIN SCENE CKPT [THREADS] [GAUSSIANS] [ROUNDS] [REPEATS]
 set -euo pipefail
 [ $# -ge 4 ] || { echo "usage: bench_ab.sh A_BIN B_BIN SCENE CKPT [THREADS] [GAUSSIANS] [ROUNDS] [REPEATS]" >&2; exit 2; }
@@ -18,20 +20,22 @@ for r in $(seq "$rounds"); do
         echo "$r $side $("$bin" "$scene" "$ckpt" "$threads" "$reps" "$n")" >> "$log"
     done
 done
-/usr/bin/python3 - "$log" "$A" "$B" "$threads" "$n" "$rounds" "$reps" <<'PY'
+/usr/bin/python3 - "$log" "$A" "$B" "$threads" "$n" "$rounds" "$reps" "${STAT:-mean}" <<'PY'
 import json, sys, statistics as st
-log, A, B, threads, n, rounds, reps = sys.argv[1:]
+log, A, B, threads, n, rounds, reps, stat = sys.argv[1:]
 runs = {}
 for line in open(log):
     r, side, j = line.split(' ', 2)
     runs.setdefault(int(r), {}).setdefault(side, []).append(json.loads(j))
 keys = ['ms_project', 'ms_bin_sort', 'ms_blend_fwd', 'ms_loss', 'ms_blend_bwd', 'ms_project_bwd_adam', 'ms_iter']
-print(f"A = {A}\nB = {B}\n{n} Gaussians (0: all), {threads} threads, {rounds} rounds of A B B A, {reps} repeats each\n")
+agg, pre = (min, 'min_') if stat == 'min' else (st.mean, 'ms_')
+print(f"A = {A}\nB = {B}\n{n} Gaussians (0: all), {threads} threads, {rounds} rounds of A B B A, {reps} repeats each; per round: the {stat} of the runs' {'fastest repeats' if stat == 'min' else 'medians'}\n")
 print("| stage | A ms (median of rounds) | B ms | B/A (median) | B/A range |")
 print("|---|---|---|---|---|")
 for k in keys:
-    a = [st.mean(x[k] for x in runs[r]['A']) for r in sorted(runs)]
-    b = [st.mean(x[k] for x in runs[r]['B']) for r in sorted(runs)]
+    f = pre + k[3:]
+    a = [agg(x[f] for x in runs[r]['A']) for r in sorted(runs)]
+    b = [agg(x[f] for x in runs[r]['B']) for r in sorted(runs)]
     q = [y / max(x, 1e-9) for x, y in zip(a, b)]
     print(f"| {k[3:]} | {st.median(a):.2f} | {st.median(b):.2f} | {st.median(q):.3f} | {min(q):.3f}-{max(q):.3f} |")
 PY

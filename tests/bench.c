@@ -11,6 +11,7 @@
 
 static int cmp_d(const void *a, const void *b) { double x = *(const double *)a, y = *(const double *)b; return (x > y) - (x < y); }
 static double median(double *v, int n) { qsort(v, n, sizeof *v, cmp_d); return v[n / 2]; }
+static double vmin(const double *v, int n) { double m = v[0]; for (int i = 1; i < n; i++) m = v[i] < m ? v[i] : m; return m; }
 
 int main(int argc, char **argv) {
     if (argc < 5) { fprintf(stderr, "usage: bench SCENE CKPT THREADS REPEATS [TARGET_N]\n"); return 2; }
@@ -39,8 +40,13 @@ int main(int argc, char **argv) {
     double *ta = calloc(reps, sizeof(double)), *tt = calloc(reps, sizeof(double));
     double *tfu = calloc(reps, sizeof(double)), *ttu = calloc(reps, sizeof(double));
     uint64_t pairs = 0, bpairs = 0;
+    /* BENCH_VIEW=k: every repeat on training view k (then the minima below time one workload:
+     * on a shared machine, the least disturbed repeat) */
+    const char *fv = getenv("BENCH_VIEW");
+    int fixed = fv && *fv ? atoi(fv) : -1;
+    if (fixed >= t->n_train) { fprintf(stderr, "bench: BENCH_VIEW=%d, but the scene has %d training views\n", fixed, t->n_train); return 1; }
     for (int r = 0; r < reps; r++) {
-        int view = r % t->n_train;
+        int view = fixed >= 0 ? fixed : r % t->n_train;
         const SceneImage *m = &t->scene.img[t->train_idx[view]];
         Cam cam = scene_cam(m);
         float bg[3] = {0, 0, 0};
@@ -83,16 +89,18 @@ int main(int argc, char **argv) {
     }
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
+    double mn[8] = {vmin(tp, reps), vmin(tb, reps), vmin(tf, reps), vmin(tl, reps), vmin(tbb, reps), vmin(tfu, reps), vmin(tt, reps)};
     double fw = median(tp, reps) + median(tb, reps) + median(tf, reps);
     double bw = median(tbb, reps) + median(tpb, reps);
     printf("{\"n_gaussians\": %d, \"threads\": %d, \"repeats\": %d, \"width\": %d, \"height\": %d, "
            "\"ms_project\": %.3f, \"ms_bin_sort\": %.3f, \"ms_blend_fwd\": %.3f, \"ms_forward\": %.3f, \"ms_loss\": %.3f, "
            "\"ms_blend_bwd\": %.3f, \"ms_project_bwd\": %.3f, \"ms_backward\": %.3f, \"ms_adam\": %.3f, \"ms_project_bwd_adam\": %.3f, \"ms_iter\": %.3f, \"ms_iter_unfused\": %.3f, "
-           "\"tile_pairs\": %zu, \"pixel_evals_per_iter\": %.0f, \"pixel_evals_backward\": %.0f, \"gauss_pixel_evals_per_s\": %.4g, \"peak_rss_mb\": %.1f}\n",
+           "\"tile_pairs\": %zu, \"pixel_evals_per_iter\": %.0f, \"pixel_evals_backward\": %.0f, \"gauss_pixel_evals_per_s\": %.4g, \"peak_rss_mb\": %.1f, "
+           "\"min_project\": %.3f, \"min_bin_sort\": %.3f, \"min_blend_fwd\": %.3f, \"min_loss\": %.3f, \"min_blend_bwd\": %.3f, \"min_project_bwd_adam\": %.3f, \"min_iter\": %.3f}\n",
            t->gs.n, t->threads, reps, t->scene.img[t->train_idx[0]].w, t->scene.img[t->train_idx[0]].h,
            median(tp, reps), median(tb, reps), median(tf, reps), fw, median(tl, reps), median(tbb, reps), median(tpb, reps), bw,
            median(ta, reps), median(tfu, reps), median(tt, reps), median(ttu, reps), t->rc.npairs, (double)pairs / reps, (double)bpairs / reps,
-           (double)pairs / reps / (median(tf, reps) * 1e-3), ru.ru_maxrss / 1024.0);
+           (double)pairs / reps / (median(tf, reps) * 1e-3), ru.ru_maxrss / 1024.0, mn[0], mn[1], mn[2], mn[3], mn[4], mn[5], mn[6]);
     trainer_free(t);
     free(t);
     free(tp); free(tb); free(tf); free(tl); free(tbb); free(tpb); free(ta); free(tt); free(tfu); free(ttu);

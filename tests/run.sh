@@ -126,6 +126,12 @@ else grep -q "does not give the options" "$T/fx.err" && [ ! -e "$T/fx.ckpt" ] &&
 echo "== determinism, resume, checkpoint <-> PLY"
 $BIN/train --scene "$T/s.scene" --out "$T/b.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
 cmp -s "$T/a.ckpt" "$T/b.ckpt" && ok "same seed + threads: bit-identical checkpoint" || bad "two identical runs differ"
+# every stage sums in an order of its own (the backward's per-entry records, summed per
+# Gaussian in tile order): the thread count does not change a bit either
+for th in 1 3; do
+    $BIN/train --scene "$T/s.scene" --out "$T/b$th.ckpt" --iters 600 --threads $th --seed 3 --densify-from 100 --quiet > /dev/null
+done
+cmp -s "$T/a.ckpt" "$T/b1.ckpt" && cmp -s "$T/a.ckpt" "$T/b3.ckpt" && ok "same seed, 1, $THREADS and 3 threads: bit-identical checkpoints" || bad "the thread count changes the checkpoint"
 TASGS_NOFUSE=1 $BIN/train --scene "$T/s.scene" --out "$T/nf.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
 cmp -s "$T/a.ckpt" "$T/nf.ckpt" && ok "Adam fused into the backward == render backward + adam_step (TASGS_NOFUSE): bit-identical checkpoint" || bad "the fused Adam step differs from the separate one"
 $BIN/train --scene "$T/s.scene" --out "$T/c.ckpt" --iters 250 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
