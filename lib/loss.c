@@ -79,12 +79,13 @@ static inline vr ldu(const real *p) { vr v; memcpy(&v, p, sizeof v); return v; }
 static inline void stu(real *p, vr v) { memcpy(p, &v, sizeof v); }
 
 /* one output row of the vertical blur from the taps' rows rows[k0..k1) */
-static inline void vblur_row(const real *g, const real *const *rows, int k0, int k1, real *dst, int W) {
+static inline __attribute__((always_inline)) void vblur_row_k(const real *g, const real *const *rows, int k0, int k1, real *dst, int W) {
     int x = 0;
     /* four output vectors at a time: four independent chains of FMAs (one chain alone waits
      * on the FMA latency at every tap) */
     for (; x + 4 * VL <= W; x += 4 * VL) {
         vr a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0};
+#pragma GCC unroll 11
         for (int k = k0; k < k1; k++) {
             const real *r = rows[k] + x;
             real gk = g[k];
@@ -94,6 +95,7 @@ static inline void vblur_row(const real *g, const real *const *rows, int k0, int
     }
     for (; x + VL <= W; x += VL) {
         vr acc = {0};
+#pragma GCC unroll 11
         for (int k = k0; k < k1; k++) acc += g[k] * ldu(rows[k] + x);
         stu(dst + x, acc);
     }
@@ -102,6 +104,12 @@ static inline void vblur_row(const real *g, const real *const *rows, int k0, int
         for (int k = k0; k < k1; k++) acc += g[k] * rows[k][x];
         dst[x] = acc;
     }
+}
+/* all taps (every row but the first and last R): the tap loops unrolled, with the taps'
+ * weights and row pointers held across the row; the same sums in the same order */
+static inline void vblur_row(const real *g, const real *const *rows, int k0, int k1, real *dst, int W) {
+    if (k0 == 0 && k1 == SSIM_WIN) vblur_row_k(g, rows, 0, SSIM_WIN, dst, W);
+    else vblur_row_k(g, rows, k0, k1, dst, W);
 }
 /* one row of the horizontal blur: dst[x] = sum_k g[k] pad[x + k], pad = the source row with
  * R zeros on each side (zero padding): the vertical blur's sum over the taps' shifted rows */
