@@ -139,7 +139,8 @@ typedef struct {
     uint64_t *keys;             /* [visible] (depth bits << 32 | index), sorted */
     Splat *psplat;              /* [npairs] the splat of each list entry, gathered in tile order */
     uint64_t *pvec;             /* [npairs] forward: the lane vectors (bits, as blend's span) in which the
-                                 * entry coloured a pixel; the backward evaluates only these (0: skips it) */
+                                 * entry coloured a pixel or stopped one; the backward evaluates only these
+                                 * (0: skips it) */
     uint32_t *cursor;           /* [threads][tiles] bin: each thread's tile counts, then fill cursors */
     size_t *hist;               /* [threads][256] bin: radix histograms, then [threads][2] share sizes */
     size_t hcap, nvis;          /* nvis: Gaussians listed in some tile */
@@ -149,7 +150,8 @@ typedef struct {
      * record rpos[q] (bin fills both) */
     uint32_t *goff;             /* [n+1] */
     uint32_t *rpos;             /* [npairs] */
-    real *drec;                 /* [npairs][9] dL/dsplat of each entry: x y ca cb cc o r g b */
+    real *drec;                 /* [npairs][9] dL/dsplat of each entry: x y ca cb cc o r g b (36 bytes a
+                                 * Gaussian-tile pair: 10.6 MB for fern's 295k pairs at 100k Gaussians) */
     size_t npairs, pcap, kcap, ccap, pscap, pucap, tkcap, gocap, rpcap, drcap;
     /* per pixel (capacity pxcap) */
     int w, h;
