@@ -407,9 +407,11 @@ static inline void splat_rows(const Splat *s, int oy, real *b1, real *c0, real *
  * sixteen rows at once in vectors. Exact: the lanes left out would fail the alpha test: the
  * reach box (padded) holds the ellipse o exp(power) = 1/255, and the chords hold its rows. */
 static inline uint64_t splat_span(const Splat *s, int ox, int oy) {
-    real ey = s->reach_y, ex = s->reach_x;
-    real ylo = s->y - ey - oy, yhi = s->y + ey - oy, xlo = s->x - ex - ox, xhi = s->x + ex - ox;
-    if (!(ey >= 0) || yhi < 0 || ylo > TILE - 1 || xhi < 0 || xlo > TILE - 1) return 0;
+    /* no test of the box against the tile: bin listed the splat only in tiles its box meets
+     * (splat_bin_rect, with 1/4 px to spare); where the spare lets one through, its rows or
+     * chords miss the tile, or its lanes fail the alpha test */
+    real ey = s->reach_y;
+    real ylo = s->y - ey - oy, yhi = s->y + ey - oy;
     const real xc = s->x - ox, ia = s->ch_ia, b = s->ch_b, k = s->ch_k, det = s->ch_det;
     uint64_t m = 0;
     for (int j = 0; j < NRV; j++) {
