@@ -439,18 +439,19 @@ static inline vf splat_power(vf dx, real A, real b1, real c0) {
     return dx * ((real)-0.5 * A * dx + b1) + c0;
 }
 static inline vf splat_alpha(vf G, real o) { return vmin(o * G, (vf){0} + (real)0.99); }
-/* Both passes take exp(min(power, 0)) in splat_G: lanes with power > 0 fail the test and
- * contribute nothing, but a conic made indefinite by float cancellation (a needle-thin
- * Gaussian far away; the reference keeps such splats and its power > 0 test skips them)
- * gives large positive powers whose exp would be inf/garbage and turn 0 x G into NaN in the
- * backward sums. For every lane that passes, min(power, 0) = power: the same bits as before.
- * G = exp(power) over [BLEND_POWER_FLOOR, 0]. A lane passes the alpha test only if
- * o exp(power) >= 1/255 with o <= 1, i.e. power >= ln(1/255) = -5.54, so the floor changes
- * no passing lane. It keeps G and o G out of the subnormal range, which lanes far from a
- * small splat would reach (power -100 and below): x86 multiplies on subnormals take a
- * microcode assist of about a hundred cycles, and a tile row of lanes is mostly far. */
+/* G = exp(power) over [BLEND_POWER_FLOOR, 0], in both passes. A lane passes the alpha test
+ * only if o exp(power) >= 1/255 with o <= 1, i.e. power >= ln(1/255) = -5.54, so the floor
+ * changes no passing lane. It keeps G and o G out of the subnormal range, which lanes far
+ * from a small splat would reach (power -100 and below): x86 multiplies on subnormals take a
+ * microcode assist of about a hundred cycles, and a tile row of lanes is mostly far.
+ * Lanes with power > 0 (and NaN) take the floor too: then o G < 1/255, so they fail the
+ * alpha test, as the reference's power > 0 test skips them, and the blends need no test of
+ * power of their own. A conic made indefinite by float cancellation (a needle-thin Gaussian
+ * far away; the reference keeps such splats) gives large positive powers, whose exp would
+ * be inf/garbage and turn 0 x G into NaN in the backward sums. */
 static inline vf splat_G(vf power) {
-    return vexp(vmax(vmin(power, (vf){0}), (vf){0} + (real)BLEND_POWER_FLOOR));
+    const vf fl = (vf){0} + (real)BLEND_POWER_FLOOR;
+    return vexp(vsel(power > 0, fl, vmax(power, fl)));   /* max: fl where power is NaN */
 }
 
 /* ---- blend forward: one tile; want_depth is a constant at each call (training renders
@@ -500,7 +501,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                     vf dx = gx - px[p / TILE];
                     vf power = splat_power(dx, A, b1r[PIX_Y(p)], c0r[PIX_Y(p)]);
                     vf al = splat_alpha(splat_G(power), o);
-                    vi ok = (power <= 0) & (al >= (real)(1.0 / 255.0)) & act[p];
+                    vi ok = (al >= (real)(1.0 / 255.0)) & act[p];   /* power > 0: al < 1/255 (splat_G) */
                     alv[p] = vand(ok, al);
                     /* bit p: a lane took the entry, or stops at it (a superset of the lanes
                      * composited; the backward's own test leaves the stopping ones out) */
@@ -653,7 +654,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
                 vf al = splat_alpha(G, o);
                 /* kf < last: the forward composited lane l at entry k iff it passes the alpha
                  * test there and k is before the entry at which the pixel stopped (n_contrib) */
-                vi ok = (kf < last[p]) & (power <= 0) & (al >= (real)(1.0 / 255.0));
+                vi ok = (kf < last[p]) & (al >= (real)(1.0 / 255.0));   /* power > 0: al < 1/255 (splat_G) */
                 vf alk = vand(ok, al);                     /* lanes the entry does not reach: alpha 0 */
                 Gv[p] = G; alv[p] = alk;
             }

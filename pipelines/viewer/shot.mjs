@@ -37,7 +37,9 @@ try {
     const err = await page.evaluate(() => window.tgError);
     if (err) throw new Error(err);
     const done = await page.evaluate(() => window.tgDone);
-    await page.locator('canvas').screenshot({ path: out });
+    /* the page's main thread can stay busy drawing a heavy model (the linear-scales negative
+     * control under swiftshader on a loaded machine took longer than the 30 s default) */
+    await page.locator('canvas').screenshot({ path: out, timeout: 240000 });
     console.log(JSON.stringify({ out, camera: c.img_name, width: c.width, height: c.height, ...done }));
 } catch (e) {
     console.error('shot.mjs:', e.message); code = 1;
