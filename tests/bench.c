@@ -89,7 +89,7 @@ int main(int argc, char **argv) {
     }
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
-    double mn[8] = {vmin(tp, reps), vmin(tb, reps), vmin(tf, reps), vmin(tl, reps), vmin(tbb, reps), vmin(tfu, reps), vmin(tt, reps)};
+    double mn[7] = {vmin(tp, reps), vmin(tb, reps), vmin(tf, reps), vmin(tl, reps), vmin(tbb, reps), vmin(tfu, reps), vmin(tt, reps)};
     double fw = median(tp, reps) + median(tb, reps) + median(tf, reps);
     double bw = median(tbb, reps) + median(tpb, reps);
     printf("{\"n_gaussians\": %d, \"threads\": %d, \"repeats\": %d, \"width\": %d, \"height\": %d, "
