@@ -114,6 +114,87 @@ static inline void splat_bin_rect(const Splat *s, const int *r, int *b) {
     if (x0 >= x1 || y0 >= y1) return;
     b[0] = x0; b[1] = y0; b[2] = x1; b[3] = y1;
 }
+/* The tiles of the binned rect b that a splat's chords reach, tile row by tile row: a tile
+ * left out is one where the blend's splat_span finds no lane. Tile row ty's pixel rows lie
+ * in the band v = row - y in [TILE ty - y, TILE ty + TILE - y]; splat_span takes those
+ * within the ellipse's y-extent |v| <= vm (widened for its float hh). There the chord's
+ * left end is convex and its right end concave in v, so over the band they take their
+ * extremes at the band's ends (clipped to +-vm) or at the ellipse's leftmost and rightmost
+ * points, where those lie in the band: that hull holds every chord. It is padded by 1/4 px
+ * and by splat_span's own pads. In double, from the stored float fields; a square root per
+ * band edge. A conic without chords reaches all of b. */
+typedef struct { double ia, bb, k, det, x, y, vm, vL, xL, pad; int all; } BinRows;
+static inline void splat_bin_rows(const Splat *s, const int *b, BinRows *br) {
+    br->all = 1;
+    if (!(s->ch_k < (real)1e29) || !(s->ch_det > 0)) return;
+    const double ia = s->ch_ia, bb = s->ch_b, k = s->ch_k, det = s->ch_det, x = s->x, y = s->y, ey = s->reach_y;
+    /* the ellipse's y-extent (hh = k - det v^2 >= 0), widened for splat_span's float hh */
+    double vm = sqrt(k / det);
+    vm = (vm < ey ? vm : ey) * (1 + 1e-5) + 1e-3;
+    /* v of the leftmost point (the rightmost is at -vL, by symmetry at x + xR = x - xL):
+     * f(v) = -b v - ia sqrt(k - det v^2) has f'(v) = 0 at v = b sqrt(k / (ia^2 det^2 + b^2 det)) */
+    const double vL = bb * sqrt(k / (ia * ia * det * det + bb * bb * det));
+    const double hL = k - det * vL * vL, xL = -bb * vL - ia * sqrt(hL > 0 ? hL : 0);
+    if (!isfinite(vm) || !isfinite(xL) || !(fabs(y) + vm < 1e9)) return;
+    /* splat_span's pads: SPLAT_PAD of its terms at their largest here, and the float
+     * rounding of hh near 0 (sqrt of a relative 1e-6 of k) */
+    const double pad = 0.25 + SPLAT_PAD(fabs(x) + TILE * (b[2] + 1) + fabs(bb) * (fabs(y) + vm + TILE * b[3]) + ia * sqrt(k) + TILE)
+                     + 1e-3 * ia * sqrt(k);
+    *br = (BinRows){ia, bb, k, det, x, y, vm, vL, xL, pad, 0};
+}
+/* the chord's ends (relative to x) at the band edge v, clipped to the ellipse's extent */
+static inline void splat_bin_edge(const BinRows *br, double v, double *lo, double *hi) {
+    v = v < -br->vm ? -br->vm : v > br->vm ? br->vm : v;
+    double hh = br->k - br->det * v * v, h = br->ia * sqrt(hh > 0 ? hh : 0), mid = -br->bb * v;
+    *lo = mid - h; *hi = mid + h;
+}
+/* The tile columns [*c0, *c1) of b reached in tile row ty (empty: *c0 = *c1); e holds the
+ * chord's ends at the band's top edge (splat_bin_edge at TILE ty - y) and gets those at its
+ * bottom edge, the next band's top. */
+static inline void splat_bin_cols(const BinRows *br, const int *b, int ty, double e[2], int *c0, int *c1) {
+    *c0 = b[0]; *c1 = b[2];
+    if (br->all) return;
+    double v0 = TILE * ty - br->y, v1 = v0 + TILE, lo, hi;
+    splat_bin_edge(br, v1, &lo, &hi);
+    double l = e[0] < lo ? e[0] : lo, h = e[1] > hi ? e[1] : hi;
+    e[0] = lo; e[1] = hi;
+    if (v0 > br->vm || v1 < -br->vm) { *c1 = *c0; return; }
+    if (br->vL >= v0 && br->vL <= v1) l = br->xL;      /* the leftmost point */
+    if (-br->vL >= v0 && -br->vL <= v1) h = -br->xL;   /* the rightmost */
+    l += br->x - br->pad; h += br->x + br->pad;
+    /* tile tx's pixels [TILE tx, TILE tx + TILE - 1] meet [l, h] */
+    double f0 = ceil((l - (TILE - 1)) / TILE), f1 = floor(h / TILE) + 1;
+    if (f0 > *c0) *c0 = f0 < *c1 ? (int)f0 : *c1;
+    if (f1 < *c1) *c1 = f1 > *c0 ? (int)f1 : *c0;
+}
+/* the chord's ends at the top edge of b's first tile row, for splat_bin_cols */
+static inline void splat_bin_top(const BinRows *br, const int *b, double e[2]) {
+    e[0] = e[1] = 0;
+    if (!br->all) splat_bin_edge(br, TILE * b[1] - br->y, &e[0], &e[1]);
+}
+/* Bin takes the chords row by row (splat_bin_cols) only in rects of more than this many
+ * tiles (RenderCtx.bin_rows_min): the few large splats, which make most of the entries the
+ * chords miss; in smaller rects the rows would cost project more than the entries they drop
+ * cost the blend. */
+#ifndef BIN_ROWS_MIN
+#define BIN_ROWS_MIN 16
+#endif
+/* The list entries of a splat with binned rect b (project writes them: bin's pair counts) */
+static inline uint32_t splat_bin_count(const Splat *s, const int *b, int rows_min) {
+    int nt = (b[2] - b[0]) * (b[3] - b[1]);
+    if (nt <= rows_min) return nt > 0 ? (uint32_t)nt : 0;
+    BinRows br;
+    splat_bin_rows(s, b, &br);
+    double e[2];
+    splat_bin_top(&br, b, e);
+    uint32_t n = 0;
+    for (int ty = b[1]; ty < b[3]; ty++) {
+        int c0, c1;
+        splat_bin_cols(&br, b, ty, e, &c0, &c1);
+        n += (uint32_t)(c1 - c0);
+    }
+    return n;
+}
 /* bin's sort key of Gaussian i: (depth, index), the float bits of depth > 0 ordering as it */
 static inline uint64_t splat_key(const Splat *s, uint32_t i) {
     float z = (float)s->depth;
@@ -124,12 +205,15 @@ static inline uint64_t splat_key(const Splat *s, uint32_t i) {
 
 typedef struct {
     int threads;
+    int bin_rows_min;           /* bin finds the chords' tiles in rects of more tiles than this (init:
+                                 * BIN_ROWS_MIN; tests vary it: the lists drop only entries that colour nothing) */
     /* per Gaussian (capacity ncap) */
     int ncap;
     Splat *splat;               /* [n] */
     int *radius;                /* [n] 0 = culled */
     int *rect;                  /* [n,4] tile rect x0,y0,x1,y1 (exclusive) */
     int *brect;                 /* [n,4] the tiles of rect that reach_x/y reach (splat_bin_rect), empty: none */
+    uint32_t *bcount;           /* [n] the list entries of each splat (splat_bin_count) */
     uint64_t *dkey;             /* [n] bin's sort key (splat_key) where brect is not empty */
     uint8_t *clamped;           /* [n,3] colour clamped at 0 (gradient blocked) */
     /* tile lists */

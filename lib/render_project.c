@@ -221,6 +221,7 @@ void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         int *rect = c->rect + 4 * i, *brect = c->brect + 4 * i;
         rect[0] = rect[1] = rect[2] = rect[3] = 0;
         brect[0] = brect[1] = brect[2] = brect[3] = 0;
+        c->bcount[i] = 0;
         if (!(t[2] > (real)0.2)) continue;               /* near cull z <= 0.2 */
         real S[9], cov[3];
         cov3d_forward(g->scale + 3 * i, g->rot + 4 * i, S);
@@ -267,6 +268,7 @@ void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         c->radius[i] = radius;
         rect[0] = x0; rect[1] = y0; rect[2] = x1; rect[3] = y1;
         splat_bin_rect(s, rect, brect);
+        c->bcount[i] = splat_bin_count(s, brect, c->bin_rows_min);
         c->dkey[i] = splat_key(s, (uint32_t)i);
     }
 }

@@ -212,6 +212,7 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
             c->radius[i] = 0;
             memset(c->rect + 4 * (size_t)i, 0, 4 * sizeof(int));
             memset(c->brect + 4 * (size_t)i, 0, 4 * sizeof(int));
+            c->bcount[i] = 0;
         }
         if (!lb) continue;
         /* colour: SH at the view direction, +0.5, clamped at 0 */
@@ -259,6 +260,7 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
             meet &= (bx0 < bx1) & (by0 < by1);
             bx0 &= meet; by0 &= meet; bx1 &= meet; by1 &= meet;
         }
+        v8i bnt = (bx1 - bx0) * (by1 - by0);   /* 0 where none */
         for (int l = 0; l < 8; l++) {
             if (!(lb >> l & 1)) continue;
             int i = idx[l];
@@ -276,6 +278,7 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
             rect[0] = x0[l]; rect[1] = y0[l]; rect[2] = x1[l]; rect[3] = y1[l];
             int *br = c->brect + 4 * (size_t)i;
             br[0] = bx0[l]; br[1] = by0[l]; br[2] = bx1[l]; br[3] = by1[l];
+            c->bcount[i] = bnt[l] > c->bin_rows_min ? splat_bin_count(s, br, c->bin_rows_min) : (uint32_t)bnt[l];
             c->dkey[i] = splat_key(s, (uint32_t)i);
         }
     }

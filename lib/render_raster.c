@@ -39,28 +39,30 @@ static int grow(void **p, size_t *cap, size_t need, size_t elem) {
 int render_ctx_init(RenderCtx *c, int threads) {
     memset(c, 0, sizeof *c);
     c->threads = threads > 0 ? threads : omp_get_max_threads();
+    c->bin_rows_min = BIN_ROWS_MIN;
     return 0;
 }
 void render_ctx_free(RenderCtx *c) {
     tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->brect); tg_free(c->clamped);
     tg_free(c->tile_start); tg_free(c->list); tg_free(c->T_final); tg_free(c->n_contrib);
     tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat); tg_free(c->pvec); tg_free(c->tile_kend); tg_free(c->hist); tg_free(c->dkey);
-    tg_free(c->goff); tg_free(c->rpos); tg_free(c->drec);
+    tg_free(c->goff); tg_free(c->rpos); tg_free(c->drec); tg_free(c->bcount);
     memset(c, 0, sizeof *c);
 }
 
 static int ctx_reserve(RenderCtx *c, int n, int w, int h) {
     if ((size_t)n > (size_t)c->ncap) {
         size_t nc = (size_t)n + n / 4 + 256;
-        tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->brect); tg_free(c->clamped); tg_free(c->dsplat); tg_free(c->dkey);
+        tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->brect); tg_free(c->bcount); tg_free(c->clamped); tg_free(c->dsplat); tg_free(c->dkey);
         c->splat = tg_alloc(nc * sizeof(Splat));
         c->radius = tg_alloc(nc * sizeof(int));
         c->rect = tg_alloc(nc * 4 * sizeof(int));
         c->brect = tg_alloc(nc * 4 * sizeof(int));
+        c->bcount = tg_alloc(nc * sizeof(uint32_t));
         c->clamped = tg_alloc(nc * 3);
         c->dkey = tg_alloc(nc * sizeof(uint64_t));
         c->dsplat = tg_alloc(nc * 9 * sizeof(real));
-        if (!c->splat || !c->radius || !c->rect || !c->brect || !c->clamped || !c->dsplat || !c->dkey) { c->ncap = 0; return -1; }
+        if (!c->splat || !c->radius || !c->rect || !c->brect || !c->bcount || !c->clamped || !c->dsplat || !c->dkey) { c->ncap = 0; return -1; }
         c->ncap = (int)nc;
     }
     c->w = w; c->h = h;
@@ -144,6 +146,13 @@ static uint64_t *sort_keys_team(uint64_t *a, uint64_t *tmp, size_t n, size_t *hi
  * counts), and last its share of the entries' splats, copied in list order so the blend
  * streams them (copied in the fill instead, they would be written scattered: slower). The
  * lists do not depend on the thread count. */
+/* bin's fill: Gaussian i's next entry in the tile whose cursor is cur, and its record (the
+ * Gaussian's records in tile order) */
+static inline void bin_put(uint32_t *restrict list, uint32_t *restrict rpos, uint32_t *cur, uint32_t i, uint32_t *rec) {
+    uint32_t q = (*cur)++;
+    list[q] = i;
+    rpos[q] = (*rec)++;
+}
 int bin_tiles(RenderCtx *c, int n) {
     int ntiles = c->tw * c->th, tw = c->tw, th = c->th, nt = c->threads > 0 ? c->threads : 1;
     if (tw > INT16_MAX || th > INT16_MAX) return tg_err("image too large (%d x %d tiles)", tw, th);   /* srect below */
@@ -160,9 +169,8 @@ int bin_tiles(RenderCtx *c, int n) {
         int id = omp_get_thread_num(), g = omp_get_num_threads();
         int i0 = (int)((int64_t)n * id / g), i1 = (int)((int64_t)n * (id + 1) / g);
         size_t tot = 0, vis = 0;
-        for (int i = i0; i < i1; i++) {   /* project wrote the binned rects (splat_bin_rect) */
-            const int *b = c->brect + 4 * (size_t)i;
-            size_t a = (size_t)(b[2] - b[0]) * (b[3] - b[1]);
+        for (int i = i0; i < i1; i++) {   /* project wrote the entry counts (splat_bin_count) */
+            size_t a = c->bcount[i];
             tot += a;
             vis += a > 0;
         }
@@ -190,11 +198,11 @@ int bin_tiles(RenderCtx *c, int n) {
             size_t k = 0, nvis = c->nvis, o = 0;
             for (int t = 0; t < id; t++) { k += hist[256 * g + 2 * t + 1]; o += hist[256 * g + 2 * t]; }
             for (int i = i0; i < i1; i++) {
-                const int *r = c->brect + 4 * (size_t)i;
+                uint32_t a = c->bcount[i];
                 c->goff[i] = (uint32_t)o;
-                if (r[2] > r[0] && r[3] > r[1]) {
+                if (a > 0) {
                     c->keys[k++] = c->dkey[i];
-                    o += (size_t)(r[2] - r[0]) * (r[3] - r[1]);
+                    o += a;
                 }
             }
             if (id == g - 1) c->goff[n] = (uint32_t)c->npairs;
@@ -208,10 +216,22 @@ int bin_tiles(RenderCtx *c, int n) {
             size_t j0 = nvis * id / g, j1 = nvis * (id + 1) / g;
             for (size_t j = j0; j < j1; j++) {
                 if (j + 16 < j1) __builtin_prefetch(c->brect + 4 * (size_t)(uint32_t)keys[j + 16], 0, 3);   /* by depth: scattered */
-                const int *r = c->brect + 4 * (size_t)(uint32_t)keys[j];
+                uint32_t i = (uint32_t)keys[j];
+                const int *r = c->brect + 4 * (size_t)i;
                 for (int q = 0; q < 4; q++) srect[j][q] = (int16_t)r[q];
-                for (int ty = r[1]; ty < r[3]; ty++)
-                    for (int tx = r[0]; tx < r[2]; tx++) cnt[ty * tw + tx]++;
+                if ((r[2] - r[0]) * (r[3] - r[1]) > c->bin_rows_min) {   /* few: the chords' tiles found again */
+                    BinRows br;
+                    double e[2];
+                    splat_bin_rows(&c->splat[i], r, &br);
+                    splat_bin_top(&br, r, e);
+                    for (int ty = r[1]; ty < r[3]; ty++) {
+                        int c0, c1;
+                        splat_bin_cols(&br, r, ty, e, &c0, &c1);
+                        for (int tx = c0; tx < c1; tx++) cnt[ty * tw + tx]++;
+                    }
+                } else
+                    for (int ty = r[1]; ty < r[3]; ty++)
+                        for (int tx = r[0]; tx < r[2]; tx++) cnt[ty * tw + tx]++;
             }
 #pragma omp barrier
 #pragma omp single
@@ -233,12 +253,20 @@ int bin_tiles(RenderCtx *c, int n) {
                 if (j + 16 < j1) __builtin_prefetch(goff + (uint32_t)keys[j + 16], 0, 3);
                 uint32_t i = (uint32_t)keys[j], rec = goff[i];
                 const int16_t *r = srect[j];
-                for (int ty = r[1]; ty < r[3]; ty++)
-                    for (int tx = r[0]; tx < r[2]; tx++) {
-                        uint32_t q = tcnt[ty * tw + tx]++;
-                        list[q] = i;
-                        rpos[q] = rec++;   /* in tile order within the Gaussian's records */
+                if ((r[2] - r[0]) * (r[3] - r[1]) > c->bin_rows_min) {
+                    const int b[4] = {r[0], r[1], r[2], r[3]};
+                    BinRows br;
+                    double e[2];
+                    splat_bin_rows(&c->splat[i], b, &br);
+                    splat_bin_top(&br, b, e);
+                    for (int ty = b[1]; ty < b[3]; ty++) {
+                        int c0, c1;
+                        splat_bin_cols(&br, b, ty, e, &c0, &c1);
+                        for (int tx = c0; tx < c1; tx++) bin_put(list, rpos, tcnt + ty * tw + tx, i, &rec);
                     }
+                } else
+                    for (int ty = r[1]; ty < r[3]; ty++)
+                        for (int tx = r[0]; tx < r[2]; tx++) bin_put(list, rpos, tcnt + ty * tw + tx, i, &rec);
             }
             /* the splats in tile order (written in order: the blend then streams them) */
 #pragma omp barrier

@@ -165,6 +165,66 @@ static void culling_check(void) {
     free(img); free(alp);
 }
 
+/* Bin's chord rows (render.h, splat_bin_rows) may drop only list entries that colour
+ * nothing. One scene of 3000 random splats in a 320x240 view (300 tiles): sizes from
+ * sub-pixel to larger than the view, needle-thin at every angle, opacities from just above
+ * 1/255 to 1, centres on and far off the view. Rendered forward and backward three ways:
+ * without the rows (bin_rows_min past every rect), with bin's default, and with the rows in
+ * every rect of two tiles or more. The image, alpha, the lanes evaluated and every gradient
+ * must be the same bits; the rows must drop entries. */
+static void bin_rows_check(void) {
+    Cam cam = {0};
+    cam.w = 320; cam.h = 240; cam.fx = cam.fy = 300; cam.cx = 160; cam.cy = 120;
+    for (int k = 0; k < 9; k++) cam.R[k] = k % 4 == 0;
+    cam_finish(&cam);
+    const int n = 3000, K = SH_STRIDE;
+    size_t np = (size_t)cam.w * cam.h;
+    Set s;
+    set_alloc(&s, n);
+    tg_rng r; tg_rng_seed(&r, 11);
+    for (int i = 0; i < n; i++) {
+        float z = 1 + 4 * tg_rng_uniform(&r);
+        s.mean[3 * i] = 1.8f * z * (tg_rng_uniform(&r) - 0.5f); s.mean[3 * i + 1] = 1.4f * z * (tg_rng_uniform(&r) - 0.5f);
+        s.mean[3 * i + 2] = z;
+        float base = logf(1e-3f) + (logf(0.4f) - logf(1e-3f)) * tg_rng_uniform(&r);
+        for (int k = 0; k < 3; k++) s.scale[3 * i + k] = base + 3 * (tg_rng_uniform(&r) - 0.5f);
+        if (i % 3 == 0) { s.scale[3 * i + i % 3] = logf(1e-5f); s.scale[3 * i + (i + 1) % 3] = logf(0.1f + 0.9f * tg_rng_uniform(&r)); }
+        for (int k = 0; k < 4; k++) s.rot[4 * i + k] = tg_rng_normal(&r);
+        s.opac[i] = -5.4f + 11.4f * tg_rng_uniform(&r);
+        for (int c = 0; c < 3; c++) s.sh[(size_t)i * K + c] = tg_rng_uniform(&r);
+    }
+    float *dimg = malloc(np * 3 * 4);
+    for (size_t i = 0; i < np * 3; i++) dimg[i] = tg_rng_normal(&r);
+    GaussIn g = {n, 0, s.mean, s.scale, s.rot, s.opac, s.sh};
+    float bg[3] = {0.2f, 0.5f, 0.9f};
+    const int rows_min[3] = {1 << 30, BIN_ROWS_MIN, 1};
+    float *img[3], *alp[3], *grad[3];
+    size_t npairs[3], lanes[3], glen = (size_t)n * (3 + 3 + 4 + 1 + K + 2);
+    int ok = 1;
+    for (int v = 0; v < 3; v++) {
+        RenderCtx rc;
+        render_ctx_init(&rc, 2);
+        rc.bin_rows_min = rows_min[v];
+        img[v] = malloc(np * 3 * 4); alp[v] = malloc(np * 4); grad[v] = calloc(glen, 4);
+        float *d = grad[v];
+        GaussGrad gg = {d, d + 3 * n, d + 6 * n, d + 10 * n, d + 11 * n, d + (size_t)(11 + K) * n, NULL};
+        RenderOut out = {img[v], NULL, alp[v]};
+        ok = ok && render_forward(&rc, &g, &cam, bg, &out) == 0 && render_backward(&rc, &g, &cam, bg, dimg, &gg) == 0;
+        npairs[v] = rc.npairs; lanes[v] = rc.pairs_blended;
+        render_ctx_free(&rc);
+    }
+    int same = 1;
+    for (int v = 1; v < 3; v++)
+        same = same && lanes[v] == lanes[0] && !memcmp(img[v], img[0], np * 3 * 4) && !memcmp(alp[v], alp[0], np * 4) &&
+               !memcmp(grad[v], grad[0], glen * 4);
+    CHECK(ok && same && npairs[1] < npairs[0] && npairs[2] <= npairs[1],
+          "bin rows: %d splats, %zu list entries without the rows, %zu with the default (rects > %d tiles), %zu with every rect; "
+          "image, alpha, %zu lane evaluations and all gradients the same bits", n, npairs[0], npairs[1], BIN_ROWS_MIN, npairs[2], lanes[0]);
+    for (int v = 0; v < 3; v++) { free(img[v]); free(alp[v]); free(grad[v]); }
+    free(dimg);
+    set_free(&s);
+}
+
 /* the project stage's eight-lane version (the float build's) against the per-Gaussian code:
  * 1003 random Gaussians (a tail block of 3) with some behind the camera, beyond the fov
  * clamp, needle-thin, zero quaternions, colours that clamp; every SH degree. The two round
@@ -329,6 +389,7 @@ static void project_v8_check(void) {
 int main(void) {
     project_v8_check();
     culling_check();
+    bin_rows_check();
     double cover, col;
     Set s;
     /* near plane: z = 0.2 exactly, 0.2 - 1e-7, 0 and -5 are culled; 0.2 + 1e-3 is drawn */
