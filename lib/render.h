@@ -127,10 +127,9 @@ typedef struct { double ia, bb, k, det, x, y, vm, vL, xL, pad; int all; } BinRow
 static inline void splat_bin_rows(const Splat *s, const int *b, BinRows *br) {
     br->all = 1;
     if (!(s->ch_k < (real)1e29) || !(s->ch_det > 0)) return;
-    const double ia = s->ch_ia, bb = s->ch_b, k = s->ch_k, det = s->ch_det, x = s->x, y = s->y, ey = s->reach_y;
+    const double ia = s->ch_ia, bb = s->ch_b, k = s->ch_k, det = s->ch_det, x = s->x, y = s->y;
     /* the ellipse's y-extent (hh = k - det v^2 >= 0), widened for splat_span's float hh */
-    double vm = sqrt(k / det);
-    vm = (vm < ey ? vm : ey) * (1 + 1e-5) + 1e-3;
+    const double vm = sqrt(k / det) * (1 + 1e-5) + 1e-3;
     /* v of the leftmost point (the rightmost is at -vL, by symmetry at x + xR = x - xL):
      * f(v) = -b v - ia sqrt(k - det v^2) has f'(v) = 0 at v = b sqrt(k / (ia^2 det^2 + b^2 det)) */
     const double vL = bb * sqrt(k / (ia * ia * det * det + bb * bb * det));

@@ -430,16 +430,15 @@ static inline void splat_rows(const Splat *s, int oy, real *b1, real *c0, real *
 }
 
 /* The lane vectors of the tile a splat can reach with alpha >= 1/255, as a mask over the
- * state vectors (bit p): the rows of its reach box and, in each, the column blocks its
- * chord meets (splat_chord, render.h: at row v = py - y the pixels x - b v +- (h + pad)). All
- * sixteen rows at once in vectors. Exact: the lanes left out would fail the alpha test: the
- * reach box (padded) holds the ellipse o exp(power) = 1/255, and the chords hold its rows. */
+ * state vectors (bit p): the rows its ellipse meets (hh >= 0) and, in each, the column blocks
+ * its chord meets (splat_chord, render.h: at row v = py - y the pixels x - b v +- (h + pad)).
+ * All sixteen rows at once in vectors. Exact: the lanes left out would fail the alpha test:
+ * the widened ellipse holds o exp(power) >= 1/255, and the chords hold its rows. (The reach
+ * box, the same ellipse's extent padded, needs no test of its own here.) */
 static inline uint64_t splat_span(const Splat *s, int ox, int oy) {
     /* no test of the box against the tile: bin listed the splat only in tiles its box meets
      * (splat_bin_rect, with 1/4 px to spare); where the spare lets one through, its rows or
      * chords miss the tile, or its lanes fail the alpha test */
-    real ey = s->reach_y;
-    real ylo = s->y - ey - oy, yhi = s->y + ey - oy;
     const real xc = s->x - ox, ia = s->ch_ia, b = s->ch_b, k = s->ch_k, det = s->ch_det;
     uint64_t m = 0;
     for (int j = 0; j < NRV; j++) {
@@ -451,7 +450,7 @@ static inline uint64_t splat_span(const Splat *s, int ox, int oy) {
          * blend (dx = x - px), relative to the terms' size */
         vf pad = SPLAT_PAD((xc < 0 ? -xc : xc) + vabs(bv) + h + (real)TILE);
         vf lo = mid - h - pad, hi = mid + h + pad;
-        vi rows = (row >= ylo) & (row <= yhi) & (hh >= 0);
+        vi rows = hh >= 0;   /* within the ellipse's y-extent, inside the reach box */
         for (int q = 0; q < NVR; q++) {
             vi need = rows & (hi >= (real)(q * VW)) & (lo <= (real)(q * VW + VW - 1));
             m |= vmask(need) << (q * TILE + j * VW);
