@@ -172,9 +172,9 @@ static inline void splat_bin_top(const BinRows *br, const int *b, double e[2]) {
     if (!br->all) splat_bin_edge(br, TILE * b[1] - br->y, &e[0], &e[1]);
 }
 /* Bin takes the chords row by row (splat_bin_cols) only in rects of more than this many
- * tiles (RenderCtx.bin_rows_min): the few large splats, which make most of the entries the
- * chords miss; in smaller rects the rows would cost project more than the entries they drop
- * cost the blend. */
+ * tiles (RenderCtx.bin_rows_min): the fewer large splats, which make most of the entries the
+ * chords miss. In smaller rects the rows cost project and bin more than the entries they
+ * drop cost the blend (results/bench/README.md: 16 against 4 and 64). */
 #ifndef BIN_ROWS_MIN
 #define BIN_ROWS_MIN 16
 #endif

@@ -136,16 +136,6 @@ static uint64_t *sort_keys_team(uint64_t *a, uint64_t *tmp, size_t n, size_t *hi
     return a;
 }
 
-/* The tile lists: every visible Gaussian is sorted once by (depth, index), then appended in
- * that order to the list of each tile its rect covers, so each list comes out in (depth,
- * index) order without a sort per tile (the reference sorts (tile, depth) keys; same lists,
- * less the tiles splat_bin_rect shows it cannot colour). One team of threads does it all, each
- * on a share: the pair counts and keys of its Gaussians (project wrote their binned rects
- * and keys), its part of the sort, then the list entries of its share of the sorted
- * Gaussians, placed behind those of the shares before it in each tile (per-thread tile
- * counts), and last its share of the entries' splats, copied in list order so the blend
- * streams them (copied in the fill instead, they would be written scattered: slower). The
- * lists do not depend on the thread count. */
 /* bin's fill: Gaussian i's next entry in the tile whose cursor is cur, and its record (the
  * Gaussian's records in tile order) */
 static inline void bin_put(uint32_t *restrict list, uint32_t *restrict rpos, uint32_t *cur, uint32_t i, uint32_t *rec) {
@@ -153,6 +143,16 @@ static inline void bin_put(uint32_t *restrict list, uint32_t *restrict rpos, uin
     list[q] = i;
     rpos[q] = (*rec)++;
 }
+/* The tile lists: every visible Gaussian is sorted once by (depth, index), then appended in
+ * that order to the list of each tile its rect covers, so each list comes out in (depth,
+ * index) order without a sort per tile (the reference sorts (tile, depth) keys; same lists,
+ * less the tiles splat_bin_rect, and in large rects splat_bin_rows, show it cannot colour).
+ * One team of threads does it all, each on a share: the pair counts and keys of its
+ * Gaussians (project wrote their binned rects, entry counts and keys), its part of the sort, then the list entries of its share of the sorted
+ * Gaussians, placed behind those of the shares before it in each tile (per-thread tile
+ * counts), and last its share of the entries' splats, copied in list order so the blend
+ * streams them (copied in the fill instead, they would be written scattered: slower). The
+ * lists do not depend on the thread count. */
 int bin_tiles(RenderCtx *c, int n) {
     int ntiles = c->tw * c->th, tw = c->tw, th = c->th, nt = c->threads > 0 ? c->threads : 1;
     if (tw > INT16_MAX || th > INT16_MAX) return tg_err("image too large (%d x %d tiles)", tw, th);   /* srect below */
