@@ -123,9 +123,19 @@ static inline void splat_bin_rect(const Splat *s, const int *r, int *b) {
  * points, where those lie in the band: that hull holds every chord. It is padded by 1/4 px
  * and by splat_span's own pads. In double, from the stored float fields; a square root per
  * band edge. A conic without chords reaches all of b. */
-typedef struct { double ia, bb, k, det, x, y, vm, vL, xL, pad; int all; } BinRows;
+typedef struct {
+    double ia, bb, k, det, x, y, vm, vL, xL, pad;
+    double elo, ehi;            /* the chord's ends at the next band's top edge (splat_bin_cols) */
+    int all;
+} BinRows;
+/* the chord's ends (relative to x) at the band edge v, clipped to the ellipse's extent */
+static inline void splat_bin_edge(const BinRows *br, double v, double *lo, double *hi) {
+    v = v < -br->vm ? -br->vm : v > br->vm ? br->vm : v;
+    double hh = br->k - br->det * v * v, h = br->ia * sqrt(hh > 0 ? hh : 0), mid = -br->bb * v;
+    *lo = mid - h; *hi = mid + h;
+}
 static inline void splat_bin_rows(const Splat *s, const int *b, BinRows *br) {
-    br->all = 1;
+    *br = (BinRows){.all = 1};
     if (!(s->ch_k < (real)1e29) || !(s->ch_det > 0)) return;
     const double ia = s->ch_ia, bb = s->ch_b, k = s->ch_k, det = s->ch_det, x = s->x, y = s->y;
     /* the ellipse's y-extent (hh = k - det v^2 >= 0), widened for splat_span's float hh */
@@ -139,24 +149,19 @@ static inline void splat_bin_rows(const Splat *s, const int *b, BinRows *br) {
      * rounding of hh near 0 (sqrt of a relative 1e-6 of k) */
     const double pad = 0.25 + SPLAT_PAD(fabs(x) + TILE * (b[2] + 1) + fabs(bb) * (fabs(y) + vm + TILE * b[3]) + ia * sqrt(k) + TILE)
                      + 1e-3 * ia * sqrt(k);
-    *br = (BinRows){ia, bb, k, det, x, y, vm, vL, xL, pad, 0};
+    *br = (BinRows){ia, bb, k, det, x, y, vm, vL, xL, pad, 0, 0, 0};
+    splat_bin_edge(br, TILE * b[1] - y, &br->elo, &br->ehi);   /* the top of b's first tile row */
 }
-/* the chord's ends (relative to x) at the band edge v, clipped to the ellipse's extent */
-static inline void splat_bin_edge(const BinRows *br, double v, double *lo, double *hi) {
-    v = v < -br->vm ? -br->vm : v > br->vm ? br->vm : v;
-    double hh = br->k - br->det * v * v, h = br->ia * sqrt(hh > 0 ? hh : 0), mid = -br->bb * v;
-    *lo = mid - h; *hi = mid + h;
-}
-/* The tile columns [*c0, *c1) of b reached in tile row ty (empty: *c0 = *c1); e holds the
- * chord's ends at the band's top edge (splat_bin_edge at TILE ty - y) and gets those at its
+/* The tile columns [*c0, *c1) of b reached in tile row ty (empty: *c0 = *c1). Called for b's
+ * tile rows in order: br holds the chord's ends at the band's top edge and gets those at its
  * bottom edge, the next band's top. */
-static inline void splat_bin_cols(const BinRows *br, const int *b, int ty, double e[2], int *c0, int *c1) {
+static inline void splat_bin_cols(BinRows *br, const int *b, int ty, int *c0, int *c1) {
     *c0 = b[0]; *c1 = b[2];
     if (br->all) return;
     double v0 = TILE * ty - br->y, v1 = v0 + TILE, lo, hi;
     splat_bin_edge(br, v1, &lo, &hi);
-    double l = e[0] < lo ? e[0] : lo, h = e[1] > hi ? e[1] : hi;
-    e[0] = lo; e[1] = hi;
+    double l = br->elo < lo ? br->elo : lo, h = br->ehi > hi ? br->ehi : hi;
+    br->elo = lo; br->ehi = hi;
     if (v0 > br->vm || v1 < -br->vm) { *c1 = *c0; return; }
     if (br->vL >= v0 && br->vL <= v1) l = br->xL;      /* the leftmost point */
     if (-br->vL >= v0 && -br->vL <= v1) h = -br->xL;   /* the rightmost */
@@ -165,11 +170,6 @@ static inline void splat_bin_cols(const BinRows *br, const int *b, int ty, doubl
     double f0 = ceil((l - (TILE - 1)) / TILE), f1 = floor(h / TILE) + 1;
     if (f0 > *c0) *c0 = f0 < *c1 ? (int)f0 : *c1;
     if (f1 < *c1) *c1 = f1 > *c0 ? (int)f1 : *c0;
-}
-/* the chord's ends at the top edge of b's first tile row, for splat_bin_cols */
-static inline void splat_bin_top(const BinRows *br, const int *b, double e[2]) {
-    e[0] = e[1] = 0;
-    if (!br->all) splat_bin_edge(br, TILE * b[1] - br->y, &e[0], &e[1]);
 }
 /* Bin takes the chords row by row (splat_bin_cols) only in rects of more than this many
  * tiles (RenderCtx.bin_rows_min): the fewer large splats, which make most of the entries the
@@ -184,12 +184,10 @@ static inline uint32_t splat_bin_count(const Splat *s, const int *b, int rows_mi
     if (nt <= rows_min) return nt > 0 ? (uint32_t)nt : 0;
     BinRows br;
     splat_bin_rows(s, b, &br);
-    double e[2];
-    splat_bin_top(&br, b, e);
     uint32_t n = 0;
     for (int ty = b[1]; ty < b[3]; ty++) {
         int c0, c1;
-        splat_bin_cols(&br, b, ty, e, &c0, &c1);
+        splat_bin_cols(&br, b, ty, &c0, &c1);
         n += (uint32_t)(c1 - c0);
     }
     return n;

@@ -221,12 +221,10 @@ int bin_tiles(RenderCtx *c, int n) {
                 for (int q = 0; q < 4; q++) srect[j][q] = (int16_t)r[q];
                 if ((r[2] - r[0]) * (r[3] - r[1]) > c->bin_rows_min) {   /* few: the chords' tiles found again */
                     BinRows br;
-                    double e[2];
                     splat_bin_rows(&c->splat[i], r, &br);
-                    splat_bin_top(&br, r, e);
                     for (int ty = r[1]; ty < r[3]; ty++) {
                         int c0, c1;
-                        splat_bin_cols(&br, r, ty, e, &c0, &c1);
+                        splat_bin_cols(&br, r, ty, &c0, &c1);
                         for (int tx = c0; tx < c1; tx++) cnt[ty * tw + tx]++;
                     }
                 } else
@@ -256,12 +254,10 @@ int bin_tiles(RenderCtx *c, int n) {
                 if ((r[2] - r[0]) * (r[3] - r[1]) > c->bin_rows_min) {
                     const int b[4] = {r[0], r[1], r[2], r[3]};
                     BinRows br;
-                    double e[2];
                     splat_bin_rows(&c->splat[i], b, &br);
-                    splat_bin_top(&br, b, e);
                     for (int ty = b[1]; ty < b[3]; ty++) {
                         int c0, c1;
-                        splat_bin_cols(&br, b, ty, e, &c0, &c1);
+                        splat_bin_cols(&br, b, ty, &c0, &c1);
                         for (int tx = c0; tx < c1; tx++) bin_put(list, rpos, tcnt + ty * tw + tx, i, &rec);
                     }
                 } else
