@@ -4,22 +4,19 @@
 # machine drift by 10-30%). One repeat at 1 thread each; a repeat runs the forward twice
 # (render_forward, then its stages one by one), the backward once and project backward
 # twice (plain and with Adam fused). Per stage: A's and B's instruction counts and B/A.
-# Valgrind cannot run AVX-512 code: compare default (x86-64-v3) builds.
+# valgrind runs through pipelines/vg.sh, which refuses sanitizer builds; it cannot run
+# AVX-512 code: compare default (x86-64-v3) builds.
 #   usage: bench_ir.sh A_BIN B_BIN SCENE CKPT [GAUSSIANS]
 set -euo pipefail
 [ $# -ge 4 ] || { echo "usage: bench_ir.sh A_BIN B_BIN SCENE CKPT [GAUSSIANS]" >&2; exit 2; }
 A=$1; B=$2; scene=$3; ckpt=$4; n=${5:-100000}
 for f in "$A" "$B"; do [ -x "$f" ] || { echo "bench_ir: $f: not an executable" >&2; exit 1; }; done
 for f in "$scene" "$ckpt"; do [ -f "$f" ] || { echo "bench_ir: $f: no such file" >&2; exit 1; }; done
-command -v valgrind > /dev/null || { echo "bench_ir: needs valgrind (apt-get install valgrind)" >&2; exit 1; }
-for f in "$A" "$B"; do   # a sanitizer's runtime and valgrind exclude each other
-    if ldd "$f" 2> /dev/null | grep -qE 'lib(a|t|ub)san'; then echo "bench_ir: $f is built with a sanitizer; valgrind cannot run it" >&2; exit 1; fi
-done
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 for side in A B; do
     bin=$A; [ "$side" = B ] && bin=$B
-    if ! valgrind --tool=cachegrind --cache-sim=no --cachegrind-out-file="$tmp/$side.out" \
+    if ! bash "$(dirname "$0")/vg.sh" --tool=cachegrind --cache-sim=no --cachegrind-out-file="$tmp/$side.out" -- \
             "$bin" "$scene" "$ckpt" 1 1 "$n" > "$tmp/$side.json" 2> "$tmp/$side.err"; then
         echo "bench_ir: $bin failed under valgrind:" >&2; tail -5 "$tmp/$side.err" >&2; exit 1
     fi

@@ -31,7 +31,7 @@ PY
 bin/export-ply --import "$C/ply/synth40" "$T/small.ckpt" > /dev/null
 # framed files in the harness form: byte 0 = 0, then version and payload (the file minus
 # magic, length and CRC); and one as-is (byte 0 = 1)
-frame() { { printf '\0'; tail -c +9 "$1" | head -c 4; tail -c +21 "$1" | head -c -4; } > "$2"; { printf '\1'; cat "$1"; } > "$2.raw"; }
+frame() { { printf '\0'; dd if="$1" bs=1 skip=8 count=4 status=none; tail -c +21 "$1" | head -c -4; } > "$2"; { printf '\1'; cat "$1"; } > "$2.raw"; }
 frame "$T/s.scene" "$C/scene/synth"
 frame "$T/small.ckpt" "$C/ckpt/ply40"
 bin/train --scene "$T/s.scene" --iters 2 --threads 1 --gnn-every 1 --gnn-steps 1 --out "$T/g.ckpt" 2> /dev/null || true

@@ -1,20 +1,19 @@
 #!/usr/bin/env bash
 # make test-valgrind: memcheck on a short train run, an eval and a PLY export (the portable
 # x86-64-v3 build: valgrind cannot run AVX-512 code). Any invalid access, use of
-# uninitialized memory, or definite/indirect leak fails. tests/valgrind_hwy.c is preloaded
-# so that libhwy's static initializer (RDTSCP, which valgrind 3.19 cannot decode) runs.
+# uninitialized memory, or definite/indirect leak fails. valgrind runs through
+# pipelines/vg.sh (libhwy's RDTSCP shim preloaded).
 set -u
 cd "$(dirname "$0")/.."
 B=${BUILD:-build}; BIN=${BIN:-bin}
 T=$(mktemp -d /tmp/tasgs-valgrind.XXXXXX); trap 'rm -rf "$T"' EXIT
-gcc -O2 -shared -fPIC tests/valgrind_hwy.c -o "$T/hwy.so" || exit 1
 $BIN/synth-scene --out "$T/synth" --views 8 --width 48 --height 36 --gaussians 500 > /dev/null || exit 1
 $BIN/colmap-import --colmap "$T/synth" --init sparse --views 0 --out "$T/s.scene" > /dev/null || exit 1
 pass=0 fail=0
 vg() {
     local name=$1; shift
-    LD_PRELOAD="$T/hwy.so" valgrind --leak-check=full --errors-for-leak-kinds=definite,indirect --show-leak-kinds=definite,indirect \
-        --error-exitcode=3 "$@" > "$T/o.txt" 2> "$T/vg.txt"
+    bash pipelines/vg.sh --leak-check=full --errors-for-leak-kinds=definite,indirect --show-leak-kinds=definite,indirect \
+        --error-exitcode=3 -- "$@" > "$T/o.txt" 2> "$T/vg.txt"
     local rc=$?
     local sum; sum=$(grep -E 'ERROR SUMMARY|definitely lost|indirectly lost|possibly lost' "$T/vg.txt" | sed 's/^==[0-9]*== *//' | tr '\n' ';')
     if [ $rc -eq 0 ]; then echo "ok   valgrind $name: $sum"; pass=$((pass + 1))
