@@ -4,6 +4,7 @@
 #   make test       install deps, build, run the test suite
 #   make bench      rasterizer/trainer benchmark -> results/bench/
 #   make llff       the real-data runs of the foundation issue -> results/llff/
+#   make photos PHOTOS=DIR  a folder of photos (DIR/images/) -> COLMAP on the CPU -> a scored model
 #   make table2 / table3 / ablation   the paper's tables as one make target per run (pipelines/*.mk)
 #   make ablation-llff  NexusGS base, + opacity entropy, + topology, + SRB, + GNN on fern/flower, 3 views
 #   make flowinit       the NexusGS base from four flow-init variants (results/flowinit; VARIANTS=...)
@@ -19,7 +20,7 @@ SAN_C ?=
 CFLAGS += $(SAN) $(SAN_C) -std=gnu11 -fopenmp -fno-math-errno -Wall -Wextra -Wno-unused-parameter -Wno-format-truncation -I/usr/include/OpenEXR -Ilib
 CXXFLAGS ?= $(OPT) $(ARCH) -g
 CXXFLAGS += $(SAN) -std=c++17 -fopenmp -Wall -Ilib -I/usr/include/opencv4
-LDLIBS := -lopencv_dnn -lopencv_ximgproc -lopencv_video -lopencv_imgproc -lopencv_core -lOpenImageIO -lOpenImageIO_Util -lOpenEXRCore-3_1 -lflann -lstdc++ -lm -fopenmp
+LDLIBS := -lopencv_dnn -lopencv_ximgproc -lopencv_video -lopencv_imgproc -lopencv_core -lOpenImageIO -lOpenImageIO_Util -lOpenEXRCore-3_1 -lflann -ljpeg -lstdc++ -lm -fopenmp
 BUILD ?= build
 BIN ?= bin
 
@@ -40,7 +41,7 @@ FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
 TEST_BIN := $(BUILD)/tests/hardcases $(BUILD)/tests/imgcmp $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
   $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz_%)
 
-.PHONY: all deps table2 table3 ablation flowinit speed-error test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench bench-ab bench-ir llff ablation-llff clean
+.PHONY: all deps photos quality table2 table3 ablation flowinit speed-error test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench bench-ab bench-ir llff ablation-llff clean
 all: $(TOOL_BIN)
 
 # rebuild everything when the flags change (NATIVE=1 vs the portable default)
@@ -77,7 +78,7 @@ $(BUILD)/tests/%: tests/%.c $(BUILD)/libtasgs.a
 	$(CC) $(CFLAGS) $< $(BUILD)/libtasgs.a $(LDLIBS) -o $@
 
 # Debian 12 packages; installed only when missing (needs root)
-PKGS := gcc g++ make libopencv-dev libopenimageio-dev libflann-dev libopenexr-dev colmap \
+PKGS := gcc g++ make libopencv-dev libopenimageio-dev libflann-dev libopenexr-dev libjpeg62-turbo-dev colmap \
         python3-numpy python3-torch python3-torchvision pkg-config
 deps:
 	@missing=$$(for p in $(PKGS); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
@@ -172,12 +173,21 @@ table3: all
 ablation: all
 	$(MAKE) -f pipelines/ablation.mk DATA=$(DATA) MODELS=$(MODELS) BIN=$(BIN) THREADS=$(THREADS) ablation
 
+# the base-quality rows (NexusGS + each prior-free regularizer, LLFF, 3 views, validation
+# frames scored beside the test views): pipelines/quality.mk
+quality: all
+	$(MAKE) -f pipelines/quality.mk DATA=$(DATA) MODELS=$(MODELS) BIN=$(BIN) THREADS=$(THREADS) quality
+
 llff: all
 	DATA=$(DATA) THREADS=$(THREADS) bash pipelines/llff.sh
 
 # the NexusGS base from four flow-init variants (DIS preset, forward-backward check), issue #3
 flowinit: all
 	DATA=$(DATA) BIN=$(BIN) THREADS=$(THREADS) bash pipelines/flowinit.sh
+
+# from a folder of photos to a scored model: make photos PHOTOS=DIR [OUT=runs/photos] (pipelines/photos.mk)
+photos: all
+	$(MAKE) -f pipelines/photos.mk BIN=$(BIN) THREADS=$(THREADS) PHOTOS=$(PHOTOS) $(if $(OUT),OUT=$(OUT)) photos
 
 clean:
 	rm -rf $(BUILD) $(BIN)

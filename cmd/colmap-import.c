@@ -1,15 +1,28 @@
-/* colmap-import - LLFF folder or COLMAP model -> the project's scene file. */
+/* colmap-import - LLFF folder, COLMAP model or a folder of photos -> the project's scene file. */
 #include "cli.h"
 #include "import.h"
+#include "sfm.h"
 
 static void help(void) {
-    printf("usage: colmap-import (--llff DIR | --colmap DIR) --out SCENE [--work DIR]\n"
+    printf("usage: colmap-import (--llff DIR | --colmap DIR | --sfm DIR) --out SCENE [--work DIR]\n"
            "                     [--views N] [--downsample F] [--init colmap|random|sparse|flow|none]\n"
            "                     [--init-points N] [--seed S] [--threads T] [--colmap-exe PATH]\n"
            "                     [--flow-near K] [--flow-epi PX] [--flow-preset P] [--flow-fb PX]\n"
            "LLFF: DIR/poses_bounds.npy + DIR/images_F/ (or DIR/images/, resized with OpenImageIO).\n"
            "COLMAP: DIR/sparse/0 (bin or txt) + DIR/images/; distorted cameras are undistorted\n"
            "with 'colmap image_undistorter'.\n"
+           "--sfm: DIR/images/ alone; COLMAP reconstructs it on the CPU (feature_extractor, a matcher,\n"
+           "mapper, the largest model, image_undistorter), kept in WORK/sfm and reused when the same\n"
+           "command runs again (other options or photos on that folder are refused). Options:\n"
+           "  --camera-model M    SIMPLE_RADIAL (default), OPENCV, PINHOLE, ... one camera shared by\n"
+           "                      all photos unless --camera-per-image\n"
+           "  --max-image-size N  SIFT on photos scaled to at most N pixels a side (default 3200)\n"
+           "  --matcher M         auto (default: exhaustive up to %d photos, sequential above),\n"
+           "                      exhaustive, sequential (ordered video frames; --overlap K, default\n"
+           "                      10). No vocabulary-tree matching: its file cannot be had offline.\n"
+           "  --min-registered F  fail when fewer than this share of the photos register (0.5)\n"
+           "Photos COLMAP cannot register are listed and left out of the scene; the split below\n"
+           "runs over the registered ones. Default --init for --sfm: sparse (the model's points).\n"
            "Split: images sorted by name, test = index %% 8 == 0, train = rint(linspace(0, rest-1, N))\n"
            "over the rest; --views 0 = all non-test views.\n"
            "--init colmap: COLMAP triangulation of the training views with their known poses;\n"
@@ -21,50 +34,93 @@ static void help(void) {
            "--flow-preset: DIS 0 ultrafast, 1 fast, 2 medium, 3 medium at full resolution (default).\n"
            "--flow-fb PX: also drop matches whose backward flow does not return within PX pixels\n"
            "(forward-backward check; not in NexusGS; default 0 = off).\n"
-           "Prints the scene path and counts as JSON on stdout.\n");
+           "Prints the scene path and counts as JSON on stdout (with --sfm, the reconstruction's).\n",
+           SFM_EXHAUSTIVE_MAX);
+}
+
+static void sfm_progress(void *ctx, const char *stage, double seconds, int reused) {
+    (void)ctx;
+    if (reused) fprintf(stderr, "colmap-import: sfm %-17s reused (%.1f s when it ran)\n", stage, seconds);
+    else fprintf(stderr, "colmap-import: sfm %-17s %.1f s\n", stage, seconds);
 }
 
 int main(int argc, char **argv) {
     cli_tool = "colmap-import";
     ImportOpts o = {0};
-    o.downsample = 1; o.init = "colmap"; o.init_points = -1; o.flow_preset = 3; o.colmap_exe = "colmap";
-    const char *out = NULL, *work = NULL;
+    o.downsample = 1; o.init = NULL; o.init_points = -1; o.flow_preset = 3; o.colmap_exe = "colmap";
+    const char *out = NULL, *work = NULL, *sfm_dir = NULL;
+    SfmOpts so = {0};
+    so.camera_model = "SIMPLE_RADIAL"; so.single_camera = 1; so.matcher = "auto"; so.overlap = 10; so.min_registered = 0.5;
+    so.progress = sfm_progress;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) { help(); return 0; }
         else if (!strcmp(a, "--llff")) o.llff = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--colmap")) o.colmap = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--sfm")) sfm_dir = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--camera-model")) so.camera_model = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--camera-per-image")) so.single_camera = 0;
+        else if (!strcmp(a, "--max-image-size")) so.max_image_size = (int)cli_int(argc, argv, &i, 16, 16384);
+        else if (!strcmp(a, "--matcher")) so.matcher = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--overlap")) so.overlap = (int)cli_int(argc, argv, &i, 1, 1000);
+        else if (!strcmp(a, "--min-registered")) so.min_registered = cli_num(argc, argv, &i, 0, 1);
         else if (!strcmp(a, "--out")) out = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--work")) work = cli_arg(argc, argv, &i);
-        else if (!strcmp(a, "--views")) o.views = (int)cli_int(argc, argv, &i);
-        else if (!strcmp(a, "--downsample")) o.downsample = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--views")) o.views = (int)cli_int(argc, argv, &i, 0, 100000);
+        else if (!strcmp(a, "--downsample")) o.downsample = (int)cli_int(argc, argv, &i, 1, 64);
         else if (!strcmp(a, "--init")) o.init = cli_arg(argc, argv, &i);
-        else if (!strcmp(a, "--init-points")) o.init_points = (int)cli_int(argc, argv, &i);
-        else if (!strcmp(a, "--seed")) o.seed = (uint64_t)cli_int(argc, argv, &i);
-        else if (!strcmp(a, "--threads")) o.threads = (int)cli_int(argc, argv, &i);
-        else if (!strcmp(a, "--flow-near")) o.flow_near = (int)cli_int(argc, argv, &i);
-        else if (!strcmp(a, "--flow-epi")) o.flow_epi_px = atof(cli_arg(argc, argv, &i));
-        else if (!strcmp(a, "--flow-preset")) o.flow_preset = (int)cli_int(argc, argv, &i);
-        else if (!strcmp(a, "--flow-fb")) o.flow_fb_px = atof(cli_arg(argc, argv, &i));
+        else if (!strcmp(a, "--init-points")) o.init_points = (int)cli_int(argc, argv, &i, 0, 100000000);
+        else if (!strcmp(a, "--seed")) o.seed = (uint64_t)cli_int(argc, argv, &i, 0, 2147483647);
+        else if (!strcmp(a, "--threads")) o.threads = (int)cli_int(argc, argv, &i, 1, CLI_MAX_THREADS);
+        else if (!strcmp(a, "--flow-near")) o.flow_near = (int)cli_int(argc, argv, &i, 1, 64);
+        else if (!strcmp(a, "--flow-epi")) o.flow_epi_px = cli_num(argc, argv, &i, 0, 1e4);
+        else if (!strcmp(a, "--flow-preset")) o.flow_preset = (int)cli_int(argc, argv, &i, 0, 3);
+        else if (!strcmp(a, "--flow-fb")) o.flow_fb_px = cli_num(argc, argv, &i, 0, 1e4);
         else if (!strcmp(a, "--colmap-exe")) o.colmap_exe = cli_arg(argc, argv, &i);
         else cli_usage_fail("unexpected argument '%s'", a);
     }
     if (!out) cli_usage_fail("%s", "--out is required");
-    if (!o.llff == !o.colmap) cli_usage_fail("%s", "give one of --llff DIR or --colmap DIR");
-    if (o.flow_preset < 0 || o.flow_preset > 3) cli_usage_fail("%s", "--flow-preset must be 0..3");
-    if (!(o.flow_fb_px >= 0 && o.flow_fb_px < 1e6)) cli_usage_fail("%s", "--flow-fb must be >= 0");
-    if (o.downsample < 1 || o.downsample > 64) cli_usage_fail("%s", "--downsample must be 1..64");
+    if (!!o.llff + !!o.colmap + !!sfm_dir != 1) cli_usage_fail("%s", "give one of --llff DIR, --colmap DIR or --sfm DIR");
+    if (strcmp(so.matcher, "auto") && strcmp(so.matcher, "exhaustive") && strcmp(so.matcher, "sequential"))
+        cli_usage_fail("--matcher is auto, exhaustive or sequential, not '%s'", so.matcher);
+    if (colmap_model_from_name(so.camera_model) < 0 && strcmp(so.camera_model, "SIMPLE_RADIAL_FISHEYE") &&
+        strcmp(so.camera_model, "RADIAL_FISHEYE") && strcmp(so.camera_model, "OPENCV_FISHEYE") &&
+        strcmp(so.camera_model, "FULL_OPENCV"))
+        cli_usage_fail("unknown --camera-model '%s' (SIMPLE_RADIAL, OPENCV, PINHOLE, ...)", so.camera_model);
+    if (!o.init) o.init = sfm_dir ? "sparse" : "colmap";
     char wbuf[4096];
     if (!work) { snprintf(wbuf, sizeof wbuf, "%s.work", out); work = wbuf; }
     o.work = work;
     Scene s;
     double t0 = tg_now();
-    if (import_scene(&o, &s) < 0) cli_fail();
-    if (scene_write(out, &s) < 0) cli_fail();
+    SfmReport sr = {0};
+    if (sfm_dir) {
+        so.dir = sfm_dir; so.work = work; so.threads = o.threads; so.colmap_exe = o.colmap_exe;
+        if (sfm_reconstruct(&so, &sr) < 0) { sfm_report_free(&sr); cli_fail(); }
+        for (int k = 0; k < sr.n_unregistered; k++)
+            fprintf(stderr, "colmap-import: sfm: '%s' was not registered; it is left out of the scene\n", sr.unregistered[k]);
+        o.colmap = sr.model_dir;
+    }
+    if (import_scene(&o, &s) < 0) { sfm_report_free(&sr); cli_fail(); }
+    if (scene_write(out, &s) < 0) { sfm_report_free(&sr); cli_fail(); }
     printf("{\"scene\": \"%s\", \"images\": %d, \"train\": %d, \"test\": %d, \"points\": %d, \"init\": \"%s\", "
-           "\"width\": %d, \"height\": %d, \"seconds\": %.2f}\n",
+           "\"width\": %d, \"height\": %d, \"seconds\": %.2f",
            out, s.n_images, scene_count(&s, SPLIT_TRAIN), scene_count(&s, SPLIT_TEST), s.n_points, o.init,
            s.n_images ? s.img[0].w : 0, s.n_images ? s.img[0].h : 0, tg_now() - t0);
+    if (sfm_dir) {
+        printf(", \"sfm\": {\"photos\": %d, \"registered\": %d, \"models\": %d, \"points\": %d, "
+               "\"mean_reprojection_error_px\": %.4f, \"matcher\": \"%s\", \"model\": \"%s\", \"log\": \"%s\", \"seconds\": {",
+               sr.images, sr.registered, sr.models, sr.points, sr.mean_reproj_px, sr.matcher, sr.model_dir, sr.log);
+        for (int k = 0; k < SFM_NSTAGES; k++) printf("%s\"%s\": %.2f", k ? ", " : "", sfm_stage_names[k], sr.seconds[k]);
+        printf("}, \"reused\": [");
+        int first = 1;
+        for (int k = 0; k < SFM_NSTAGES; k++) if (sr.reused[k]) { printf("%s\"%s\"", first ? "" : ", ", sfm_stage_names[k]); first = 0; }
+        printf("], \"unregistered\": [");
+        for (int k = 0; k < sr.n_unregistered; k++) printf("%s\"%s\"", k ? ", " : "", sr.unregistered[k]);
+        printf("]}");
+    }
+    printf("}\n");
+    sfm_report_free(&sr);
     scene_free(&s);
     return 0;
 }

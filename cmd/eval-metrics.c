@@ -16,10 +16,11 @@
 #include <sys/stat.h>
 
 static void help(void) {
-    printf("usage: eval-metrics --scene SCENE --ckpt CKPT [--renders DIR] [--exr] [--split test|train]\n"
+    printf("usage: eval-metrics --scene SCENE --ckpt CKPT [--renders DIR] [--exr] [--split test|train|val]\n"
            "                    [--out FILE] [--threads T] [--repeat R] [--lpips alex|vgg --lpips-weights FILE]\n"
            "                    [--labels DIR] [--sh-degree N] [--sheet FILE.png [--sheet-scale S]]\n"
-           "Renders every view of the split (default test), writes 8-bit PNG renders (and with\n"
+           "Renders every view of the split (default test; val: the views neither test nor training,\n"
+           "where choices are made), writes 8-bit PNG renders (and with\n"
            "--exr float EXR with R,G,B, A = alpha and Z = depth) to DIR, scores PSNR/SSIM on the\n"
            "8-bit images and times rendering (median of R repeats per view). LPIPS (v0.1) needs a\n"
            "weights file made by tests/lpips_convert.py from torchvision's pretrained backbone;\n"
@@ -49,23 +50,22 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--renders")) renders = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--out")) out = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--split")) split_name = cli_arg(argc, argv, &i);
-        else if (!strcmp(a, "--threads")) threads = (int)cli_int(argc, argv, &i);
-        else if (!strcmp(a, "--repeat")) repeat = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--threads")) threads = (int)cli_int(argc, argv, &i, 1, CLI_MAX_THREADS);
+        else if (!strcmp(a, "--repeat")) repeat = (int)cli_int(argc, argv, &i, 1, 1000);
         else if (!strcmp(a, "--lpips")) lpips_net = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--lpips-weights")) lpips_path = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--labels")) labels = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--exr")) exr = 1;
-        else if (!strcmp(a, "--sh-degree")) sh_cap = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--sh-degree")) sh_cap = (int)cli_int(argc, argv, &i, 0, 3);
         else if (!strcmp(a, "--sheet")) sheet_path = cli_arg(argc, argv, &i);
-        else if (!strcmp(a, "--sheet-scale")) sheet_scale = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--sheet-scale")) sheet_scale = (int)cli_int(argc, argv, &i, 1, 16);
         else cli_usage_fail("unexpected argument '%s'", a);
     }
     if (!scene_path || !ckpt) cli_usage_fail("%s", "--scene and --ckpt are required");
-    int split = !strcmp(split_name, "test") ? SPLIT_TEST : !strcmp(split_name, "train") ? SPLIT_TRAIN : -1;
-    if (split < 0) cli_usage_fail("--split must be test or train, not '%s'", split_name);
-    if (repeat < 1) repeat = 1;
-    if (sheet_scale < 1 || sheet_scale > 16) cli_usage_fail("%s", "--sheet-scale must be 1..16");
-    if (sh_cap < 0 || sh_cap > 3) cli_usage_fail("%s", "--sh-degree must be 0..3");
+    /* val: the validation frames, neither test nor training views (every choice is made there) */
+    int split = !strcmp(split_name, "test") ? SPLIT_TEST : !strcmp(split_name, "train") ? SPLIT_TRAIN
+              : !strcmp(split_name, "val") ? SPLIT_UNUSED : -1;
+    if (split < 0) cli_usage_fail("--split must be test, train or val, not '%s'", split_name);
     if (threads <= 0) threads = omp_get_max_threads();
     Scene s;
     if (scene_read(scene_path, &s) < 0) cli_fail();

@@ -10,6 +10,7 @@
 #include <errno.h>
 #include <unistd.h>
 #include <stdarg.h>
+#include <math.h>
 
 static void help(void) {
     printf("usage: seg-labels --scene SCENE --out DIR (--model FILE [network flags] | --method graph [graph flags])\n"
@@ -73,23 +74,29 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--method")) method = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--input-size")) {
             const char *v = cli_arg(argc, argv, &i);
-            if (sscanf(v, "%dx%d", &no.in_w, &no.in_h) != 2) cli_usage_fail("--input-size wants WxH, got '%s'", v);
-        } else if (!strcmp(a, "--scale")) no.scale = atof(cli_arg(argc, argv, &i));
+            char end;
+            if (sscanf(v, "%dx%d%c", &no.in_w, &no.in_h, &end) != 2 || no.in_w < 1 || no.in_h < 1 || no.in_w > 16384 ||
+                no.in_h > 16384)
+                cli_usage_fail("--input-size wants WxH with each side in [1, 16384], got '%s'", v);
+        } else if (!strcmp(a, "--scale")) no.scale = cli_num(argc, argv, &i, 1e-6, 1e6);
         else if (!strcmp(a, "--mean")) {
             const char *v = cli_arg(argc, argv, &i);
-            if (sscanf(v, "%lf,%lf,%lf", &no.mean[0], &no.mean[1], &no.mean[2]) != 3) cli_usage_fail("--mean wants R,G,B, got '%s'", v);
+            char end;
+            if (sscanf(v, "%lf,%lf,%lf%c", &no.mean[0], &no.mean[1], &no.mean[2], &end) != 3 ||
+                !(fabs(no.mean[0]) <= 255 && fabs(no.mean[1]) <= 255 && fabs(no.mean[2]) <= 255))
+                cli_usage_fail("--mean wants R,G,B, each in [-255, 255], got '%s'", v);
         } else if (!strcmp(a, "--channel-order")) {
             const char *v = cli_arg(argc, argv, &i);
             if (strcmp(v, "rgb") && strcmp(v, "bgr")) cli_usage_fail("--channel-order is rgb or bgr, not '%s'", v);
             no.bgr = !strcmp(v, "bgr");
-        } else if (!strcmp(a, "--background")) background = (int)cli_int(argc, argv, &i);
+        } else if (!strcmp(a, "--background")) background = (int)cli_int(argc, argv, &i, -1, 65534);
         else if (!strcmp(a, "--class-names")) names = cli_arg(argc, argv, &i);
-        else if (!strcmp(a, "--classes")) go.n_classes = (int)cli_int(argc, argv, &i);
-        else if (!strcmp(a, "--sigma")) go.sigma = atof(cli_arg(argc, argv, &i));
-        else if (!strcmp(a, "--k")) go.k = atof(cli_arg(argc, argv, &i));
-        else if (!strcmp(a, "--min-size")) go.min_size = (int)cli_int(argc, argv, &i);
-        else if (!strcmp(a, "--seed")) go.seed = (uint64_t)cli_int(argc, argv, &i);
-        else if (!strcmp(a, "--threads")) threads = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--classes")) go.n_classes = (int)cli_int(argc, argv, &i, 1, 65535);
+        else if (!strcmp(a, "--sigma")) go.sigma = cli_num(argc, argv, &i, 0, 1e3);
+        else if (!strcmp(a, "--k")) go.k = cli_num(argc, argv, &i, 0, 1e9);
+        else if (!strcmp(a, "--min-size")) go.min_size = (int)cli_int(argc, argv, &i, 0, 100000000);
+        else if (!strcmp(a, "--seed")) go.seed = (uint64_t)cli_int(argc, argv, &i, 0, 2147483647);
+        else if (!strcmp(a, "--threads")) threads = (int)cli_int(argc, argv, &i, 1, CLI_MAX_THREADS);
         else cli_usage_fail("unexpected argument '%s'", a);
     }
     if (!scene_path || !dir) cli_usage_fail("%s", "--scene and --out are required");

@@ -24,11 +24,11 @@ int main(int argc, char **argv) {
         const char *a = argv[i];
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) { help(); return 0; }
         else if (!strcmp(a, "--out")) out = cli_arg(argc, argv, &i);
-        else if (!strcmp(a, "--views")) views = (int)cli_int(argc, argv, &i);
-        else if (!strcmp(a, "--width")) W = (int)cli_int(argc, argv, &i);
-        else if (!strcmp(a, "--height")) H = (int)cli_int(argc, argv, &i);
-        else if (!strcmp(a, "--gaussians")) G = (int)cli_int(argc, argv, &i);
-        else if (!strcmp(a, "--seed")) seed = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--views")) views = (int)cli_int(argc, argv, &i, 1, 10000);
+        else if (!strcmp(a, "--width")) W = (int)cli_int(argc, argv, &i, 1, 16384);
+        else if (!strcmp(a, "--height")) H = (int)cli_int(argc, argv, &i, 1, 16384);
+        else if (!strcmp(a, "--gaussians")) G = (int)cli_int(argc, argv, &i, 1, 100000000);
+        else if (!strcmp(a, "--seed")) seed = (int)cli_int(argc, argv, &i, 0, 2147483647);
         else cli_usage_fail("unexpected argument '%s'", a);
     }
     if (!out) cli_usage_fail("%s", "--out is required");
@@ -67,7 +67,7 @@ int main(int argc, char **argv) {
         opac[i] = 3.0f;
         for (int a = 0; a < 3; a++) sh[48 * (size_t)i + a] = (c[a] - 0.5f) / C0;
     }
-    GaussIn g = {G, 0, mean, scale, rot, opac, sh};
+    GaussIn g = {G, 0, mean, scale, rot, opac, sh, NULL};
     ColmapModel m = {0};
     m.cameras = calloc(views, sizeof *m.cameras);
     m.images = calloc(views, sizeof *m.images);

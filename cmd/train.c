@@ -42,8 +42,8 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--scene")) scene = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--out")) out = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--resume")) resume = cli_arg(argc, argv, &i);
-        else if (!strcmp(a, "--save-every")) save_every = (int)cli_int(argc, argv, &i);
-        else if (!strcmp(a, "--threads")) threads = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(a, "--save-every")) save_every = (int)cli_int(argc, argv, &i, 0, 100000000);
+        else if (!strcmp(a, "--threads")) threads = (int)cli_int(argc, argv, &i, 1, CLI_MAX_THREADS);
         else if (!strcmp(a, "--quiet")) quiet = 1;
         else if (!strcmp(a, "--snapshots")) snaps = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--preset")) preset = cli_arg(argc, argv, &i);

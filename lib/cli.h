@@ -1,6 +1,7 @@
 /* cli.h - the few helpers every command main shares (header-only, commands only). */
 #ifndef TG_CLI_H
 #define TG_CLI_H
+#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -8,6 +9,7 @@
 #include "optim.h"
 
 static const char *cli_tool = "tool";
+#define CLI_MAX_THREADS 1024   /* --threads of every tool lies in [1, CLI_MAX_THREADS] */
 static void cli_usage_fail(const char *fmt, const char *arg) {
     fprintf(stderr, "%s: ", cli_tool);
     fprintf(stderr, fmt, arg);
@@ -23,11 +25,26 @@ static inline const char *cli_arg(int argc, char **argv, int *i) {
     if (*i + 1 >= argc) cli_usage_fail("option '%s' needs a value", argv[*i]);
     return argv[++*i];
 }
-static inline long cli_int(int argc, char **argv, int *i) {
+/* the value of a numeric option, which must lie in [lo, hi]: anything else is a usage error
+ * naming the option, its range and the value given */
+static void cli_range_fail(const char *name, double lo, double hi, const char *v, const char *kind) {
+    fprintf(stderr, "%s: option '%s' needs %s in [%.10g, %.10g], not '%s'\n(try '%s --help')\n", cli_tool, name, kind, lo, hi,
+            v, cli_tool);
+    exit(2);
+}
+static inline long cli_int(int argc, char **argv, int *i, long lo, long hi) {
     const char *name = argv[*i], *v = cli_arg(argc, argv, i);
     char *e;
+    errno = 0;
     long x = strtol(v, &e, 10);
-    if (e == v || *e) cli_usage_fail("option needs an integer: '%s'", name);
+    if (e == v || *e || errno || x < lo || x > hi) cli_range_fail(name, (double)lo, (double)hi, v, "an integer");
+    return x;
+}
+static inline double cli_num(int argc, char **argv, int *i, double lo, double hi) {
+    const char *name = argv[*i], *v = cli_arg(argc, argv, i);
+    char *e;
+    double x = strtod(v, &e);
+    if (e == v || *e || !(x >= lo && x <= hi)) cli_range_fail(name, lo, hi, v, "a number");
     return x;
 }
 /* help lines for train's options named prefix... (every one for ""), except the names in skip
@@ -42,7 +59,7 @@ static inline void cli_opts_help(const char *prefix, const char *const *skip, in
         snprintf(flag, sizeof flag, "%s", d->name);
         for (char *c = flag; *c; c++) if (*c == '_') *c = '-';
         if (d->type == 's') printf("  --%-*s %s (default none)\n", width, flag, d->help);
-        else printf("  --%-*s %s (default %g)\n", width, flag, d->help, d->def);
+        else printf("  --%-*s %s (default %g, in [%.10g, %.10g])\n", width, flag, d->help, d->def, d->min, d->max);
     }
 }
 /* argv[*i] is --OPTION and argv[*i + 1] its value, one of train's options: set on o (a bad
@@ -55,7 +72,9 @@ static inline void cli_opt_override(int argc, char **argv, int *i, TrainOpts *o,
     const char *v = cli_arg(argc, argv, i);
     int rc = train_opts_set(o, name, v);
     if (rc == -1) cli_usage_fail("unknown option '%s'", a);
-    if (rc == -2) cli_usage_fail("bad value for '%s'", a);
+    const OptDef *d = train_optdef(name);
+    if (rc == -2 && d->type == 's') cli_usage_fail("bad value for '%s'", a);
+    if (rc == -2 || rc == -3) cli_range_fail(a, d->min, d->max, v, d->type == 'i' ? "an integer" : "a number");
     int w = snprintf(override + *olen, cap - *olen, "%s=%s\n", name, v);
     if (w > 0 && (size_t)w < cap - *olen) *olen += (size_t)w;
 }
@@ -78,7 +97,7 @@ static inline void cli_stage_args(int argc, char **argv, const char *flags, void
         else if (!strcmp(s, "--scene")) a->scene = cli_arg(argc, argv, &i);
         else if (!strcmp(s, "--ckpt")) a->ckpt = cli_arg(argc, argv, &i);
         else if (!strcmp(s, "--out")) a->out = cli_arg(argc, argv, &i);
-        else if (!strcmp(s, "--threads")) a->threads = (int)cli_int(argc, argv, &i);
+        else if (!strcmp(s, "--threads")) a->threads = (int)cli_int(argc, argv, &i, 1, CLI_MAX_THREADS);
         else if (!strncmp(s, flags, strlen(flags))) cli_opt_override(argc, argv, &i, &check, a->override, sizeof a->override, &olen);
         else cli_usage_fail("unexpected argument '%s'", s);
     }

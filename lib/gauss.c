@@ -85,7 +85,7 @@ void gs_zero_grad(Gaussians *gs) {
 
 #ifndef TG_DOUBLE
 GaussIn gs_view(const Gaussians *gs) {
-    return (GaussIn){gs->n, gs->sh_degree, gs->p[P_MEAN], gs->p[P_SCALE], gs->p[P_ROT], gs->p[P_OPAC], gs->p[P_SH]};
+    return (GaussIn){gs->n, gs->sh_degree, gs->p[P_MEAN], gs->p[P_SCALE], gs->p[P_ROT], gs->p[P_OPAC], gs->p[P_SH], NULL};
 }
 GaussGrad gs_grad(Gaussians *gs) {
     gs->grad_zero = 0;

@@ -78,9 +78,9 @@ void R_to_quat(const double R[9], double q[4]) {
 }
 
 /* ---- helpers */
-static int is_dir(const char *p) { struct stat st; return stat(p, &st) == 0 && S_ISDIR(st.st_mode); }
-static int is_file(const char *p) { struct stat st; return stat(p, &st) == 0 && S_ISREG(st.st_mode); }
-static int mkdirs(const char *p) {
+int is_dir(const char *p) { struct stat st; return stat(p, &st) == 0 && S_ISDIR(st.st_mode); }
+int is_file(const char *p) { struct stat st; return stat(p, &st) == 0 && S_ISREG(st.st_mode); }
+int mkdirs(const char *p) {
     char b[4096];
     snprintf(b, sizeof b, "%s", p);
     for (char *s = b + 1; *s; s++)
@@ -96,8 +96,7 @@ static int is_image_name(const char *n) {
     return !strcmp(x, "png") || !strcmp(x, "jpg") || !strcmp(x, "jpeg") || !strcmp(x, "exr") || !strcmp(x, "tif") || !strcmp(x, "tiff");
 }
 static int cmp_str(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
-/* sorted image file names in dir; caller frees each and the array */
-static int list_images(const char *dir, char ***names) {
+int list_images(const char *dir, char ***names) {
     DIR *d = opendir(dir);
     if (!d) return tg_err("cannot open '%s': %s", dir, strerror(errno));
     int n = 0, cap = 0;
@@ -134,7 +133,8 @@ int run_logged(const char *log, char *const argv[]) {
     return 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
 }
 
-/* resize every image of the scene by 1/factor into outdir (skips existing ones of the right size) */
+/* resize every image of the scene by 1/factor into outdir. Every source is decoded (so a
+ * damaged frame is refused here); an existing output of the right size is not rewritten. */
 static int resize_images(Scene *s, const char *outdir, int factor, int threads) {
     if (mkdirs(outdir) < 0) return -1;
     int err = 0;
@@ -148,12 +148,11 @@ static int resize_images(Scene *s, const char *outdir, int factor, int threads) 
         char *dot = strrchr(dst, '.');
         if (dot && (!strcasecmp(dot, ".jpg") || !strcasecmp(dot, ".jpeg"))) strcpy(dot, ".png");
         int ow, oh;
-        if (!(is_file(dst) && image_size(dst, &ow, &oh) == 0 && ow == w && oh == h)) {
-            if (image_resize_file(m->path, dst, w, h) < 0) {
+        int have = is_file(dst) && image_size(dst, &ow, &oh) == 0 && ow == w && oh == h;
+        if (have ? image_check(m->path, &ow, &oh) < 0 : image_resize_file(m->path, dst, w, h) < 0) {
 #pragma omp critical
-                { if (!err) snprintf(errmsg, sizeof errmsg, "%s", tg_errmsg()); err = 1; }
-                continue;
-            }
+            { if (!err) snprintf(errmsg, sizeof errmsg, "%s", tg_errmsg()); err = 1; }
+            continue;
         }
         double sx = (double)w / m->w, sy = (double)h / m->h;
         m->fx *= sx; m->fy *= sy; m->cx *= sx; m->cy *= sy;
@@ -204,8 +203,8 @@ static int import_llff(const ImportOpts *o, Scene *s) {
         char full[4096];
         snprintf(full, sizeof full, "%s/%s", imgdir, names[i]);
         abspath(full, m->path, sizeof m->path);
-        int w, h;
-        if (image_size(m->path, &w, &h) < 0) { rc = -1; break; }
+        int w, h;   /* a full decode unless resize_images decodes it below */
+        if ((resize ? image_size(m->path, &w, &h) : image_check(m->path, &w, &h)) < 0) { rc = -1; break; }
         double H = r[4], W = r[9], f = r[14];
         int bad = !(H > 0 && W > 0 && f > 0);
         for (int k = 0; k < 15; k++) bad |= !isfinite(r[k]);
@@ -276,7 +275,13 @@ static int import_colmap(const ImportOpts *o, Scene *s) {
     for (int i = 0; i < m.n_cameras; i++) distorted |= m.cameras[i].model != CM_PINHOLE && m.cameras[i].model != CM_SIMPLE_PINHOLE;
     int pre = 0;
     if (distorted) {
-        /* COLMAP's own undistortion: images and a PINHOLE model in work/undistorted */
+        /* COLMAP's own undistortion: images and a PINHOLE model in work/undistorted, from
+         * sources decoded here first (the undistorter writes whole images from damaged ones) */
+        for (int i = 0; i < m.n_images; i++) {
+            int w, h;
+            snprintf(p, sizeof p, "%s/%s", imgdir, m.images[i].name);
+            if (image_check(p, &w, &h) < 0) { colmap_free(&m); return -1; }
+        }
         colmap_free(&m);
         char out[4096], log[4096];
         snprintf(out, sizeof out, "%s/undistorted", o->work);
@@ -304,7 +309,7 @@ static int import_colmap(const ImportOpts *o, Scene *s) {
         for (int i = 0; i < s->n_images; i++) {
             SceneImage *im = &s->img[i];
             int w, h;
-            if (image_size(im->path, &w, &h) < 0) return -1;
+            if (image_check(im->path, &w, &h) < 0) return -1;
             double sx = (double)w / im->w, sy = (double)h / im->h;
             im->fx *= sx; im->fy *= sy; im->cx *= sx; im->cy *= sy; im->w = w; im->h = h;
         }
@@ -312,9 +317,10 @@ static int import_colmap(const ImportOpts *o, Scene *s) {
         snprintf(p, sizeof p, "%s/images_%d", o->work, o->downsample);
         if (resize_images(s, p, o->downsample, o->threads) < 0) return -1;
     }
+    int decoded = pre || distorted || o->downsample > 1;   /* every source decoded above */
     for (int i = 0; i < s->n_images; i++) {
         int w, h;
-        if (image_size(s->img[i].path, &w, &h) < 0) return -1;
+        if ((decoded ? image_size(s->img[i].path, &w, &h) : image_check(s->img[i].path, &w, &h)) < 0) return -1;
         if (w != s->img[i].w || h != s->img[i].h)
             return tg_err("'%s' is %dx%d but its camera says %dx%d", s->img[i].path, w, h, s->img[i].w, s->img[i].h);
     }

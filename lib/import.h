@@ -28,6 +28,14 @@ typedef struct {
 
 int import_scene(const ImportOpts *o, Scene *s);
 
+/* file helpers: is_dir/is_file (1 or 0), mkdirs (mkdir -p; 0 or -1 + tg_err) */
+int is_dir(const char *p);
+int is_file(const char *p);
+int mkdirs(const char *p);
+/* the image files of dir (png, jpg, jpeg, exr, tif, tiff; any case), sorted by name: their
+ * count, or -1 + tg_err; the caller frees each name and the array */
+int list_images(const char *dir, char ***names);
+
 /* run argv with stdout/stderr appended to log; returns the exit status or -1 */
 int run_logged(const char *log, char *const argv[]);
 

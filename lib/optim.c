@@ -6,70 +6,73 @@
 
 #define O(f) offsetof(TrainOpts, f)
 const OptDef train_optdefs[] = {
-    {"iters", 'i', O(iters), 30000, "training iterations"},
-    {"seed", 'i', O(seed), 0, "random seed (camera order, splits)"},
-    {"sh_degree", 'i', O(sh_degree), 3, "maximum SH degree"},
-    {"sh_interval", 'i', O(sh_interval), 1000, "raise the active SH degree every N iterations"},
-    {"lr_pos_init", 'd', O(lr_pos_init), 0.00016, "position learning rate at the start (x scene extent)"},
-    {"lr_pos_final", 'd', O(lr_pos_final), 0.0000016, "position learning rate at the end (x scene extent)"},
-    {"lr_pos_delay_mult", 'd', O(lr_pos_delay_mult), 0.01, "position lr delay multiplier (no delay steps)"},
-    {"lr_pos_steps", 'i', O(lr_pos_steps), 30000, "length of the position schedule"},
-    {"lr_feature", 'd', O(lr_feature), 0.0025, "SH DC learning rate (rest: /20)"},
-    {"lr_opacity", 'd', O(lr_opacity), 0.05, "opacity learning rate"},
-    {"lr_scaling", 'd', O(lr_scaling), 0.005, "scale learning rate"},
-    {"lr_rotation", 'd', O(lr_rotation), 0.001, "rotation learning rate"},
-    {"lambda_dssim", 'd', O(lambda_dssim), 0.2, "weight of (1 - SSIM) in the loss"},
-    {"densify_from", 'i', O(densify_from), 500, "densify after this iteration"},
-    {"densify_until", 'i', O(densify_until), 15000, "densify before this iteration"},
-    {"densify_interval", 'i', O(densify_interval), 100, "densify every N iterations"},
-    {"densify_grad", 'd', O(densify_grad), 0.0002, "view-space gradient threshold (NDC units)"},
-    {"percent_dense", 'd', O(percent_dense), 0.01, "clone/split size boundary (x extent)"},
-    {"opacity_reset", 'i', O(opacity_reset), 3000, "reset opacities every N iterations"},
-    {"prune_opacity", 'd', O(prune_opacity), 0.005, "prune below this opacity"},
-    {"prune_screen", 'd', O(prune_screen), 20, "prune screen radius above this (px), after the first reset"},
-    {"prune_world", 'd', O(prune_world), 0.1, "prune world scale above this (x extent), after the first reset"},
-    {"prune_screen_live", 'i', O(prune_screen_live), 0, "1: screen-size pruning sees the radii since the last densification (the reference zeroes them first, which makes the rule inert)"},
-    {"split_n", 'i', O(split_n), 2, "Gaussians a split makes"},
-    {"max_gaussians", 'i', O(max_gaussians), 0, "densification grows the set to at most this many, largest gradients first (0: no cap)"},
-    {"split_keep_centre", 'i', O(split_keep_centre), 0, "1: NexusGS split: N-1 samples (std = scale x (N-1)) plus one at the centre"},
-    {"opacity_reset_first", 'i', O(opacity_reset_first), 0, "first opacity reset at this iteration, then every opacity_reset (0: = opacity_reset)"},
-    {"opacity_reset_value", 'd', O(opacity_reset_value), 0.01, "opacity reset caps opacities at this value"},
-    {"lambda_opacity", 'd', O(lambda_opacity), 0, "weight of the opacity entropy loss (mean over Gaussians)"},
-    {"topo_every", 'i', O(topo_every), 0, "topology cycle every N iterations (0: off; the paper: 1000)"},
-    {"topo_from", 'i', O(topo_from), 2000, "first topology cycle at this iteration (warm-up)"},
-    {"topo_K", 'i', O(topo_K), 100, "graph: Euclidean candidates per Gaussian"},
-    {"topo_k", 'i', O(topo_k), 8, "graph: Mahalanobis neighbours kept"},
-    {"topo_smin", 'i', O(topo_smin), 100, "prune components smaller than this"},
-    {"topo_cams", 'i', O(topo_cams), 2, "hole cameras interpolated per consecutive training pair"},
-    {"topo_tau_alpha", 'd', O(topo_tau_alpha), 0.5, "hole: rendered alpha below this"},
-    {"topo_bridge_n", 'i', O(topo_bridge_n), 8, "Gaussians per bridge (B)"},
-    {"topo_fill_k", 'i', O(topo_fill_k), 8, "fill: boundary neighbours per tangent plane"},
-    {"topo_fill_max", 'i', O(topo_fill_max), 256, "fill: at most this many fills per cycle"},
-    {"topo_eta", 'd', O(topo_eta), 0.5, "inserted opacity = eta x the source's"},
-    {"topo_grace", 'i', O(topo_grace), 1000, "inserted Gaussians are protected from pruning this long"},
-    {"lambda_sem", 'd', O(lambda_sem), 0, "weight of the SRB loss (semantic rarity + boundary weighted L1; needs --labels)"},
-    {"labels", 's', O(labels), 0, "label maps from seg-labels (a folder with labels.json)"},
-    {"sem_from", 'i', O(sem_from), -1, "SRB loss after this iteration (-1: 2/3 of --iters, the paper's 20k of 30k)"},
-    {"sem_percentile", 'd', O(sem_percentile), 25, "rare classes: pixel count below this percentile"},
-    {"sem_w_base", 'd', O(sem_w_base), 0.2, "SRB weight of every pixel"},
-    {"sem_w_rare", 'd', O(sem_w_rare), 1.0, "SRB weight added on rare-class pixels"},
-    {"sem_w_edge", 'd', O(sem_w_edge), 1.0, "SRB weight added on label boundaries"},
-    {"gnn_every", 'i', O(gnn_every), 0, "appearance GNN every N iterations (T_build) in its window (0: off)"},
-    {"gnn_from", 'i', O(gnn_from), -1, "GNN window starts here (-1: the last 1% of --iters)"},
-    {"gnn_ratio", 'd', O(gnn_ratio), 0.25, "GNN batches: uniform downsamples of this ratio (1/ratio batches cover every Gaussian)"},
-    {"gnn_K", 'i', O(gnn_K), 32, "GNN graph: Euclidean candidates per node"},
-    {"gnn_k", 'i', O(gnn_k), 8, "GNN graph: Mahalanobis neighbours kept"},
-    {"gnn_steps", 'i', O(gnn_steps), 100, "GNN Adam steps per batch and refinement"},
-    {"gnn_lr", 'd', O(gnn_lr), 0.001, "GNN Adam learning rate"},
-    {"gnn_w_res", 'd', O(gnn_w_res), 0.5, "residual blend weight w_res (beta = w_res (1 - mean visibility), x2 for invisible)"},
-    {"gnn_mode", 'i', O(gnn_mode), 1, "0: the paper's losses (residual on own appearance); 1: masked visible inputs, predictions applied to invisible nodes"},
-    {"gnn_mask", 'd', O(gnn_mask), 0.3, "mode 1: fraction of visible nodes masked per step"},
-    {"gnn_tau_s", 'd', O(gnn_tau_s), 1.0, "survival score temperature: sigmoid(score / tau_s)"},
-    {"gnn_tau_prune", 'd', O(gnn_tau_prune), 0.5, "opacity pruning also needs survival score below this (scored Gaussians)"},
-    {"gnn_lambda_vis", 'd', O(gnn_lambda_vis), 0.1, "mode 0: weight of L_vis"},
-    {"gnn_lambda_inv", 'd', O(gnn_lambda_inv), 1.0, "mode 0: weight of L_inv (mode 1: of the masked-node loss)"},
-    {"gnn_lambda_score", 'd', O(gnn_lambda_score), 0.1, "weight of the survival-score loss (BCE against visibility)"},
-    {"white_bg", 'i', O(white_bg), 0, "1: white background"},
+    {"iters", 'i', O(iters), 30000, 0, 1e8, "training iterations"},
+    {"seed", 'i', O(seed), 0, 0, 2147483647, "random seed (camera order, splits)"},
+    {"sh_degree", 'i', O(sh_degree), 3, 0, 3, "maximum SH degree"},
+    {"sh_interval", 'i', O(sh_interval), 1000, 1, 1e8, "raise the active SH degree every N iterations"},
+    {"lr_pos_init", 'd', O(lr_pos_init), 0.00016, 0, 1, "position learning rate at the start (x scene extent)"},
+    {"lr_pos_final", 'd', O(lr_pos_final), 0.0000016, 0, 1, "position learning rate at the end (x scene extent)"},
+    {"lr_pos_delay_mult", 'd', O(lr_pos_delay_mult), 0.01, 0, 1, "position lr delay multiplier (no delay steps)"},
+    {"lr_pos_steps", 'i', O(lr_pos_steps), 30000, 1, 1e8, "length of the position schedule"},
+    {"lr_feature", 'd', O(lr_feature), 0.0025, 0, 1, "SH DC learning rate (rest: /20)"},
+    {"lr_opacity", 'd', O(lr_opacity), 0.05, 0, 1, "opacity learning rate"},
+    {"lr_scaling", 'd', O(lr_scaling), 0.005, 0, 1, "scale learning rate"},
+    {"lr_rotation", 'd', O(lr_rotation), 0.001, 0, 1, "rotation learning rate"},
+    {"lambda_dssim", 'd', O(lambda_dssim), 0.2, 0, 1, "weight of (1 - SSIM) in the loss"},
+    {"densify_from", 'i', O(densify_from), 500, 0, 1e8, "densify after this iteration"},
+    {"densify_until", 'i', O(densify_until), 15000, 0, 1e8, "densify before this iteration"},
+    {"densify_interval", 'i', O(densify_interval), 100, 1, 1e8, "densify every N iterations"},
+    {"densify_grad", 'd', O(densify_grad), 0.0002, 0, 1000000, "view-space gradient threshold (NDC units)"},
+    {"percent_dense", 'd', O(percent_dense), 0.01, 0, 1000, "clone/split size boundary (x extent)"},
+    {"opacity_reset", 'i', O(opacity_reset), 3000, 1, 1e8, "reset opacities every N iterations"},
+    {"prune_opacity", 'd', O(prune_opacity), 0.005, 0, 1, "prune below this opacity"},
+    {"prune_screen", 'd', O(prune_screen), 20, 0, 1000000, "prune screen radius above this (px), after the first reset"},
+    {"prune_world", 'd', O(prune_world), 0.1, 0, 1000000, "prune world scale above this (x extent), after the first reset"},
+    {"prune_screen_live", 'i', O(prune_screen_live), 0, 0, 1, "1: screen-size pruning sees the radii since the last densification (the reference zeroes them first, which makes the rule inert)"},
+    {"split_n", 'i', O(split_n), 2, 1, 64, "Gaussians a split makes"},
+    {"max_gaussians", 'i', O(max_gaussians), 0, 0, 1e9, "densification grows the set to at most this many, largest gradients first (0: no cap)"},
+    {"split_keep_centre", 'i', O(split_keep_centre), 0, 0, 1, "1: NexusGS split: N-1 samples (std = scale x (N-1)) plus one at the centre"},
+    {"opacity_reset_first", 'i', O(opacity_reset_first), 0, 0, 1e8, "first opacity reset at this iteration, then every opacity_reset (0: = opacity_reset)"},
+    {"opacity_reset_value", 'd', O(opacity_reset_value), 0.01, 0, 1, "opacity reset caps opacities at this value"},
+    {"lambda_opacity", 'd', O(lambda_opacity), 0, 0, 1000000, "weight of the opacity entropy loss (mean over Gaussians)"},
+    {"topo_every", 'i', O(topo_every), 0, 0, 1e8, "topology cycle every N iterations (0: off; the paper: 1000)"},
+    {"topo_from", 'i', O(topo_from), 2000, 0, 1e8, "first topology cycle at this iteration (warm-up)"},
+    {"topo_K", 'i', O(topo_K), 100, 1, 4096, "graph: Euclidean candidates per Gaussian"},
+    {"topo_k", 'i', O(topo_k), 8, 1, 1024, "graph: Mahalanobis neighbours kept"},
+    {"topo_smin", 'i', O(topo_smin), 100, 0, 1e9, "prune components smaller than this"},
+    {"topo_cams", 'i', O(topo_cams), 2, 0, 1024, "hole cameras interpolated per consecutive training pair"},
+    {"topo_tau_alpha", 'd', O(topo_tau_alpha), 0.5, 0, 1, "hole: rendered alpha below this"},
+    {"topo_bridge_n", 'i', O(topo_bridge_n), 8, 0, 1000000, "Gaussians per bridge (B)"},
+    {"topo_fill_k", 'i', O(topo_fill_k), 8, 1, 1024, "fill: boundary neighbours per tangent plane"},
+    {"topo_fill_max", 'i', O(topo_fill_max), 256, 0, 1e7, "fill: at most this many fills per cycle"},
+    {"topo_eta", 'd', O(topo_eta), 0.5, 0, 1, "inserted opacity = eta x the source's"},
+    {"topo_grace", 'i', O(topo_grace), 1000, 0, 1e8, "inserted Gaussians are protected from pruning this long"},
+    {"lambda_sem", 'd', O(lambda_sem), 0, 0, 1000000, "weight of the SRB loss (semantic rarity + boundary weighted L1; needs --labels)"},
+    {"labels", 's', O(labels), 0, 0, 0, "label maps from seg-labels (a folder with labels.json)"},
+    {"sem_from", 'i', O(sem_from), -1, -1, 1e8, "SRB loss after this iteration (-1: 2/3 of --iters, the paper's 20k of 30k)"},
+    {"sem_percentile", 'd', O(sem_percentile), 25, 0, 100, "rare classes: pixel count below this percentile"},
+    {"sem_w_base", 'd', O(sem_w_base), 0.2, 0, 1000000, "SRB weight of every pixel"},
+    {"sem_w_rare", 'd', O(sem_w_rare), 1.0, 0, 1000000, "SRB weight added on rare-class pixels"},
+    {"sem_w_edge", 'd', O(sem_w_edge), 1.0, 0, 1000000, "SRB weight added on label boundaries"},
+    {"gnn_every", 'i', O(gnn_every), 0, 0, 1e8, "appearance GNN every N iterations (T_build) in its window (0: off)"},
+    {"gnn_from", 'i', O(gnn_from), -1, -1, 1e8, "GNN window starts here (-1: the last 1% of --iters)"},
+    {"gnn_ratio", 'd', O(gnn_ratio), 0.25, 1e-06, 1, "GNN batches: uniform downsamples of this ratio (1/ratio batches cover every Gaussian)"},
+    {"gnn_K", 'i', O(gnn_K), 32, 1, 4096, "GNN graph: Euclidean candidates per node"},
+    {"gnn_k", 'i', O(gnn_k), 8, 1, 1024, "GNN graph: Mahalanobis neighbours kept"},
+    {"gnn_steps", 'i', O(gnn_steps), 100, 0, 1e7, "GNN Adam steps per batch and refinement"},
+    {"gnn_lr", 'd', O(gnn_lr), 0.001, 0, 1, "GNN Adam learning rate"},
+    {"gnn_w_res", 'd', O(gnn_w_res), 0.5, 0, 1000, "residual blend weight w_res (beta = w_res (1 - mean visibility), x2 for invisible)"},
+    {"gnn_mode", 'i', O(gnn_mode), 1, 0, 1, "0: the paper's losses (residual on own appearance); 1: masked visible inputs, predictions applied to invisible nodes"},
+    {"gnn_mask", 'd', O(gnn_mask), 0.3, 0, 1, "mode 1: fraction of visible nodes masked per step"},
+    {"gnn_tau_s", 'd', O(gnn_tau_s), 1.0, 1e-09, 1e9, "survival score temperature: sigmoid(score / tau_s)"},
+    {"gnn_tau_prune", 'd', O(gnn_tau_prune), 0.5, 0, 1, "opacity pruning also needs survival score below this (scored Gaussians)"},
+    {"gnn_lambda_vis", 'd', O(gnn_lambda_vis), 0.1, 0, 1000000, "mode 0: weight of L_vis"},
+    {"gnn_lambda_inv", 'd', O(gnn_lambda_inv), 1.0, 0, 1000000, "mode 0: weight of L_inv (mode 1: of the masked-node loss)"},
+    {"gnn_lambda_score", 'd', O(gnn_lambda_score), 0.1, 0, 1000000, "weight of the survival-score loss (BCE against visibility)"},
+    {"white_bg", 'i', O(white_bg), 0, 0, 1, "1: white background"},
+    {"dropout", 'd', O(dropout), 0, 0, 0.9, "DropGaussian: each training render drops every Gaussian with rate dropout x min(1, it / dropout_steps), the others' opacity x 1/(1 - rate) (0: off)"},
+    {"dropout_steps", 'i', O(dropout_steps), 10000, 1, 1e8, "iterations over which the dropout rate ramps up to --dropout"},
+    {"opacity_decay", 'd', O(opacity_decay), 1, 0.5, 1, "Binocular3DGS: opacities x this after every step before densify_until (1: off)"},
 };
 #undef O
 const int train_noptdefs = sizeof train_optdefs / sizeof *train_optdefs;
@@ -123,6 +126,12 @@ int opacity_reset_due(const TrainOpts *o, int it) {
     return it >= first && (it - first) % o->opacity_reset == 0;
 }
 
+const OptDef *train_optdef(const char *name) {
+    for (int i = 0; i < train_noptdefs; i++)
+        if (!strcmp(train_optdefs[i].name, name)) return &train_optdefs[i];
+    return NULL;
+}
+
 int train_opts_set(TrainOpts *o, const char *name, const char *value) {
     for (int i = 0; i < train_noptdefs; i++) {
         const OptDef *d = &train_optdefs[i];
@@ -134,10 +143,12 @@ int train_opts_set(TrainOpts *o, const char *name, const char *value) {
         } else if (d->type == 'i') {
             long v = strtol(value, &e, 10);
             if (e == value || *e || v < -2147483647L || v > 2147483647L) return -2;
+            if (v < d->min || v > d->max) return -3;
             *(int *)((char *)o + d->off) = (int)v;
         } else {
             double v = strtod(value, &e);
             if (e == value || *e || !isfinite(v)) return -2;
+            if (v < d->min || v > d->max) return -3;
             *(double *)((char *)o + d->off) = v;
         }
         return 0;
@@ -183,6 +194,10 @@ int train_opts_parse_text(TrainOpts *o, const char *text) {
         *eq = 0;
         int rc = train_opts_set(o, line, eq + 1);
         if (rc == -2) return tg_err("bad value for option '%s': '%s'", line, eq + 1);
+        if (rc == -3) {
+            const OptDef *d = train_optdef(line);
+            return tg_err("option '%s' must lie in [%.10g, %.10g]: '%s'", line, d->min, d->max, eq + 1);
+        }
         /* unknown names are ignored: newer checkpoints may carry more options */
     }
     return 0;

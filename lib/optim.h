@@ -6,8 +6,9 @@
 #include "gauss.h"
 
 /* One option: name (flag is --name with '_' -> '-'), type ('i' int, 'd' double, 's' string of
- * at most 511 bytes, default empty), offset in TrainOpts, default, help. */
-typedef struct { const char *name; char type; size_t off; double def; const char *help; } OptDef;
+ * at most 511 bytes, default empty), offset in TrainOpts, default, the closed range [min, max]
+ * a number must lie in (unused for strings), help. */
+typedef struct { const char *name; char type; size_t off; double def, min, max; const char *help; } OptDef;
 
 typedef struct {
     int iters, seed, sh_degree, sh_interval;
@@ -36,6 +37,11 @@ typedef struct {
     double gnn_ratio, gnn_lr, gnn_w_res, gnn_mask, gnn_tau_s, gnn_tau_prune, gnn_lambda_vis, gnn_lambda_inv, gnn_lambda_score;
     char labels[512];           /* label maps from seg-labels (type 's') */
     int white_bg;
+    /* prior-free regularizers of the sparse-view literature; off in the paper-recipe rows */
+    double dropout;             /* DropGaussian: training renders drop each Gaussian with rate
+                                 * r = dropout x min(1, it / dropout_steps) */
+    int dropout_steps;
+    double opacity_decay;       /* Binocular3DGS: opacities x this after every step while densifying (1: off) */
 } TrainOpts;
 
 extern const OptDef train_optdefs[];
@@ -59,8 +65,11 @@ int train_opts_format(const TrainOpts *o, char *buf, size_t cap);
 int train_opts_parse_text(TrainOpts *o, const char *text);
 /* the name of the first option whose value differs between a and b, or NULL when none does */
 const char *train_opts_diff(const TrainOpts *a, const TrainOpts *b);
-/* sets one option from its name and value string; -1 unknown, -2 bad value */
+/* sets one option from its name and value string; -1 unknown, -2 not a number of its type,
+ * -3 outside [min, max] (o is left unchanged on every failure) */
 int train_opts_set(TrainOpts *o, const char *name, const char *value);
+/* the table row of an option, or NULL */
+const OptDef *train_optdef(const char *name);
 
 /* log-linear schedule of the reference (get_expon_lr_func, no delay steps) */
 double lr_expon(double init, double final, double delay_mult, int max_steps, int step);

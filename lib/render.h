@@ -41,6 +41,9 @@ typedef struct {
     const real *rot;            /* [n,4] quaternion (w,x,y,z), not necessarily unit */
     const real *opac;           /* [n] logit of opacity */
     const real *sh;             /* [n,16,3] SH coefficients, coefficient-major */
+    const real *opac_mul;       /* [n] or NULL: opacity = sigmoid(opac) x opac_mul, which may
+                                 * pass 1 (alpha's 0.99 cap still holds); 0 drops the Gaussian
+                                 * from the render (train --dropout) */
 } GaussIn;
 
 /* A consumer of finished per-Gaussian gradients (the optimizer's fused step, optim.h). */

@@ -251,6 +251,7 @@ void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         sh_forward(g->sh_degree, g->sh + SH_STRIDE * (size_t)i, dir, rgb, c->clamped + 3 * i);
         s->r = rgb[0]; s->g = rgb[1]; s->b = rgb[2];
         s->o = sigmoid(g->opac[i]);
+        if (g->opac_mul) s->o *= g->opac_mul[i];
         /* half-extents of {o exp(power) >= 1/255}: power >= -L, L = log(255 o); the ellipse
          * d^T Q d <= 2L has |dy| <= sqrt(2L Q^-1_yy), |dx| <= sqrt(2L Q^-1_xx) */
         real L = R_LOG(255 * s->o);
@@ -300,9 +301,14 @@ static void project_backward_add(RenderCtx *c, const GaussIn *g, const Cam *cam,
         cov3d_vjp(g->scale + 3 * i, g->rot + 4 * i, dS, dls, dq);
         for (int k = 0; k < 3; k++) d->scale[3 * i + k] += dls[k];
         for (int k = 0; k < 4; k++) d->rot[4 * i + k] += dq[k];
-        /* opacity through the sigmoid */
-        real o = c->splat[i].o;
-        d->opac[i] += ds[5] * o * (1 - o);
+        /* opacity through the sigmoid (and the multiplier) */
+        if (g->opac_mul) {
+            real o = sigmoid(g->opac[i]);
+            d->opac[i] += ds[5] * g->opac_mul[i] * o * (1 - o);
+        } else {
+            real o = c->splat[i].o;
+            d->opac[i] += ds[5] * o * (1 - o);
+        }
         /* colour through SH, and the view direction back to the mean */
         real dir[3] = {p[0] - cam->campos[0], p[1] - cam->campos[1], p[2] - cam->campos[2]}, ddir[3];
         sh_vjp(g->sh_degree, g->sh + SH_STRIDE * (size_t)i, dir, c->clamped + 3 * i, ds + 6,

@@ -230,6 +230,11 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
             rgb[ch] = sel8(clamp[ch], V8(0), v);
         }
         v8 o = 1 / (1 + exp8(-op));
+        if (g->opac_mul) {
+            v8 m;
+            gather(g->opac_mul, 1, idx, 1, &m);
+            o *= m;
+        }
         /* half-extents of {o exp(power) >= 1/255} as in the scalar code */
         v8 L;
         for (int l = 0; l < 8; l++) L[l] = logf(255 * o[l]);
@@ -376,7 +381,14 @@ void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGr
             v8i qpos = e.qn > 0;
             v8 dq[4] = {sel8(qpos, (gw - w * dot) * e.qinv, V8(0)), sel8(qpos, (gx - x * dot) * e.qinv, V8(0)),
                         sel8(qpos, (gy - y * dot) * e.qinv, V8(0)), sel8(qpos, (gz - zq * dot) * e.qinv, V8(0))};
-            v8 dop = ds[5] * o * (1 - o);
+            v8 dop;
+            if (g->opac_mul) {   /* through the multiplier: the sigmoid again, m sig (1 - sig) */
+                v8 op, m;
+                gather(g->opac, 1, idx, 1, &op);
+                gather(g->opac_mul, 1, idx, 1, &m);
+                v8 sg = 1 / (1 + exp8(-op));
+                dop = ds[5] * m * sg * (1 - sg);
+            } else dop = ds[5] * o * (1 - o);
             /* sh_vjp: dsh[k][c] = b_k g_c; du = sum_k (sum_c sh[k][c] g_c) db_k; through u = d/|d| */
             v8 u[3], sh[48], b[16], db[16][3], gcol[3], dsh[48];
             v8 inv = sh_dir(cam, p, u);

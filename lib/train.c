@@ -8,6 +8,7 @@
 #include "train.h"
 #include "image.h"
 #include "seg.h"
+#include <math.h>
 #include <omp.h>
 #include <stdlib.h>
 #include <string.h>
@@ -265,6 +266,44 @@ static void step_lr(const Trainer *t, int it, AdamLr *lr) {
     lr->lr_sh_rest = o->lr_feature / 20;
 }
 
+/* --dropout: the step's multiplier per Gaussian, 0 (dropped, with probability r) or 1/(1 - r),
+ * from a hash of (seed, iteration, index): the same at any thread count and after a resume */
+static int dropout_mask(Trainer *t, int it, GaussIn *gin) {
+    const TrainOpts *o = &t->o;
+    double r = o->dropout * fmin(1.0, (double)it / o->dropout_steps);
+    if (!(r > 0)) return 0;
+    int n = t->gs.n;
+    if (n > t->opac_mul_cap) {
+        tg_free(t->opac_mul);
+        t->opac_mul_cap = n + n / 4 + 1024;
+        if (!(t->opac_mul = tg_alloc(sizeof(float) * (size_t)t->opac_mul_cap))) { t->opac_mul_cap = 0; return -1; }
+    }
+    const uint64_t thr = (uint64_t)(r * 18446744073709551616.0);
+    const float keep = (float)(1 / (1 - r));
+    const uint64_t base = ((uint64_t)o->seed << 32 ^ (uint64_t)it) * 0x9E3779B97F4A7C15ULL;
+#pragma omp parallel for schedule(static) num_threads(t->threads)
+    for (int i = 0; i < n; i++) {
+        uint64_t z = base + (uint64_t)i * 0xBF58476D1CE4E5B9ULL;   /* splitmix64 finalizer */
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+        z ^= z >> 31;
+        t->opac_mul[i] = z < thr ? 0.0f : keep;
+    }
+    gin->opac_mul = t->opac_mul;
+    return 0;
+}
+
+/* --opacity-decay: o <- decay o on every Gaussian, through its logit */
+static void opacity_decay(Trainer *t) {
+    const double d = t->o.opacity_decay;
+    float *x = t->gs.p[P_OPAC];
+#pragma omp parallel for schedule(static) num_threads(t->threads)
+    for (int i = 0; i < t->gs.n; i++) {
+        double o = d / (1 + exp(-(double)x[i]));
+        x[i] = (float)log(o / (1 - o));
+    }
+}
+
 int trainer_step(Trainer *t) {
     const TrainOpts *o = &t->o;
     int it = t->iter + 1;
@@ -284,6 +323,7 @@ int trainer_step(Trainer *t) {
     if ((t->check_params || it % 100 == 0) && drop_nonfinite(t, it) < 0) return -1;
     t->check_params = 0;
     GaussIn gin = gs_view(&t->gs);
+    if (o->dropout > 0 && dropout_mask(t, it, &gin) < 0) return -1;
     RenderOut out = {t->render, NULL, NULL};
     if (render_forward(&t->rc, &gin, &cam, bg, &out) < 0) return -1;
     double t1 = tg_now();
@@ -384,6 +424,7 @@ int trainer_step(Trainer *t) {
     }
     double t4 = tg_now();
     if (!fused) adam_step(&t->gs, &lr, t->threads);
+    if (o->opacity_decay < 1 && it < o->densify_until) opacity_decay(t);
     double t5 = tg_now();
     t->t_forward += t1 - t0; t->t_loss += t2 - t1; t->t_backward += t3 - t2;
     t->t_densify += t4 - t3; t->t_adam += t5 - t4;
@@ -472,7 +513,7 @@ void trainer_free(Trainer *t) {
     }
     free(t->img); free(t->train_idx);
     free(t->srb);
-    tg_free(t->render); tg_free(t->d_render);
+    tg_free(t->render); tg_free(t->d_render); tg_free(t->opac_mul);
     loss_free(&t->lc);
     render_ctx_free(&t->rc);
     gs_free(&t->gs);

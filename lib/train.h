@@ -29,6 +29,8 @@ typedef struct {
     int *train_idx;             /* scene image index of each training view */
     TrainImage *img;            /* [n_train] */
     float *render, *d_render;   /* [3,h,w] at the largest training size */
+    float *opac_mul;            /* --dropout: this step's opacity multiplier per Gaussian */
+    int opac_mul_cap;
     tg_rng rng;
     int n_stack;
     int32_t stack[4096];

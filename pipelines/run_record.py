@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """run_record.py RUNDIR SCENE VIEWS METHOD SEED OUT.json: one pipelines/*.mk run as one JSON
-record: the metrics, the import and train summaries, every stage's wall time and peak
+record: the test-view metrics, the validation frames' (val_psnr...), the import and train summaries, every stage's wall time and peak
 memory (stages.jsonl, all attempts), the command lines (commands.txt) and the code version."""
 import json, sys
 rundir, scene, views, method, seed, out = sys.argv[1:7]
@@ -12,6 +12,11 @@ rec = {"method": method, "scene": scene, "views": int(views), "seed": int(seed),
        "model_bytes": m["model_bytes"], "init_points": imp.get("points"), "train_seconds": t["train_seconds"],
        "render_ms": m["render_ms"], "per_view": m["per_view"], "stages": {},
        "git": sorted({s["git"] for s in stages}), "commands": [c for c in open(f"{rundir}/commands.txt").read().split("\n") if c]}
+# the validation frames (neither test nor training views), where choices are made
+import os.path
+if os.path.exists(f"{rundir}/val_metrics.json"):
+    v = load("val_metrics.json")
+    rec.update({"val_psnr": v["psnr"], "val_ssim": v["ssim"], "val_views": v["views"], "val_per_view": v["per_view"]})
 # a stage's wall time is that of the attempts that made its current output: the last
 # successful attempt and the interrupted ones just before it (a train and its resumes),
 # summed; a stage redone after success starts again. train_seconds is the train stage's so

@@ -14,9 +14,16 @@
 #   gnn      + the appearance GNN
 #   tasgs    + the SRB loss = TAS-GS (labels from seg-labels: ENet when MODELS has it,
 #            else the model-free method)
+# Extra rows (the quality issue), each one prior-free regularizer on top of nexusgs:
+#   nexusgs-dropout  DropGaussian: training renders drop Gaussians at a rate ramped to 0.1
+#                    over the run, the others' opacity x 1/(1 - rate)
+#   nexusgs-decay    Binocular3DGS: opacities x 0.995 after every step while densifying,
+#                    instead of NexusGS's opacity resets
+# Every run also scores its validation frames (neither test nor training views):
+# val_metrics.json; choices are made there, never on the test views.
 # Schedules: SCHEDULE=full (3DGS 10k iterations, the NexusGS family 5000, topology every
-# 1000 from 2000) or SCHEDULE=short (3000 / 1500, topology every 500 from 1000) for a
-# 2-core machine. Either way the GNN refines in the last 1% of the iterations and the SRB
+# 1000 from 2000), SCHEDULE=10k (both 10k) or SCHEDULE=short (3000 / 1500, topology every
+# 500 from 1000) for a 2-core machine. Either way the GNN refines in the last 1% of the iterations and the SRB
 # loss starts at 2/3 (train's defaults). Every variable below can be overridden.
 DATA ?= $(if $(wildcard ../shared/data),../shared/data,data)
 MODELS ?= $(if $(wildcard ../shared/models),../shared/models,models)
@@ -33,8 +40,12 @@ else ifeq ($(SCHEDULE),full)
 ITERS_3DGS ?= 10000
 ITERS_NEXUS ?= 5000
 TOPO_SCHED ?= --topo-every 1000 --topo-from 2000
+else ifeq ($(SCHEDULE),10k)
+ITERS_3DGS ?= 10000
+ITERS_NEXUS ?= 10000
+TOPO_SCHED ?= --topo-every 1000 --topo-from 2000
 else
-$(error SCHEDULE must be full or short, not '$(SCHEDULE)')
+$(error SCHEDULE must be full, 10k or short, not '$(SCHEDULE)')
 endif
 
 ITERS_3dgs ?= $(ITERS_3DGS)
@@ -49,6 +60,10 @@ IMPORT_opacity ?= $(IMPORT_nexusgs)
 IMPORT_topo ?= $(IMPORT_nexusgs)
 IMPORT_gnn ?= $(IMPORT_nexusgs)
 IMPORT_tasgs ?= $(IMPORT_nexusgs)
+ITERS_nexusgs-dropout ?= $(ITERS_NEXUS)
+ITERS_nexusgs-decay ?= $(ITERS_NEXUS)
+IMPORT_nexusgs-dropout ?= $(IMPORT_nexusgs)
+IMPORT_nexusgs-decay ?= $(IMPORT_nexusgs)
 OPACITY_FLAGS ?= --lambda-opacity 0.01
 GNN_FLAGS ?= --gnn-every 100 --gnn-steps 25
 SRB_FLAGS ?= --lambda-sem 1
@@ -58,11 +73,13 @@ TRAIN_opacity ?= $(TRAIN_nexusgs) $(OPACITY_FLAGS)
 TRAIN_topo ?= $(TRAIN_opacity) $(TOPO_SCHED)
 TRAIN_gnn ?= $(TRAIN_topo) $(GNN_FLAGS)
 TRAIN_tasgs ?= $(TRAIN_gnn) $(SRB_FLAGS)
+TRAIN_nexusgs-dropout ?= $(TRAIN_nexusgs) --dropout 0.1 --dropout-steps $(ITERS_NEXUS)
+TRAIN_nexusgs-decay ?= $(TRAIN_nexusgs) --opacity-decay 0.995 --opacity-reset 100000000 --opacity-reset-first 100000000
 ENET := $(MODELS)/enet-cityscapes/enet-cityscapes-cpu.net
 SEG_tasgs ?= $(if $(wildcard $(ENET)),--model $(ENET),--method graph)
 STAGE = $(LAUNCH) bash pipelines/stage.sh
 # the run folders of the short schedule are apart from the full one's (runs/table2-short/...)
-SCHED_SUFFIX := $(if $(filter short,$(SCHEDULE)),-short)
+SCHED_SUFFIX := $(if $(filter short,$(SCHEDULE)),-short)$(if $(filter 10k,$(SCHEDULE)),-10k)
 
 .DELETE_ON_ERROR:
 
@@ -87,9 +104,12 @@ $$(R)/model.ckpt: $$(R)/scene.bin $(if $(SEG_$(6)),$$(R)/labels/labels.json)
 $$(R)/metrics.json: $$(R)/model.ckpt
 	$$(STAGE) $$(@D) eval $$@ -- $(BIN)/eval-metrics --scene $$(@D)/scene.bin --ckpt $$< --renders $$(@D)/renders \
 	  --sheet $$(@D)/sheet.png --threads $(THREADS) --out $$@
+$$(R)/val_metrics.json: $$(R)/model.ckpt
+	$$(STAGE) $$(@D) val $$@ -- $(BIN)/eval-metrics --scene $$(@D)/scene.bin --ckpt $$< --split val \
+	  --threads $(THREADS) --out $$@
 $$(R)/model.ply: $$(R)/model.ckpt
 	$$(STAGE) $$(@D) export $$@ -- $(BIN)/export-ply $$< $$@
-$$(R)/run.json: $$(R)/metrics.json $$(R)/model.ply
+$$(R)/run.json: $$(R)/metrics.json $$(R)/val_metrics.json $$(R)/model.ply
 	/usr/bin/python3 pipelines/run_record.py $$(@D) $(2) $(5) $(6) $(7) $$@
 endif
 endef

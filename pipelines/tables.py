@@ -1,22 +1,23 @@
 #!/usr/bin/python3
 """tables.py TARGET RESULTS_DIR RUN.json...: RESULTS_DIR/table.md and table.csv for one of
-the pipelines (table2: LLFF, table3: Mip-NeRF 360, ablation) from the runs that exist: one
+the pipelines (table2: LLFF, table3: Mip-NeRF 360, ablation, quality: the base-quality rows) from the runs that exist: one
 row per scene x views x method (mean +- std over the seeds run, and how many), then the
 mean over the scenes present beside the paper's number for the same row where this project
 quotes it. The paper averages 8 LLFF / 7-9 Mip-NeRF 360 scenes; we average what is present."""
 import collections, csv, json, math, os, sys
 
 target, res, runs = sys.argv[1], sys.argv[2], [r for r in sys.argv[3:] if os.path.exists(r)]
-ORDER = ["3dgs", "nexusgs", "opacity", "topo", "gnn", "tasgs"]
+ORDER = ["3dgs", "nexusgs", "nexusgs-dropout", "nexusgs-decay", "opacity", "topo", "gnn", "tasgs"]
 NAME = {"3dgs": "3DGS", "nexusgs": "NexusGS base", "opacity": "+ L_opacity", "topo": "+ topology",
-        "gnn": "+ appearance GNN", "tasgs": "TAS-GS" if target != "ablation" else "+ SRB (TAS-GS)"}
+        "gnn": "+ appearance GNN", "nexusgs-dropout": "NexusGS + dropout", "nexusgs-decay": "NexusGS + opacity decay", "tasgs": "TAS-GS" if target != "ablation" else "+ SRB (TAS-GS)"}
 # the paper's numbers (PSNR, SSIM) as quoted in this project's issues and ../shared/README.md;
 # a row not quoted there prints n/a
 PAPER = {"table2": {("3dgs", 3): (19.22, None), ("3dgs", 9): (25.44, None), ("nexusgs", 3): (21.03, 0.737),
                     ("tasgs", 3): (21.52, None)},
          "ablation": {("nexusgs", 3): (21.03, 0.737), ("opacity", 3): (21.12, None), ("tasgs", 3): (21.52, None)},
-         "table3": {}}[target]
-SCENES = {"table2": "8 LLFF scenes", "ablation": "8 LLFF scenes", "table3": "the Mip-NeRF 360 scenes"}[target]
+         "table3": {}, "quality": {("nexusgs", 3): (21.03, 0.737)}}[target]
+SCENES = {"table2": "8 LLFF scenes", "ablation": "8 LLFF scenes", "table3": "the Mip-NeRF 360 scenes",
+          "quality": "8 LLFF scenes"}[target]
 recs = [json.load(open(r)) for r in runs]
 by = collections.defaultdict(list)
 for r in recs:
@@ -30,13 +31,15 @@ def ms(v):
 def f(m, s, d):
     return "n/a" if m is None else (f"{m:.{d}f}" if not s else f"{m:.{d}f} ± {s:.{d}f}")
 name = lambda m: NAME.get(m, m)
-rows, out = [], ["| method | views | iters | scene | seeds | PSNR | SSIM | LPIPS | Gaussians | model MB | train s |",
-                 "|---|---|---|---|---|---|---|---|---|---|---|"]
+rows, out = [], ["| method | views | iters | scene | seeds | PSNR | SSIM | LPIPS | val PSNR | worst test view | Gaussians | model MB | train s |",
+                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 for (meth, v, it, sc), g in sorted(by.items(), key=lambda kv: key(kv[0])):
     p, s, l = ms([x["psnr"] for x in g]), ms([x["ssim"] for x in g]), ms([x["lpips"] for x in g])
+    vp, w = ms([x.get("val_psnr") for x in g]), ms([min(pv["psnr"] for pv in x["per_view"]) for x in g])
     n, b, t = ms([x["n_gaussians"] for x in g]), ms([x["model_bytes"] for x in g]), ms([x["train_seconds"] for x in g])
-    out.append(f"| {name(meth)} | {v} | {it} | {sc} | {len(g)} | {f(*p, 2)} | {f(*s, 3)} | {f(*l, 3)} | {n[0]:.0f} | {b[0] / 1e6:.1f} | {t[0]:.0f} |")
-    rows.append([meth, v, it, sc, len(g), p[0], p[1], s[0], s[1], l[0], n[0], b[0], t[0]])
+    out.append(f"| {name(meth)} | {v} | {it} | {sc} | {len(g)} | {f(*p, 2)} | {f(*s, 3)} | {f(*l, 3)} | {f(*vp, 2)} | {f(*w, 2)} | "
+               f"{n[0]:.0f} | {b[0] / 1e6:.1f} | {t[0]:.0f} |")
+    rows.append([meth, v, it, sc, len(g), p[0], p[1], s[0], s[1], l[0], n[0], b[0], t[0], vp[0]])
 out += ["", f"Mean over the scenes present (the paper: {SCENES}):", "",
         "| method | views | iters | scenes | PSNR | SSIM | " + ("delta PSNR | " if target == "ablation" else "") + "paper PSNR | paper SSIM |",
         "|---|---|---|---|---|---|" + ("---|" if target == "ablation" else "") + "---|---|"]
@@ -60,6 +63,6 @@ os.makedirs(res, exist_ok=True)
 open(os.path.join(res, "table.md"), "w").write("\n".join(out) + "\n")
 with open(os.path.join(res, "table.csv"), "w", newline="") as fh:
     w = csv.writer(fh)
-    w.writerow(["method", "views", "iters", "scene", "seeds", "psnr", "psnr_std", "ssim", "ssim_std", "lpips", "n_gaussians", "model_bytes", "train_seconds"])
+    w.writerow(["method", "views", "iters", "scene", "seeds", "psnr", "psnr_std", "ssim", "ssim_std", "lpips", "n_gaussians", "model_bytes", "train_seconds", "val_psnr"])
     w.writerows(rows)
 print("\n".join(out))

@@ -84,8 +84,9 @@ static void v_sh(const double *x, const double *u, double *dx, void *c) {
 #define IH 48
 static RenderCtx RC;
 static const double BG[3] = {0.1, 0.2, 0.3};
+static const double *MUL;   /* the opacity multiplier of train --dropout, or NULL */
 static GaussIn unpack(const double *x) {
-    GaussIn g = {NG, 3, x, x + 3 * NG, x + 6 * NG, x + 10 * NG, x + 11 * NG};
+    GaussIn g = {NG, 3, x, x + 3 * NG, x + 6 * NG, x + 10 * NG, x + 11 * NG, MUL};
     return g;
 }
 static void f_render(const double *x, double *y, void *c) {
@@ -112,6 +113,7 @@ static int near_cutoff(const double *x) {
     free(img);
     const double m = 1e-4;
     for (int i = 0; i < NG; i++) {
+        if (!RC.radius[i] && MUL && MUL[i] == 0) continue;   /* dropped */
         if (!RC.radius[i]) return 1;      /* every Gaussian must be on screen */
         const Splat *s = &RC.splat[i];
         double S[9], cov[3];
@@ -241,6 +243,19 @@ int main(void) {
                "opacity entropy value", e, vb, g[0], g[1], ok ? "ok" : "FAIL");
         if (!ok) failures++;
     }
+    /* last (check() draws from U, and the checks above keep their data): the rasterizer
+     * with an opacity multiplier (train --dropout): every fourth Gaussian dropped (0), the
+     * others scaled by 0.7-1.15, so that o G stays under alpha's 0.99 cap, whose derivative
+     * the backward leaves out as the reference does */
+    double mul[NG];
+    MUL = mul;
+    for (redraws = 0;; redraws++) {   /* no draws from U: the checks below see the same data */
+        for (int i = 0; i < NG; i++) mul[i] = i % 4 == 0 ? 0 : 0.7 + 0.45 * ((7 * i + 3 * redraws) % 11) / 10.0;
+        if (!near_cutoff(p)) break;
+    }
+    printf("opacity multiplier: redrawn %d times to stay away from cutoffs\n", redraws);
+    check("render with an opacity multiplier (1/4 dropped)", NG * 59, 3 * IW * IH, f_render, v_render, p, NULL);
+    MUL = NULL;
     free(p);
     render_ctx_free(&RC);
     printf("%d passed, %d failed\n", failures ? 0 : 1, failures ? 1 : 0);

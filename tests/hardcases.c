@@ -54,7 +54,7 @@ static int run(const char *name, Set *s, int sh_degree, double *cover, double *c
     float *img = malloc(np * 3 * 4), *dep = malloc(np * 4), *alp = malloc(np * 4), *dimg = malloc(np * 3 * 4);
     tg_rng r; tg_rng_seed(&r, 7);
     for (size_t i = 0; i < np * 3; i++) dimg[i] = tg_rng_normal(&r);
-    GaussIn g = {s->n, sh_degree, s->mean, s->scale, s->rot, s->opac, s->sh};
+    GaussIn g = {s->n, sh_degree, s->mean, s->scale, s->rot, s->opac, s->sh, NULL};
     float bg[3] = {0, 0, 0};
     RenderOut out = {img, dep, alp};
     int ok = render_forward(&rc, &g, &cam, bg, &out) == 0;
@@ -86,7 +86,7 @@ static double alpha_rule_error(Set *s, int *nfar, int *ndrawn) {
     render_ctx_init(&rc, 2);
     size_t np = (size_t)cam.w * cam.h;
     float *img = malloc(np * 3 * 4), *alp = malloc(np * 4);
-    GaussIn g = {s->n, 0, s->mean, s->scale, s->rot, s->opac, s->sh};
+    GaussIn g = {s->n, 0, s->mean, s->scale, s->rot, s->opac, s->sh, NULL};
     float bg[3] = {0, 0, 0};
     RenderOut out = {img, NULL, alp};
     double worst = render_forward(&rc, &g, &cam, bg, &out) == 0 ? 0 : 1e9;
@@ -133,7 +133,7 @@ static void culling_check(void) {
         if (it % 4 == 0) { s.scale[it % 3] = logf(1e-5f); s.scale[(it + 1) % 3] = logf(0.6f); }   /* needle or disc */
         for (int k = 0; k < 4; k++) s.rot[k] = tg_rng_normal(&r);
         s.opac[0] = -5.4f + 11.4f * tg_rng_uniform(&r);
-        GaussIn g = {1, 0, s.mean, s.scale, s.rot, s.opac, s.sh};
+        GaussIn g = {1, 0, s.mean, s.scale, s.rot, s.opac, s.sh, NULL};
         RenderCtx rc;
         render_ctx_init(&rc, 1);
         RenderOut out = {img, NULL, alp};
@@ -195,7 +195,7 @@ static void bin_rows_check(void) {
     }
     float *dimg = malloc(np * 3 * 4);
     for (size_t i = 0; i < np * 3; i++) dimg[i] = tg_rng_normal(&r);
-    GaussIn g = {n, 0, s.mean, s.scale, s.rot, s.opac, s.sh};
+    GaussIn g = {n, 0, s.mean, s.scale, s.rot, s.opac, s.sh, NULL};
     float bg[3] = {0.2f, 0.5f, 0.9f};
     const int rows_min[3] = {1 << 30, BIN_ROWS_MIN, 1};
     float *img[3], *alp[3], *grad[3];
@@ -297,12 +297,17 @@ static void project_v8_check(void) {
         for (int k = 0; k < SH_STRIDE; k++) s.sh[(size_t)i * SH_STRIDE + k] = 0.6f * tg_rng_normal(&r);
     }
     Cam cam = camera();
-    for (int deg = 0; deg <= 3; deg++) {
+    /* the opacity multiplier of train --dropout: a tenth dropped, the rest scaled by 1/0.9 */
+    float *mul = malloc(sizeof(float) * n);
+    for (int i = 0; i < n; i++) mul[i] = tg_rng_uniform(&r) < 0.1f ? 0 : 1 / 0.9f;
+    for (int run = 0; run <= 4; run++) {
+        int deg = run < 4 ? run : 3;
         RenderCtx rc;
         render_ctx_init(&rc, 2);
         size_t np = (size_t)cam.w * cam.h;
         float *img = malloc(np * 3 * 4), bg[3] = {0, 0, 0};
-        GaussIn g = {n, deg, s.mean, s.scale, s.rot, s.opac, s.sh};
+        GaussIn g = {n, deg, s.mean, s.scale, s.rot, s.opac, s.sh, run == 4 ? mul : NULL};
+        if (run == 4) printf("     (with the opacity multiplier of --dropout: the checks below)\n");
         RenderOut out = {img, NULL, NULL};
         render_forward(&rc, &g, &cam, bg, &out);                    /* sizes the context */
         project_forward_v8(&rc, &g, &cam);
@@ -380,6 +385,7 @@ static void project_v8_check(void) {
         free(sp); free(rad); free(rect); free(cl); free(img); free(kappa);
         render_ctx_free(&rc);
     }
+    free(mul);
     set_free(&s);
 #else
     printf("skip project 8 lanes vs per Gaussian: this build has no eight-lane project (no AVX2)\n");

@@ -25,7 +25,7 @@ int main(int argc, char **argv) {
     memcpy(c.R, cam + 4, 9 * sizeof(float)); memcpy(c.t, cam + 13, 3 * sizeof(float));
     cam_finish(&c);
     float bg[3] = {cam[16], cam[17], cam[18]};
-    GaussIn g = {n, hdr[3], par, par + 3 * n, par + 6 * n, par + 10 * n, par + 11 * n};
+    GaussIn g = {n, hdr[3], par, par + 3 * n, par + 6 * n, par + 10 * n, par + 11 * n, NULL};
     float *img = calloc(3 * np, sizeof(float)), *grad = calloc(59 * (size_t)n, sizeof(float));
     RenderCtx rc;
     render_ctx_init(&rc, 2);

@@ -137,6 +137,17 @@ cmp -s "$T/a.ckpt" "$T/nf.ckpt" && ok "Adam fused into the backward == render ba
 $BIN/train --scene "$T/s.scene" --out "$T/c.ckpt" --iters 250 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
 $BIN/train --scene "$T/s.scene" --out "$T/c.ckpt" --resume "$T/c.ckpt" --iters 600 --threads "$THREADS" --quiet > /dev/null
 cmp -s "$T/a.ckpt" "$T/c.ckpt" && ok "stop at 250 + --resume to 600 == 600 straight (bit-identical)" || bad "resume differs from an uninterrupted run"
+# the prior-free regularizers: --dropout's mask is a hash of (seed, iteration, index), so
+# the thread count and a resume change nothing; --opacity-decay acts after each step
+DR=(--seed 3 --densify-from 100 --dropout 0.2 --dropout-steps 300 --opacity-decay 0.995 --quiet)
+for th in 1 3; do $BIN/train --scene "$T/s.scene" --out "$T/dr$th.ckpt" --iters 400 --threads $th "${DR[@]}" > /dev/null; done
+$BIN/train --scene "$T/s.scene" --out "$T/drh.ckpt" --iters 200 --threads "$THREADS" "${DR[@]}" > /dev/null
+$BIN/train --scene "$T/s.scene" --out "$T/drh.ckpt" --resume "$T/drh.ckpt" --iters 400 --threads "$THREADS" --quiet > /dev/null
+$BIN/train --scene "$T/s.scene" --out "$T/dr0.ckpt" --iters 400 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
+pd=$($BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/dr1.ckpt" --repeat 1 2> /dev/null | grep -o '"psnr": [0-9.]*' | head -1 | cut -d' ' -f2)
+cmp -s "$T/dr1.ckpt" "$T/dr3.ckpt" && cmp -s "$T/dr1.ckpt" "$T/drh.ckpt" && ! cmp -s "$T/dr1.ckpt" "$T/dr0.ckpt" && awk -v a="$pd" 'BEGIN { exit !(a > 15) }' \
+    && ok "--dropout 0.2 --opacity-decay 0.995: 1 and 3 threads and a resume at 200 give one checkpoint, not the plain run's (test PSNR $pd dB)" \
+    || bad "--dropout/--opacity-decay: thread count or resume changes the checkpoint, or PSNR $pd"
 # a run that ends on an opacity-reset iteration saves its model before the reset (as the
 # reference does), and a --resume applies it: the same as the straight run
 RF=(--threads "$THREADS" --seed 3 --densify-from 100 --opacity-reset 300 --quiet)
@@ -244,6 +255,15 @@ $BIN/colmap-import --llff "$T/llff" --init none --views 0 --out "$T/l.scene" > /
 $BIN/colmap-import --colmap "$T/synth" --init none --views 0 --out "$T/c.scene" > /dev/null && \
 $B/tests/unit scenediff "$T/l.scene" "$T/c.scene" > "$T/u.txt" 2>&1 && ok "LLFF poses/intrinsics == COLMAP poses/intrinsics" || { bad "LLFF vs COLMAP import"; cat "$T/u.txt"; }
 
+echo "== the README's composed run, on the synthetic LLFF scene (the README cannot go stale)"
+mkdir -p "$T/rd"
+sed -n '/^## One run composed by hand/,/^## /p' README.md | grep '^    bin/' | sed -e 's/^    //' \
+    -e "s|bin/|$BIN/|" -e "s|\.\./shared/data/llff/fern|$T/llff|" -e 's/--downsample 8/--downsample 1/' \
+    -e 's/--iters 10000/--iters 60/' -e 's/--init-points 200000/--init-points 3000/' -e "s|fern3|$T/rd/fern3|g" > "$T/rd/cmds.sh"
+if [ "$(wc -l < "$T/rd/cmds.sh")" = 4 ] && bash -e "$T/rd/cmds.sh" > "$T/rd/out.txt" 2>&1 && [ -s "$T/rd/fern3.ply" ] && [ -s "$T/rd/fern3_sheet.png" ]; then
+    ok "README's composed run (import, train, eval-metrics, export-ply) runs as written"
+else bad "README's composed run: $(cat "$T/rd/cmds.sh") $(tail -5 "$T/rd/out.txt")"; fi
+
 echo "== bad input: every tool exits non-zero, names the file, writes nothing"
 head -c 100 "$T/a.ckpt" > "$T/trunc.ckpt"; head -c 50 "$T/s.scene" > "$T/trunc.scene"
 cp "$T/a.ckpt" "$T/flip.ckpt"; printf '\xff' | dd of="$T/flip.ckpt" bs=1 seek=5000 conv=notrunc 2>/dev/null
@@ -327,6 +347,82 @@ $BIN/synth-scene --out "$T/synth_small" --views 16 --width 48 --height 36 --gaus
 expect_fail "train: label maps of the wrong size" "48x36" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1 --labels "$T/lab_small"
 expect_fail "eval-metrics --labels: label maps of the wrong size" "48x36" "$T/x.json" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --labels "$T/lab_small" --out "$T/x.json"
 
+echo "== damaged and unusual images: every read decodes the whole image; any decoder error or warning fails, naming the file"
+mkdir -p "$T/img"
+run "unit images: grey, grey + alpha, RGBA, 16-bit PNG, EXIF orientation, CMYK JPEG read as image.h states" $B/tests/unit images "$T/img"
+sed 's/^/     /' "$T/out.txt"
+half() { local n; n=$(stat -c %s "$1"); head -c $((n / 2)) "$1" > "$2"; }
+flip() { cp "$1" "$2"; printf '\x5a' | dd of="$2" bs=1 seek=$(( $(stat -c %s "$1") / 2 )) conv=notrunc 2> /dev/null; }
+# a COLMAP copy of the synthetic scene with every frame as JPEG (images.txt names them .jpg)
+hm jpg; for f in "$T"/h/jpg/images/*.png; do $B/tests/unit imgconv "$f" "${f%.png}.jpg" > /dev/null && rm "$f"; done
+sed -i 's/\.png$/.jpg/' "$T/h/jpg/sparse/0/images.txt"
+hm tjpg; rm -r "$T/h/tjpg/images"; cp -r "$T/h/jpg/images" "$T/h/tjpg/"; cp "$T"/h/jpg/sparse/0/* "$T/h/tjpg/sparse/0/"
+half "$T/h/jpg/images/view003.jpg" "$T/h/tjpg/images/view003.jpg"
+for ds in 1 2; do
+    rm -rf "$T/wj$ds"
+    expect_fail "colmap-import --downsample $ds: a truncated JPEG" "view003.jpg': JPEG error: Premature end of JPEG file" "$T/x.scene" \
+        $BIN/colmap-import --colmap "$T/h/tjpg" --init none --views 3 --downsample $ds --work "$T/wj$ds" --out "$T/x.scene"
+done
+[ ! -e "$T/wj2/images_2/view003.png" ] && ok "colmap-import --downsample 2: no resized copy of the truncated frame" || bad "images_2/view003.png written from a truncated JPEG"
+hm tpng; half "$T/synth/images/view003.png" "$T/h/tpng/images/view003.png"
+expect_fail "colmap-import: a truncated PNG" "view003.png': Read error: hit end of file" "$T/x.scene" $BIN/colmap-import --colmap "$T/h/tpng" --init none --views 3 --out "$T/x.scene"
+# a PNG whose IHDR checksum (bytes 29-32) is wrong, and one with a byte of its pixel data changed
+hm sum; cp "$T/synth/images/view003.png" "$T/h/sum/images/view003.png"
+printf '\x5a' | dd of="$T/h/sum/images/view003.png" bs=1 seek=29 conv=notrunc 2> /dev/null
+expect_fail "colmap-import: a PNG with a bad CRC" "view003.png': PNG read error: IHDR: CRC error" "$T/x.scene" $BIN/colmap-import --colmap "$T/h/sum" --init none --views 3 --out "$T/x.scene"
+hm flip; flip "$T/synth/images/view003.png" "$T/h/flip/images/view003.png"
+expect_fail "colmap-import: a PNG with a byte of its compressed pixels changed" "view003.png': " "$T/x.scene" $BIN/colmap-import --colmap "$T/h/flip" --init none --views 3 --out "$T/x.scene"
+hm zero; : > "$T/h/zero/images/view003.png"
+expect_fail "colmap-import: a zero-byte frame" "view003.png" "$T/x.scene" $BIN/colmap-import --colmap "$T/h/zero" --init none --views 3 --out "$T/x.scene"
+hm magic; { printf 'XPNG'; tail -c +5 "$T/synth/images/view003.png"; } > "$T/h/magic/images/view003.png"
+expect_fail "colmap-import: a frame with the wrong magic" "view003.png" "$T/x.scene" $BIN/colmap-import --colmap "$T/h/magic" --init none --views 3 --out "$T/x.scene"
+# the LLFF layout, read in place (images/) and resized (--downsample 2 with no images_2/)
+rm -rf "$T/tllff"; mkdir -p "$T/tllff"; cp -r "$T/llff/images" "$T/llff/poses_bounds.npy" "$T/tllff/"
+half "$T/llff/images/view003.png" "$T/tllff/images/view003.png"
+for ds in 1 2; do
+    expect_fail "colmap-import --llff --downsample $ds: a truncated PNG" "view003.png': Read error" "$T/x.scene" \
+        $BIN/colmap-import --llff "$T/tllff" --init none --views 3 --downsample $ds --work "$T/wl$ds" --out "$T/x.scene"
+done
+# frames damaged after import: train (a training view), eval-metrics (a test view), seg-labels
+if $BIN/colmap-import --colmap "$T/h/jpg" --init random --init-points 300 --views 3 --out "$T/j.scene" > /dev/null 2>&1 &&
+   $BIN/train --scene "$T/j.scene" --iters 5 --quiet --out "$T/j.ckpt" > /dev/null 2>&1; then
+    cp "$T/h/jpg/images/view001.jpg" "$T/good001.jpg"; half "$T/good001.jpg" "$T/h/jpg/images/view001.jpg"
+    expect_fail "train: a training frame truncated after import" "view001.jpg': JPEG error: Premature end" "$T/x.ckpt" \
+        $BIN/train --scene "$T/j.scene" --iters 5 --quiet --out "$T/x.ckpt"
+    expect_fail "seg-labels: a frame truncated after import" "view001.jpg': JPEG error" "$T/xl/view001.png" \
+        $BIN/seg-labels --scene "$T/j.scene" --out "$T/xl" --method graph --classes 4
+    cp "$T/good001.jpg" "$T/h/jpg/images/view001.jpg"
+    half "$T/synth/images/view000.png" "$T/x000.png"; $B/tests/unit imgconv "$T/synth/images/view000.png" "$T/good000.jpg" > /dev/null
+    half "$T/good000.jpg" "$T/h/jpg/images/view000.jpg"
+    expect_fail "eval-metrics: a test frame truncated after import" "view000.jpg': JPEG error: Premature end" "$T/x.json" \
+        $BIN/eval-metrics --scene "$T/j.scene" --ckpt "$T/j.ckpt" --out "$T/x.json"
+else bad "colmap-import/train of the JPEG copy of the synthetic scene"; fi
+# a label map truncated
+rm -rf "$T/labt"; cp -r "$T/lab" "$T/labt"; lm=$(ls "$T"/labt/*.png | sed -n 2p)
+half "$T/lab/$(basename "$lm")" "$lm"
+expect_fail "train --labels: a truncated label map" "$(basename "$lm")': Read error" "$T/x.ckpt" \
+    $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1 --labels "$T/labt"
+
+echo "== out-of-range options: every numeric option has a range, checked at parse time and named (exit 2, nothing written)"
+oor() { local name=$1 mention=$2 out=$3; shift 3
+    expect_fail "$name" "$mention" "$out" "$@"; grep -q "^$(basename "$1"): option\|^$(basename "$1"): --" "$T/e.txt" || bad "$name: the message does not start with the tool's name"; }
+oor "train --iters -5" "'--iters' needs an integer in [0, 100000000], not '-5'" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters -5
+oor "train --threads 0" "'--threads' needs an integer in [1, 1024], not '0'" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --threads 0
+oor "train --sh-degree 4" "'--sh-degree' needs an integer in [0, 3]" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --sh-degree 4
+oor "train --lr-opacity nan" "'--lr-opacity' needs a number in [0, 1], not 'nan'" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --lr-opacity nan
+oor "train --densify-interval 0" "'--densify-interval' needs an integer in [1," "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --densify-interval 0
+oor "train --iters 99999999999 (past int)" "'--iters' needs an integer" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 99999999999
+oor "train --resume --iters -1" "'--iters' needs an integer" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --resume "$T/a.ckpt" --out "$T/x.ckpt" --iters -1
+oor "colmap-import --downsample 0" "'--downsample' needs an integer in [1, 64]" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init none --downsample 0 --out "$T/x.scene"
+oor "colmap-import --views -1" "'--views' needs an integer in [0," "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init none --views -1 --out "$T/x.scene"
+oor "colmap-import --flow-epi -1" "'--flow-epi' needs a number in [0," "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-epi -1 --out "$T/x.scene"
+oor "eval-metrics --repeat 0" "'--repeat' needs an integer in [1, 1000]" "$T/x.json" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --repeat 0 --out "$T/x.json"
+oor "topo-repair --topo-eta 2" "'--topo-eta' needs a number in [0, 1], not '2'" "$T/x.ckpt" $BIN/topo-repair --scene "$T/s.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt" --topo-eta 2
+oor "gnn-refine --threads 0" "'--threads' needs an integer in [1, 1024]" "$T/x.ckpt" $BIN/gnn-refine --scene "$T/s.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt" --threads 0
+oor "gnn-refine --gnn-ratio 0" "'--gnn-ratio' needs a number in [1e-06, 1]" "$T/x.ckpt" $BIN/gnn-refine --scene "$T/s.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt" --gnn-ratio 0
+oor "seg-labels --classes 0" "'--classes' needs an integer in [1, 65535]" "$T/xl/labels.json" $BIN/seg-labels --scene "$T/s.scene" --out "$T/xl" --method graph --classes 0
+oor "synth-scene --width 0" "'--width' needs an integer in [1, 16384]" "$T/xs/sparse" $BIN/synth-scene --out "$T/xs" --width 0
+
 echo "== pipelines/table2.mk: the run list, a tiny end-to-end run, redoing only what is unfinished"
 mkdir -p "$T/fake/llff"
 for sc in fern flower horns; do mkdir -p "$T/fake/llff/$sc/images_8"; : > "$T/fake/llff/$sc/poses_bounds.npy"; done
@@ -386,6 +482,43 @@ if make -s "${P2[@]}" table2 > "$T/t2.txt" 2>&1 && [ -f "$T/t2res/table.md" ] &&
     [ "$(tail -n +$((n0 + 1)) "$r/stages.jsonl" | cut -d'"' -f4 | tr '\n' ' ')" = "eval " ] && ok "after losing one run's metrics.json, make table2 redoes only that eval" \
         || bad "make table2 redid: $(tail -n +$((n0 + 1)) "$r/stages.jsonl" | cut -d'"' -f4 | tr '\n' ' ')"
 else bad "make table2 (tiny): $(tail -5 "$T/t2.txt")"; fi
+
+echo "== colmap-import --sfm: COLMAP's reconstruction from photos alone (GPU off)"
+# the failure paths need no ../shared: an empty folder, two unrelated images, a damaged photo
+mkdir -p "$T/sfm_empty/images"
+expect_fail "colmap-import --sfm: an empty images/ folder" "holds 0 image(s)" "$T/x.scene" $BIN/colmap-import --sfm "$T/sfm_empty" --work "$T/wse" --out "$T/x.scene"
+mkdir -p "$T/sfm_two/images"; cp "$T/synth/images/view000.png" "$T/sfm_two/images/a.png"; cp "$T/img/noise.png" "$T/sfm_two/images/b.png"
+expect_fail "colmap-import --sfm: two unrelated images" "see '$T/wst/sfm/colmap.log'" "$T/x.scene" $BIN/colmap-import --sfm "$T/sfm_two" --work "$T/wst" --out "$T/x.scene" --threads "$THREADS"
+BEER=$DATA/colmap/beer
+if [ -f "$BEER/images/0011.jpg" ] && [ -d "$BEER/sparse/0" ]; then
+    # 12 consecutive frames of the beer capture, SIFT at 800 pixels
+    mkdir -p "$T/sfm12/images"; for i in $(seq -f %04g 0 11); do ln -s "$(realpath "$BEER/images/$i.jpg")" "$T/sfm12/images/"; done
+    sfm12() { $BIN/colmap-import --sfm "$T/sfm12" --work "$T/ws12" --max-image-size "${1:-800}" --views 0 --threads "$THREADS" --out "$2"; }
+    if sfm12 800 "$T/sfm12.scene" > "$T/sfm12.json" 2> "$T/sfm12.err"; then
+        reg=$(json_num "$T/sfm12.json" registered)
+        [ "$reg" -ge 11 ] && [ "$(grep -c '^colmap-import: sfm [a-z_]* *[0-9.]* s$' "$T/sfm12.err")" = 4 ] \
+            && ok "--sfm on 12 beer frames: $reg of 12 registered (>= 90%), one progress line per stage: $(head -c 420 "$T/sfm12.json" | sed 's/.*"sfm": //')" \
+            || bad "--sfm on 12 beer frames: $(cat "$T/sfm12.json" "$T/sfm12.err")"
+        if $PY tests/sfm_align.py "$T/ws12/sfm/undistorted/sparse" "$BEER/sparse/0" 0.01 1.0 > "$T/al.json"; then
+            ok "--sfm poses against the shipped beer model after a similarity fit: median centre error <= 1% of the extent, rotation <= 1 deg: $(cat "$T/al.json")"
+        else bad "--sfm poses against the shipped model: $(cat "$T/al.json")"; fi
+        sfm12 800 "$T/sfm12b.scene" > "$T/sfm12b.json" 2> "$T/sfm12b.err"
+        [ "$(grep -c 'reused' "$T/sfm12b.err")" = 4 ] && cmp -s "$T/sfm12.scene" "$T/sfm12b.scene" \
+            && ok "--sfm again on the same --work: every stage reused, the same scene file" || bad "--sfm rerun: $(cat "$T/sfm12b.err")"
+        expect_fail "--sfm again with another --max-image-size on the same --work: refused" "made with other options or photos" "$T/x.scene" sfm12 640 "$T/x.scene"
+    else bad "--sfm on 12 beer frames: $(tail -5 "$T/sfm12.err")"; fi
+    # the README's photo section: one make line from photos to a scored model (short here)
+    if make -s -f pipelines/photos.mk PHOTOS="$T/sfm12" OUT="$T/ph" BIN=$BIN THREADS="$THREADS" ITERS=100 DOWNSAMPLE=8 \
+            SFM_FLAGS="--max-image-size 800" > "$T/ph.txt" 2>&1 && [ -s "$T/ph/model.ply" ] && [ -s "$T/ph/sheet.png" ] &&
+       grep -q "^photos: test PSNR [0-9.]* dB" "$T/ph.txt"; then
+        ok "make photos PHOTOS=12 beer frames: sfm, train, eval-metrics, contact sheet, PLY: $(grep '^photos: test' "$T/ph.txt")"
+    else bad "make photos: $(tail -5 "$T/ph.txt")"; fi
+    mkdir -p "$T/sfmbad/images"; cp -P "$T"/sfm12/images/*.jpg "$T/sfmbad/images/"; rm "$T/sfmbad/images/0005.jpg"
+    half "$BEER/images/0005.jpg" "$T/sfmbad/images/0005.jpg"
+    expect_fail "colmap-import --sfm: one photo truncated, refused before COLMAP runs" "0005.jpg': JPEG error: Premature end" "$T/x.scene" \
+        $BIN/colmap-import --sfm "$T/sfmbad" --work "$T/wsb" --out "$T/x.scene"
+    [ ! -e "$T/wsb/sfm/database.db" ] && ok "no COLMAP database made for the damaged folder" || bad "COLMAP ran on a damaged folder"
+else skip "colmap-import --sfm on beer frames (needs ../shared)"; fi
 
 echo "== real data (../shared)"
 if [ -d "$DATA/llff/fern" ] && command -v colmap > /dev/null; then

@@ -12,9 +12,14 @@
  *                               2-D observations in the training views
  *   labels SCENE DIR            seg-labels wrote a label map of the right size for every image
  *                               of the scene, with labels inside labels.json's class count
+ *   images DIR                  valid but unusual images (grey, grey + alpha, RGBA, 16-bit,
+ *                               an EXIF orientation tag, CMYK JPEG) read as image.h states;
+ *                               leaves noise.png and noise.jpg in DIR to be damaged
+ *   imgconv SRC DST             SRC re-encoded as DST's extension says (8-bit)
  * Each prints "ok ..." or "FAIL ..." lines; exit 1 on any failure. */
 #include "colmap.h"
 #include "gauss.h"
+#include "image.h"
 #include "import.h"
 #include "loss.h"
 #include "optim.h"
@@ -22,7 +27,9 @@
 #include "scene.h"
 #include "seg.h"
 #include "srb.h"
+#include <jpeglib.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -490,6 +497,118 @@ static int test_loss(void) {
     return 0;
 }
 
+/* ---- images */
+/* a w x h JPEG through libjpeg: CMYK (four channels, as stored) or RGB, with an EXIF block
+ * holding one Orientation tag when orient > 0 */
+static int write_jpeg(const char *path, int w, int h, int cmyk, int orient, const unsigned char *px) {
+    FILE *f = fopen(path, "wb");
+    if (!f) return -1;
+    struct jpeg_compress_struct c;
+    struct jpeg_error_mgr e;
+    c.err = jpeg_std_error(&e);
+    jpeg_create_compress(&c);
+    jpeg_stdio_dest(&c, f);
+    c.image_width = w; c.image_height = h;
+    c.input_components = cmyk ? 4 : 3;
+    c.in_color_space = cmyk ? JCS_CMYK : JCS_RGB;
+    jpeg_set_defaults(&c);
+    if (cmyk) jpeg_set_colorspace(&c, JCS_CMYK);
+    jpeg_set_quality(&c, 100, TRUE);
+    jpeg_start_compress(&c, TRUE);
+    if (orient > 0) {
+        /* "Exif\0\0", little-endian TIFF header, IFD0 with one SHORT tag 0x0112 */
+        unsigned char exif[] = {'E', 'x', 'i', 'f', 0, 0, 'I', 'I', 42, 0, 8, 0, 0, 0, 1, 0,
+                                0x12, 0x01, 3, 0, 1, 0, 0, 0, (unsigned char)orient, 0, 0, 0, 0, 0, 0, 0};
+        jpeg_write_marker(&c, JPEG_APP0 + 1, exif, sizeof exif);
+    }
+    for (int y = 0; y < h; y++) {
+        JSAMPROW row = (JSAMPROW)(px + (size_t)y * w * c.input_components);
+        jpeg_write_scanlines(&c, &row, 1);
+    }
+    jpeg_finish_compress(&c);
+    jpeg_destroy_compress(&c);
+    return fclose(f) == 0 ? 0 : -1;
+}
+
+/* reads path with image_read_rgb and compares every pixel with want (w x h x 3) within tol */
+static void expect_rgb(const char *what, const char *path, int w, int h, const float *want, float tol) {
+    int iw, ih;
+    float *got = image_read_rgb(path, &iw, &ih);
+    if (!got) { printf("FAIL %s: %s\n", what, tg_errmsg()); fails++; return; }
+    double worst = 0;
+    if (iw == w && ih == h)
+        for (int i = 0; i < 3 * w * h; i++) worst = fmax(worst, fabs(got[i] - want[i]));
+    if (iw != w || ih != h || !(worst <= tol)) {
+        printf("FAIL %s: %dx%d (want %dx%d), worst difference %.3g (tolerance %.3g)\n", what, iw, ih, w, h, worst, tol);
+        fails++;
+    } else printf("ok   %s: %dx%d, worst difference %.2g\n", what, w, h, worst);
+    free(got);
+}
+
+static void test_images(const char *dir) {
+    enum { W = 8, H = 4, N = W * H };
+    char p[4096];
+    unsigned char g8[N], ga8[2 * N], rgba8[4 * N], rgb8[3 * N], cmyk[4 * N];
+    uint16_t rgb16[3 * N];
+    float want[3 * N];
+    for (int i = 0; i < N; i++) {
+        g8[i] = (unsigned char)(7 * i + 3);
+        ga8[2 * i] = g8[i]; ga8[2 * i + 1] = (unsigned char)(255 - 5 * i);
+        for (int c = 0; c < 3; c++) {
+            rgb8[3 * i + c] = (unsigned char)(30 * c + 6 * i);
+            rgba8[4 * i + c] = rgb8[3 * i + c];
+            rgb16[3 * i + c] = (uint16_t)(1000 * c + 2011 * i + 1);
+        }
+        rgba8[4 * i + 3] = (unsigned char)(8 * i);   /* alpha 0 at pixel 0: not composited */
+    }
+    for (int i = 0; i < N; i++) for (int c = 0; c < 3; c++) want[3 * i + c] = g8[i] / 255.0f;
+    snprintf(p, sizeof p, "%s/grey.png", dir);
+    if (image_write(p, W, H, 1, 8, g8) == 0) expect_rgb("one-channel grey PNG: three equal channels", p, W, H, want, 1e-7f);
+    snprintf(p, sizeof p, "%s/grey_alpha.png", dir);
+    if (image_write(p, W, H, 2, 8, ga8) == 0) expect_rgb("grey + alpha PNG: three equal channels, alpha dropped (not multiplied in)", p, W, H, want, 1e-7f);
+    for (int i = 0; i < 3 * N; i++) want[i] = rgb8[i] / 255.0f;
+    snprintf(p, sizeof p, "%s/rgba.png", dir);
+    if (image_write(p, W, H, 4, 8, rgba8) == 0) expect_rgb("RGBA PNG: RGB as stored, alpha dropped (not multiplied in)", p, W, H, want, 1e-7f);
+    for (int i = 0; i < 3 * N; i++) want[i] = rgb16[i] / 65535.0f;
+    snprintf(p, sizeof p, "%s/rgb16.png", dir);
+    if (image_write(p, W, H, 3, 16, rgb16) == 0) expect_rgb("16-bit PNG: scaled to [0,1] by 65535", p, W, H, want, 1e-7f);
+    /* EXIF Orientation 6 (rotate 90 degrees to display): the stored 8x4 pixels, not 4x8 */
+    for (int i = 0; i < 3 * N; i++) want[i] = rgb8[i] / 255.0f;
+    snprintf(p, sizeof p, "%s/exif6.jpg", dir);
+    if (write_jpeg(p, W, H, 0, 6, rgb8) == 0) expect_rgb("JPEG with EXIF orientation 6: not applied (the stored 8x4, as COLMAP reads it)", p, W, H, want, 6 / 255.0f);
+    else { printf("FAIL cannot write %s\n", p); fails++; }
+    /* CMYK: libjpeg stores the four values as given; the reader takes them as Adobe's
+     * inverted CMYK (what Photoshop writes): R = C K, G = M K, B = Y K in [0,1] */
+    for (int i = 0; i < N; i++) {
+        cmyk[4 * i] = 200; cmyk[4 * i + 1] = 120; cmyk[4 * i + 2] = 40; cmyk[4 * i + 3] = 160;
+        for (int c = 0; c < 3; c++) want[3 * i + c] = cmyk[4 * i + c] / 255.0f * (cmyk[4 * i + 3] / 255.0f);
+    }
+    snprintf(p, sizeof p, "%s/cmyk.jpg", dir);
+    if (write_jpeg(p, W, H, 1, 0, cmyk) == 0) expect_rgb("CMYK JPEG: converted to RGB as Adobe CMYK (R = C K)", p, W, H, want, 3 / 255.0f);
+    else { printf("FAIL cannot write %s\n", p); fails++; }
+    /* noise images, large enough that a cut lands inside the compressed data */
+    enum { NW = 96, NH = 72 };
+    unsigned char *nz = malloc(3 * NW * NH);
+    if (!nz) { fails++; return; }
+    uint64_t r = 88172645463325252ULL;
+    for (int i = 0; i < 3 * NW * NH; i++) { r ^= r << 13; r ^= r >> 7; r ^= r << 17; nz[i] = (unsigned char)(r >> 24); }
+    snprintf(p, sizeof p, "%s/noise.png", dir);
+    if (image_write(p, NW, NH, 3, 8, nz) < 0) { printf("FAIL %s\n", tg_errmsg()); fails++; }
+    snprintf(p, sizeof p, "%s/noise.jpg", dir);
+    if (write_jpeg(p, NW, NH, 0, 0, nz) < 0) { printf("FAIL cannot write %s\n", p); fails++; }
+    free(nz);
+}
+
+static void imgconv(const char *src, const char *dst) {
+    int w, h;
+    float *px = image_read_rgb(src, &w, &h);
+    unsigned char *b = px ? malloc((size_t)3 * w * h) : NULL;
+    if (!b) { printf("FAIL %s\n", tg_errmsg()); free(px); fails++; return; }
+    for (size_t i = 0; i < (size_t)3 * w * h; i++) b[i] = (unsigned char)lrintf(fminf(fmaxf(px[i], 0), 1) * 255);
+    if (image_write(dst, w, h, 3, 8, b) < 0) { printf("FAIL %s\n", tg_errmsg()); fails++; }
+    free(px); free(b);
+}
+
 int main(int argc, char **argv) {
     if (argc < 2) { fprintf(stderr, "usage: unit split|colmap|files|ply|reproj ...\n"); return 2; }
     if (!strcmp(argv[1], "split")) test_split();
@@ -504,6 +623,8 @@ int main(int argc, char **argv) {
     else if (!strcmp(argv[1], "colmap-seed") && argc == 3) colmap_seed(argv[2]);
     else if (!strcmp(argv[1], "ckpt-finite") && argc == 3) ckpt_finite(argv[2]);
     else if (!strcmp(argv[1], "labels") && argc == 4) test_labels(argv[2], argv[3]);
+    else if (!strcmp(argv[1], "images") && argc == 3) test_images(argv[2]);
+    else if (!strcmp(argv[1], "imgconv") && argc == 4) imgconv(argv[2], argv[3]);
     else { fprintf(stderr, "unit: bad arguments\n"); return 2; }
     return fails ? 1 : 0;
 }
