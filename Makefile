@@ -17,9 +17,13 @@ CFLAGS ?= $(OPT) $(ARCH) -g
 # SAN: extra compile and link flags (sanitizers: make test-asan, make fuzz); SAN_C: C only
 SAN ?=
 SAN_C ?=
-CFLAGS += $(SAN) $(SAN_C) -std=gnu11 -fopenmp -fno-math-errno -Wall -Wextra -Wno-unused-parameter -Wno-format-truncation -I/usr/include/OpenEXR -Ilib
+# lib/ in layers, each a folder that includes only its own and lower ones (tests/layers.sh):
+# core < render < io < optim < priors < vision < train
+LIB_LAYERS := core render io optim priors vision train
+LIB_INC := $(LIB_LAYERS:%=-Ilib/%)
+CFLAGS += $(SAN) $(SAN_C) -std=gnu11 -fopenmp -fno-math-errno -Wall -Wextra -Wno-unused-parameter -Wno-format-truncation -I/usr/include/OpenEXR $(LIB_INC)
 CXXFLAGS ?= $(OPT) $(ARCH) -g
-CXXFLAGS += $(SAN) -std=c++17 -fopenmp -Wall -Ilib -I/usr/include/opencv4
+CXXFLAGS += $(SAN) -std=c++17 -fopenmp -Wall $(LIB_INC) -I/usr/include/opencv4
 LDLIBS := -lopencv_dnn -lopencv_ximgproc -lopencv_video -lopencv_imgproc -lopencv_core -lOpenImageIO -lOpenImageIO_Util -lOpenEXRCore-3_1 -lflann -ljpeg -lstdc++ -lm -fopenmp
 BUILD ?= build
 BIN ?= bin
@@ -29,13 +33,14 @@ DATA ?= $(if $(wildcard ../shared/data),../shared/data,data)
 MODELS ?= $(if $(wildcard ../shared/models),../shared/models,models)
 THREADS ?= 2
 
-LIB_C := $(wildcard lib/*.c)
-LIB_CXX := $(wildcard lib/*.cpp)
+LIB_C := $(wildcard $(LIB_LAYERS:%=lib/%/*.c))
+LIB_CXX := $(wildcard $(LIB_LAYERS:%=lib/%/*.cpp))
+LIB_H := $(wildcard $(LIB_LAYERS:%=lib/%/*.h))
 LIB_OBJ := $(LIB_C:lib/%.c=$(BUILD)/lib/%.o) $(LIB_CXX:lib/%.cpp=$(BUILD)/lib/%.o)
 TOOLS := colmap-import seg-labels train topo-repair gnn-refine eval-metrics export-ply synth-scene
 TOOL_BIN := $(TOOLS:%=$(BIN)/%)
 # the differentiable pieces, again in double precision for gradient checks
-DBL_SRC := lib/core.c lib/render_project.c lib/render_raster.c lib/loss.c lib/srb.c lib/gnn.c
+DBL_SRC := lib/core/core.c lib/render/render_project.c lib/render/render_raster.c lib/optim/loss.c lib/priors/srb.c lib/priors/gnn.c
 DBL_OBJ := $(DBL_SRC:lib/%.c=$(BUILD)/dbl/%.o)
 FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
 TEST_BIN := $(BUILD)/tests/hardcases $(BUILD)/tests/imgcmp $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
@@ -47,18 +52,18 @@ all: $(TOOL_BIN)
 # rebuild everything when the flags change (NATIVE=1 vs the portable default)
 FLAGS_NOW := $(CC) $(CFLAGS) | $(CXX) $(CXXFLAGS)
 $(shell mkdir -p $(BUILD); [ "$$(cat $(BUILD)/flags.txt 2>/dev/null)" = '$(FLAGS_NOW)' ] || echo '$(FLAGS_NOW)' > $(BUILD)/flags.txt)
-$(BUILD)/lib/%.o: lib/%.c $(wildcard lib/*.h) $(BUILD)/flags.txt
+$(BUILD)/lib/%.o: lib/%.c $(LIB_H) $(BUILD)/flags.txt
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -c $< -o $@
-$(BUILD)/lib/%.o: lib/%.cpp $(wildcard lib/*.h) $(BUILD)/flags.txt
+$(BUILD)/lib/%.o: lib/%.cpp $(LIB_H) $(BUILD)/flags.txt
 	@mkdir -p $(@D)
 	$(CXX) $(CXXFLAGS) -c $< -o $@
-$(BUILD)/dbl/%.o: lib/%.c $(wildcard lib/*.h) $(BUILD)/flags.txt
+$(BUILD)/dbl/%.o: lib/%.c $(LIB_H) $(BUILD)/flags.txt
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -DTG_DOUBLE -c $< -o $@
 $(BUILD)/libtasgs.a: $(LIB_OBJ)
 	ar rcs $@ $^
-$(BIN)/%: cmd/%.c $(BUILD)/libtasgs.a
+$(BIN)/%: cmd/%.c cmd/cli.h $(BUILD)/libtasgs.a
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $< $(BUILD)/libtasgs.a $(LDLIBS) -o $@
 $(BUILD)/tests/gradcheck: tests/gradcheck.c $(DBL_OBJ)
@@ -224,7 +229,7 @@ fuzz-deps: deps
 fuzz-lib: fuzz-deps
 	$(MAKE) BUILD=build-fuzz CC=clang CXX=clang++ OPT=-O1 SAN="$(FUZZ_SAN)" SAN_C=-fsanitize=fuzzer-no-link lib
 build-fuzz/fuzz_%: tests/fuzz.c fuzz-lib
-	clang -O1 -g $(ARCH) $(FUZZ_SAN) -fsanitize=fuzzer -std=gnu11 -Wall -Werror=implicit-function-declaration -Ilib $(call fuzz_macro,$*) $< build-fuzz/libtasgs.a $(LDLIBS) -o $@
+	clang -O1 -g $(ARCH) $(FUZZ_SAN) -fsanitize=fuzzer -std=gnu11 -Wall -Werror=implicit-function-declaration $(LIB_INC) $(call fuzz_macro,$*) $< build-fuzz/libtasgs.a $(LDLIBS) -o $@
 fuzz-build: $(FUZZ_BIN)
 fuzz: fuzz-build
 	FUZZ_TIME=$(FUZZ_TIME) bash tests/fuzz.sh $(FUZZ_TARGETS)

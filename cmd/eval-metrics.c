@@ -3,7 +3,7 @@
  * padding), render time and FPS, Gaussian count and model bytes. One JSON object on stdout. */
 #include "cli.h"
 #include "lpips.h"
-#include "gauss.h"
+#include "ckpt.h"
 #include "image.h"
 #include "loss.h"
 #include "scene.h"

@@ -1,6 +1,7 @@
 /* export-ply - checkpoint -> standard 3DGS PLY, or (--import) a reference-layout PLY ->
  * checkpoint, so models from any 3DGS trainer can be scored by eval-metrics. */
 #include "cli.h"
+#include "ckpt.h"
 #include "ply.h"
 #include "scene.h"
 

@@ -1,4 +1,4 @@
-/* gnn-refine - one appearance-propagation pass of the GNN (README: GNN; lib/appear.h) on a
+/* gnn-refine - one appearance-propagation pass of the GNN (README: GNN; lib/priors/appear.h) on a
  * checkpoint: scene + checkpoint in, checkpoint out (with the GNN's weights and Adam state),
  * a JSON report on stdout. The same library call as train's schedule (--gnn-every), so
  * train --iters N ; gnn-refine ; train --resume  ==  train with a refinement at N. */

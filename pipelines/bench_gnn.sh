@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# make bench (GNN part): forward + backward of the appearance GNN (lib/gnn.c, the paper's
+# make bench (GNN part): forward + backward of the appearance GNN (lib/priors/gnn.c, the paper's
 # widths) on N' = 10k, 50k, 250k nodes of a noisy surface with the Mahalanobis k = 8 graph
 # (tests/bench_gnn.c): median ms, cache and peak memory, and the growth exponent.
 set -euo pipefail
@@ -20,7 +20,7 @@ def slope(key):
     mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
     return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
 L = ["# GNN benchmark (GATv2 3 layers, hidden 64, heads 4/4/1, head MLP; 59 node / 5 edge features)", "",
-     "Forward and backward of `lib/gnn.c` on N' nodes of a noisy surface, graph = the Mahalanobis",
+     "Forward and backward of `lib/priors/gnn.c` on N' nodes of a noisy surface, graph = the Mahalanobis",
      f"k = 8 neighbourhood (K = 32), symmetrized, self loops; {rows[0]['threads']} thread(s), medians of "
      f"{rows[0]['repeats']} repeats. From `make bench` (`pipelines/bench_gnn.sh`).", ""]
 if note: L += [note, ""]

@@ -24,7 +24,7 @@ def slope(key):
     mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
     return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
 L = ["# Topology cycle benchmark (synthetic sheet, 504x378 hole cameras)", "",
-     "One `topo_cycle` (lib/topo.c) on a curved sheet of N Gaussians with a disc-shaped hole and",
+     "One `topo_cycle` (lib/priors/topo.c) on a curved sheet of N Gaussians with a disc-shaped hole and",
      "N/5000 floater clusters, K = 100 candidates, k = 8 neighbours, 2 hole cameras between the",
      f"2 training cameras; {rows[0]['threads']} threads; medians over 3 repeats (1 at 1M). From `make bench`.", ""]
 if note: L += [note, ""]

@@ -4,10 +4,13 @@
 # in OUT/<scene>_<views>v_<method>_s<seed>/. Each stage is a file target written atomically
 # by its tool (pipelines/stage.sh records the command line, git describe, wall time and peak
 # memory in commands.txt and stages.jsonl), so re-running make after a crash redoes only the
-# unfinished stages; an interrupted train resumes from its last --save-every checkpoint.
+# unfinished stages; an interrupted train resumes from its last --save-every checkpoint, and
+# only with the train binary it started with (train.binary holds its hash; another binary
+# starts the run again; a run folder from before train.binary existed keeps its partial).
 #
 # Methods (the ablation's rows are the last five, each one prior more than the one before):
 #   3dgs     plain 3DGS: --init colmap (COLMAP on the training views, known poses)
+#   3dgs-30k graphdeco's 3DGS defaults at 30k iterations (the second 3DGS row at SCHEDULE=paper)
 #   nexusgs  the NexusGS base: --init flow (200k points), --preset nexusgs
 #   opacity  + the opacity entropy loss (lambda 0.01)
 #   topo     + the topology cycle
@@ -22,8 +25,8 @@
 # Every run also scores its validation frames (neither test nor training views):
 # val_metrics.json; choices are made there, never on the test views.
 # Schedules: SCHEDULE=full (3DGS 10k iterations, the NexusGS family 5000, topology every
-# 1000 from 2000), SCHEDULE=10k (both 10k) or SCHEDULE=short (3000 / 1500, topology every
-# 500 from 1000) for a 2-core machine. Either way the GNN refines in the last 1% of the iterations and the SRB
+# 1000 from 2000), SCHEDULE=10k (both 10k), SCHEDULE=paper (the paper's own, below) or
+# SCHEDULE=short (3000 / 1500, topology every 500 from 1000) for a 2-core machine. Either way the GNN refines in the last 1% of the iterations and the SRB
 # loss starts at 2/3 (train's defaults). Every variable below can be overridden.
 DATA ?= $(if $(wildcard ../shared/data),../shared/data,data)
 MODELS ?= $(if $(wildcard ../shared/models),../shared/models,models)
@@ -44,9 +47,27 @@ else ifeq ($(SCHEDULE),10k)
 ITERS_3DGS ?= 10000
 ITERS_NEXUS ?= 10000
 TOPO_SCHED ?= --topo-every 1000 --topo-from 2000
+else ifeq ($(SCHEDULE),paper)
+# the paper's Table 4 and its appendix A.1: 30k iterations, NexusGS's schedule uncompressed
+# (--preset nexusgs: densify to 30k, position lr over 30k, resets at 2001 + 3000k to 0.05,
+# scaling lr 0.03); topology every 1k after a 2k warm-up with B = 5000 bridging Gaussians,
+# S_min 100 and a 1k grace; SRB from 20k (w_base 0.2, w_rare = w_edge = 1); the GNN
+# (ratio 0.25, k = 8) from 29.7k. Where the paper is silent: 3 refinements, every 100
+# iterations in the last 300 (T_build), of 25 Adam steps per batch (the cost a refinement
+# of ~50k-node batches allows inside 15% of the run). The 3DGS row is FSGS's 3DGS setting at
+# 10k, where the paper's 3DGS number comes from; 3dgs-30k is graphdeco's defaults at 30k.
+ITERS_3DGS ?= 10000
+ITERS_NEXUS ?= 30000
+TOPO_SCHED ?= --topo-every 1000 --topo-from 2000 --topo-bridge-n 5000 --topo-smin 100 --topo-grace 1000
+SRB_FLAGS ?= --lambda-sem 1 --sem-from 20000 --sem-w-base 0.2 --sem-w-rare 1 --sem-w-edge 1
+GNN_FLAGS ?= --gnn-every 100 --gnn-from 29700 --gnn-steps 25 --gnn-ratio 0.25 --gnn-k 8
+TRAIN_3dgs ?= --lr-pos-steps 10000 --densify-until 10000 --densify-grad 0.0005 --prune-screen 0
 else
-$(error SCHEDULE must be full, 10k or short, not '$(SCHEDULE)')
+$(error SCHEDULE must be full, 10k, paper or short, not '$(SCHEDULE)')
 endif
+ITERS_3dgs-30k ?= 30000
+IMPORT_3dgs-30k ?= --init colmap
+TRAIN_3dgs-30k ?=
 
 ITERS_3dgs ?= $(ITERS_3DGS)
 ITERS_nexusgs ?= $(ITERS_NEXUS)
@@ -79,7 +100,7 @@ ENET := $(MODELS)/enet-cityscapes/enet-cityscapes-cpu.net
 SEG_tasgs ?= $(if $(wildcard $(ENET)),--model $(ENET),--method graph)
 STAGE = $(LAUNCH) bash pipelines/stage.sh
 # the run folders of the short schedule are apart from the full one's (runs/table2-short/...)
-SCHED_SUFFIX := $(if $(filter short,$(SCHEDULE)),-short)$(if $(filter 10k,$(SCHEDULE)),-10k)
+SCHED_SUFFIX := $(if $(filter short,$(SCHEDULE)),-short)$(if $(filter 10k,$(SCHEDULE)),-10k)$(if $(filter paper,$(SCHEDULE)),-paper)
 
 .DELETE_ON_ERROR:
 
@@ -97,6 +118,10 @@ $$(R)/scene.bin:
 $$(R)/labels/labels.json: $$(R)/scene.bin
 	$$(STAGE) $$(@D)/.. seg $$@ -- $(BIN)/seg-labels --scene $$< --out $$(@D) $(SEG_$(6)) --threads $(THREADS)
 $$(R)/model.ckpt: $$(R)/scene.bin $(if $(SEG_$(6)),$$(R)/labels/labels.json)
+	@h=$$$$(sha256sum $(BIN)/train | cut -c1-16); \
+	if [ -f $$@.partial ] && [ -f $$(@D)/train.binary ] && [ "$$$$(cat $$(@D)/train.binary)" != "$$$$h" ]; then \
+	  echo "$$(@D): $(BIN)/train is not the binary this run started with: it starts again" >&2; rm -f $$@.partial; fi; \
+	echo $$$$h > $$(@D)/train.binary
 	$$(STAGE) $$(@D) train $$@.partial -- $(BIN)/train --scene $$< --out $$@.partial --iters $(ITERS_$(6)) --seed $(7) \
 	  --threads $(THREADS) --save-every 500 $$$$([ -f $$@.partial ] && echo --resume $$@.partial) \
 	  $(TRAIN_$(6)) $(if $(SEG_$(6)),--labels $$(@D)/labels) --quiet

@@ -7,8 +7,8 @@ quotes it. The paper averages 8 LLFF / 7-9 Mip-NeRF 360 scenes; we average what 
 import collections, csv, json, math, os, sys
 
 target, res, runs = sys.argv[1], sys.argv[2], [r for r in sys.argv[3:] if os.path.exists(r)]
-ORDER = ["3dgs", "nexusgs", "nexusgs-dropout", "nexusgs-decay", "opacity", "topo", "gnn", "tasgs"]
-NAME = {"3dgs": "3DGS", "nexusgs": "NexusGS base", "opacity": "+ L_opacity", "topo": "+ topology",
+ORDER = ["3dgs", "3dgs-30k", "nexusgs", "nexusgs-dropout", "nexusgs-decay", "opacity", "topo", "gnn", "tasgs"]
+NAME = {"3dgs": "3DGS", "3dgs-30k": "3DGS (graphdeco, 30k)", "nexusgs": "NexusGS base", "opacity": "+ L_opacity", "topo": "+ topology",
         "gnn": "+ appearance GNN", "nexusgs-dropout": "NexusGS + dropout", "nexusgs-decay": "NexusGS + opacity decay", "tasgs": "TAS-GS" if target != "ablation" else "+ SRB (TAS-GS)"}
 # the paper's numbers (PSNR, SSIM) as quoted in this project's issues and ../shared/README.md;
 # a row not quoted there prints n/a

@@ -1,4 +1,4 @@
-/* flowcheck - the flow init (lib/flow_init.c) on a synthetic scene with known depth:
+/* flowcheck - the flow init (lib/vision/flow_init.c) on a synthetic scene with known depth:
  * two textured planes (a slanted one in front of a back wall) ray-cast from 3 known
  * cameras. Checks: (1) with the exact flow, depths are recovered to float precision;
  * (2) endpoints moved off the epipolar line by more than the threshold are rejected,

@@ -22,7 +22,7 @@
 #include "import.h"
 #include "ply.h"
 #include "scene.h"
-#include "gauss.h"
+#include "ckpt.h"
 
 static char dir[256];
 

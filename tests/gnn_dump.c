@@ -1,4 +1,4 @@
-/* gnn_dump - the float GATv2 + head (lib/gnn.c) on a random graph, for tests/gnn_ref.py:
+/* gnn_dump - the float GATv2 + head (lib/priors/gnn.c) on a random graph, for tests/gnn_ref.py:
  * writes the graph, inputs, parameters, outputs and every gradient of L = sum w * out.
  * usage: gnn_dump OUT N K SEED */
 #include "gnn_common.h"

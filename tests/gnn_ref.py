@@ -1,4 +1,4 @@
-"""The GATv2 + head of lib/gnn.c in PyTorch (plain tensors, float64, no torch-geometric),
+"""The GATv2 + head of lib/priors/gnn.c in PyTorch (plain tensors, float64, no torch-geometric),
 compared with the C float forward and backward dumped by tests/gnn_dump.c.
 usage: gnn_ref.py GNN_DUMP_BIN OUTDIR  (runs it on random graphs of 50..200 nodes)"""
 import subprocess, sys

@@ -1,4 +1,4 @@
-/* gnncheck - the GATv2 + head backward (lib/gnn.c) against central differences in double
+/* gnncheck - the GATv2 + head backward (lib/priors/gnn.c) against central differences in double
  * precision: every input feature, every edge feature and a sample of every parameter block,
  * on random symmetric graphs (self loops added), with a random linear loss L = sum w * out. */
 #include "gnn_common.h"

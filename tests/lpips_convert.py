@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Write the LPIPS weights file of lib/lpips.h ("TGLPIPS1") from a torchvision backbone and
+"""Write the LPIPS weights file of lib/optim/lpips.h ("TGLPIPS1") from a torchvision backbone and
 the LPIPS v0.1 linear layers.
 
     lpips_convert.py --net alex|vgg --lin v0.1/alex.pth --backbone alexnet-owt-7be5be79.pth --out alex.lpips

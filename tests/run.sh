@@ -14,31 +14,48 @@ skip() { echo "skip $*"; skip=$((skip + 1)); }
 json_num() { grep -o "\"$2\": [0-9]*" "$1" | grep -o '[0-9]*$' || echo 0; }   # json_num FILE KEY: an integer field
 run()  { local name=$1; shift; if "$@" > "$T/out.txt" 2>&1; then ok "$name"; else bad "$name"; sed 's/^/     /' "$T/out.txt" | tail -20; fi; }
 PY=/usr/bin/python3
+# section "TITLE": prints the previous section's wall time, then the title
+sec_t0=$(date +%s.%N) sec_name=
+section() {
+    local now; now=$(date +%s.%N)
+    [ -n "$sec_name" ] && awk -v a="$now" -v b="$sec_t0" -v n="$sec_name" 'BEGIN { printf "   (%.1f s: %s)\n", a - b, n }'
+    sec_t0=$now sec_name=$1
+    echo "== $1"
+}
 
-echo "== gradient checks (double precision, central differences)"
+section "code structure: lib/ in layers, no upward include"
+run "tests/layers.sh: every include of lib/ names its own layer or a lower one" bash tests/layers.sh; sed 's/^/     /' "$T/out.txt"
+rm -rf "$T/lt" && cp -r lib "$T/lt" && sed -i '0,/#include "gauss.h"/s//#include "gauss.h"\n#include "gnn.h"/' "$T/lt/io/gauss.c" && \
+    printf '#include "cli.h"\n' >> "$T/lt/core/core.c"
+if ! bash tests/layers.sh "$T/lt" > "$T/lt.txt" 2>&1 && grep -q 'io/gauss.c (io) includes "gnn.h" of a higher layer (priors)' "$T/lt.txt" &&
+   grep -q 'includes "cli.h", which is in no layer' "$T/lt.txt"; then
+    ok "tests/layers.sh fails on an upward include (io -> priors) and on one outside lib/ (cmd/cli.h)"
+else bad "tests/layers.sh negative control: $(cat "$T/lt.txt")"; fi
+
+section "gradient checks (double precision, central differences)"
 run "gradcheck" $B/tests/gradcheck; sed 's/^/     /' "$T/out.txt"
 
-echo "== PyTorch reference rasterizer"
+section "PyTorch reference rasterizer"
 if $PY -c "import torch" 2>/dev/null; then
     run "torch reference: image and all parameter gradients" $PY tests/torch_ref.py $B/tests/raster_dump
     sed 's/^/     /' "$T/out.txt"
 else skip "torch reference (python3-torch missing)"; fi
 
-echo "== GNN (GATv2 + head): backward vs central differences, C vs PyTorch"
+section "GNN (GATv2 + head): backward vs central differences, C vs PyTorch"
 run "gnncheck (double precision, every input, every parameter block)" $B/tests/gnncheck; sed 's/^/     /' "$T/out.txt"
 if $PY -c "import torch" 2>/dev/null; then
     mkdir -p "$T/gnn"
     run "GNN C (float) == PyTorch (float64) on random graphs of 50-200 nodes" $PY tests/gnn_ref.py $B/tests/gnn_dump "$T/gnn"; sed 's/^/     /' "$T/out.txt"
 else skip "GNN vs torch (python3-torch missing)"; fi
 
-echo "== LPIPS (C) against PyTorch: random backbone (seed 0), the real LPIPS v0.1 linear layers"
+section "LPIPS (C) against PyTorch: random backbone (seed 0), the real LPIPS v0.1 linear layers"
 LIN=${MODELS:-../shared/models}/lpips/v0.1
 if $PY -c "import torch, torchvision" 2>/dev/null && [ -f "$LIN/alex.pth" ]; then
     mkdir -p "$T/lp"
     run "LPIPS alex + vgg, C == torch within 1e-4" $PY tests/lpips_ref.py $B/tests/lpips_dump "$LIN" "$T/lp"; sed 's/^/     /' "$T/out.txt"
 else skip "LPIPS vs torch (needs python3-torchvision and ../shared/models/lpips)"; fi
 
-echo "== library unit tests"
+section "library unit tests"
 $B/tests/unit split > "$T/split_c.txt" && $PY tests/split_ref.py > "$T/split_py.txt"
 if cmp -s "$T/split_c.txt" "$T/split_py.txt"; then ok "split: 8 LLFF sizes x 3/6/9 views match numpy's round-half-to-even"; else bad "split differs from numpy"; diff "$T/split_c.txt" "$T/split_py.txt" | head; fi
 grep -q "^34 9: 1 5 9 12 17 21 25 28 33 |" "$T/split_c.txt" && ok "split: flower (34 images) at 9 views: linspace hits 14.5, rounded to 14 (image 17, not 18)" || bad "split: flower 9-view ties"
@@ -50,21 +67,21 @@ mkdir -p "$T/cm"
 real=""; [ -d "$DATA/colmap/beer/sparse/0" ] && real="$DATA/colmap/beer/sparse/0" || skip "colmap round trip of the real 'beer' model (needs ../shared)"
 if $B/tests/unit colmap "$T/cm" $real > "$T/u.txt" 2>&1; then ok "unit colmap"; else bad "unit colmap"; fi; sed 's/^/     /' "$T/u.txt"
 
-echo "== parser regression inputs: the fuzzers' seeds and every crash they found (tests/fuzz/)"
+section "parser regression inputs: the fuzzers' seeds and every crash they found (tests/fuzz/)"
 for t in colmap_bin colmap_txt npy ply scene ckpt; do
     ins="tests/fuzz/corpus/$t"; [ -n "$(ls tests/fuzz/crashes/$t 2>/dev/null)" ] && ins="$ins tests/fuzz/crashes/$t"
     run "fuzz replay $t: $(ls $ins | grep -vc :) inputs, no crash, no invariant broken" $B/tests/fuzz_$t $ins
 done
 
-echo "== flow init (two textured planes with known depth, 3 cameras) and train presets"
+section "flow init (two textured planes with known depth, 3 cameras) and train presets"
 run "flowcheck" $B/tests/flowcheck; sed 's/^/     /' "$T/out.txt"
 run "unit presets" $B/tests/unit presets; sed 's/^/     /' "$T/out.txt"
 run "unit loss: the banded SSIM blur" $B/tests/unit loss; sed 's/^/     /' "$T/out.txt"
 
-echo "== topology: Gaussian graph and repair cycle (synthetic scenes with known answers)"
+section "topology: Gaussian graph and repair cycle (synthetic scenes with known answers)"
 run "topocheck" $B/tests/topocheck; sed 's/^/     /' "$T/out.txt"
 
-echo "== synthetic scene end to end (synth-scene -> colmap-import -> train -> eval-metrics -> export-ply)"
+section "synthetic scene end to end (synth-scene -> colmap-import -> train -> eval-metrics -> export-ply)"
 $BIN/synth-scene --out "$T/synth" --views 16 --width 96 --height 72 --gaussians 3000 > /dev/null
 run "colmap-import --colmap --init sparse" $BIN/colmap-import --colmap "$T/synth" --init sparse --views 0 --out "$T/s.scene"
 run "train 600 iterations" $BIN/train --scene "$T/s.scene" --out "$T/a.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet
@@ -123,7 +140,7 @@ if $BIN/train --scene "$T/f.scene" --out "$T/fx.ckpt" --resume "$T/fr.ckpt" --pr
     bad "--resume with another preset was accepted"
 else grep -q "does not give the options" "$T/fx.err" && [ ! -e "$T/fx.ckpt" ] && ok "--resume with another preset is refused, naming the option ($(grep -o '([a-z_]* differs)' "$T/fx.err"))" || bad "wrong refusal: $(cat "$T/fx.err")"; fi
 
-echo "== determinism, resume, checkpoint <-> PLY"
+section "determinism, resume, checkpoint <-> PLY"
 $BIN/train --scene "$T/s.scene" --out "$T/b.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
 cmp -s "$T/a.ckpt" "$T/b.ckpt" && ok "same seed + threads: bit-identical checkpoint" || bad "two identical runs differ"
 # every stage sums in an order of its own (the backward's per-entry records, summed per
@@ -169,7 +186,7 @@ $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/e.ckpt" --out "$T/m2.json" > /
 p2=$($PY -c "import json;print(json.load(open('$T/m2.json'))['psnr'])" 2>/dev/null || echo -1)
 [ "$p2" = "$psnr" ] && ok "an imported PLY scores the same PSNR ($p2)" || bad "imported PLY scores $p2, original $psnr"
 
-echo "== crash safety: kill -9 during --save-every, SIGTERM"
+section "crash safety: kill -9 during --save-every, SIGTERM"
 rm -f "$T/k.ckpt" "$T/t.ckpt"
 $BIN/train --scene "$T/s.scene" --out "$T/k.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --save-every 25 --quiet > /dev/null 2>&1 &
 kp=$!
@@ -193,7 +210,7 @@ $BIN/train --scene "$T/s.scene" --out "$T/sn.ckpt" --iters 600 --threads "$THREA
 [ "$(cut -d, -f1 "$T/snap/times.csv" 2>/dev/null | tr '\n' ' ')" = "200 400 600 " ] && cmp -s "$T/snap/iter_000600.ckpt" "$T/a.ckpt" && cmp -s "$T/sn.ckpt" "$T/a.ckpt" && \
     ok "train --snapshots: a checkpoint and a times.csv line per --save-every, the run bit-identical to one without" || bad "train --snapshots: $(cat "$T/snap/times.csv" 2>&1)"
 
-echo "== numerical guards: NaN/Inf injected into gradients, parameters, the loss (TASGS_INJECT)"
+section "numerical guards: NaN/Inf injected into gradients, parameters, the loss (TASGS_INJECT)"
 for inj in grad:50 param:50 loss:50; do
     TASGS_INJECT=$inj $BIN/train --scene "$T/s.scene" --out "$T/inj.ckpt" --iters 150 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > "$T/inj.json" 2> "$T/inj.err"
     irc=$?
@@ -220,7 +237,7 @@ grep -q '"topo_cycles": 1' "$T/tc.json" && cmp -s "$T/tb.ckpt" "$T/tc.ckpt" && \
     ok "train 200 -> topo-repair -> train --resume 300 == train 300 with the in-loop cycle at 200 (bit-identical): $(head -c 300 "$T/topo.json")" || \
     bad "topo-repair composition differs from the in-loop cycle ($(cat "$T/topo.json"))"
 
-echo "== semantics: seg-labels and the SRB loss"
+section "semantics: seg-labels and the SRB loss"
 run "semcheck (rare set, boundary mask, weights by hand; SRB gradient vs central differences)" $B/tests/semcheck; sed 's/^/     /' "$T/out.txt"
 run "seg-labels --method graph on the synthetic scene" $BIN/seg-labels --scene "$T/s.scene" --out "$T/lab" --method graph --classes 6 --threads "$THREADS"
 run "unit labels: a map per image, at the image size" $B/tests/unit labels "$T/s.scene" "$T/lab"; sed 's/^/     /' "$T/out.txt"
@@ -236,7 +253,7 @@ cmp -s "$T/sb.ckpt" "$T/sc.ckpt" && ok "SRB run: stop at 150 + --resume (labels 
 $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/sb.ckpt" --labels "$T/lab" --out "$T/sm.json" > /dev/null 2>&1
 grep -q '"boundary_psnr": [0-9]' "$T/sm.json" && ok "eval-metrics --labels: $(grep -o '"boundary_psnr": [0-9.]*, "boundary_fraction": [0-9.]*' "$T/sm.json" | head -1)" || bad "eval-metrics --labels: $(head -c 400 "$T/sm.json")"
 
-echo "== appearance GNN: propagation with a known answer, gnn-refine == the in-loop refinement"
+section "appearance GNN: propagation with a known answer, gnn-refine == the in-loop refinement"
 run "gnnprop (plane with a colour ramp, invisible corrupted patch)" $B/tests/gnnprop ${GNNPROP_STEPS:-300} "$THREADS" ${GNNPROP_BAR:-0.5}; sed 's/^/     /' "$T/out.txt"
 GF=(--gnn-every 1000 --gnn-from 200 --gnn-steps 20)
 $BIN/train --scene "$T/s.scene" --out "$T/ga.ckpt" --iters 200 --threads "$THREADS" --seed 3 --densify-from 100 --quiet "${GF[@]}" > /dev/null && \
@@ -249,13 +266,13 @@ grep -q '"gnn_refines": 1' "$T/gc.json" && cmp -s "$T/gb.ckpt" "$T/gc.ckpt" && \
 $BIN/gnn-refine --scene "$T/s.scene" --ckpt "$T/gb.ckpt" --out "$T/gd.ckpt" --threads "$THREADS" --gnn-steps 5 > /dev/null 2>&1 && \
 $BIN/export-ply "$T/gd.ckpt" "$T/gd.ply" > /dev/null 2>&1 && ok "a refined checkpoint (GNN section, scores) refines again and exports" || bad "second refinement / export"
 
-echo "== LLFF import conventions (LLFF folder and COLMAP model of the same cameras agree)"
+section "LLFF import conventions (LLFF folder and COLMAP model of the same cameras agree)"
 $PY tests/llff_from_colmap.py "$T/synth" "$T/llff" && \
 $BIN/colmap-import --llff "$T/llff" --init none --views 0 --out "$T/l.scene" > /dev/null && \
 $BIN/colmap-import --colmap "$T/synth" --init none --views 0 --out "$T/c.scene" > /dev/null && \
 $B/tests/unit scenediff "$T/l.scene" "$T/c.scene" > "$T/u.txt" 2>&1 && ok "LLFF poses/intrinsics == COLMAP poses/intrinsics" || { bad "LLFF vs COLMAP import"; cat "$T/u.txt"; }
 
-echo "== the README's composed run, on the synthetic LLFF scene (the README cannot go stale)"
+section "the README's composed run, on the synthetic LLFF scene (the README cannot go stale)"
 mkdir -p "$T/rd"
 sed -n '/^## One run composed by hand/,/^## /p' README.md | grep '^    bin/' | sed -e 's/^    //' \
     -e "s|bin/|$BIN/|" -e "s|\.\./shared/data/llff/fern|$T/llff|" -e 's/--downsample 8/--downsample 1/' \
@@ -264,7 +281,7 @@ if [ "$(wc -l < "$T/rd/cmds.sh")" = 4 ] && bash -e "$T/rd/cmds.sh" > "$T/rd/out.
     ok "README's composed run (import, train, eval-metrics, export-ply) runs as written"
 else bad "README's composed run: $(cat "$T/rd/cmds.sh") $(tail -5 "$T/rd/out.txt")"; fi
 
-echo "== bad input: every tool exits non-zero, names the file, writes nothing"
+section "bad input: every tool exits non-zero, names the file, writes nothing"
 head -c 100 "$T/a.ckpt" > "$T/trunc.ckpt"; head -c 50 "$T/s.scene" > "$T/trunc.scene"
 cp "$T/a.ckpt" "$T/flip.ckpt"; printf '\xff' | dd of="$T/flip.ckpt" bs=1 seek=5000 conv=notrunc 2>/dev/null
 head -c 300 "$T/a.ply" > "$T/trunc.ply"
@@ -310,7 +327,7 @@ head -c 3000 "$T/a.ckpt" > "$T/bad.net"
 expect_fail "seg-labels: a model file OpenCV cannot read" "$T/bad.net" "$T/xl" $BIN/seg-labels --scene "$T/s.scene" --out "$T/xl" --model "$T/bad.net"
 expect_fail "seg-labels: neither --model nor --method" "--method" "$T/xl" $BIN/seg-labels --scene "$T/s.scene" --out "$T/xl"
 
-echo "== hostile inputs: each exits non-zero naming the file and the problem, no output left"
+section "hostile inputs: each exits non-zero naming the file and the problem, no output left"
 $PY - "$T" <<'PY'
 import sys, struct
 T = sys.argv[1]
@@ -347,7 +364,7 @@ $BIN/synth-scene --out "$T/synth_small" --views 16 --width 48 --height 36 --gaus
 expect_fail "train: label maps of the wrong size" "48x36" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1 --labels "$T/lab_small"
 expect_fail "eval-metrics --labels: label maps of the wrong size" "48x36" "$T/x.json" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --labels "$T/lab_small" --out "$T/x.json"
 
-echo "== damaged and unusual images: every read decodes the whole image; any decoder error or warning fails, naming the file"
+section "damaged and unusual images: every read decodes the whole image; any decoder error or warning fails, naming the file"
 mkdir -p "$T/img"
 run "unit images: grey, grey + alpha, RGBA, 16-bit PNG, EXIF orientation, CMYK JPEG read as image.h states" $B/tests/unit images "$T/img"
 sed 's/^/     /' "$T/out.txt"
@@ -403,7 +420,7 @@ half "$T/lab/$(basename "$lm")" "$lm"
 expect_fail "train --labels: a truncated label map" "$(basename "$lm")': Read error" "$T/x.ckpt" \
     $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1 --labels "$T/labt"
 
-echo "== out-of-range options: every numeric option has a range, checked at parse time and named (exit 2, nothing written)"
+section "out-of-range options: every numeric option has a range, checked at parse time and named (exit 2, nothing written)"
 oor() { local name=$1 mention=$2 out=$3; shift 3
     expect_fail "$name" "$mention" "$out" "$@"; grep -q "^$(basename "$1"): option\|^$(basename "$1"): --" "$T/e.txt" || bad "$name: the message does not start with the tool's name"; }
 oor "train --iters -5" "'--iters' needs an integer in [0, 100000000], not '-5'" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters -5
@@ -423,7 +440,7 @@ oor "gnn-refine --gnn-ratio 0" "'--gnn-ratio' needs a number in [1e-06, 1]" "$T/
 oor "seg-labels --classes 0" "'--classes' needs an integer in [1, 65535]" "$T/xl/labels.json" $BIN/seg-labels --scene "$T/s.scene" --out "$T/xl" --method graph --classes 0
 oor "synth-scene --width 0" "'--width' needs an integer in [1, 16384]" "$T/xs/sparse" $BIN/synth-scene --out "$T/xs" --width 0
 
-echo "== pipelines/table2.mk: the run list, a tiny end-to-end run, redoing only what is unfinished"
+section "pipelines/table2.mk: the run list, a tiny end-to-end run, redoing only what is unfinished"
 mkdir -p "$T/fake/llff"
 for sc in fern flower horns; do mkdir -p "$T/fake/llff/$sc/images_8"; : > "$T/fake/llff/$sc/poses_bounds.npy"; done
 mkdir -p "$T/fake/llff/not_a_scene"
@@ -481,9 +498,15 @@ if make -s "${P2[@]}" table2 > "$T/t2.txt" 2>&1 && [ -f "$T/t2res/table.md" ] &&
     make -s "${P2[@]}" table2 > "$T/t2b.txt" 2>&1
     [ "$(tail -n +$((n0 + 1)) "$r/stages.jsonl" | cut -d'"' -f4 | tr '\n' ' ')" = "eval " ] && ok "after losing one run's metrics.json, make table2 redoes only that eval" \
         || bad "make table2 redid: $(tail -n +$((n0 + 1)) "$r/stages.jsonl" | cut -d'"' -f4 | tr '\n' ' ')"
+    # a partial checkpoint left by another train binary is not resumed: the run starts again
+    [ -s "$r/train.binary" ] && mv "$r/model.ckpt" "$r/model.ckpt.partial" && echo 0123456789abcdef > "$r/train.binary"
+    make -s "${P2[@]}" "$r/model.ckpt" > "$T/t2c.txt" 2>&1
+    grep -q "is not the binary this run started with" "$T/t2c.txt" && [ -f "$r/model.ckpt" ] && ! tail -1 "$r/commands.txt" | grep -q -- --resume \
+        && ok "a partial checkpoint of another train binary (train.binary) is not resumed: the run starts again" \
+        || bad "train binary change: $(cat "$T/t2c.txt"; tail -1 "$r/commands.txt")"
 else bad "make table2 (tiny): $(tail -5 "$T/t2.txt")"; fi
 
-echo "== colmap-import --sfm: COLMAP's reconstruction from photos alone (GPU off)"
+section "colmap-import --sfm: COLMAP's reconstruction from photos alone (GPU off)"
 # the failure paths need no ../shared: an empty folder, two unrelated images, a damaged photo
 mkdir -p "$T/sfm_empty/images"
 expect_fail "colmap-import --sfm: an empty images/ folder" "holds 0 image(s)" "$T/x.scene" $BIN/colmap-import --sfm "$T/sfm_empty" --work "$T/wse" --out "$T/x.scene"
@@ -520,7 +543,7 @@ if [ -f "$BEER/images/0011.jpg" ] && [ -d "$BEER/sparse/0" ]; then
     [ ! -e "$T/wsb/sfm/database.db" ] && ok "no COLMAP database made for the damaged folder" || bad "COLMAP ran on a damaged folder"
 else skip "colmap-import --sfm on beer frames (needs ../shared)"; fi
 
-echo "== real data (../shared)"
+section "real data (../shared)"
 if [ -d "$DATA/llff/fern" ] && command -v colmap > /dev/null; then
     if $BIN/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 3 --init colmap --out "$T/fern.scene" --work "$T/fernw" --threads "$THREADS" > "$T/fi.json" 2> "$T/e.txt"; then
         ok "fern 3 views --init colmap: $(cat "$T/fi.json")"
@@ -559,6 +582,7 @@ if [ -d "$DATA/colmap/beer" ] && command -v colmap > /dev/null; then
     else bad "beer --init colmap (relative --work): $(cat "$T/bc.json" "$T/e.txt")"; fi
 else skip "COLMAP beer undistortion import (needs ../shared/data/colmap/beer and colmap)"; fi
 
+section "end"
 echo
 echo "tests: $pass passed, $fail failed, $skip skipped"
 echo "$pass passed, $fail failed"

@@ -1,4 +1,4 @@
-/* topocheck - the Gaussian graph and the topology cycle (lib/graph.c, lib/topo.c) on
+/* topocheck - the Gaussian graph and the topology cycle (lib/priors/graph.c, lib/priors/topo.c) on
  * synthetic scenes with known answers:
  *   floater     a plane + a detached 20-Gaussian cluster: the cluster is pruned, the plane kept
  *   bridge      two coplanar patches with a gap seen by the cameras: B bridge Gaussians on

@@ -18,7 +18,7 @@
  *   imgconv SRC DST             SRC re-encoded as DST's extension says (8-bit)
  * Each prints "ok ..." or "FAIL ..." lines; exit 1 on any failure. */
 #include "colmap.h"
-#include "gauss.h"
+#include "ckpt.h"
 #include "image.h"
 #include "import.h"
 #include "loss.h"

@@ -43,7 +43,4 @@ int run_logged(const char *log, char *const argv[]);
  * exhaustive_matcher, point_triangulator; GPU off); the model lands in work/triangulated */
 int triangulate_train_views(const ImportOpts *o, Scene *s);
 
-/* pose helpers */
-void quat_to_R(const double q[4], double R[9]);
-void R_to_quat(const double R[9], double q[4]);
 #endif

@@ -1,7 +1,6 @@
 /* topo.c - one topology repair cycle (see topo.h). */
 #include "topo.h"
 #include "graph.h"
-#include "import.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>

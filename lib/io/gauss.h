@@ -51,18 +51,4 @@ int knn_query(const float *pts, int n, const float *q, int nq, int k, int *ids, 
 /* squared distances of each point to its k nearest other points (FLANN kd-tree, exact) */
 int knn_sqdist(const float *xyz, int n, int k, float *out /* [n,k] */);
 
-/* ---- checkpoint: magic "TGSCKPT1", versioned, little-endian, CRC, atomic write */
-typedef struct {
-    uint32_t iter;              /* iterations completed */
-    tg_rng rng;
-    int n_stack;                /* remaining camera stack (reference's viewpoint_stack) */
-    int32_t stack[4096];
-    char opts[8192];            /* the run's options, "name=value\n" lines */
-    char scene_id[64];          /* hex CRC of the scene file it was trained on */
-    struct Gnn *gnn;            /* the appearance GNN with its Adam state, or NULL (version 2) */
-} CkptMeta;
-
-int ckpt_write(const char *path, const Gaussians *gs, const CkptMeta *meta);
-int ckpt_read(const char *path, Gaussians *gs, CkptMeta *meta);   /* meta->gnn is allocated when present */
-void ckpt_meta_free_gnn(CkptMeta *meta);
 #endif

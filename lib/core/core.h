@@ -105,4 +105,9 @@ int tg_read_framed(const char *path, const char magic[8], uint32_t max_version,
                    uint8_t **data, tg_rd *payload, uint32_t *version);
 
 double tg_now(void);  /* monotonic seconds */
+
+/* rotations of camera poses: unit quaternion (w, x, y, z; normalized first) <-> row-major
+ * 3x3, w >= 0 on the way back */
+void quat_to_R(const double q[4], double R[9]);
+void R_to_quat(const double R[9], double q[4]);
 #endif

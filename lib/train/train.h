@@ -1,6 +1,7 @@
 /* train.h - the training loop of reference 3DGS over a scene, with checkpoints. */
 #ifndef TG_TRAIN_H
 #define TG_TRAIN_H
+#include "ckpt.h"
 #include "optim.h"
 #include "topo.h"
 #include "scene.h"
