@@ -3,6 +3,7 @@
  * padding), render time and FPS, Gaussian count and model bytes. One JSON object on stdout. */
 #include "cli.h"
 #include "lpips.h"
+#include "metrics.h"
 #include "ckpt.h"
 #include "image.h"
 #include "loss.h"
@@ -132,43 +133,26 @@ int main(int argc, char **argv) {
         qsort(tv, rep, sizeof *tv, cmp_d);
         double tmed = tv[rep / 2];
         tsum += tmed;
-        /* 8-bit quantization as torchvision's save_image: clamp(255 x + 0.5) */
         uint8_t *q = malloc(3 * np);
         float *qf = tg_alloc(3 * np * sizeof(float)), *gq = tg_alloc(3 * np * sizeof(float));
         if (!q || !qf || !gq) cli_fail();
-        double mse = 0;
-        for (size_t p = 0; p < np; p++)
-            for (int c = 0; c < 3; c++) {
-                float v = img[c * np + p] * 255.0f + 0.5f;
-                uint8_t b = v <= 0 ? 0 : v >= 255 ? 255 : (uint8_t)v;
-                q[3 * p + c] = b;
-                qf[c * np + p] = b / 255.0f;
-                float g = gt[c * np + p] * 255.0f + 0.5f;
-                gq[c * np + p] = (float)(g <= 0 ? 0 : g >= 255 ? 255 : (int)g) / 255.0f;
-                double d = qf[c * np + p] - gq[c * np + p];
-                mse += d * d;
-            }
-        mse /= 3.0 * np;
+        quantize8(img, np, q, qf);
+        quantize8(gt, np, NULL, gq);
+        double psnr = psnr_masked(qf, gq, np, NULL, NULL);
         char bjs[96] = "";
         if (labels) {   /* PSNR over the label-boundary pixels */
             uint16_t *lab = labels_load(labels, m, &li);
-            if (!lab) cli_fail();
-            double bm = 0;
-            size_t nb = 0;
+            uint8_t *bmask = malloc(np);
+            if (!lab || !bmask) cli_fail();
             for (int y = 0; y < m->h; y++)
-                for (int x = 0; x < m->w; x++) {
-                    if (!srb_boundary(lab, m->w, m->h, x, y)) continue;
-                    size_t pp = (size_t)y * m->w + x;
-                    for (int c = 0; c < 3; c++) { double d = qf[c * np + pp] - gq[c * np + pp]; bm += d * d; }
-                    nb++;
-                }
-            free(lab);
-            double bp = nb == 0 ? 0 : bm > 0 ? -10 * log10(bm / (3.0 * nb)) : 100;
+                for (int x = 0; x < m->w; x++) bmask[(size_t)y * m->w + x] = (uint8_t)srb_boundary(lab, m->w, m->h, x, y);
+            size_t nb;
+            double bp = psnr_masked(qf, gq, np, bmask, &nb);
+            free(lab); free(bmask);
             if (nb) { bpsnr_sum += bp; bviews++; }   /* a view without boundary pixels has no boundary PSNR */
             bfrac_sum += (double)nb / np;
             snprintf(bjs, sizeof bjs, ", \"boundary_psnr\": %.4f, \"boundary_fraction\": %.5f", bp, (double)nb / np);
         }
-        double psnr = mse > 0 ? -10 * log10(mse) : 100;
         LossCtx lc;
         if (loss_init(&lc, m->w, m->h, threads) < 0) cli_fail();
         double ssim = ssim_forward_backward(&lc, qf, gq, NULL, NULL, NULL, 0);

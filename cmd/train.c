@@ -58,6 +58,16 @@ int main(int argc, char **argv) {
     Trainer *t = calloc(1, sizeof *t);
     if (!t) { fprintf(stderr, "train: out of memory\n"); return 1; }
     int rc = resume ? trainer_resume(t, scene, resume, override, threads) : trainer_init(t, scene, &o, threads);
+    if (rc == 0) {   /* the test hooks (train.h), from the environment */
+        const char *e = getenv("TASGS_INJECT");
+        TrainHooks h = {0, 0, getenv("TASGS_NOFUSE") != NULL};
+        if (e) {
+            h.inject = !strncmp(e, "grad:", 5) ? INJECT_GRAD : !strncmp(e, "param:", 6) ? INJECT_PARAM
+                     : !strncmp(e, "loss:", 5) ? INJECT_LOSS : INJECT_NONE;
+            h.inject_iter = h.inject ? atoi(strchr(e, ':') + 1) : 0;
+        }
+        trainer_set_hooks(t, &h);
+    }
     if (rc < 0) cli_fail();
     /* --resume with --preset: the same command line that made the checkpoint resumes it; the
      * preset and the flags must give the options the checkpoint holds (with this run's flags) */

@@ -77,6 +77,7 @@ section "flow init (two textured planes with known depth, 3 cameras) and train p
 run "flowcheck" $B/tests/flowcheck; sed 's/^/     /' "$T/out.txt"
 run "unit presets" $B/tests/unit presets; sed 's/^/     /' "$T/out.txt"
 run "unit loss: the banded SSIM blur" $B/tests/unit loss; sed 's/^/     /' "$T/out.txt"
+run "unit metrics: 8-bit quantization and PSNR" $B/tests/unit metrics; sed 's/^/     /' "$T/out.txt"
 
 section "topology: Gaussian graph and repair cycle (synthetic scenes with known answers)"
 run "topocheck" $B/tests/topocheck; sed 's/^/     /' "$T/out.txt"

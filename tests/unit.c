@@ -16,12 +16,14 @@
  *                               an EXIF orientation tag, CMYK JPEG) read as image.h states;
  *                               leaves noise.png and noise.jpg in DIR to be damaged
  *   imgconv SRC DST             SRC re-encoded as DST's extension says (8-bit)
+ *   metrics                     8-bit quantization and masked PSNR on known values
  * Each prints "ok ..." or "FAIL ..." lines; exit 1 on any failure. */
 #include "colmap.h"
 #include "ckpt.h"
 #include "image.h"
 #include "import.h"
 #include "loss.h"
+#include "metrics.h"
 #include "optim.h"
 #include "ply.h"
 #include "scene.h"
@@ -609,6 +611,31 @@ static void imgconv(const char *src, const char *dst) {
     free(px); free(b);
 }
 
+/* ---- metrics */
+static void test_metrics(void) {
+    enum { NP = 4 };
+    /* planar [3, 4]: the quantization rule at its edges: clamp(255 x + 0.5), truncated */
+    float img[3 * NP] = {-1, 0, 0.5f / 255, 1.499f / 255, 0.5f, 1, 2, 254.5f / 255, 0, 0, 0, 0};
+    uint8_t q[3 * NP];
+    float qf[3 * NP];
+    quantize8(img, NP, q, qf);
+    uint8_t wq[3 * NP] = {0};   /* interleaved [p][c]; channel 2 is all 0 */
+    const uint8_t plane0[NP] = {0, 0, 1, 1}, plane1[NP] = {128, 255, 255, 255};
+    for (int p = 0; p < NP; p++) { wq[3 * p] = plane0[p]; wq[3 * p + 1] = plane1[p]; }
+    CHECK(!memcmp(q, wq, sizeof q) && qf[4] == 128 / 255.0f, "quantize8: clamp(255 x + 0.5) truncated, interleaved bytes and planar /255");
+    float a[3 * NP] = {0}, b[3 * NP] = {0};
+    CHECK(psnr_masked(a, b, NP, NULL, NULL) == 100, "psnr: identical images score 100 dB");
+    b[0] = 0.1f;   /* one channel of pixel 0 off by 0.1: mse = 0.01 / 12 */
+    double v = psnr_masked(a, b, NP, NULL, NULL), want_v = -10 * log10(0.1 * 0.1 / 12);
+    CHECK(fabs(v - want_v) < 1e-4, "psnr: one channel off by 0.1 over 4 pixels: %.4f dB (want %.4f)", v, want_v);
+    uint8_t m[NP] = {1, 0, 0, 0}, none[NP] = {0};
+    size_t n;
+    v = psnr_masked(a, b, NP, m, &n);
+    want_v = -10 * log10(0.1 * 0.1 / 3);
+    CHECK(n == 1 && fabs(v - want_v) < 1e-4, "psnr over a mask of 1 pixel: %.4f dB (want %.4f), %zu pixel", v, want_v, n);
+    CHECK(psnr_masked(a, b, NP, none, &n) == 0 && n == 0, "psnr over an empty mask: 0 dB, 0 pixels");
+}
+
 int main(int argc, char **argv) {
     if (argc < 2) { fprintf(stderr, "usage: unit split|colmap|files|ply|reproj ...\n"); return 2; }
     if (!strcmp(argv[1], "split")) test_split();
@@ -625,6 +652,7 @@ int main(int argc, char **argv) {
     else if (!strcmp(argv[1], "labels") && argc == 4) test_labels(argv[2], argv[3]);
     else if (!strcmp(argv[1], "images") && argc == 3) test_images(argv[2]);
     else if (!strcmp(argv[1], "imgconv") && argc == 4) imgconv(argv[2], argv[3]);
+    else if (!strcmp(argv[1], "metrics")) test_metrics();
     else { fprintf(stderr, "unit: bad arguments\n"); return 2; }
     return fails ? 1 : 0;
 }

@@ -57,9 +57,9 @@ static int srb_setup(Trainer *t) {
     return 0;
 }
 
-static void inject_parse(Trainer *t);
 static int trainer_common(Trainer *t, const char *scene_path, int threads) {
-    inject_parse(t);
+    t->inject = INJECT_NONE;
+    t->fuse_adam = 1;
     if (scene_read(scene_path, &t->scene) < 0) return -1;
     if (scene_id(scene_path, t->scene_id) < 0) return -1;
     t->threads = threads > 0 ? threads : omp_get_max_threads();
@@ -199,16 +199,10 @@ static int drop_nonfinite(Trainer *t, int it) {
     return nbad;
 }
 
-/* test hooks: TASGS_INJECT="grad:N" or "param:N" puts NaN/Inf into gradients after the
- * backward, or into parameters before the forward, of iteration N; "loss:N" makes that
- * iteration's loss NaN. TASGS_NOFUSE (any value) keeps Adam out of the backward, which must
- * not change a bit (tests/run.sh). Read once, by trainer_common. */
-static void inject_parse(Trainer *t) {
-    const char *e = getenv("TASGS_INJECT");
-    t->inject = !e ? INJECT_NONE : !strncmp(e, "grad:", 5) ? INJECT_GRAD : !strncmp(e, "param:", 6) ? INJECT_PARAM
-              : !strncmp(e, "loss:", 5) ? INJECT_LOSS : INJECT_NONE;
-    t->inject_iter = t->inject ? atoi(strchr(e, ':') + 1) : 0;
-    t->fuse_adam = !getenv("TASGS_NOFUSE");
+void trainer_set_hooks(Trainer *t, const TrainHooks *h) {
+    t->inject = h->inject;
+    t->inject_iter = h->inject_iter;
+    t->fuse_adam = !h->no_fuse;
 }
 static void inject_fault(Trainer *t, int it, int kind) {
     if (t->inject != kind || t->inject_iter != it || t->gs.n < 4) return;

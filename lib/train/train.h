@@ -52,11 +52,19 @@ typedef struct {
     long skipped_steps;         /* steps skipped for a non-finite loss */
     int check_params;           /* look for non-finite parameters before the next step */
     const char *snap_dir;       /* train --snapshots: a checkpoint per --save-every, and times.csv */
-    int inject, inject_iter;    /* the TASGS_INJECT test hook (train.c), read once */
-    int fuse_adam;              /* Adam fused into the backward in plain steps (0: TASGS_NOFUSE set, for tests) */
+    int inject, inject_iter;    /* test hook (TrainHooks): a fault of this kind at this iteration */
+    int fuse_adam;              /* Adam fused into the backward in plain steps (TrainHooks.no_fuse: 0) */
     double last_loss, last_psnr;
     int verbose;
 } Trainer;
+
+/* test hooks, set by the caller after init or resume (cmd/train.c reads them from
+ * TASGS_INJECT and TASGS_NOFUSE): inject INJECT_GRAD puts NaN/Inf into the gradients after
+ * the backward of iteration inject_iter, INJECT_PARAM into parameters before its forward,
+ * INJECT_LOSS makes its loss NaN; no_fuse keeps Adam out of the backward, which must not
+ * change a bit (tests/run.sh) */
+typedef struct { int inject, inject_iter, no_fuse; } TrainHooks;
+void trainer_set_hooks(Trainer *t, const TrainHooks *h);
 
 /* from a scene: initial Gaussians from its points */
 int trainer_init(Trainer *t, const char *scene_path, const TrainOpts *o, int threads);
