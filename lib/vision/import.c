@@ -78,11 +78,19 @@ int list_images(const char *dir, char ***names) {
     struct dirent *e;
     while ((e = readdir(d))) {
         if (!is_image_name(e->d_name)) continue;
-        if (n == cap) { cap = cap ? cap * 2 : 64; char **q = realloc(v, cap * sizeof *v); if (!q) { closedir(d); return tg_err("out of memory"); } v = q; }
-        v[n++] = strdup(e->d_name);
+        char **q = n == cap ? realloc(v, (cap = cap ? cap * 2 : 64) * sizeof *v) : v;
+        char *name = q ? strdup(e->d_name) : NULL;
+        if (!name) {
+            for (int i = 0; i < n; i++) free(v[i]);
+            free(q ? q : v);
+            closedir(d);
+            return tg_err("out of memory listing '%s'", dir);
+        }
+        v = q;
+        v[n++] = name;
     }
     closedir(d);
-    qsort(v, n, sizeof *v, cmp_str);
+    if (n > 1) qsort(v, n, sizeof *v, cmp_str);   /* v is NULL when there is none */
     *names = v;
     return n;
 }
