@@ -108,15 +108,17 @@ int main(int argc, char **argv) {
            out, s.n_images, scene_count(&s, SPLIT_TRAIN), scene_count(&s, SPLIT_TEST), s.n_points, o.init,
            s.n_images ? s.img[0].w : 0, s.n_images ? s.img[0].h : 0, tg_now() - t0);
     if (sfm_dir) {
+        char esc[8192], esc2[8192];
         printf(", \"sfm\": {\"photos\": %d, \"registered\": %d, \"models\": %d, \"points\": %d, "
                "\"mean_reprojection_error_px\": %.4f, \"matcher\": \"%s\", \"model\": \"%s\", \"log\": \"%s\", \"seconds\": {",
-               sr.images, sr.registered, sr.models, sr.points, sr.mean_reproj_px, sr.matcher, sr.model_dir, sr.log);
+               sr.images, sr.registered, sr.models, sr.points, sr.mean_reproj_px, sr.matcher,
+               tg_json_esc(sr.model_dir, esc, sizeof esc), tg_json_esc(sr.log, esc2, sizeof esc2));
         for (int k = 0; k < SFM_NSTAGES; k++) printf("%s\"%s\": %.2f", k ? ", " : "", sfm_stage_names[k], sr.seconds[k]);
         printf("}, \"reused\": [");
         int first = 1;
         for (int k = 0; k < SFM_NSTAGES; k++) if (sr.reused[k]) { printf("%s\"%s\"", first ? "" : ", ", sfm_stage_names[k]); first = 0; }
         printf("], \"unregistered\": [");
-        for (int k = 0; k < sr.n_unregistered; k++) printf("%s\"%s\"", k ? ", " : "", sr.unregistered[k]);
+        for (int k = 0; k < sr.n_unregistered; k++) printf("%s\"%s\"", k ? ", " : "", tg_json_esc(sr.unregistered[k], esc, sizeof esc));
         printf("]}");
     }
     printf("}\n");

@@ -168,14 +168,12 @@ int sfm_reconstruct(const SfmOpts *o, SfmReport *r) {
         } else {
             /* the largest model (most registered images; the lowest number on a tie) */
             int best = -1, best_n = 0;
-            r->models = 0;
             for (int k = 0; k < 1000; k++) {
                 char md[4096];
                 snprintf(md, sizeof md, "%s/%d", sparse, k);
                 if (!is_dir(md)) break;
                 ColmapModel cm;
                 if (colmap_read(md, &cm) < 0) { rc = -1; break; }
-                r->models++;
                 if (cm.n_images > best_n) { best = k; best_n = cm.n_images; }
                 colmap_free(&cm);
             }
