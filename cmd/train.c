@@ -110,6 +110,9 @@ int main(int argc, char **argv) {
         printf(", \"topo_cycles\": %d, \"topo_seconds\": %.3f, \"topo\": %s", t->topo_cycles, t->t_topo, js);
     if (t->gnn_refines && gnn_report_json(&t->gnn_last, js, sizeof js) == 0)
         printf(", \"gnn_refines\": %d, \"gnn_seconds\": %.3f, \"gnn_last\": %s", t->gnn_refines, t->t_gnn, js);
+    if (t->budget_steps)
+        printf(", \"budget\": %d, \"budget_steps\": %d, \"budget_pruned\": %ld, \"budget_seconds\": %.3f", t->o.budget,
+               t->budget_steps, t->budget_pruned, t->t_budget);
     if (t->srb) {
         printf(", \"sem\": {\"labels\": \"%s\", \"from\": %d, \"classes_present\": %d, \"rare\": [", t->o.labels, sem_start(&t->o),
                t->sem_classes_present);

@@ -51,7 +51,7 @@ int main(int argc, char **argv) {
         Cam cam = scene_cam(m);
         float bg[3] = {0, 0, 0};
         GaussIn gin = gs_view(&t->gs);
-        RenderOut out = {t->render, NULL, NULL};
+        RenderOut out = {t->render, NULL, NULL, NULL};
         double a = tg_now();
         /* render_forward, stage by stage */
         render_forward(&t->rc, &gin, &cam, bg, &out);   /* ensures buffers; timed below */
@@ -60,7 +60,7 @@ int main(int argc, char **argv) {
         double c = tg_now();
         bin_tiles(&t->rc, gin.n);
         double d = tg_now();
-        blend_forward(&t->rc, bg, &out);
+        blend_forward(&t->rc, gin.n, bg, &out);
         double e = tg_now();
         t->lc.w = m->w; t->lc.h = m->h;
         photometric_loss(&t->lc, t->render, t->img[view].rgb, t->img[view].mu, t->img[view].e2, 0.2f, t->d_render, NULL, NULL);

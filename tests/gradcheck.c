@@ -91,13 +91,13 @@ static GaussIn unpack(const double *x) {
 }
 static void f_render(const double *x, double *y, void *c) {
     GaussIn g = unpack(x);
-    RenderOut o = {y, NULL, NULL};
+    RenderOut o = {y, NULL, NULL, NULL};
     render_forward(&RC, &g, &CAM, BG, &o);
 }
 static void v_render(const double *x, const double *u, double *dx, void *c) {
     GaussIn g = unpack(x);
     double *img = malloc(3 * IW * IH * sizeof(double));
-    RenderOut o = {img, NULL, NULL};
+    RenderOut o = {img, NULL, NULL, NULL};
     render_forward(&RC, &g, &CAM, BG, &o);
     memset(dx, 0, NG * 59 * sizeof(double));
     GaussGrad d = {dx, dx + 3 * NG, dx + 6 * NG, dx + 10 * NG, dx + 11 * NG, NULL, NULL};
@@ -108,7 +108,7 @@ static void v_render(const double *x, const double *u, double *dx, void *c) {
 static int near_cutoff(const double *x) {
     GaussIn g = unpack(x);
     double *img = malloc(3 * IW * IH * sizeof(double));
-    RenderOut o = {img, NULL, NULL};
+    RenderOut o = {img, NULL, NULL, NULL};
     render_forward(&RC, &g, &CAM, BG, &o);
     free(img);
     const double m = 1e-4;

@@ -56,7 +56,7 @@ static int run(const char *name, Set *s, int sh_degree, double *cover, double *c
     for (size_t i = 0; i < np * 3; i++) dimg[i] = tg_rng_normal(&r);
     GaussIn g = {s->n, sh_degree, s->mean, s->scale, s->rot, s->opac, s->sh, NULL};
     float bg[3] = {0, 0, 0};
-    RenderOut out = {img, dep, alp};
+    RenderOut out = {img, dep, alp, NULL};
     int ok = render_forward(&rc, &g, &cam, bg, &out) == 0;
     Set d; set_zeros(&d, s->n);
     float *m2d = calloc((size_t)s->n * 2, 4);
@@ -88,7 +88,7 @@ static double alpha_rule_error(Set *s, int *nfar, int *ndrawn) {
     float *img = malloc(np * 3 * 4), *alp = malloc(np * 4);
     GaussIn g = {s->n, 0, s->mean, s->scale, s->rot, s->opac, s->sh, NULL};
     float bg[3] = {0, 0, 0};
-    RenderOut out = {img, NULL, alp};
+    RenderOut out = {img, NULL, alp, NULL};
     double worst = render_forward(&rc, &g, &cam, bg, &out) == 0 ? 0 : 1e9;
     const Splat *sp = &rc.splat[0];
     *nfar = *ndrawn = 0;
@@ -136,7 +136,7 @@ static void culling_check(void) {
         GaussIn g = {1, 0, s.mean, s.scale, s.rot, s.opac, s.sh, NULL};
         RenderCtx rc;
         render_ctx_init(&rc, 1);
-        RenderOut out = {img, NULL, alp};
+        RenderOut out = {img, NULL, alp, NULL};
         if (render_forward(&rc, &g, &cam, bg, &out) < 0) { missed += 1000000; break; }
         lanes += (double)rc.pairs_blended;
         const Splat *sp = &rc.splat[0];
@@ -208,7 +208,7 @@ static void bin_rows_check(void) {
         img[v] = malloc(np * 3 * 4); alp[v] = malloc(np * 4); grad[v] = calloc(glen, 4);
         float *d = grad[v];
         GaussGrad gg = {d, d + 3 * n, d + 6 * n, d + 10 * n, d + 11 * n, d + (size_t)(11 + K) * n, NULL};
-        RenderOut out = {img[v], NULL, alp[v]};
+        RenderOut out = {img[v], NULL, alp[v], NULL};
         ok = ok && render_forward(&rc, &g, &cam, bg, &out) == 0 && render_backward(&rc, &g, &cam, bg, dimg, &gg) == 0;
         npairs[v] = rc.npairs; lanes[v] = rc.pairs_blended;
         render_ctx_free(&rc);
@@ -222,6 +222,77 @@ static void bin_rows_check(void) {
           "image, alpha, %zu lane evaluations and all gradients the same bits", n, npairs[0], npairs[1], BIN_ROWS_MIN, npairs[2], lanes[0]);
     for (int v = 0; v < 3; v++) { free(img[v]); free(alp[v]); free(grad[v]); }
     free(dimg);
+    set_free(&s);
+}
+
+/* significance (RenderOut.sig, train --budget): each Gaussian's summed weights alpha T against
+ * a double-precision walk of the same tile lists by the rule of the file header of
+ * render_raster.c (a weight near the 1/255 and 1e-4 cutoffs may fall on the other side in
+ * float: each Gaussian within 1e-2 + 1e-3 of its value); per view the weights sum to the
+ * alpha image; the image is the same bits with and without it, and the weights at 1 and 3
+ * threads; a white background changes nothing */
+static void significance_check(void) {
+    Cam cam = {0};
+    cam.w = 200; cam.h = 150; cam.fx = cam.fy = 190; cam.cx = 100; cam.cy = 75;
+    for (int k = 0; k < 9; k++) cam.R[k] = k % 4 == 0;
+    cam_finish(&cam);
+    const int n = 2000;
+    size_t np = (size_t)cam.w * cam.h;
+    Set s;
+    set_alloc(&s, n);
+    tg_rng r; tg_rng_seed(&r, 5);
+    for (int i = 0; i < n; i++) {
+        float z = 1 + 4 * tg_rng_uniform(&r);
+        s.mean[3 * i] = 1.0f * z * (tg_rng_uniform(&r) - 0.5f); s.mean[3 * i + 1] = 0.75f * z * (tg_rng_uniform(&r) - 0.5f);
+        s.mean[3 * i + 2] = z;
+        float base = logf(2e-3f) + (logf(0.06f) - logf(2e-3f)) * tg_rng_uniform(&r);
+        for (int k = 0; k < 3; k++) s.scale[3 * i + k] = base + 2 * (tg_rng_uniform(&r) - 0.5f);
+        for (int k = 0; k < 4; k++) s.rot[4 * i + k] = tg_rng_normal(&r);
+        s.opac[i] = -5 + 10 * tg_rng_uniform(&r);
+    }
+    GaussIn g = {n, 0, s.mean, s.scale, s.rot, s.opac, s.sh, NULL};
+    float *img0 = malloc(np * 3 * 4), *img1 = malloc(np * 3 * 4), *alp = malloc(np * 4), *img3 = malloc(np * 3 * 4);
+    float *sig = calloc(n, 4), *sig3 = calloc(n, 4), *sigw = calloc(n, 4), bg[3] = {0, 0, 0}, white[3] = {1, 1, 1};
+    double *ref = calloc(n, sizeof(double));
+    RenderCtx rc, rc3;
+    render_ctx_init(&rc, 1); render_ctx_init(&rc3, 3);
+    RenderOut plain = {img0, NULL, NULL, NULL}, with = {img1, NULL, alp, sig}, with3 = {img3, NULL, NULL, sig3}, withw = {img3, NULL, NULL, sigw};
+    int ok = render_forward(&rc, &g, &cam, bg, &plain) == 0 && render_forward(&rc3, &g, &cam, bg, &with3) == 0 &&
+             render_forward(&rc3, &g, &cam, white, &withw) == 0 && render_forward(&rc, &g, &cam, bg, &with) == 0;
+    /* the reference walk over rc's lists (the last forward: with) */
+    for (int t = 0; ok && t < rc.tw * rc.th; t++) {
+        int ox = (t % rc.tw) * TILE, oy = (t / rc.tw) * TILE;
+        for (int y = oy; y < oy + TILE && y < cam.h; y++)
+            for (int x = ox; x < ox + TILE && x < cam.w; x++) {
+                double T = 1;
+                for (uint32_t k = rc.tile_start[t]; k < rc.tile_start[t + 1]; k++) {
+                    const Splat *p = &rc.psplat[k];
+                    double dx = (double)p->x - x, dy = (double)p->y - y;
+                    double power = -0.5 * (p->ca * dx * dx + p->cc * dy * dy) - p->cb * dx * dy;
+                    if (power > 0) continue;
+                    double a = fmin(0.99, p->o * exp(power));
+                    if (a < 1.0 / 255) continue;
+                    if (T * (1 - a) < 1e-4) break;
+                    ref[rc.list[k]] += a * T;
+                    T *= 1 - a;
+                }
+            }
+    }
+    double worst = 0, sum = 0, asum = 0, top = 0;
+    int nsig = 0;
+    for (int i = 0; i < n; i++) {
+        double e = fabs(sig[i] - ref[i]) / (1e-2 + 1e-3 * ref[i]);
+        worst = e > worst ? e : worst;
+        sum += sig[i]; nsig += sig[i] > 0; top = sig[i] > top ? sig[i] : top;
+    }
+    for (size_t i = 0; i < np; i++) asum += alp[i];
+    CHECK(ok && worst <= 1 && nsig > n / 2 && fabs(sum - asum) <= 1e-4 * asum && !memcmp(img0, img1, np * 3 * 4) &&
+          !memcmp(sig, sig3, n * 4) && !memcmp(sig, sigw, n * 4),
+          "significance: %d splats, %d with weight (largest %.1f px), each within 1e-2 + 1e-3 of a double walk of the lists "
+          "(worst %.2f of it); weights sum %.2f = alpha image %.2f; image the same bits with it; 1 and 3 threads, black and white "
+          "background the same bits", n, nsig, top, worst, sum, asum);
+    render_ctx_free(&rc); render_ctx_free(&rc3);
+    free(img0); free(img1); free(img3); free(alp); free(sig); free(sig3); free(sigw); free(ref);
     set_free(&s);
 }
 
@@ -308,7 +379,7 @@ static void project_v8_check(void) {
         float *img = malloc(np * 3 * 4), bg[3] = {0, 0, 0};
         GaussIn g = {n, deg, s.mean, s.scale, s.rot, s.opac, s.sh, run == 4 ? mul : NULL};
         if (run == 4) printf("     (with the opacity multiplier of --dropout: the checks below)\n");
-        RenderOut out = {img, NULL, NULL};
+        RenderOut out = {img, NULL, NULL, NULL};
         render_forward(&rc, &g, &cam, bg, &out);                    /* sizes the context */
         project_forward_v8(&rc, &g, &cam);
         /* its binned rects and keys are splat_bin_rect and splat_key of its own records */
@@ -396,6 +467,7 @@ int main(void) {
     project_v8_check();
     culling_check();
     bin_rows_check();
+    significance_check();
     double cover, col;
     Set s;
     /* near plane: z = 0.2 exactly, 0.2 - 1e-7, 0 and -5 are culled; 0.2 + 1e-3 is drawn */

@@ -73,6 +73,10 @@ const OptDef train_optdefs[] = {
     {"dropout", 'd', O(dropout), 0, 0, 0.9, "DropGaussian: each training render drops every Gaussian with rate dropout x min(1, it / dropout_steps), the others' opacity x 1/(1 - rate) (0: off)"},
     {"dropout_steps", 'i', O(dropout_steps), 10000, 1, 1e8, "iterations over which the dropout rate ramps up to --dropout"},
     {"opacity_decay", 'd', O(opacity_decay), 1, 0.5, 1, "Binocular3DGS: opacities x this after every step before densify_until (1: off)"},
+    {"budget", 'i', O(budget), 0, 0, 1e9, "Gaussian budget: densification grows the set to at most this many, and each significance step prunes the least significant down to budget x (1 - budget_free) (0: off)"},
+    {"budget_every", 'i', O(budget_every), 500, 1, 1e8, "with --budget: a significance step every N iterations from budget_from, up to densify_until"},
+    {"budget_from", 'i', O(budget_from), 0, 0, 1e8, "with --budget: the first significance step after this many iterations (0: before the first)"},
+    {"budget_free", 'd', O(budget_free), 0.2, 0, 0.9, "with --budget: the fraction of the budget a significance step frees for densification"},
 };
 #undef O
 const int train_noptdefs = sizeof train_optdefs / sizeof *train_optdefs;
@@ -111,6 +115,16 @@ int train_opts_preset(TrainOpts *o, const char *name, int *follow_iters) {
 
 int sem_start(const TrainOpts *o) {
     return o->sem_from >= 0 ? o->sem_from : (int)((2.0 * o->iters) / 3.0);
+}
+
+int budget_due(const TrainOpts *o, int it) {
+    int j = it - 1;
+    return o->budget > 0 && j >= o->budget_from && j <= o->densify_until &&
+           ((j - o->budget_from) % o->budget_every == 0 || j == o->densify_until);
+}
+int growth_cap(const TrainOpts *o) {
+    int a = o->max_gaussians, b = o->budget;
+    return a > 0 && b > 0 ? (a < b ? a : b) : a > 0 ? a : b;
 }
 
 int gnn_start(const TrainOpts *o) { return o->gnn_from >= 0 ? o->gnn_from : o->iters - o->iters / 100; }
@@ -364,7 +378,8 @@ int densify_and_prune(Gaussians *gs, const TrainOpts *o, double extent, double s
     float thr = (float)o->densify_grad, bound = (float)(o->percent_dense * extent);
     memset(rep, 0, sizeof *rep);
     int N = o->split_n > 0 ? o->split_n : 2;
-    if (o->max_gaussians > 0 && capped_threshold(gs, grad, n0, bound, N, o->max_gaussians, &thr, &rep->capped) < 0) { free(grad); return -1; }
+    const int cap = growth_cap(o);
+    if (cap > 0 && capped_threshold(gs, grad, n0, bound, N, cap, &thr, &rep->capped) < 0) { free(grad); return -1; }
     /* clone: large gradient, small Gaussian -> a copy in place */
     for (int i = 0; i < n0; i++)
         if (grad[i] >= thr && max_scale(gs, i) <= bound) {

@@ -42,6 +42,9 @@ typedef struct {
                                  * r = dropout x min(1, it / dropout_steps) */
     int dropout_steps;
     double opacity_decay;       /* Binocular3DGS: opacities x this after every step while densifying (1: off) */
+    /* the Gaussian budget (budget.h); budget 0 = off */
+    int budget, budget_every, budget_from;
+    double budget_free;
 } TrainOpts;
 
 extern const OptDef train_optdefs[];
@@ -56,6 +59,11 @@ int sem_start(const TrainOpts *o);
 int gnn_start(const TrainOpts *o);
 /* is a GNN refinement due at the end of iteration it (it < iters) */
 int gnn_due(const TrainOpts *o, int it);
+/* is a significance step due before iteration it (after it - 1 completed iterations): with
+ * a budget, at budget_from and every budget_every after it up to densify_until, and at it */
+int budget_due(const TrainOpts *o, int it);
+/* densification's cap on the set: the smaller of max_gaussians and budget that is set (0: none) */
+int growth_cap(const TrainOpts *o);
 /* the refinement's seed at iteration it */
 uint64_t gnn_seed(const TrainOpts *o, int it);
 /* is iteration it an opacity-reset iteration */

@@ -119,7 +119,7 @@ int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int 
                 SceneImage ci = interp_cam(&s->img[tr[pr]], &s->img[tr[pr + 1]], t);
                 ci.w = i0->w; ci.h = i0->h; ci.fx = i0->fx; ci.fy = i0->fy; ci.cx = i0->cx; ci.cy = i0->cy;
                 Cam cam = scene_cam(&ci);
-                RenderOut out = {img, depth, alpha};
+                RenderOut out = {img, depth, alpha, NULL};
                 if (render_forward(&rc_, &gin, &cam, bg, &out) < 0) { free(tr); rc = -1; goto done; }
                 int holes = 0;
                 for (size_t p = 0; p < np; p++) holes += alpha[p] < o->topo_tau_alpha;

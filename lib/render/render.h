@@ -250,6 +250,9 @@ typedef struct {
     /* scratch for sorting */
     uint64_t *sort_tmp;
     size_t sort_cap;
+    real *esig;                 /* [npairs] the forward's weight sum of each list entry, at its record
+                                 * (rpos), when RenderOut.sig is asked for */
+    size_t escap;
     uint64_t pairs_blended;     /* statistic: Gaussian-pixel (lane) evaluations in the last forward */
     uint64_t pairs_backward;    /* statistic: lane evaluations in the last backward */
 } RenderCtx;
@@ -262,6 +265,9 @@ typedef struct {
     real *rgb;                  /* [3,h,w] */
     real *depth;                /* [h,w] or NULL: sum of w_i z_i (not normalized) */
     real *alpha;                /* [h,w] or NULL: 1 - T_final */
+    real *sig;                  /* [n] or NULL: += each Gaussian's blending weights in this view,
+                                 * sum over pixels of alpha_i T_i (its significance, as LightGaussian
+                                 * scores it; the weights of a pixel sum to 1 - T_final) */
 } RenderOut;
 
 /* Full forward: project, bin, blend. bg = background colour [3]. */
@@ -286,7 +292,7 @@ void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGr
 void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam);
 void project_backward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad *d);
 int bin_tiles(RenderCtx *c, int n);
-void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out);
+int blend_forward(RenderCtx *c, int n, const real bg[3], RenderOut *out);   /* n: Gaussians (for out->sig) */
 void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb);
 
 /* Small differentiable helpers, each beside its vector-Jacobian product. */

@@ -46,7 +46,7 @@ void render_ctx_free(RenderCtx *c) {
     tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->brect); tg_free(c->clamped);
     tg_free(c->tile_start); tg_free(c->list); tg_free(c->T_final); tg_free(c->n_contrib);
     tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat); tg_free(c->pvec); tg_free(c->tile_kend); tg_free(c->hist); tg_free(c->dkey);
-    tg_free(c->goff); tg_free(c->rpos); tg_free(c->drec); tg_free(c->bcount);
+    tg_free(c->goff); tg_free(c->rpos); tg_free(c->drec); tg_free(c->bcount); tg_free(c->esig);
     memset(c, 0, sizeof *c);
 }
 
@@ -345,9 +345,25 @@ static inline vf vexp(vf x) {
 #else
 #define ROTATE_ADD(v, h) do { vi idx_; for (int l = 0; l < VW; l++) idx_[l] = (l + h) % VW; v += __builtin_shuffle(v, idx_); } while (0)
 #endif
+#if VB == 64 && defined(__AVX512F__) && !defined(TG_DOUBLE)
+/* a 16-lane vector's 256-bit halves added (the first step of its sums) */
+static inline __m256 vhalves(vf v) {
+    return _mm256_add_ps(_mm512_castps512_ps256((__m512)v), _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd((__m512)v), 1)));
+}
+#endif
 static inline real hsum(vf v) {
+#if VB == 64 && defined(__AVX512F__) && !defined(TG_DOUBLE)
+    /* constant shuffles (the generic form below builds its index vectors at run time for
+     * 16 lanes: about a hundred instructions per sum) */
+    __m256 h = vhalves(v);
+    __m128 q = _mm_add_ps(_mm256_castps256_ps128(h), _mm256_extractf128_ps(h, 1));
+    q = _mm_add_ps(q, _mm_movehl_ps(q, q));
+    q = _mm_add_ss(q, _mm_movehdup_ps(q));
+    return _mm_cvtss_f32(q);
+#else
     for (int h = VW / 2; h >= 1; h /= 2) ROTATE_ADD(v, h);
     return v[0];
+#endif
 }
 /* any lane set: one vptest instead of a horizontal sum */
 static inline int vany(vi m) {
@@ -364,9 +380,15 @@ static inline int vany(vi m) {
 /* d[j] += sum of the lanes of a[j], j = 0..7: on AVX2 floats a transposing hadd tree
  * (9 shuffles and adds for all eight sums), else eight hsums. Fixed order: deterministic. */
 static inline void hsum8_add(const vf a[8], real *d) {
-#if VB == 32 && defined(__AVX__) && !defined(TG_DOUBLE)
-    __m256 h0 = _mm256_hadd_ps((__m256)a[0], (__m256)a[1]), h1 = _mm256_hadd_ps((__m256)a[2], (__m256)a[3]);
-    __m256 h2 = _mm256_hadd_ps((__m256)a[4], (__m256)a[5]), h3 = _mm256_hadd_ps((__m256)a[6], (__m256)a[7]);
+#if (VB == 32 && defined(__AVX__) || VB == 64 && defined(__AVX512F__)) && !defined(TG_DOUBLE)
+#if VB == 64   /* 16 lanes: each vector's halves added first, then the 8-lane tree */
+    __m256 b[8];
+    for (int j = 0; j < 8; j++) b[j] = vhalves(a[j]);
+#else
+    const __m256 *b = (const __m256 *)a;
+#endif
+    __m256 h0 = _mm256_hadd_ps(b[0], b[1]), h1 = _mm256_hadd_ps(b[2], b[3]);
+    __m256 h2 = _mm256_hadd_ps(b[4], b[5]), h3 = _mm256_hadd_ps(b[6], b[7]);
     __m256 k0 = _mm256_hadd_ps(h0, h1), k1 = _mm256_hadd_ps(h2, h3);
     /* k0 = per 128-bit half the sums of a0..a3, k1 of a4..a7: add the halves */
     __m256 s = _mm256_add_ps(_mm256_permute2f128_ps(k0, k1, 0x20), _mm256_permute2f128_ps(k0, k1, 0x31));
@@ -477,9 +499,10 @@ static inline vf splat_G(vf power) {
     return vexp(vsel(power > 0, fl, vmax(power, fl)));   /* max: fl where power is NaN */
 }
 
-/* ---- blend forward: one tile; want_depth is a constant at each call (training renders
- * no depth, which saves an accumulator per lane vector) */
-static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, int t, const real bg[3], RenderOut *out, const int want_depth) {
+/* ---- blend forward: one tile; want_depth and want_sig are constants at each call (training
+ * renders neither, which saves an accumulator per lane vector and a sum per entry) */
+static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, int t, const real bg[3], RenderOut *out, const int want_depth,
+                                                                  const int want_sig) {
     int W = c->w, H = c->h;
     uint64_t pairs = 0;
     {
@@ -518,7 +541,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                  * and at stopped (or outside) pixels, where the compositing then changes
                  * nothing: T (1 - 0) = T >= 1e-4 (T only ever takes values >= 1e-4), so no
                  * stop, and C += 0 */
-                vf alv[NVT];
+                vf alv[NVT], wsum = {0};
                 for (uint64_t sp = span; sp; sp &= sp - 1) {
                     int p = __builtin_ctzll(sp);
                     vf dx = gx - px[p / TILE];
@@ -538,6 +561,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                     vf w = vandn(f, al * T[p]);
                     C0[p] += w * cr; C1[p] += w * cg; C2[p] += w * cb;
                     if (want_depth) D[p] += w * z;
+                    if (want_sig) wsum += w;
                     T[p] = vsel(f, T[p], tT);
                     if (vany(f)) {   /* once per pixel: it stops at entry kk */
                         last[p] = vsel(f, (vf){0} + kk, last[p]);
@@ -545,6 +569,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                         nact -= __builtin_popcountll(vmask(f));
                     }
                 }
+                if (want_sig) c->esig[c->rpos[k]] = hsum(wsum);
             }
             c->pvec[k] = used;
             kend = used ? k - s0 + 1 : kend;
@@ -579,12 +604,29 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
     }
     return pairs;
 }
-void blend_forward(RenderCtx *c, const real bg[3], RenderOut *out) {
+int blend_forward(RenderCtx *c, int n, const real bg[3], RenderOut *out) {
     int ntiles = c->tw * c->th;
     uint64_t pairs = 0;
+    if (out->sig) {   /* entries that colour nothing keep zero weight */
+        if (grow((void **)&c->esig, &c->escap, c->npairs + 1, sizeof(real)) < 0) return -1;
+        memset(c->esig, 0, c->npairs * sizeof(real));
+    }
 #pragma omp parallel for schedule(dynamic, 1) num_threads(c->threads) reduction(+ : pairs)
-    for (int t = 0; t < ntiles; t++) pairs += out->depth ? blend_tile(c, t, bg, out, 1) : blend_tile(c, t, bg, out, 0);
+    for (int t = 0; t < ntiles; t++)
+        pairs += out->sig ? blend_tile(c, t, bg, out, out->depth != NULL, 1)
+               : out->depth ? blend_tile(c, t, bg, out, 1, 0) : blend_tile(c, t, bg, out, 0, 0);
     c->pairs_blended = pairs;
+    if (out->sig) {   /* each Gaussian's entries summed in tile order: the same bits at any thread count */
+        const real *e = c->esig;
+        const uint32_t *goff = c->goff;
+#pragma omp parallel for schedule(static) num_threads(c->threads)
+        for (int i = 0; i < n; i++) {
+            real a = 0;
+            for (uint32_t r = goff[i]; r < goff[i + 1]; r++) a += e[r];
+            out->sig[i] += a;
+        }
+    }
+    return 0;
 }
 
 /* ---- blend backward: a gradient record per list entry, then each Gaussian's summed */
@@ -787,8 +829,7 @@ int render_forward(RenderCtx *c, const GaussIn *g, const Cam *cam, const real bg
     if (ctx_reserve(c, g->n, cam->w, cam->h) < 0) return -1;
     project_forward(c, g, cam);
     if (bin_tiles(c, g->n) < 0) return -1;
-    blend_forward(c, bg, out);
-    return 0;
+    return blend_forward(c, g->n, bg, out);
 }
 
 int render_backward(RenderCtx *c, const GaussIn *g, const Cam *cam, const real bg[3],

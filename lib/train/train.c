@@ -298,6 +298,28 @@ static void opacity_decay(Trainer *t) {
     }
 }
 
+/* the budget's significance step (budget.h): the training views' weights of every Gaussian,
+ * and the least significant pruned down to budget x (1 - budget_free) */
+static int budget_step(Trainer *t, const real bg[3]) {
+    const TrainOpts *o = &t->o;
+    int target = (int)(o->budget * (1 - o->budget_free));
+    double t0 = tg_now();
+    t->budget_steps++;
+    if (t->gs.n > target) {
+        Cam *cams = malloc(sizeof *cams * (size_t)t->n_train);
+        float *sig = malloc(sizeof *sig * (size_t)(t->gs.n ? t->gs.n : 1));
+        if (!cams || !sig) { free(cams); free(sig); return tg_err("out of memory"); }
+        for (int v = 0; v < t->n_train; v++) cams[v] = scene_cam(&t->scene.img[t->train_idx[v]]);
+        int r = gs_significance(&t->gs, cams, t->n_train, &t->rc, bg, sig);
+        if (r == 0) r = budget_prune(&t->gs, sig, target);
+        free(cams); free(sig);
+        if (r < 0) return -1;
+        t->budget_pruned += r;
+    }
+    t->t_budget += tg_now() - t0;
+    return 0;
+}
+
 int trainer_step(Trainer *t) {
     const TrainOpts *o = &t->o;
     int it = t->iter + 1;
@@ -316,9 +338,10 @@ int trainer_step(Trainer *t) {
     inject_fault(t, it, INJECT_PARAM);
     if ((t->check_params || it % 100 == 0) && drop_nonfinite(t, it) < 0) return -1;
     t->check_params = 0;
+    if (budget_due(o, it) && budget_step(t, bg) < 0) return -1;
     GaussIn gin = gs_view(&t->gs);
     if (o->dropout > 0 && dropout_mask(t, it, &gin) < 0) return -1;
-    RenderOut out = {t->render, NULL, NULL};
+    RenderOut out = {t->render, NULL, NULL, NULL};
     if (render_forward(&t->rc, &gin, &cam, bg, &out) < 0) return -1;
     double t1 = tg_now();
     t->lc.w = m->w; t->lc.h = m->h;

@@ -8,6 +8,7 @@
 #include "loss.h"
 #include "srb.h"
 #include "appear.h"
+#include "budget.h"
 
 enum { INJECT_NONE, INJECT_GRAD, INJECT_PARAM, INJECT_LOSS };
 typedef struct {
@@ -47,6 +48,9 @@ typedef struct {
     GnnReport gnn_last;
     SrbWeights *srb;            /* rare set of the training views' labels (SRB loss on) */
     int sem_classes_present;
+    int budget_steps;           /* significance steps of this process (--budget) */
+    long budget_pruned;         /* Gaussians they removed */
+    double t_budget;
     long nonfinite_grads;       /* Gaussian-steps whose non-finite gradients were zeroed */
     long nonfinite_params;      /* Gaussians removed for non-finite parameters */
     long skipped_steps;         /* steps skipped for a non-finite loss */
