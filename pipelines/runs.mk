@@ -22,6 +22,7 @@
 #                    over the run, the others' opacity x 1/(1 - rate)
 #   nexusgs-decay    Binocular3DGS: opacities x 0.995 after every step while densifying,
 #                    instead of NexusGS's opacity resets
+#   <method>-b<N>k   <method> held to a budget of N thousand Gaussians (train --budget)
 # Every run also scores its validation frames (neither test nor training views):
 # val_metrics.json; choices are made there, never on the test views.
 # Schedules: SCHEDULE=full (3DGS 10k iterations, the NexusGS family 5000, topology every
@@ -98,6 +99,18 @@ TRAIN_nexusgs-dropout ?= $(TRAIN_nexusgs) --dropout 0.1 --dropout-steps $(ITERS_
 TRAIN_nexusgs-decay ?= $(TRAIN_nexusgs) --opacity-decay 0.995 --opacity-reset 100000000 --opacity-reset-first 100000000
 ENET := $(MODELS)/enet-cityscapes/enet-cityscapes-cpu.net
 SEG_tasgs ?= $(if $(wildcard $(ENET)),--model $(ENET),--method graph)
+# budget rows (the compact/fast issue): <method>-b<N>k is <method> with --budget N000, for
+# every method of BUDGET_BASES and N of BUDGETS (nexusgs-b50k: the NexusGS base held to 50k
+# Gaussians by significance)
+BUDGET_BASES ?= nexusgs nexusgs-dropout tasgs
+BUDGETS ?= 25 50 100 200
+define budget_row
+ITERS_$(1)-b$(2)k ?= $$(ITERS_$(1))
+IMPORT_$(1)-b$(2)k ?= $$(IMPORT_$(1))
+TRAIN_$(1)-b$(2)k ?= $$(TRAIN_$(1)) --budget $(2)000
+SEG_$(1)-b$(2)k ?= $$(SEG_$(1))
+endef
+$(foreach m,$(BUDGET_BASES),$(foreach b,$(BUDGETS),$(eval $(call budget_row,$(m),$(b)))))
 STAGE = $(LAUNCH) bash pipelines/stage.sh
 # the run folders of the short schedule are apart from the full one's (runs/table2-short/...)
 SCHED_SUFFIX := $(if $(filter short,$(SCHEDULE)),-short)$(if $(filter 10k,$(SCHEDULE)),-10k)$(if $(filter paper,$(SCHEDULE)),-paper)

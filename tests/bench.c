@@ -19,6 +19,9 @@ int main(int argc, char **argv) {
     Trainer *t = calloc(1, sizeof *t);
     if (!t) { fprintf(stderr, "bench: out of memory\n"); return 1; }
     if (trainer_resume(t, argv[1], argv[2], NULL, threads) < 0) { fprintf(stderr, "bench: %s\n", tg_errmsg()); free(t); return 1; }
+    /* BENCH_LANES=8: the 8-lane blend on a CPU with AVX-512 (the same binary, paired) */
+    const char *bl = getenv("BENCH_LANES");
+    if (bl && *bl) t->rc.blend_lanes = atoi(bl);
     /* grow or shrink to TARGET_N Gaussians: duplicate with jitter, or drop a stride */
     if (target > 0 && target != t->gs.n) {
         int n0 = t->gs.n;
@@ -92,12 +95,12 @@ int main(int argc, char **argv) {
     double mn[7] = {vmin(tp, reps), vmin(tb, reps), vmin(tf, reps), vmin(tl, reps), vmin(tbb, reps), vmin(tfu, reps), vmin(tt, reps)};
     double fw = median(tp, reps) + median(tb, reps) + median(tf, reps);
     double bw = median(tbb, reps) + median(tpb, reps);
-    printf("{\"n_gaussians\": %d, \"threads\": %d, \"repeats\": %d, \"width\": %d, \"height\": %d, "
+    printf("{\"n_gaussians\": %d, \"threads\": %d, \"blend_lanes\": %d, \"repeats\": %d, \"width\": %d, \"height\": %d, "
            "\"ms_project\": %.3f, \"ms_bin_sort\": %.3f, \"ms_blend_fwd\": %.3f, \"ms_forward\": %.3f, \"ms_loss\": %.3f, "
            "\"ms_blend_bwd\": %.3f, \"ms_project_bwd\": %.3f, \"ms_backward\": %.3f, \"ms_adam\": %.3f, \"ms_project_bwd_adam\": %.3f, \"ms_iter\": %.3f, \"ms_iter_unfused\": %.3f, "
            "\"tile_pairs\": %zu, \"pixel_evals_per_iter\": %.0f, \"pixel_evals_backward\": %.0f, \"gauss_pixel_evals_per_s\": %.4g, \"peak_rss_mb\": %.1f, "
            "\"min_project\": %.3f, \"min_bin_sort\": %.3f, \"min_blend_fwd\": %.3f, \"min_loss\": %.3f, \"min_blend_bwd\": %.3f, \"min_project_bwd_adam\": %.3f, \"min_iter\": %.3f}\n",
-           t->gs.n, t->threads, reps, t->scene.img[t->train_idx[0]].w, t->scene.img[t->train_idx[0]].h,
+           t->gs.n, t->threads, render_blend_lanes(&t->rc), reps, t->scene.img[t->train_idx[0]].w, t->scene.img[t->train_idx[0]].h,
            median(tp, reps), median(tb, reps), median(tf, reps), fw, median(tl, reps), median(tbb, reps), median(tpb, reps), bw,
            median(ta, reps), median(tfu, reps), median(tt, reps), median(ttu, reps), t->rc.npairs, (double)pairs / reps, (double)bpairs / reps,
            (double)pairs / reps / (median(tf, reps) * 1e-3), ru.ru_maxrss / 1024.0, mn[0], mn[1], mn[2], mn[3], mn[4], mn[5], mn[6]);

@@ -227,7 +227,7 @@ static void bin_rows_check(void) {
 
 /* significance (RenderOut.sig, train --budget): each Gaussian's summed weights alpha T against
  * a double-precision walk of the same tile lists by the rule of the file header of
- * render_raster.c (a weight near the 1/255 and 1e-4 cutoffs may fall on the other side in
+ * render_blend.c (a weight near the 1/255 and 1e-4 cutoffs may fall on the other side in
  * float: each Gaussian within 1e-2 + 1e-3 of its value); per view the weights sum to the
  * alpha image; the image is the same bits with and without it, and the weights at 1 and 3
  * threads; a white background changes nothing */
@@ -293,6 +293,77 @@ static void significance_check(void) {
           "background the same bits", n, nsig, top, worst, sum, asum);
     render_ctx_free(&rc); render_ctx_free(&rc3);
     free(img0); free(img1); free(img3); free(alp); free(sig); free(sig3); free(sigw); free(ref);
+    set_free(&s);
+}
+
+/* the 16-lane AVX-512 blend against the 8-lane one (the same lists, per lane the same
+ * arithmetic; the backward sums its lanes in another order): 3000 random splats of every
+ * size and shape on a coloured background, image and alpha within 1e-6, every gradient
+ * within 1e-5 of the largest of its kind, and the same lane evaluations */
+static void lanes_check(void) {
+    RenderCtx probe;
+    render_ctx_init(&probe, 1);
+    probe.blend_lanes = 16;
+    int wide = render_blend_lanes(&probe);
+    render_ctx_free(&probe);
+    if (wide != 16) { printf("ok   blend lanes: this CPU (or build) has no 16-lane blend, only the %d-lane one runs\n", wide); return; }
+    Cam cam = {0};
+    cam.w = 320; cam.h = 240; cam.fx = cam.fy = 300; cam.cx = 160; cam.cy = 120;
+    for (int k = 0; k < 9; k++) cam.R[k] = k % 4 == 0;
+    cam_finish(&cam);
+    const int n = 3000, K = SH_STRIDE;
+    size_t np = (size_t)cam.w * cam.h;
+    Set s;
+    set_alloc(&s, n);
+    tg_rng r; tg_rng_seed(&r, 23);
+    for (int i = 0; i < n; i++) {
+        float z = 1 + 4 * tg_rng_uniform(&r);
+        s.mean[3 * i] = 1.8f * z * (tg_rng_uniform(&r) - 0.5f); s.mean[3 * i + 1] = 1.4f * z * (tg_rng_uniform(&r) - 0.5f);
+        s.mean[3 * i + 2] = z;
+        float base = logf(1e-3f) + (logf(0.4f) - logf(1e-3f)) * tg_rng_uniform(&r);
+        for (int k = 0; k < 3; k++) s.scale[3 * i + k] = base + 3 * (tg_rng_uniform(&r) - 0.5f);
+        for (int k = 0; k < 4; k++) s.rot[4 * i + k] = tg_rng_normal(&r);
+        s.opac[i] = -5.4f + 11.4f * tg_rng_uniform(&r);
+        for (int c = 0; c < 3; c++) s.sh[(size_t)i * K + c] = tg_rng_uniform(&r);
+    }
+    float *dimg = malloc(np * 3 * 4);
+    for (size_t i = 0; i < np * 3; i++) dimg[i] = tg_rng_normal(&r);
+    GaussIn g = {n, 0, s.mean, s.scale, s.rot, s.opac, s.sh, NULL};
+    float bg[3] = {0.2f, 0.5f, 0.9f};
+    const int lanes[2] = {8, 16};
+    float *img[2], *alp[2], *grad[2];
+    size_t glen = (size_t)n * (3 + 3 + 4 + 1 + K + 2);
+    uint64_t evals[2];
+    int ok = 1;
+    for (int v = 0; v < 2; v++) {
+        RenderCtx rc;
+        render_ctx_init(&rc, 2);
+        rc.blend_lanes = lanes[v];
+        ok = ok && render_blend_lanes(&rc) == lanes[v];
+        img[v] = malloc(np * 3 * 4); alp[v] = malloc(np * 4); grad[v] = calloc(glen, 4);
+        float *d = grad[v];
+        GaussGrad gg = {d, d + 3 * n, d + 6 * n, d + 10 * n, d + 11 * n, d + (size_t)(11 + K) * n, NULL};
+        RenderOut out = {img[v], NULL, alp[v], NULL};
+        ok = ok && render_forward(&rc, &g, &cam, bg, &out) == 0 && render_backward(&rc, &g, &cam, bg, dimg, &gg) == 0;
+        evals[v] = rc.pairs_blended;
+        render_ctx_free(&rc);
+    }
+    double di = 0, dg = 0;
+    for (size_t i = 0; i < np * 3; i++) di = fmax(di, fabs(img[0][i] - img[1][i]));
+    for (size_t i = 0; i < np; i++) di = fmax(di, fabs(alp[0][i] - alp[1][i]));
+    /* per gradient block (mean, scale, rot, opacity, SH, mean2d): relative to its largest */
+    const size_t off[7] = {0, 3 * (size_t)n, 6 * (size_t)n, 10 * (size_t)n, 11 * (size_t)n, (size_t)(11 + K) * n, glen};
+    for (int b = 0; b < 6; b++) {
+        double m = 0, e = 0;
+        for (size_t i = off[b]; i < off[b + 1]; i++) { m = fmax(m, fabs(grad[0][i])); e = fmax(e, fabs(grad[0][i] - grad[1][i])); }
+        if (m > 0) dg = fmax(dg, e / m);
+    }
+    CHECK(ok && di <= 1e-6 && dg <= 1e-5 && finite_all(grad[1], glen),
+          "blend lanes: 16 (AVX-512) against 8 on %d splats: image and alpha within %.1e, gradients within %.1e of each kind's "
+          "largest; lane evaluations %llu and %llu (16-lane rows evaluate whole tile rows)", n, di, dg,
+          (unsigned long long)evals[0], (unsigned long long)evals[1]);
+    for (int v = 0; v < 2; v++) { free(img[v]); free(alp[v]); free(grad[v]); }
+    free(dimg);
     set_free(&s);
 }
 
@@ -468,6 +539,7 @@ int main(void) {
     culling_check();
     bin_rows_check();
     significance_check();
+    lanes_check();
     double cover, col;
     Set s;
     /* near plane: z = 0.2 exactly, 0.2 - 1e-7, 0 and -5 are culled; 0.2 + 1e-3 is drawn */

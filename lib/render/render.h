@@ -2,8 +2,8 @@
  *
  * Stages (names match diff-gaussian-rasterization; backward runs them in reverse):
  *   project   world Gaussians -> screen ellipses, colours from SH   (render_project.c)
- *   bin       ellipses -> per-tile lists sorted by depth (16x16 tiles)
- *   blend     front-to-back alpha compositing per pixel              (render_raster.c)
+ *   bin       ellipses -> per-tile lists sorted by depth (16x16 tiles) (render_bin.c)
+ *   blend     front-to-back alpha compositing per pixel              (render_blend.c)
  * Forward saves what backward needs: per pixel the final T and the list position at
  * which it stopped; per tile its last colouring entry; per list entry the lane vectors it
  * coloured; per Gaussian the screen record and the SH clamp flags.
@@ -16,7 +16,7 @@
 #include <string.h>
 
 #define TILE 16
-/* the blend evaluates exp() of the falloff exponent floored here (render_raster.c, splat_G):
+/* the blend evaluates exp() of the falloff exponent floored here (render_blend.c, splat_G):
  * below it o exp(power) is far under 1/255, and the floor keeps the products normal floats */
 #define BLEND_POWER_FLOOR (-32)
 #define SH_COEFFS 16            /* degree 3: 16 coefficients per colour channel */
@@ -205,6 +205,8 @@ static inline uint64_t splat_key(const Splat *s, uint32_t i) {
 
 typedef struct {
     int threads;
+    int blend_lanes;            /* the blend's vector width: 0 the widest the CPU runs (16 floats with
+                                 * AVX-512), 8 the AVX2 one (render_blend_lanes: the one in use) */
     int bin_rows_min;           /* bin finds the chords' tiles in rects of more tiles than this (init:
                                  * BIN_ROWS_MIN; tests vary it: the lists drop only entries that colour nothing) */
     /* per Gaussian (capacity ncap) */
@@ -258,6 +260,10 @@ typedef struct {
 } RenderCtx;
 
 int render_ctx_init(RenderCtx *c, int threads);
+/* floats per vector in the blend as c is set (double build: 4) */
+int render_blend_lanes(const RenderCtx *c);
+/* grows *p (tg_alloc'd, contents dropped) to hold need elements of elem bytes, with room to spare */
+int render_grow(void **p, size_t *cap, size_t need, size_t elem);
 void render_ctx_free(RenderCtx *c);
 
 /* Outputs of a forward pass: planar images [3,h,w]; depth and alpha optional (NULL). */
