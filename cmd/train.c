@@ -10,7 +10,8 @@ static void on_signal(int sig) { (void)sig; stop_flag = 1; }
 
 static void help(void) {
     printf("usage: train --scene SCENE --out CKPT [--resume CKPT] [--iters N] [--save-every K]\n"
-           "             [--seed S] [--threads T] [--quiet] [--snapshots DIR] [--preset 3dgs|nexusgs] [--OPTION VALUE ...]\n"
+           "             [--seed S] [--threads T] [--quiet] [--snapshots DIR] [--preset 3dgs|nexusgs] [--blend-lanes 8|16]\n"
+           "             [--OPTION VALUE ...]\n"
            "Trains 3D Gaussians on the training views of SCENE (from colmap-import) and writes\n"
            "a checkpoint. SIGINT/SIGTERM save a checkpoint and exit. --resume continues a\n"
            "checkpoint with the options stored in it (flags given here override them); with\n"
@@ -20,6 +21,8 @@ static void help(void) {
            "window and position schedule follow N, as NexusGS's scripts pass them.\n"
            "--snapshots DIR keeps a checkpoint per --save-every K (DIR/iter_NNNNNN.ckpt) and appends\n"
            "\"iter,seconds\" (training time so far, saving excluded) to DIR/times.csv.\n"
+           "--blend-lanes 16: the 16-lane AVX-512 blend where the CPU has one (a few %% faster; the\n"
+           "last bits differ from the default, which gives the same bits on every x86-64-v3 CPU).\n"
            "Progress goes to stderr; stdout gets one JSON line at the end.\nOptions:\n");
     cli_opts_help("", NULL, 20);
 }
@@ -27,7 +30,7 @@ static void help(void) {
 int main(int argc, char **argv) {
     cli_tool = "train";
     const char *scene = NULL, *out = NULL, *resume = NULL, *snaps = NULL, *preset = NULL;
-    int save_every = 0, threads = 0, quiet = 0;
+    int save_every = 0, threads = 0, quiet = 0, lanes = 0;
     TrainOpts o;
     train_opts_default(&o);
     int follow = 0;
@@ -45,6 +48,10 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--save-every")) save_every = (int)cli_int(argc, argv, &i, 0, 100000000);
         else if (!strcmp(a, "--threads")) threads = (int)cli_int(argc, argv, &i, 1, CLI_MAX_THREADS);
         else if (!strcmp(a, "--quiet")) quiet = 1;
+        else if (!strcmp(a, "--blend-lanes")) {
+            lanes = (int)cli_int(argc, argv, &i, 8, 16);
+            if (lanes != 8 && lanes != 16) cli_usage_fail("--blend-lanes is 8 or 16, not %s", argv[i]);
+        }
         else if (!strcmp(a, "--snapshots")) snaps = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--preset")) preset = cli_arg(argc, argv, &i);
         else if (!strncmp(a, "--", 2)) cli_opt_override(argc, argv, &i, &o, override, sizeof override, &olen);
@@ -80,6 +87,7 @@ int main(int argc, char **argv) {
         return 2;
     }
     t->verbose = !quiet;
+    t->rc.blend_lanes = lanes;
     if (snaps) {
         if (save_every <= 0) cli_usage_fail("%s", "--snapshots needs --save-every K");
         if (mkdir(snaps, 0755) != 0 && errno != EEXIST) { fprintf(stderr, "train: cannot create '%s': %s\n", snaps, strerror(errno)); return 1; }
@@ -102,6 +110,7 @@ int main(int argc, char **argv) {
            out, t->iter, t->gs.n, secs, done ? 1e3 * secs / done : 0, done ? 1e3 * t->t_forward / done : 0,
            done ? 1e3 * t->t_loss / done : 0, done ? 1e3 * t->t_backward / done : 0, done ? 1e3 * t->t_densify / done : 0,
            done ? 1e3 * t->t_adam / done : 0, t->fused_steps, t->last_loss, t->last_psnr, rc == 1 ? "true" : "false");
+    printf(", \"blend_lanes\": %d", render_blend_lanes(&t->rc));
     if (t->nonfinite_grads) printf(", \"nonfinite_gradient_zeroed\": %ld", t->nonfinite_grads);
     if (t->nonfinite_params) printf(", \"nonfinite_gaussians_removed\": %ld", t->nonfinite_params);
     if (t->skipped_steps) printf(", \"steps_skipped\": %ld", t->skipped_steps);

@@ -19,7 +19,7 @@ int main(int argc, char **argv) {
     Trainer *t = calloc(1, sizeof *t);
     if (!t) { fprintf(stderr, "bench: out of memory\n"); return 1; }
     if (trainer_resume(t, argv[1], argv[2], NULL, threads) < 0) { fprintf(stderr, "bench: %s\n", tg_errmsg()); free(t); return 1; }
-    /* BENCH_LANES=8: the 8-lane blend on a CPU with AVX-512 (the same binary, paired) */
+    /* BENCH_LANES=16: the 16-lane AVX-512 blend where the CPU has it (the same binary, paired) */
     const char *bl = getenv("BENCH_LANES");
     if (bl && *bl) t->rc.blend_lanes = atoi(bl);
     /* grow or shrink to TARGET_N Gaussians: duplicate with jitter, or drop a stride */

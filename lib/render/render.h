@@ -205,8 +205,9 @@ static inline uint64_t splat_key(const Splat *s, uint32_t i) {
 
 typedef struct {
     int threads;
-    int blend_lanes;            /* the blend's vector width: 0 the widest the CPU runs (16 floats with
-                                 * AVX-512), 8 the AVX2 one (render_blend_lanes: the one in use) */
+    int blend_lanes;            /* 16: the 16-lane AVX-512 blend where the CPU has it (faster, other
+                                 * last bits); else the build's own, 8 floats in the portable build
+                                 * (render_blend_lanes: the width in use) */
     int bin_rows_min;           /* bin finds the chords' tiles in rects of more tiles than this (init:
                                  * BIN_ROWS_MIN; tests vary it: the lists drop only entries that colour nothing) */
     /* per Gaussian (capacity ncap) */

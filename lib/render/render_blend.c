@@ -16,7 +16,9 @@
  *
  * This file is compiled twice in the float build (Makefile): for the build's target, and
  * with -march=x86-64-v4 -DBLEND_V4 for 16-lane AVX-512 blends, which blend_forward and
- * blend_backward call on a CPU that has it (RenderCtx.blend_lanes). */
+ * blend_backward call when RenderCtx.blend_lanes asks for them on a CPU that has them. The
+ * build's own blend is the default: the portable build then gives the same bits on every
+ * x86-64-v3 CPU (the 16-lane backward sums its lanes in another order). */
 #include "render_simd.h"
 #include <omp.h>
 #include <stdlib.h>
@@ -445,7 +447,7 @@ static int cpu_v4(void) {
     }
     return ok;
 }
-int render_blend_lanes(const RenderCtx *c) { return c->blend_lanes != VW && cpu_v4() ? 16 : VW; }
+int render_blend_lanes(const RenderCtx *c) { return c->blend_lanes == 16 && cpu_v4() ? 16 : VW; }
 int blend_forward(RenderCtx *c, int n, const real bg[3], RenderOut *out) {
     return render_blend_lanes(c) == 16 ? blend_forward_v4(c, n, bg, out) : blend_forward_base(c, n, bg, out);
 }
