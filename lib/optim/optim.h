@@ -7,8 +7,11 @@
 
 /* One option: name (flag is --name with '_' -> '-'), type ('i' int, 'd' double, 's' string of
  * at most 511 bytes, default empty), offset in TrainOpts, default, the closed range [min, max]
- * a number must lie in (unused for strings), help. */
-typedef struct { const char *name; char type; size_t off; double def, min, max; const char *help; } OptDef;
+ * a number must lie in (unused for strings), help, and late: 1 for an option newer than the
+ * checkpoint format, which the options text holds only when it is not at its default (a run
+ * that leaves it alone writes the checkpoint an older binary wrote; one without it reads
+ * the default). */
+typedef struct { const char *name; char type; size_t off; double def, min, max; const char *help; int late; } OptDef;
 
 typedef struct {
     int iters, seed, sh_degree, sh_interval;
