@@ -123,8 +123,8 @@ int main(int argc, char **argv) {
         printf(", \"budget\": %d, \"budget_steps\": %d, \"budget_pruned\": %ld, \"budget_seconds\": %.3f", t->o.budget,
                t->budget_steps, t->budget_pruned, t->t_budget);
     if (t->srb) {
-        printf(", \"sem\": {\"labels\": \"%s\", \"from\": %d, \"classes_present\": %d, \"rare\": [", t->o.labels, sem_start(&t->o),
-               t->sem_classes_present);
+        printf(", \"sem\": {\"labels\": \"%s\", \"from\": %d, \"steps\": %ld, \"seconds\": %.3f, \"classes_present\": %d, \"rare\": [",
+               t->o.labels, sem_start(&t->o), t->srb_steps, t->t_srb, t->sem_classes_present);
         for (int c = 0, k = 0; c < t->srb->n_classes; c++) if (t->srb->rare[c]) printf("%s%d", k++ ? ", " : "", c);
         printf("]}");
     }

@@ -257,7 +257,7 @@ run "unit labels: a map per image, at the image size" $B/tests/unit labels "$T/s
 $BIN/train --scene "$T/s.scene" --out "$T/sa.ckpt" --iters 300 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > "$T/sa.json" 2>&1
 $BIN/train --scene "$T/s.scene" --out "$T/sb.ckpt" --iters 300 --threads "$THREADS" --seed 3 --densify-from 100 --quiet \
     --lambda-sem 1 --labels "$T/lab" --sem-from 150 > "$T/sb.json" 2>&1
-grep -q '"sem": {"labels": ".*", "from": 150, "classes_present": 6' "$T/sb.json" && ok "train --lambda-sem 1 --labels: $(grep -o '"sem": {.*}' "$T/sb.json")" || bad "train with SRB: $(cat "$T/sb.json")"
+grep -q '"sem": {"labels": ".*", "from": 150, "steps": [0-9]*, "seconds": [0-9.]*, "classes_present": 6' "$T/sb.json" && ok "train --lambda-sem 1 --labels: $(grep -o '"sem": {.*}' "$T/sb.json")" || bad "train with SRB: $(cat "$T/sb.json")"
 cmp -s "$T/sa.ckpt" "$T/sb.ckpt" && bad "the SRB loss changed nothing" || ok "the SRB loss changes the trajectory"
 $BIN/train --scene "$T/s.scene" --out "$T/sc.ckpt" --iters 150 --threads "$THREADS" --seed 3 --densify-from 100 --quiet \
     --lambda-sem 1 --labels "$T/lab" --sem-from 150 > /dev/null 2>&1 && \

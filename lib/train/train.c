@@ -347,9 +347,13 @@ int trainer_step(Trainer *t) {
     t->lc.w = m->w; t->lc.h = m->h;
     double l1, ssim;
     double loss = photometric_loss(&t->lc, t->render, ti->rgb, ti->mu, ti->e2, (real)o->lambda_dssim, t->d_render, &l1, &ssim);
-    if (t->srb && it > sem_start(o))   /* + lambda_sem L_SRB, after the warm-up */
+    if (t->srb && it > sem_start(o)) {   /* + lambda_sem L_SRB, after the warm-up */
+        double ts = tg_now();
         loss += o->lambda_sem * srb_l1_forward_backward(t->srb, ti->lab, m->w, m->h, t->render, ti->rgb, t->d_render,
                                                         (real)o->lambda_sem, t->threads);
+        t->t_srb += tg_now() - ts;
+        t->srb_steps++;
+    }
     double t2 = tg_now();
     if (t->inject == INJECT_LOSS && t->inject_iter == it) loss = NAN;
     /* Adam fused into the backward (optim.h: bit-identical, and the gradients never go

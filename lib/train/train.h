@@ -39,6 +39,8 @@ typedef struct {
     int iter;                   /* completed iterations */
     /* timing, seconds, accumulated over the run */
     double t_forward, t_loss, t_backward, t_adam, t_densify, t_topo;
+    double t_srb;               /* the SRB loss's share of t_loss */
+    long srb_steps;
     long fused_steps;           /* steps whose Adam ran inside the backward (its time in t_backward) */
     TopoReport topo;            /* topology cycles of this process, summed */
     int topo_cycles;
