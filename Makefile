@@ -99,7 +99,7 @@ deps:
 
 test: deps
 	$(MAKE) all $(TEST_BIN)
-	DATA=$(DATA) MODELS=$(MODELS) THREADS=$(THREADS) bash tests/run.sh
+	DATA=$(DATA) MODELS=$(MODELS) THREADS=$(THREADS) bash tests/run.sh "$(T)"
 
 # the same suite with every tool and test program built with ASan+UBSan (gcc; -O1); any
 # report fails the run (.ci/run calls it after make test); the GNN propagation test runs 20
@@ -110,7 +110,7 @@ test-asan: deps
 	$(MAKE) BUILD=build-asan BIN=bin-asan OPT=-O1 SAN="$(ASAN_SAN)" test-bins
 	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0 \
 	UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 BUILD=build-asan BIN=bin-asan GNNPROP_STEPS=20 GNNPROP_BAR=0 \
-	  DATA=$(DATA) MODELS=$(MODELS) THREADS=$(THREADS) bash tests/run.sh
+	  DATA=$(DATA) MODELS=$(MODELS) THREADS=$(THREADS) bash tests/run.sh "$(T)"
 
 demo: deps
 	$(MAKE) all

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The test suite (make test). Unit and CLI tests; tests that need ../shared say so and
 # skip when it is absent. Ends with one "N passed, M failed" line.
+#   tests/run.sh [PATTERN]   every section, or those whose title matches PATTERN (see the end)
 set -u
 DATA=${DATA:-../shared/data}
 THREADS=${THREADS:-2}
@@ -22,7 +23,24 @@ section() {
     sec_t0=$now sec_name=$1
     echo "== $1"
 }
+# expect_fail NAME MENTION OUT CMD...: CMD must exit non-zero, name MENTION on stderr and leave OUT absent
+expect_fail() {  # name file-to-mention output-that-must-not-exist cmd...
+    local name=$1 mention=$2 out=$3; shift 3
+    rm -f "$out"
+    "$@" > "$T/o.txt" 2> "$T/e.txt"; local rc=$?
+    if [ $rc -ne 0 ] && grep -qF -- "$mention" "$T/e.txt" && [ ! -e "$out" ]; then ok "$name: exit $rc, '$(head -c 120 "$T/e.txt" | tr '\n' ' ')'"
+    else bad "$name (rc $rc, stderr: $(cat "$T/e.txt"))"; fi
+}
+# hm NAME: a copy of the synthetic COLMAP scene in $T/h/NAME to damage
+hm() { rm -rf "$T/h/$1"; mkdir -p "$T/h/$1/sparse/0"; cp -r "$T/synth/images" "$T/h/$1/"; cp "$T"/synth/sparse/0/*.txt "$T/h/$1/sparse/0/"; }
+first_data() { awk -v f="$2" '!done && !/^#/ && NF { $2 = f; done = 1 } 1' "$1" > "$1.new" && mv "$1.new" "$1"; }
+keep_images() { awk -v n="$2" '/^#/ { print; next } { k++ } k <= 2 * n' "$1" > "$1.new" && mv "$1.new" "$1"; }
+# half SRC DST: the first half of SRC; flip SRC DST: SRC with its middle byte changed
+half() { local n; n=$(stat -c %s "$1"); head -c $((n / 2)) "$1" > "$2"; }
+flip() { cp "$1" "$2"; printf '\x5a' | dd of="$2" bs=1 seek=$(( $(stat -c %s "$1") / 2 )) conv=notrunc 2> /dev/null; }
 
+SEC_TITLES[0]="code structure: lib/ in layers, no upward include"
+sec_0() {
 section "code structure: lib/ in layers, no upward include"
 run "tests/layers.sh: every include of lib/ names its own layer or a lower one" bash tests/layers.sh; sed 's/^/     /' "$T/out.txt"
 rm -rf "$T/lt" && cp -r lib "$T/lt" && sed -i '0,/#include "gauss.h"/s//#include "gauss.h"\n#include "gnn.h"/' "$T/lt/io/gauss.c" && \
@@ -32,15 +50,24 @@ if ! bash tests/layers.sh "$T/lt" > "$T/lt.txt" 2>&1 && grep -q 'io/gauss.c (io)
     ok "tests/layers.sh fails on an upward include (io -> priors) and on one outside lib/ (cmd/cli.h)"
 else bad "tests/layers.sh negative control: $(cat "$T/lt.txt")"; fi
 
+}
+SEC_TITLES[1]="gradient checks (double precision, central differences)"
+sec_1() {
 section "gradient checks (double precision, central differences)"
 run "gradcheck" $B/tests/gradcheck; sed 's/^/     /' "$T/out.txt"
 
+}
+SEC_TITLES[2]="PyTorch reference rasterizer"
+sec_2() {
 section "PyTorch reference rasterizer"
 if $PY -c "import torch" 2>/dev/null; then
     run "torch reference: image and all parameter gradients" $PY tests/torch_ref.py $B/tests/raster_dump
     sed 's/^/     /' "$T/out.txt"
 else skip "torch reference (python3-torch missing)"; fi
 
+}
+SEC_TITLES[3]="GNN (GATv2 + head): backward vs central differences, C vs PyTorch"
+sec_3() {
 section "GNN (GATv2 + head): backward vs central differences, C vs PyTorch"
 run "gnncheck (double precision, every input, every parameter block)" $B/tests/gnncheck; sed 's/^/     /' "$T/out.txt"
 if $PY -c "import torch" 2>/dev/null; then
@@ -48,6 +75,9 @@ if $PY -c "import torch" 2>/dev/null; then
     run "GNN C (float) == PyTorch (float64) on random graphs of 50-200 nodes" $PY tests/gnn_ref.py $B/tests/gnn_dump "$T/gnn"; sed 's/^/     /' "$T/out.txt"
 else skip "GNN vs torch (python3-torch missing)"; fi
 
+}
+SEC_TITLES[4]="LPIPS (C) against PyTorch: random backbone (seed 0), the real LPIPS v0.1 linear layers"
+sec_4() {
 section "LPIPS (C) against PyTorch: random backbone (seed 0), the real LPIPS v0.1 linear layers"
 LIN=${MODELS:-../shared/models}/lpips/v0.1
 if $PY -c "import torch, torchvision" 2>/dev/null && [ -f "$LIN/alex.pth" ]; then
@@ -55,6 +85,9 @@ if $PY -c "import torch, torchvision" 2>/dev/null && [ -f "$LIN/alex.pth" ]; the
     run "LPIPS alex + vgg, C == torch within 1e-4" $PY tests/lpips_ref.py $B/tests/lpips_dump "$LIN" "$T/lp"; sed 's/^/     /' "$T/out.txt"
 else skip "LPIPS vs torch (needs python3-torchvision and ../shared/models/lpips)"; fi
 
+}
+SEC_TITLES[5]="library unit tests"
+sec_5() {
 section "library unit tests"
 $B/tests/unit split > "$T/split_c.txt" && $PY tests/split_ref.py > "$T/split_py.txt"
 if cmp -s "$T/split_c.txt" "$T/split_py.txt"; then ok "split: 8 LLFF sizes x 3/6/9 views match numpy's round-half-to-even"; else bad "split differs from numpy"; diff "$T/split_c.txt" "$T/split_py.txt" | head; fi
@@ -67,21 +100,33 @@ mkdir -p "$T/cm"
 real=""; [ -d "$DATA/colmap/beer/sparse/0" ] && real="$DATA/colmap/beer/sparse/0" || skip "colmap round trip of the real 'beer' model (needs ../shared)"
 if $B/tests/unit colmap "$T/cm" $real > "$T/u.txt" 2>&1; then ok "unit colmap"; else bad "unit colmap"; fi; sed 's/^/     /' "$T/u.txt"
 
+}
+SEC_TITLES[6]="parser regression inputs: the fuzzers' seeds and every crash they found (tests/fuzz/)"
+sec_6() {
 section "parser regression inputs: the fuzzers' seeds and every crash they found (tests/fuzz/)"
 for t in colmap_bin colmap_txt npy ply scene ckpt; do
     ins="tests/fuzz/corpus/$t"; [ -n "$(ls tests/fuzz/crashes/$t 2>/dev/null)" ] && ins="$ins tests/fuzz/crashes/$t"
     run "fuzz replay $t: $(ls $ins | grep -vc :) inputs, no crash, no invariant broken" $B/tests/fuzz_$t $ins
 done
 
+}
+SEC_TITLES[7]="flow init (two textured planes with known depth, 3 cameras) and train presets"
+sec_7() {
 section "flow init (two textured planes with known depth, 3 cameras) and train presets"
 run "flowcheck" $B/tests/flowcheck; sed 's/^/     /' "$T/out.txt"
 run "unit presets" $B/tests/unit presets; sed 's/^/     /' "$T/out.txt"
 run "unit loss: the banded SSIM blur" $B/tests/unit loss; sed 's/^/     /' "$T/out.txt"
 run "unit metrics: 8-bit quantization and PSNR" $B/tests/unit metrics; sed 's/^/     /' "$T/out.txt"
 
+}
+SEC_TITLES[8]="topology: Gaussian graph and repair cycle (synthetic scenes with known answers)"
+sec_8() {
 section "topology: Gaussian graph and repair cycle (synthetic scenes with known answers)"
 run "topocheck" $B/tests/topocheck; sed 's/^/     /' "$T/out.txt"
 
+}
+SEC_TITLES[9]="synthetic scene end to end (synth-scene -> colmap-import -> train -> eval-metrics -> export-ply)"
+sec_9() {
 section "synthetic scene end to end (synth-scene -> colmap-import -> train -> eval-metrics -> export-ply)"
 $BIN/synth-scene --out "$T/synth" --views 16 --width 96 --height 72 --gaussians 3000 > /dev/null
 run "colmap-import --colmap --init sparse" $BIN/colmap-import --colmap "$T/synth" --init sparse --views 0 --out "$T/s.scene"
@@ -141,6 +186,9 @@ if $BIN/train --scene "$T/f.scene" --out "$T/fx.ckpt" --resume "$T/fr.ckpt" --pr
     bad "--resume with another preset was accepted"
 else grep -q "does not give the options" "$T/fx.err" && [ ! -e "$T/fx.ckpt" ] && ok "--resume with another preset is refused, naming the option ($(grep -o '([a-z_]* differs)' "$T/fx.err"))" || bad "wrong refusal: $(cat "$T/fx.err")"; fi
 
+}
+SEC_TITLES[10]="determinism, resume, checkpoint <-> PLY"
+sec_10() {
 section "determinism, resume, checkpoint <-> PLY"
 $BIN/train --scene "$T/s.scene" --out "$T/b.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
 cmp -s "$T/a.ckpt" "$T/b.ckpt" && ok "same seed + threads: bit-identical checkpoint" || bad "two identical runs differ"
@@ -199,6 +247,9 @@ $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/e.ckpt" --out "$T/m2.json" > /
 p2=$($PY -c "import json;print(json.load(open('$T/m2.json'))['psnr'])" 2>/dev/null || echo -1)
 [ "$p2" = "$psnr" ] && ok "an imported PLY scores the same PSNR ($p2)" || bad "imported PLY scores $p2, original $psnr"
 
+}
+SEC_TITLES[11]="crash safety: kill -9 during --save-every, SIGTERM"
+sec_11() {
 section "crash safety: kill -9 during --save-every, SIGTERM"
 rm -f "$T/k.ckpt" "$T/t.ckpt"
 $BIN/train --scene "$T/s.scene" --out "$T/k.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --save-every 25 --quiet > /dev/null 2>&1 &
@@ -223,6 +274,9 @@ $BIN/train --scene "$T/s.scene" --out "$T/sn.ckpt" --iters 600 --threads "$THREA
 [ "$(cut -d, -f1 "$T/snap/times.csv" 2>/dev/null | tr '\n' ' ')" = "200 400 600 " ] && cmp -s "$T/snap/iter_000600.ckpt" "$T/a.ckpt" && cmp -s "$T/sn.ckpt" "$T/a.ckpt" && \
     ok "train --snapshots: a checkpoint and a times.csv line per --save-every, the run bit-identical to one without" || bad "train --snapshots: $(cat "$T/snap/times.csv" 2>&1)"
 
+}
+SEC_TITLES[12]="numerical guards: NaN/Inf injected into gradients, parameters, the loss (TASGS_INJECT)"
+sec_12() {
 section "numerical guards: NaN/Inf injected into gradients, parameters, the loss (TASGS_INJECT)"
 for inj in grad:50 param:50 loss:50; do
     TASGS_INJECT=$inj $BIN/train --scene "$T/s.scene" --out "$T/inj.ckpt" --iters 150 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > "$T/inj.json" 2> "$T/inj.err"
@@ -250,6 +304,9 @@ grep -q '"topo_cycles": 1' "$T/tc.json" && cmp -s "$T/tb.ckpt" "$T/tc.ckpt" && \
     ok "train 200 -> topo-repair -> train --resume 300 == train 300 with the in-loop cycle at 200 (bit-identical): $(head -c 300 "$T/topo.json")" || \
     bad "topo-repair composition differs from the in-loop cycle ($(cat "$T/topo.json"))"
 
+}
+SEC_TITLES[13]="semantics: seg-labels and the SRB loss"
+sec_13() {
 section "semantics: seg-labels and the SRB loss"
 run "semcheck (rare set, boundary mask, weights by hand; SRB gradient vs central differences)" $B/tests/semcheck; sed 's/^/     /' "$T/out.txt"
 run "seg-labels --method graph on the synthetic scene" $BIN/seg-labels --scene "$T/s.scene" --out "$T/lab" --method graph --classes 6 --threads "$THREADS"
@@ -266,6 +323,9 @@ cmp -s "$T/sb.ckpt" "$T/sc.ckpt" && ok "SRB run: stop at 150 + --resume (labels 
 $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/sb.ckpt" --labels "$T/lab" --out "$T/sm.json" > /dev/null 2>&1
 grep -q '"boundary_psnr": [0-9]' "$T/sm.json" && ok "eval-metrics --labels: $(grep -o '"boundary_psnr": [0-9.]*, "boundary_fraction": [0-9.]*' "$T/sm.json" | head -1)" || bad "eval-metrics --labels: $(head -c 400 "$T/sm.json")"
 
+}
+SEC_TITLES[14]="appearance GNN: propagation with a known answer, gnn-refine == the in-loop refinement"
+sec_14() {
 section "appearance GNN: propagation with a known answer, gnn-refine == the in-loop refinement"
 run "gnnprop (plane with a colour ramp, invisible corrupted patch)" $B/tests/gnnprop ${GNNPROP_STEPS:-300} "$THREADS" ${GNNPROP_BAR:-0.5}; sed 's/^/     /' "$T/out.txt"
 GF=(--gnn-every 1000 --gnn-from 200 --gnn-steps 20)
@@ -279,12 +339,18 @@ grep -q '"gnn_refines": 1' "$T/gc.json" && cmp -s "$T/gb.ckpt" "$T/gc.ckpt" && \
 $BIN/gnn-refine --scene "$T/s.scene" --ckpt "$T/gb.ckpt" --out "$T/gd.ckpt" --threads "$THREADS" --gnn-steps 5 > /dev/null 2>&1 && \
 $BIN/export-ply "$T/gd.ckpt" "$T/gd.ply" > /dev/null 2>&1 && ok "a refined checkpoint (GNN section, scores) refines again and exports" || bad "second refinement / export"
 
+}
+SEC_TITLES[15]="LLFF import conventions (LLFF folder and COLMAP model of the same cameras agree)"
+sec_15() {
 section "LLFF import conventions (LLFF folder and COLMAP model of the same cameras agree)"
 $PY tests/llff_from_colmap.py "$T/synth" "$T/llff" && \
 $BIN/colmap-import --llff "$T/llff" --init none --views 0 --out "$T/l.scene" > /dev/null && \
 $BIN/colmap-import --colmap "$T/synth" --init none --views 0 --out "$T/c.scene" > /dev/null && \
 $B/tests/unit scenediff "$T/l.scene" "$T/c.scene" > "$T/u.txt" 2>&1 && ok "LLFF poses/intrinsics == COLMAP poses/intrinsics" || { bad "LLFF vs COLMAP import"; cat "$T/u.txt"; }
 
+}
+SEC_TITLES[16]="the README's composed run, on the synthetic LLFF scene (the README cannot go stale)"
+sec_16() {
 section "the README's composed run, on the synthetic LLFF scene (the README cannot go stale)"
 mkdir -p "$T/rd"
 sed -n '/^## One run composed by hand/,/^## /p' README.md | grep '^    bin/' | sed -e 's/^    //' \
@@ -294,17 +360,13 @@ if [ "$(wc -l < "$T/rd/cmds.sh")" = 4 ] && bash -e "$T/rd/cmds.sh" > "$T/rd/out.
     ok "README's composed run (import, train, eval-metrics, export-ply) runs as written"
 else bad "README's composed run: $(cat "$T/rd/cmds.sh") $(tail -5 "$T/rd/out.txt")"; fi
 
+}
+SEC_TITLES[17]="bad input: every tool exits non-zero, names the file, writes nothing"
+sec_17() {
 section "bad input: every tool exits non-zero, names the file, writes nothing"
 head -c 100 "$T/a.ckpt" > "$T/trunc.ckpt"; head -c 50 "$T/s.scene" > "$T/trunc.scene"
 cp "$T/a.ckpt" "$T/flip.ckpt"; printf '\xff' | dd of="$T/flip.ckpt" bs=1 seek=5000 conv=notrunc 2>/dev/null
 head -c 300 "$T/a.ply" > "$T/trunc.ply"
-expect_fail() {  # name file-to-mention output-that-must-not-exist cmd...
-    local name=$1 mention=$2 out=$3; shift 3
-    rm -f "$out"
-    "$@" > "$T/o.txt" 2> "$T/e.txt"; local rc=$?
-    if [ $rc -ne 0 ] && grep -qF -- "$mention" "$T/e.txt" && [ ! -e "$out" ]; then ok "$name: exit $rc, '$(head -c 120 "$T/e.txt" | tr '\n' ' ')'"
-    else bad "$name (rc $rc, stderr: $(cat "$T/e.txt"))"; fi
-}
 expect_fail "train: missing scene" "$T/none.scene" "$T/x.ckpt" $BIN/train --scene "$T/none.scene" --out "$T/x.ckpt"
 expect_fail "train: truncated scene" "$T/trunc.scene" "$T/x.ckpt" $BIN/train --scene "$T/trunc.scene" --out "$T/x.ckpt"
 expect_fail "train: truncated checkpoint" "$T/trunc.ckpt" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --resume "$T/trunc.ckpt" --out "$T/x.ckpt"
@@ -325,10 +387,6 @@ expect_fail "export-ply --import: not a PLY" "$T/s.scene" "$T/x.ckpt" $BIN/expor
 expect_fail "colmap-import: missing folder" "$T/nothing" "$T/x.scene" $BIN/colmap-import --colmap "$T/nothing" --out "$T/x.scene"
 mkdir -p "$T/badllff/images"; cp "$T"/synth/images/view00[0-3].png "$T/badllff/images/"; head -c 90 "$T/llff/poses_bounds.npy" > "$T/badllff/poses_bounds.npy"
 expect_fail "colmap-import: truncated poses_bounds.npy" "poses_bounds.npy" "$T/x.scene" $BIN/colmap-import --llff "$T/badllff" --init none --out "$T/x.scene"
-# hm NAME: a copy of the synthetic COLMAP scene in $T/h/NAME to damage
-hm() { rm -rf "$T/h/$1"; mkdir -p "$T/h/$1/sparse/0"; cp -r "$T/synth/images" "$T/h/$1/"; cp "$T"/synth/sparse/0/*.txt "$T/h/$1/sparse/0/"; }
-first_data() { awk -v f="$2" '!done && !/^#/ && NF { $2 = f; done = 1 } 1' "$1" > "$1.new" && mv "$1.new" "$1"; }
-keep_images() { awk -v n="$2" '/^#/ { print; next } { k++ } k <= 2 * n' "$1" > "$1.new" && mv "$1.new" "$1"; }
 hm badcm; sed -i '3s/PINHOLE/FISHEYE_X/' "$T/h/badcm/sparse/0/cameras.txt"
 expect_fail "colmap-import: unknown camera model" "cameras.txt" "$T/x.scene" $BIN/colmap-import --colmap "$T/h/badcm" --init none --out "$T/x.scene"
 expect_fail "colmap-import: too many views" "training views" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --views 40 --init none --out "$T/x.scene"
@@ -340,6 +398,9 @@ head -c 3000 "$T/a.ckpt" > "$T/bad.net"
 expect_fail "seg-labels: a model file OpenCV cannot read" "$T/bad.net" "$T/xl" $BIN/seg-labels --scene "$T/s.scene" --out "$T/xl" --model "$T/bad.net"
 expect_fail "seg-labels: neither --model nor --method" "--method" "$T/xl" $BIN/seg-labels --scene "$T/s.scene" --out "$T/xl"
 
+}
+SEC_TITLES[18]="hostile inputs: each exits non-zero naming the file and the problem, no output left"
+sec_18() {
 section "hostile inputs: each exits non-zero naming the file and the problem, no output left"
 $PY - "$T" <<'PY'
 import sys, struct
@@ -377,12 +438,13 @@ $BIN/synth-scene --out "$T/synth_small" --views 16 --width 48 --height 36 --gaus
 expect_fail "train: label maps of the wrong size" "48x36" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1 --labels "$T/lab_small"
 expect_fail "eval-metrics --labels: label maps of the wrong size" "48x36" "$T/x.json" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --labels "$T/lab_small" --out "$T/x.json"
 
+}
+SEC_TITLES[19]="damaged and unusual images: every read decodes the whole image; any decoder error or warning fails, naming the file"
+sec_19() {
 section "damaged and unusual images: every read decodes the whole image; any decoder error or warning fails, naming the file"
 mkdir -p "$T/img"
 run "unit images: grey, grey + alpha, RGBA, 16-bit PNG, EXIF orientation, CMYK JPEG read as image.h states" $B/tests/unit images "$T/img"
 sed 's/^/     /' "$T/out.txt"
-half() { local n; n=$(stat -c %s "$1"); head -c $((n / 2)) "$1" > "$2"; }
-flip() { cp "$1" "$2"; printf '\x5a' | dd of="$2" bs=1 seek=$(( $(stat -c %s "$1") / 2 )) conv=notrunc 2> /dev/null; }
 # a COLMAP copy of the synthetic scene with every frame as JPEG (images.txt names them .jpg)
 hm jpg; for f in "$T"/h/jpg/images/*.png; do $B/tests/unit imgconv "$f" "${f%.png}.jpg" > /dev/null && rm "$f"; done
 sed -i 's/\.png$/.jpg/' "$T/h/jpg/sparse/0/images.txt"
@@ -433,6 +495,9 @@ half "$T/lab/$(basename "$lm")" "$lm"
 expect_fail "train --labels: a truncated label map" "$(basename "$lm")': Read error" "$T/x.ckpt" \
     $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --iters 10 --lambda-sem 1 --labels "$T/labt"
 
+}
+SEC_TITLES[20]="out-of-range options: every numeric option has a range, checked at parse time and named (exit 2, nothing written)"
+sec_20() {
 section "out-of-range options: every numeric option has a range, checked at parse time and named (exit 2, nothing written)"
 oor() { local name=$1 mention=$2 out=$3; shift 3
     expect_fail "$name" "$mention" "$out" "$@"; grep -q "^$(basename "$1"): option\|^$(basename "$1"): --" "$T/e.txt" || bad "$name: the message does not start with the tool's name"; }
@@ -453,6 +518,9 @@ oor "gnn-refine --gnn-ratio 0" "'--gnn-ratio' needs a number in [1e-06, 1]" "$T/
 oor "seg-labels --classes 0" "'--classes' needs an integer in [1, 65535]" "$T/xl/labels.json" $BIN/seg-labels --scene "$T/s.scene" --out "$T/xl" --method graph --classes 0
 oor "synth-scene --width 0" "'--width' needs an integer in [1, 16384]" "$T/xs/sparse" $BIN/synth-scene --out "$T/xs" --width 0
 
+}
+SEC_TITLES[21]="pipelines/table2.mk: the run list, a tiny end-to-end run, redoing only what is unfinished"
+sec_21() {
 section "pipelines/table2.mk: the run list, a tiny end-to-end run, redoing only what is unfinished"
 mkdir -p "$T/fake/llff"
 for sc in fern flower horns; do mkdir -p "$T/fake/llff/$sc/images_8"; : > "$T/fake/llff/$sc/poses_bounds.npy"; done
@@ -519,6 +587,9 @@ if make -s "${P2[@]}" table2 > "$T/t2.txt" 2>&1 && [ -f "$T/t2res/table.md" ] &&
         || bad "train binary change: $(cat "$T/t2c.txt"; tail -1 "$r/commands.txt")"
 else bad "make table2 (tiny): $(tail -5 "$T/t2.txt")"; fi
 
+}
+SEC_TITLES[22]="colmap-import --sfm: COLMAP's reconstruction from photos alone (GPU off)"
+sec_22() {
 section "colmap-import --sfm: COLMAP's reconstruction from photos alone (GPU off)"
 # the failure paths need no ../shared: an empty folder, two unrelated images, a damaged photo
 mkdir -p "$T/sfm_empty/images"
@@ -556,6 +627,9 @@ if [ -f "$BEER/images/0011.jpg" ] && [ -d "$BEER/sparse/0" ]; then
     [ ! -e "$T/wsb/sfm/database.db" ] && ok "no COLMAP database made for the damaged folder" || bad "COLMAP ran on a damaged folder"
 else skip "colmap-import --sfm on beer frames (needs ../shared)"; fi
 
+}
+SEC_TITLES[23]="real data (../shared)"
+sec_23() {
 section "real data (../shared)"
 if [ -d "$DATA/llff/fern" ] && command -v colmap > /dev/null; then
     if $BIN/colmap-import --llff "$DATA/llff/fern" --downsample 8 --views 3 --init colmap --out "$T/fern.scene" --work "$T/fernw" --threads "$THREADS" > "$T/fi.json" 2> "$T/e.txt"; then
@@ -595,6 +669,30 @@ if [ -d "$DATA/colmap/beer" ] && command -v colmap > /dev/null; then
     else bad "beer --init colmap (relative --work): $(cat "$T/bc.json" "$T/e.txt")"; fi
 else skip "COLMAP beer undistortion import (needs ../shared/data/colmap/beer and colmap)"; fi
 
+}
+# The sections in order, or with a PATTERN (tests/run.sh PATTERN, make test T=PATTERN) those
+# whose title matches it (grep -iE), each after the sections whose files and state it
+# builds on (SEC_NEEDS: the synthetic scene and checkpoint of 9, the LLFF copy of 15, ...)
+SEC_NEEDS=([10]="9" [11]="9" [12]="9" [13]="9" [14]="9" [15]="9" [16]="15" [17]="9 10 15" [18]="9 15"
+           [19]="9 13 15" [20]="9" [21]="15" [22]="9 19")
+PATTERN=${1:-}
+declare -A sec_done
+run_section() {
+    local k=$1 d
+    [ -n "${sec_done[$k]:-}" ] && return
+    for d in ${SEC_NEEDS[$k]:-}; do run_section "$d"; done
+    sec_done[$k]=1
+    "sec_$k"
+}
+matched=0
+for k in "${!SEC_TITLES[@]}"; do
+    if [ -z "$PATTERN" ] || grep -qiE -- "$PATTERN" <<< "${SEC_TITLES[$k]}"; then run_section "$k"; matched=1; fi
+done
+if [ $matched -eq 0 ]; then
+    echo "tests/run.sh: no section matches '$PATTERN'; the sections:" >&2
+    for k in "${!SEC_TITLES[@]}"; do echo "  ${SEC_TITLES[$k]}" >&2; done
+    exit 2
+fi
 section "end"
 echo
 echo "tests: $pass passed, $fail failed, $skip skipped"
