@@ -13,6 +13,31 @@ static int cmp_d(const void *a, const void *b) { double x = *(const double *)a, 
 static double median(double *v, int n) { qsort(v, n, sizeof *v, cmp_d); return v[n / 2]; }
 static double vmin(const double *v, int n) { double m = v[0]; for (int i = 1; i < n; i++) m = v[i] < m ? v[i] : m; return m; }
 
+/* The FMA limit of one thread: 8 independent chains of fused multiply-adds on W-float
+ * vectors for ~0.2 s; returns lane-FMAs per second (16 lanes: AVX-512, 0 on a CPU without) */
+typedef float v8f __attribute__((vector_size(32)));
+typedef float v16f __attribute__((vector_size(64)));
+#define FMA_RATE(NAME, V, W, ATTR)                                                   \
+    ATTR static double NAME(void) {                                                 \
+        V a[8], m = {0}, c = {0};                                                    \
+        m += 0.999999f; c += 1e-7f;                                                  \
+        for (int k = 0; k < 8; k++) { a[k] = (V){0}; a[k] += (float)k; }             \
+        long n = 0;                                                                  \
+        double t0 = tg_now(), t1 = t0;                                               \
+        while (t1 - t0 < 0.2) {                                                      \
+            for (int r = 0; r < 100000; r++)                                         \
+                for (int k = 0; k < 8; k++) a[k] = a[k] * m + c;                     \
+            n += 100000;                                                             \
+            t1 = tg_now();                                                           \
+        }                                                                            \
+        float sink = 0;                                                              \
+        for (int k = 0; k < 8; k++) sink += a[k][0];                                 \
+        return sink == 12345.f ? 0 : (double)n * 8 * (W) / (t1 - t0);                \
+    }
+FMA_RATE(fma_rate8, v8f, 8, )
+FMA_RATE(fma_rate16_avx512, v16f, 16, __attribute__((target("avx512f"))))
+static double fma_rate16(void) { __builtin_cpu_init(); return __builtin_cpu_supports("avx512f") ? fma_rate16_avx512() : 0; }
+
 int main(int argc, char **argv) {
     if (argc < 5) { fprintf(stderr, "usage: bench SCENE CKPT THREADS REPEATS [TARGET_N]\n"); return 2; }
     int threads = atoi(argv[3]), reps = atoi(argv[4]), target = argc > 5 ? atoi(argv[5]) : 0;
@@ -90,6 +115,7 @@ int main(int argc, char **argv) {
         pairs += t->rc.pairs_blended;
         bpairs += t->rc.pairs_backward;
     }
+    double f8 = fma_rate8(), f16 = fma_rate16();   /* one thread, after the timed repeats */
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
     double mn[7] = {vmin(tp, reps), vmin(tb, reps), vmin(tf, reps), vmin(tl, reps), vmin(tbb, reps), vmin(tfu, reps), vmin(tt, reps)};
@@ -99,11 +125,12 @@ int main(int argc, char **argv) {
            "\"ms_project\": %.3f, \"ms_bin_sort\": %.3f, \"ms_blend_fwd\": %.3f, \"ms_forward\": %.3f, \"ms_loss\": %.3f, "
            "\"ms_blend_bwd\": %.3f, \"ms_project_bwd\": %.3f, \"ms_backward\": %.3f, \"ms_adam\": %.3f, \"ms_project_bwd_adam\": %.3f, \"ms_iter\": %.3f, \"ms_iter_unfused\": %.3f, "
            "\"tile_pairs\": %zu, \"pixel_evals_per_iter\": %.0f, \"pixel_evals_backward\": %.0f, \"gauss_pixel_evals_per_s\": %.4g, \"peak_rss_mb\": %.1f, "
-           "\"min_project\": %.3f, \"min_bin_sort\": %.3f, \"min_blend_fwd\": %.3f, \"min_loss\": %.3f, \"min_blend_bwd\": %.3f, \"min_project_bwd_adam\": %.3f, \"min_iter\": %.3f}\n",
+           "\"min_project\": %.3f, \"min_bin_sort\": %.3f, \"min_blend_fwd\": %.3f, \"min_loss\": %.3f, \"min_blend_bwd\": %.3f, \"min_project_bwd_adam\": %.3f, \"min_iter\": %.3f, "
+           "\"fma_lanes_per_s_1thread_8\": %.4g, \"fma_lanes_per_s_1thread_16\": %.4g}\n",
            t->gs.n, t->threads, render_blend_lanes(&t->rc), reps, t->scene.img[t->train_idx[0]].w, t->scene.img[t->train_idx[0]].h,
            median(tp, reps), median(tb, reps), median(tf, reps), fw, median(tl, reps), median(tbb, reps), median(tpb, reps), bw,
            median(ta, reps), median(tfu, reps), median(tt, reps), median(ttu, reps), t->rc.npairs, (double)pairs / reps, (double)bpairs / reps,
-           (double)pairs / reps / (median(tf, reps) * 1e-3), ru.ru_maxrss / 1024.0, mn[0], mn[1], mn[2], mn[3], mn[4], mn[5], mn[6]);
+           (double)pairs / reps / (median(tf, reps) * 1e-3), ru.ru_maxrss / 1024.0, mn[0], mn[1], mn[2], mn[3], mn[4], mn[5], mn[6], f8, f16);
     trainer_free(t);
     free(t);
     free(tp); free(tb); free(tf); free(tl); free(tbb); free(tpb); free(ta); free(tt); free(tfu); free(ttu);

@@ -214,17 +214,21 @@ pd=$($BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/dr1.ckpt" --repeat 1 2> /
 cmp -s "$T/dr1.ckpt" "$T/dr3.ckpt" && cmp -s "$T/dr1.ckpt" "$T/drh.ckpt" && ! cmp -s "$T/dr1.ckpt" "$T/dr0.ckpt" && awk -v a="$pd" 'BEGIN { exit !(a > 15) }' \
     && ok "--dropout 0.2 --opacity-decay 0.995: 1 and 3 threads and a resume at 200 give one checkpoint, not the plain run's (test PSNR $pd dB)" \
     || bad "--dropout/--opacity-decay: thread count or resume changes the checkpoint, or PSNR $pd"
-# --budget: from the first significance step on the set stays within the budget (here from
-# the init: the sparse cloud is pruned to 1200 of its points at iteration 0); one checkpoint
-# at 1 and 3 threads and across a resume that lands on a significance step (300)
-BU=(--seed 3 --densify-from 100 --budget 1500 --budget-every 100 --quiet)
+# --budget: the init thinned to the budget before the first step (600 sparse points to 300);
+# densification held to the budget, and with --budget-free 0.2 each significance step pruning
+# to 1200 for it to grow into; one checkpoint at 1 and 3 threads and across a resume that
+# lands on a significance step (300)
+$BIN/train --scene "$T/s.scene" --out "$T/bi.ckpt" --iters 1 --budget 300 --quiet > "$T/bi.json"
+[ "$(json_num "$T/bi.json" n_gaussians)" = 300 ] && [ "$(json_num "$T/bi.json" budget_pruned)" = 300 ] \
+    && ok "--budget 300: the 600-point init thinned to its 300 most significant before the first step" || bad "--budget init thinning: $(cat "$T/bi.json")"
+BU=(--seed 3 --densify-from 100 --budget 1500 --budget-every 100 --budget-free 0.2 --quiet)
 for th in 1 3; do $BIN/train --scene "$T/s.scene" --out "$T/bu$th.ckpt" --iters 600 --threads $th "${BU[@]}" > "$T/bu$th.json"; done
 $BIN/train --scene "$T/s.scene" --out "$T/buh.ckpt" --iters 300 --threads "$THREADS" "${BU[@]}" > /dev/null
 $BIN/train --scene "$T/s.scene" --out "$T/buh.ckpt" --resume "$T/buh.ckpt" --iters 600 --threads "$THREADS" --quiet > /dev/null
 pb=$($BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/bu1.ckpt" --repeat 1 2> /dev/null | grep -o '"psnr": [0-9.]*' | head -1 | cut -d' ' -f2)
 nb=$(grep -o '"n_gaussians": [0-9]*' "$T/bu1.json" | cut -d' ' -f2); pr=$(grep -o '"budget_pruned": [0-9]*' "$T/bu1.json" | cut -d' ' -f2)
 cmp -s "$T/bu1.ckpt" "$T/bu3.ckpt" && cmp -s "$T/bu1.ckpt" "$T/buh.ckpt" && [ "${nb:-99999}" -le 1500 ] && [ "${pr:-0}" -gt 0 ] && awk -v a="$pb" 'BEGIN { exit !(a > 17) }' \
-    && ok "--budget 1500: $nb Gaussians at 600 (the unbudgeted run grows to thousands), $pr pruned by significance, test PSNR $pb dB; 1 and 3 threads and a resume at a significance step give one checkpoint" \
+    && ok "--budget 1500 --budget-free 0.2: $nb Gaussians at 600 (the unbudgeted run grows to thousands), $pr pruned by significance, test PSNR $pb dB; 1 and 3 threads and a resume at a significance step give one checkpoint" \
     || bad "--budget: $nb Gaussians, $pr pruned, PSNR $pb, or the thread count / resume changes the checkpoint"
 # a run that ends on an opacity-reset iteration saves its model before the reset (as the
 # reference does), and a --resume applies it: the same as the straight run

@@ -23,6 +23,19 @@ int tg_err(const char *fmt, ...) {
 }
 const char *tg_errmsg(void) { return errbuf[0] ? errbuf : "unknown error"; }
 
+static void log_stderr(int level, const char *line, void *user) { (void)level; (void)user; fputs(line, stderr); }
+static tg_log_fn log_fn = log_stderr;
+static void *log_user;
+void tg_set_log(tg_log_fn fn, void *user) { log_fn = fn ? fn : log_stderr; log_user = fn ? user : NULL; }
+void tg_log(int level, const char *fmt, ...) {
+    char line[2048];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(line, sizeof line, fmt, ap);
+    va_end(ap);
+    log_fn(level, line, log_user);
+}
+
 void *tg_alloc(size_t n) {
     void *p = NULL;
     if (n == 0) n = 64;

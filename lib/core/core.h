@@ -31,6 +31,13 @@ typedef float real;
 int tg_err(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 const char *tg_errmsg(void);
 
+/* ---- messages: warnings and progress of lib code go through one callback (default: the
+ * line on stderr); a command or a host program may take them (NULL restores the default) */
+enum { TG_LOG_INFO, TG_LOG_WARN };
+typedef void (*tg_log_fn)(int level, const char *line, void *user);
+void tg_set_log(tg_log_fn fn, void *user);
+void tg_log(int level, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
 /* ---- memory */
 void *tg_alloc(size_t n);          /* zeroed, 64-byte aligned; NULL + tg_err on failure */
 void tg_free(void *p);

@@ -76,7 +76,7 @@ const OptDef train_optdefs[] = {
     {"budget", 'i', O(budget), 0, 0, 1e9, "Gaussian budget: densification grows the set to at most this many, and each significance step prunes the least significant down to budget x (1 - budget_free) (0: off)", 1},
     {"budget_every", 'i', O(budget_every), 500, 1, 1e8, "with --budget: a significance step every N iterations from budget_from, up to densify_until", 1},
     {"budget_from", 'i', O(budget_from), 0, 0, 1e8, "with --budget: the first significance step after this many iterations (0: before the first)", 1},
-    {"budget_free", 'd', O(budget_free), 0.2, 0, 0.9, "with --budget: the fraction of the budget a significance step frees for densification", 1},
+    {"budget_free", 'd', O(budget_free), 0, 0, 0.9, "with --budget: the fraction of the budget a significance step frees for densification (0: it prunes only what exceeds the budget)", 1},
 };
 #undef O
 const int train_noptdefs = sizeof train_optdefs / sizeof *train_optdefs;

@@ -195,7 +195,7 @@ static int drop_nonfinite(Trainer *t, int it) {
     gs_compact(gs, keep);
     free(keep);
     t->nonfinite_params += nbad;
-    fprintf(stderr, "train: warning: iteration %d: %d Gaussian(s) with non-finite parameters (first %d) removed\n", it, nbad, first);
+    tg_log(TG_LOG_WARN, "train: warning: iteration %d: %d Gaussian(s) with non-finite parameters (first %d) removed\n", it, nbad, first);
     return nbad;
 }
 
@@ -212,7 +212,7 @@ static void inject_fault(Trainer *t, int it, int kind) {
     a[P_SCALE][3 * (size_t)(n / 2) + 1] = INFINITY;
     a[P_SH][48 * (size_t)(n - 1) + 2] = -INFINITY;
     a[P_OPAC][0] = NAN;
-    fprintf(stderr, "train: test: injected NaN/Inf into the %s of 4 Gaussians at iteration %d\n",
+    tg_log(TG_LOG_WARN, "train: test: injected NaN/Inf into the %s of 4 Gaussians at iteration %d\n",
             kind == INJECT_GRAD ? "gradients" : "parameters", it);
 }
 
@@ -320,118 +320,159 @@ static int budget_step(Trainer *t, const real bg[3]) {
     return 0;
 }
 
-int trainer_step(Trainer *t) {
+/* One iteration's state, passed through the sub-steps of trainer_step in order. */
+typedef struct {
+    int it;                     /* this iteration (1-based) */
+    const SceneImage *m;        /* its training view */
+    TrainImage *ti;
+    Cam cam;
+    float bg[3];
+    GaussIn gin;
+    double loss;
+    int densify_now, fused;     /* fused: Adam runs inside the backward (optim.h) */
+    AdamLr lr;
+    AdamSink as;
+    InjectSink is;
+} Step;
+
+/* the active SH degree, and the next view from the camera stack (the reference's order) */
+static void step_view(Trainer *t, Step *s) {
     const TrainOpts *o = &t->o;
-    int it = t->iter + 1;
-    double t0 = tg_now();
-    if (o->sh_interval > 0 && it % o->sh_interval == 0 && t->gs.sh_degree < t->gs.sh_max) t->gs.sh_degree++;
+    if (o->sh_interval > 0 && s->it % o->sh_interval == 0 && t->gs.sh_degree < t->gs.sh_max) t->gs.sh_degree++;
     if (t->n_stack == 0) refill_stack(t);
     int k = (int)(tg_rng_u32(&t->rng) % (uint32_t)t->n_stack);
     int view = t->stack[k];
     memmove(t->stack + k, t->stack + k + 1, sizeof(int32_t) * (t->n_stack - k - 1));
     t->n_stack--;
-    const SceneImage *m = &t->scene.img[t->train_idx[view]];
-    TrainImage *ti = &t->img[view];
-    Cam cam = scene_cam(m);
-    float bg[3] = {0, 0, 0};
-    if (o->white_bg) bg[0] = bg[1] = bg[2] = 1;
-    inject_fault(t, it, INJECT_PARAM);
-    if ((t->check_params || it % 100 == 0) && drop_nonfinite(t, it) < 0) return -1;
+    s->m = &t->scene.img[t->train_idx[view]];
+    s->ti = &t->img[view];
+    s->cam = scene_cam(s->m);
+    s->bg[0] = s->bg[1] = s->bg[2] = o->white_bg ? 1 : 0;
+}
+
+/* before the render: non-finite Gaussians out, the budget's significance step, the
+ * dropout mask; then the forward */
+static int step_forward(Trainer *t, Step *s) {
+    const TrainOpts *o = &t->o;
+    inject_fault(t, s->it, INJECT_PARAM);
+    if ((t->check_params || s->it % 100 == 0) && drop_nonfinite(t, s->it) < 0) return -1;
     t->check_params = 0;
-    if (budget_due(o, it) && budget_step(t, bg) < 0) return -1;
-    GaussIn gin = gs_view(&t->gs);
-    if (o->dropout > 0 && dropout_mask(t, it, &gin) < 0) return -1;
+    if (budget_due(o, s->it) && budget_step(t, s->bg) < 0) return -1;
+    s->gin = gs_view(&t->gs);
+    if (o->dropout > 0 && dropout_mask(t, s->it, &s->gin) < 0) return -1;
     RenderOut out = {t->render, NULL, NULL, NULL};
-    if (render_forward(&t->rc, &gin, &cam, bg, &out) < 0) return -1;
-    double t1 = tg_now();
+    return render_forward(&t->rc, &s->gin, &s->cam, s->bg, &out);
+}
+
+/* 0.8 L1 + 0.2 (1 - SSIM), + lambda_sem L_SRB after its warm-up; dL/drender into d_render */
+static void step_loss(Trainer *t, Step *s) {
+    const TrainOpts *o = &t->o;
+    const SceneImage *m = s->m;
     t->lc.w = m->w; t->lc.h = m->h;
     double l1, ssim;
-    double loss = photometric_loss(&t->lc, t->render, ti->rgb, ti->mu, ti->e2, (real)o->lambda_dssim, t->d_render, &l1, &ssim);
-    if (t->srb && it > sem_start(o)) {   /* + lambda_sem L_SRB, after the warm-up */
+    s->loss = photometric_loss(&t->lc, t->render, s->ti->rgb, s->ti->mu, s->ti->e2, (real)o->lambda_dssim, t->d_render, &l1, &ssim);
+    if (t->srb && s->it > sem_start(o)) {
         double ts = tg_now();
-        loss += o->lambda_sem * srb_l1_forward_backward(t->srb, ti->lab, m->w, m->h, t->render, ti->rgb, t->d_render,
-                                                        (real)o->lambda_sem, t->threads);
+        s->loss += o->lambda_sem * srb_l1_forward_backward(t->srb, s->ti->lab, m->w, m->h, t->render, s->ti->rgb, t->d_render,
+                                                           (real)o->lambda_sem, t->threads);
         t->t_srb += tg_now() - ts;
         t->srb_steps++;
     }
-    double t2 = tg_now();
-    if (t->inject == INJECT_LOSS && t->inject_iter == it) loss = NAN;
-    /* Adam fused into the backward (optim.h: bit-identical, and the gradients never go
-     * through memory) in the plain steps: a finite loss, no other gradient to add, and no
-     * densification or opacity reset, which come between the backward and Adam */
-    const int densify_now = it < o->densify_until && it > o->densify_from && o->densify_interval > 0 && it % o->densify_interval == 0;
-    int fused = t->fuse_adam && isfinite(loss) && !(o->lambda_opacity > 0) && !densify_now && !reset_due(o, it);
-    AdamLr lr = {{0}, 0, {0}};
-    step_lr(t, it, &lr);
-    AdamSink as;
-    InjectSink is = {{inject_sink_fn}, &as, t->gs.n};
+    if (t->inject == INJECT_LOSS && t->inject_iter == s->it) s->loss = NAN;
+}
+
+/* the render backward (+ the opacity entropy's gradient). Adam is fused into it (optim.h:
+ * bit-identical, and the gradients never go through memory) in the plain steps: a finite
+ * loss, no other gradient to add, and no densification or opacity reset, which come
+ * between the backward and Adam */
+static void step_backward(Trainer *t, Step *s) {
+    const TrainOpts *o = &t->o;
+    int it = s->it;
+    s->densify_now = it < o->densify_until && it > o->densify_from && o->densify_interval > 0 && it % o->densify_interval == 0;
+    s->fused = t->fuse_adam && isfinite(s->loss) && !(o->lambda_opacity > 0) && !s->densify_now && !reset_due(o, it);
+    s->lr = (AdamLr){{0}, 0, {0}};
+    step_lr(t, it, &s->lr);
+    s->is = (InjectSink){{inject_sink_fn}, &s->as, t->gs.n};
     gs_zero_grad(&t->gs);
     GaussGrad gg = gs_grad(&t->gs);
-    if (fused) {
+    if (s->fused) {
         t->fused_steps++;
-        adam_fuse_begin(&as, &t->gs, &lr);
-        gg.sink = t->inject == INJECT_GRAD && t->inject_iter == it && t->gs.n >= 4 ? &is.sink : &as.sink;
-        if (gg.sink == &is.sink)
-            fprintf(stderr, "train: test: injected NaN/Inf into the gradients of 4 Gaussians at iteration %d\n", it);
+        adam_fuse_begin(&s->as, &t->gs, &s->lr);
+        gg.sink = t->inject == INJECT_GRAD && t->inject_iter == it && t->gs.n >= 4 ? &s->is.sink : &s->as.sink;
+        if (gg.sink == &s->is.sink)
+            tg_log(TG_LOG_WARN, "train: test: injected NaN/Inf into the gradients of 4 Gaussians at iteration %d\n", it);
     }
-    render_backward(&t->rc, &gin, &cam, bg, t->d_render, &gg);
-    if (fused) t->gs.grad_zero = 1;   /* the sink left gs->g as it was: zero */
-    if (o->lambda_opacity > 0) loss += opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->lambda_opacity, gg.opac);
-    if (!fused) inject_fault(t, it, INJECT_GRAD);
-    double t3 = tg_now();
-    if (fused) {
-        if (as.nbad) {
+    render_backward(&t->rc, &s->gin, &s->cam, s->bg, t->d_render, &gg);
+    if (s->fused) t->gs.grad_zero = 1;   /* the sink left gs->g as it was: zero */
+    if (o->lambda_opacity > 0) s->loss += opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->lambda_opacity, gg.opac);
+    if (!s->fused) inject_fault(t, it, INJECT_GRAD);
+}
+
+/* the non-finite rules: a non-finite loss skips the step (returns 1: no update, no
+ * statistics, no densification; a Gaussian with non-finite parameters, the usual cause, is
+ * removed before the next one); a non-finite gradient would make its parameters
+ * non-finite through Adam, so such a Gaussian's gradients are zeroed for this step (it
+ * keeps its parameters) and the rest of the step goes on */
+static int step_guard(Trainer *t, Step *s) {
+    const TrainOpts *o = &t->o;
+    int it = s->it;
+    if (s->fused) {
+        if (s->as.nbad) {
             t->check_params = 1;
-            t->nonfinite_grads += as.nbad;
-            fprintf(stderr, "train: warning: iteration %d: %ld Gaussian(s) with non-finite gradients (first %d) zeroed for this step\n",
-                    it, as.nbad, as.first_bad);
+            t->nonfinite_grads += s->as.nbad;
+            tg_log(TG_LOG_WARN, "train: warning: iteration %d: %ld Gaussian(s) with non-finite gradients (first %d) zeroed for this step\n",
+                    it, s->as.nbad, s->as.first_bad);
         }
-        if (it < o->densify_until) densify_stats(&t->gs, t->rc.radius, m->w, m->h);
-    } else if (!isfinite(loss)) {
-        fprintf(stderr, "train: warning: non-finite loss at iteration %d, step skipped\n", it);
-        t->skipped_steps++;
-        /* the step is skipped (no update, no statistics, no densification); a Gaussian with
-         * non-finite parameters, the usual cause, is removed before the next one */
-        t->iter = it;
-        t->last_loss = loss;
-        return drop_nonfinite(t, it) < 0 ? -1 : 0;
-    } else {
-        /* a non-finite gradient would make its parameters non-finite through Adam: such a
-         * Gaussian's gradients are zeroed for this step (it keeps its parameters), the rest
-         * of the step goes on */
-        int nbad = 0, first = -1, any = 0;
-        for (int g = 0; g < P_GROUPS; g++) {   /* the common case first: one parallel pass finds none */
-            const float *gr = t->gs.g[g];
-            size_t len = (size_t)t->gs.n * gs_dim[g];
-#pragma omp parallel for schedule(static) num_threads(t->threads) reduction(| : any)
-            for (size_t k = 0; k < len; k++) any |= !isfinite(gr[k]);
-        }
-        for (int i = 0; any && i < t->gs.n; i++) {
-            int bad = 0;
-            for (int g = 0; g < P_GROUPS && !bad; g++)
-                for (int k = 0; k < gs_dim[g]; k++) if (!isfinite(t->gs.g[g][(size_t)i * gs_dim[g] + k])) { bad = 1; break; }
-            if (!bad) continue;
-            for (int g = 0; g < P_GROUPS; g++) memset(t->gs.g[g] + (size_t)i * gs_dim[g], 0, sizeof(float) * gs_dim[g]);
-            t->gs.grad2d[2 * i] = t->gs.grad2d[2 * i + 1] = 0;
-            if (first < 0) first = i;
-            nbad++;
-        }
-        if (nbad) {
-            t->check_params = 1;   /* the usual cause: such Gaussians are removed before the next step */
-            t->nonfinite_grads += nbad;
-            fprintf(stderr, "train: warning: iteration %d: %d Gaussian(s) with non-finite gradients (first %d) zeroed for this step\n",
-                    it, nbad, first);
-        }
+        if (it < o->densify_until) densify_stats(&t->gs, t->rc.radius, s->m->w, s->m->h);
+        return 0;
     }
-    /* densification */
-    if (!fused && it < o->densify_until && isfinite(loss)) {
-        densify_stats(&t->gs, t->rc.radius, m->w, m->h);
-        if (densify_now) {
+    if (!isfinite(s->loss)) {
+        tg_log(TG_LOG_WARN, "train: warning: non-finite loss at iteration %d, step skipped\n", it);
+        t->skipped_steps++;
+        t->iter = it;
+        t->last_loss = s->loss;
+        return drop_nonfinite(t, it) < 0 ? -1 : 1;
+    }
+    int nbad = 0, first = -1, any = 0;
+    for (int g = 0; g < P_GROUPS; g++) {   /* the common case first: one parallel pass finds none */
+        const float *gr = t->gs.g[g];
+        size_t len = (size_t)t->gs.n * gs_dim[g];
+#pragma omp parallel for schedule(static) num_threads(t->threads) reduction(| : any)
+        for (size_t k = 0; k < len; k++) any |= !isfinite(gr[k]);
+    }
+    for (int i = 0; any && i < t->gs.n; i++) {
+        int bad = 0;
+        for (int g = 0; g < P_GROUPS && !bad; g++)
+            for (int k = 0; k < gs_dim[g]; k++) if (!isfinite(t->gs.g[g][(size_t)i * gs_dim[g] + k])) { bad = 1; break; }
+        if (!bad) continue;
+        for (int g = 0; g < P_GROUPS; g++) memset(t->gs.g[g] + (size_t)i * gs_dim[g], 0, sizeof(float) * gs_dim[g]);
+        t->gs.grad2d[2 * i] = t->gs.grad2d[2 * i + 1] = 0;
+        if (first < 0) first = i;
+        nbad++;
+    }
+    if (nbad) {
+        t->check_params = 1;   /* the usual cause: such Gaussians are removed before the next step */
+        t->nonfinite_grads += nbad;
+        tg_log(TG_LOG_WARN, "train: warning: iteration %d: %d Gaussian(s) with non-finite gradients (first %d) zeroed for this step\n",
+                it, nbad, first);
+    }
+    return 0;
+}
+
+/* densification statistics, densify and prune on their schedule, the opacity reset (steps
+ * that are not fused only: the fused ones gathered their statistics in step_guard) */
+static int step_densify(Trainer *t, Step *s) {
+    const TrainOpts *o = &t->o;
+    int it = s->it;
+    if (s->fused) return 0;
+    if (it < o->densify_until) {
+        densify_stats(&t->gs, t->rc.radius, s->m->w, s->m->h);
+        if (s->densify_now) {
             int first_reset = o->opacity_reset_first > 0 ? o->opacity_reset_first : o->opacity_reset;
             double size_thr = (o->opacity_reset > 0 && it > first_reset) ? o->prune_screen : 0;
             DensifyReport rep;
             if (densify_and_prune(&t->gs, o, t->extent, size_thr, it, &t->rng, &rep) < 0) return -1;
-            for (int g = 0; g < P_GROUPS; g++) lr.skip[g] = 1;
+            for (int g = 0; g < P_GROUPS; g++) s->lr.skip[g] = 1;
         }
     }
     /* the reference resets inside the densification window only; NexusGS's schedule is its own.
@@ -439,31 +480,33 @@ int trainer_step(Trainer *t) {
      * reference saves its model before that iteration's reset, and a run that ends on one
      * (3000 iterations of 3DGS) would otherwise save a transparent model. The opacity step is
      * skipped either way, so the resumed run equals the straight one. */
-    if (!fused && reset_due(o, it)) {
+    if (reset_due(o, it)) {
         if (it < o->iters) reset_opacity(&t->gs, o->opacity_reset_value);
-        lr.skip[P_OPAC] = 1;
+        s->lr.skip[P_OPAC] = 1;
     }
-    double t4 = tg_now();
-    if (!fused) adam_step(&t->gs, &lr, t->threads);
-    if (o->opacity_decay < 1 && it < o->densify_until) opacity_decay(t);
-    double t5 = tg_now();
-    t->t_forward += t1 - t0; t->t_loss += t2 - t1; t->t_backward += t3 - t2;
-    t->t_densify += t4 - t3; t->t_adam += t5 - t4;
-    t->last_loss = loss;
-    /* the train PSNR in 64 fixed chunks summed in order: the same bits at any thread count */
+    return 0;
+}
+
+/* the train PSNR in 64 fixed chunks summed in order: the same bits at any thread count */
+static double step_psnr(const Trainer *t, const Step *s) {
     double part[64], mse = 0;
-    size_t n = (size_t)3 * m->w * m->h;
+    size_t n = (size_t)3 * s->m->w * s->m->h;
+    const float *gt = s->ti->rgb;
 #pragma omp parallel for schedule(static) num_threads(t->threads)
     for (int c = 0; c < 64; c++) {
-        double s = 0;
-        for (size_t i = n * c / 64; i < n * (c + 1) / 64; i++) { double d = t->render[i] - ti->rgb[i]; s += d * d; }
-        part[c] = s;
+        double a = 0;
+        for (size_t i = n * c / 64; i < n * (c + 1) / 64; i++) { double d = t->render[i] - gt[i]; a += d * d; }
+        part[c] = a;
     }
     for (int c = 0; c < 64; c++) mse += part[c];
-    t->last_psnr = -10 * log10(mse / n + 1e-20);
-    t->iter = it;
-    /* topology cycle at the end of the iteration; one due at a run's last iteration is
-     * left to topo-repair (inserted Gaussians would never be optimized) */
+    return -10 * log10(mse / n + 1e-20);
+}
+
+/* the priors at the end of the iteration: the topology cycle (one due at a run's last
+ * iteration is left to topo-repair: inserted Gaussians would never be optimized) and the
+ * appearance GNN on its window's schedule (gnn-refine does the same) */
+static int step_priors(Trainer *t, int it) {
+    const TrainOpts *o = &t->o;
     if (o->topo_every > 0 && it >= o->topo_from && it % o->topo_every == 0 && it < o->iters) {
         double t6 = tg_now();
         TopoReport rep;
@@ -473,10 +516,9 @@ int trainer_step(Trainer *t) {
         t->t_topo += tg_now() - t6;
         if (t->verbose) {
             char js[1024];
-            if (topo_report_json(&rep, js, sizeof js) == 0) fprintf(stderr, "topo %d: %s\n", it, js);
+            if (topo_report_json(&rep, js, sizeof js) == 0) tg_log(TG_LOG_INFO, "topo %d: %s\n", it, js);
         }
     }
-    /* appearance GNN at the end of the iteration, on its window's schedule (gnn-refine does the same) */
     if (gnn_due(o, it)) {
         double t7 = tg_now();
         if (gnn_refine(&t->gs, &t->scene, &t->gnn, o, gnn_seed(o, it), t->threads, &t->gnn_last) < 0) return -1;
@@ -484,10 +526,35 @@ int trainer_step(Trainer *t) {
         t->t_gnn += tg_now() - t7;
         if (t->verbose) {
             char js[1024];
-            if (gnn_report_json(&t->gnn_last, js, sizeof js) == 0) fprintf(stderr, "gnn %d: %s\n", it, js);
+            if (gnn_report_json(&t->gnn_last, js, sizeof js) == 0) tg_log(TG_LOG_INFO, "gnn %d: %s\n", it, js);
         }
     }
     return 0;
+}
+
+int trainer_step(Trainer *t) {
+    Step s = {.it = t->iter + 1};
+    double t0 = tg_now();
+    step_view(t, &s);
+    if (step_forward(t, &s) < 0) return -1;
+    double t1 = tg_now();
+    step_loss(t, &s);
+    double t2 = tg_now();
+    step_backward(t, &s);
+    double t3 = tg_now();
+    int g = step_guard(t, &s);
+    if (g != 0) return g < 0 ? -1 : 0;   /* 1: the step was skipped */
+    if (step_densify(t, &s) < 0) return -1;
+    double t4 = tg_now();
+    if (!s.fused) adam_step(&t->gs, &s.lr, t->threads);
+    if (t->o.opacity_decay < 1 && s.it < t->o.densify_until) opacity_decay(t);
+    double t5 = tg_now();
+    t->t_forward += t1 - t0; t->t_loss += t2 - t1; t->t_backward += t3 - t2;
+    t->t_densify += t4 - t3; t->t_adam += t5 - t4;
+    t->last_loss = s.loss;
+    t->last_psnr = step_psnr(t, &s);
+    t->iter = s.it;
+    return step_priors(t, s.it);
 }
 
 /* --snapshots DIR: a checkpoint per save (DIR/iter_NNNNNN.ckpt) and a line "iter,seconds" in
@@ -516,7 +583,7 @@ int trainer_run(Trainer *t, const char *out, int save_every, volatile int *stop)
         if (t->verbose && (now - last > 2 || t->iter == t->o.iters || t->iter % 1000 == 0)) {
             double ips = (t->iter - first) / (now - start);
             double eta = (t->o.iters - t->iter) / (ips > 0 ? ips : 1);
-            fprintf(stderr, "iter %6d/%d  loss %.4f  psnr %5.2f  n %7d  %.1f it/s  eta %dm%02ds\n", t->iter, t->o.iters,
+            tg_log(TG_LOG_INFO, "iter %6d/%d  loss %.4f  psnr %5.2f  n %7d  %.1f it/s  eta %dm%02ds\n", t->iter, t->o.iters,
                     t->last_loss, t->last_psnr, t->gs.n, ips, (int)eta / 60, (int)eta % 60);
             last = now;
         }

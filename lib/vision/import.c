@@ -106,7 +106,7 @@ int run_logged(const char *log, char *const argv[]) {
         int nul = open("/dev/null", O_RDONLY);
         if (nul >= 0) { dup2(nul, 0); close(nul); }
         execvp(argv[0], argv);
-        fprintf(stderr, "cannot run '%s': %s\n", argv[0], strerror(errno));
+        dprintf(2, "cannot run '%s': %s\n", argv[0], strerror(errno));   /* the child: into the stage's log */
         _exit(127);
     }
     int st;
@@ -436,12 +436,13 @@ int import_scene(const ImportOpts *o, Scene *s) {
             FlowInitStats st;
             rc = flow_init(s, &fo, &st);
             if (rc == 0) {
-                fprintf(stderr, "flow init: %ld of %ld training-view pixels have a depth (%.1f%%; epipolar filter kept %.1f%% "
-                        "of %ld pair estimates", st.kept, st.pixels,
-                        100.0 * st.kept / st.pixels, 100.0 * (st.pair_kept + st.pair_fb_rejected) / st.pair_pixels, st.pair_pixels);
-                if (fo.fb_px > 0) fprintf(stderr, ", forward-backward check at %.2f px removed %ld of them, %.1f%%", fo.fb_px,
-                                          st.pair_fb_rejected, 100.0 * st.pair_fb_rejected / (st.pair_kept + st.pair_fb_rejected + 1e-300));
-                fprintf(stderr, "), %ld points, flow %.1f s, total %.1f s\n", st.points, st.flow_s, st.total_s);
+                char fb[160] = "";
+                if (fo.fb_px > 0) snprintf(fb, sizeof fb, ", forward-backward check at %.2f px removed %ld of them, %.1f%%", fo.fb_px,
+                                           st.pair_fb_rejected, 100.0 * st.pair_fb_rejected / (st.pair_kept + st.pair_fb_rejected + 1e-300));
+                tg_log(TG_LOG_INFO, "flow init: %ld of %ld training-view pixels have a depth (%.1f%%; epipolar filter kept %.1f%% "
+                       "of %ld pair estimates%s), %ld points, flow %.1f s, total %.1f s\n", st.kept, st.pixels,
+                       100.0 * st.kept / st.pixels, 100.0 * (st.pair_kept + st.pair_fb_rejected) / st.pair_pixels, st.pair_pixels,
+                       fb, st.points, st.flow_s, st.total_s);
                 size_t l = strlen(s->source);
                 snprintf(s->source + l, sizeof s->source - l, "; init flow: near %d, epi %.2f px, fb %.2f px, DIS preset %d, "
                          "pixels %ld, kept %ld, pair kept %ld/%ld, points %ld, init %.2f s", fo.near_n, fo.epi_px, fo.fb_px,
