@@ -23,6 +23,8 @@
 #   nexusgs-decay    Binocular3DGS: opacities x 0.995 after every step while densifying,
 #                    instead of NexusGS's opacity resets
 #   <method>-b<N>k   <method> held to a budget of N thousand Gaussians (train --budget)
+#   best             the best configuration chosen so far on the validation frames
+#                    (results/quality/README.md): the NexusGS base + DropGaussian
 # Every run also scores its validation frames (neither test nor training views):
 # val_metrics.json; choices are made there, never on the test views.
 # Schedules: SCHEDULE=full (3DGS 10k iterations, the NexusGS family 5000, topology every
@@ -83,6 +85,8 @@ IMPORT_topo ?= $(IMPORT_nexusgs)
 IMPORT_gnn ?= $(IMPORT_nexusgs)
 IMPORT_tasgs ?= $(IMPORT_nexusgs)
 ITERS_nexusgs-dropout ?= $(ITERS_NEXUS)
+ITERS_best ?= $(ITERS_NEXUS)
+IMPORT_best ?= $(IMPORT_nexusgs)
 ITERS_nexusgs-decay ?= $(ITERS_NEXUS)
 IMPORT_nexusgs-dropout ?= $(IMPORT_nexusgs)
 IMPORT_nexusgs-decay ?= $(IMPORT_nexusgs)
@@ -96,13 +100,14 @@ TRAIN_topo ?= $(TRAIN_opacity) $(TOPO_SCHED)
 TRAIN_gnn ?= $(TRAIN_topo) $(GNN_FLAGS)
 TRAIN_tasgs ?= $(TRAIN_gnn) $(SRB_FLAGS)
 TRAIN_nexusgs-dropout ?= $(TRAIN_nexusgs) --dropout 0.1 --dropout-steps $(ITERS_NEXUS)
+TRAIN_best ?= $(TRAIN_nexusgs-dropout)
 TRAIN_nexusgs-decay ?= $(TRAIN_nexusgs) --opacity-decay 0.995 --opacity-reset 100000000 --opacity-reset-first 100000000
 ENET := $(MODELS)/enet-cityscapes/enet-cityscapes-cpu.net
 SEG_tasgs ?= $(if $(wildcard $(ENET)),--model $(ENET),--method graph)
 # budget rows (the compact/fast issue): <method>-b<N>k is <method> with --budget N000, for
 # every method of BUDGET_BASES and N of BUDGETS (nexusgs-b50k: the NexusGS base held to 50k
 # Gaussians by significance)
-BUDGET_BASES ?= nexusgs nexusgs-dropout tasgs
+BUDGET_BASES ?= nexusgs nexusgs-dropout tasgs best
 BUDGETS ?= 25 50 100 200
 define budget_row
 ITERS_$(1)-b$(2)k ?= $$(ITERS_$(1))
