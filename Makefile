@@ -3,10 +3,8 @@
 #   make demo       install deps, build, run the embedded synthetic scene end to end
 #   make test       install deps, build, run the test suite
 #   make bench      rasterizer/trainer benchmark -> results/bench/
-#   make llff       the real-data runs of the foundation issue -> results/llff/
 #   make photos PHOTOS=DIR  a folder of photos (DIR/images/) -> COLMAP on the CPU -> a scored model
 #   make table2 / table3 / ablation   the paper's tables as one make target per run (pipelines/*.mk)
-#   make ablation-llff  NexusGS base, + opacity entropy, + topology, + SRB, + GNN on fern/flower, 3 views
 #   make flowinit       the NexusGS base from four flow-init variants (results/flowinit; VARIANTS=...)
 SHELL := /bin/bash
 CC ?= gcc
@@ -48,7 +46,7 @@ FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
 TEST_BIN := $(BUILD)/tests/hardcases $(BUILD)/tests/imgcmp $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
   $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz_%)
 
-.PHONY: all deps photos quality table2 table3 ablation flowinit speed-error test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench bench-ab bench-ir llff ablation-llff clean
+.PHONY: all deps photos quality table2 table3 ablation flowinit speed-error test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench bench-ab bench-ir clean
 all: $(TOOL_BIN)
 
 # rebuild everything when the flags change (NATIVE=1 vs the portable default)
@@ -133,16 +131,9 @@ bench-ir: all $(BUILD)/tests/bench
 	@test -n "$(BASE)" || { echo "bench-ir: set BASE=path/to/an/older/build/tests/bench"; exit 2; }
 	bash pipelines/bench_ir.sh $(BASE) $(BUILD)/tests/bench $(BENCH_SCENE) $(BENCH_CKPT) $(or $(GAUSSIANS),100000)
 
-# the ablation rows (LLFF fern, flower, 3 views): NexusGS base, + L_opacity, + topology
-# (ablation.sh), then + SRB, + appearance GNN and the full model from the + L_opacity run's
-# 2000-iteration checkpoint (ablation_tail.sh); results/llff/table.md collects them
-ablation-llff: all
-	DATA=$(DATA) bash pipelines/ablation.sh
-	DATA=$(DATA) MODELS=$(MODELS) bash pipelines/ablation_tail.sh
-	/usr/bin/python3 pipelines/table.py results/llff > /dev/null
-
-# contact sheets for every results/llff row whose checkpoint is still in runs/ (needs the
-# runs of make llff / make ablation-llff), linked from results/llff/table.md
+# contact sheets for every results/llff row whose checkpoint is still in runs/ (the runs of
+# the retired llff/ablation-llff scripts, in git history before rev 98894df), linked from
+# results/llff/table.md
 figures: all
 	THREADS=$(THREADS) /usr/bin/python3 pipelines/figures.py results/llff $(BIN)
 	/usr/bin/python3 pipelines/table.py results/llff > /dev/null
@@ -189,9 +180,6 @@ ablation: all
 # frames scored beside the test views): pipelines/quality.mk
 quality: all
 	$(MAKE) -f pipelines/quality.mk DATA=$(DATA) MODELS=$(MODELS) BIN=$(BIN) THREADS=$(THREADS) quality
-
-llff: all
-	DATA=$(DATA) THREADS=$(THREADS) bash pipelines/llff.sh
 
 # the NexusGS base from four flow-init variants (DIS preset, forward-backward check), issue #3
 flowinit: all
