@@ -2,6 +2,8 @@
 # make bench: ms per training iteration (stages separately) at 504x378 on fern with ~100k
 # and ~300k Gaussians, at 1 and 2 threads; Gaussian-pixel evaluations per second; peak RSS.
 # The Gaussian set is a trained fern model, resampled to the target count (bench TARGET_N).
+# Writes OUT/bench.jsonl, OUT/build.txt and the table OUT/table.md (OUT/README.md is the
+# benchmarks' narrative, written by hand).
 set -euo pipefail
 DATA=${DATA:-../shared/data}
 REPS=${REPS:-7}
@@ -52,6 +54,6 @@ L += ["", "iteration = project + bin + blend fwd + loss + blend bwd + the fused 
 by = {(r['n_gaussians'], r['threads']): r for r in rows}
 L += ["", "Speed-up from 1 to 2 threads (iteration): " + ", ".join(
     f"{n}: {by[(n,1)]['ms_iter']/by[(n,2)]['ms_iter']:.2f}x" for n in sorted({r['n_gaussians'] for r in rows}) if (n,1) in by and (n,2) in by)]
-open(f"{out}/README.md", "w").write("\n".join(L) + "\n")
+open(f"{out}/table.md", "w").write("\n".join(L) + "\n")
 print("\n".join(L))
 PY
