@@ -165,6 +165,36 @@ static void culling_check(void) {
     free(img); free(alp);
 }
 
+/* n random splats for the 320x240 view it returns: sub-pixel to larger than the view, every
+ * orientation, opacities from just above 1/255 to 1, centres on and far off the view, random
+ * colours; with needles, every third needle-thin. *dimg: a random cotangent image (malloc'd) */
+static Cam random_splats(Set *sp, int n, uint64_t seed, int needles, float **dimg) {
+    Cam cam = {0};
+    cam.w = 320; cam.h = 240; cam.fx = cam.fy = 300; cam.cx = 160; cam.cy = 120;
+    for (int k = 0; k < 9; k++) cam.R[k] = k % 4 == 0;
+    cam_finish(&cam);
+    const int K = SH_STRIDE;
+    size_t np = (size_t)cam.w * cam.h;
+    Set s;
+    set_alloc(&s, n);
+    tg_rng r; tg_rng_seed(&r, seed);
+    for (int i = 0; i < n; i++) {
+        float z = 1 + 4 * tg_rng_uniform(&r);
+        s.mean[3 * i] = 1.8f * z * (tg_rng_uniform(&r) - 0.5f); s.mean[3 * i + 1] = 1.4f * z * (tg_rng_uniform(&r) - 0.5f);
+        s.mean[3 * i + 2] = z;
+        float base = logf(1e-3f) + (logf(0.4f) - logf(1e-3f)) * tg_rng_uniform(&r);
+        for (int k = 0; k < 3; k++) s.scale[3 * i + k] = base + 3 * (tg_rng_uniform(&r) - 0.5f);
+        if (needles && i % 3 == 0) { s.scale[3 * i + i % 3] = logf(1e-5f); s.scale[3 * i + (i + 1) % 3] = logf(0.1f + 0.9f * tg_rng_uniform(&r)); }
+        for (int k = 0; k < 4; k++) s.rot[4 * i + k] = tg_rng_normal(&r);
+        s.opac[i] = -5.4f + 11.4f * tg_rng_uniform(&r);
+        for (int c = 0; c < 3; c++) s.sh[(size_t)i * K + c] = tg_rng_uniform(&r);
+    }
+    *dimg = malloc(np * 3 * 4);
+    for (size_t i = 0; i < np * 3; i++) (*dimg)[i] = tg_rng_normal(&r);
+    *sp = s;
+    return cam;
+}
+
 /* Bin's chord rows (render.h, splat_bin_rows) may drop only list entries that colour
  * nothing. One scene of 3000 random splats in a 320x240 view (300 tiles): sizes from
  * sub-pixel to larger than the view, needle-thin at every angle, opacities from just above
@@ -173,28 +203,11 @@ static void culling_check(void) {
  * every rect of two tiles or more. The image, alpha, the lanes evaluated and every gradient
  * must be the same bits; the rows must drop entries. */
 static void bin_rows_check(void) {
-    Cam cam = {0};
-    cam.w = 320; cam.h = 240; cam.fx = cam.fy = 300; cam.cx = 160; cam.cy = 120;
-    for (int k = 0; k < 9; k++) cam.R[k] = k % 4 == 0;
-    cam_finish(&cam);
     const int n = 3000, K = SH_STRIDE;
-    size_t np = (size_t)cam.w * cam.h;
     Set s;
-    set_alloc(&s, n);
-    tg_rng r; tg_rng_seed(&r, 11);
-    for (int i = 0; i < n; i++) {
-        float z = 1 + 4 * tg_rng_uniform(&r);
-        s.mean[3 * i] = 1.8f * z * (tg_rng_uniform(&r) - 0.5f); s.mean[3 * i + 1] = 1.4f * z * (tg_rng_uniform(&r) - 0.5f);
-        s.mean[3 * i + 2] = z;
-        float base = logf(1e-3f) + (logf(0.4f) - logf(1e-3f)) * tg_rng_uniform(&r);
-        for (int k = 0; k < 3; k++) s.scale[3 * i + k] = base + 3 * (tg_rng_uniform(&r) - 0.5f);
-        if (i % 3 == 0) { s.scale[3 * i + i % 3] = logf(1e-5f); s.scale[3 * i + (i + 1) % 3] = logf(0.1f + 0.9f * tg_rng_uniform(&r)); }
-        for (int k = 0; k < 4; k++) s.rot[4 * i + k] = tg_rng_normal(&r);
-        s.opac[i] = -5.4f + 11.4f * tg_rng_uniform(&r);
-        for (int c = 0; c < 3; c++) s.sh[(size_t)i * K + c] = tg_rng_uniform(&r);
-    }
-    float *dimg = malloc(np * 3 * 4);
-    for (size_t i = 0; i < np * 3; i++) dimg[i] = tg_rng_normal(&r);
+    float *dimg;
+    Cam cam = random_splats(&s, n, 11, 1, &dimg);
+    size_t np = (size_t)cam.w * cam.h;
     GaussIn g = {n, 0, s.mean, s.scale, s.rot, s.opac, s.sh, NULL};
     float bg[3] = {0.2f, 0.5f, 0.9f};
     const int rows_min[3] = {1 << 30, BIN_ROWS_MIN, 1};
@@ -307,27 +320,11 @@ static void lanes_check(void) {
     int wide = render_blend_lanes(&probe);
     render_ctx_free(&probe);
     if (wide != 16) { printf("ok   blend lanes: this CPU (or build) has no 16-lane blend, only the %d-lane one runs\n", wide); return; }
-    Cam cam = {0};
-    cam.w = 320; cam.h = 240; cam.fx = cam.fy = 300; cam.cx = 160; cam.cy = 120;
-    for (int k = 0; k < 9; k++) cam.R[k] = k % 4 == 0;
-    cam_finish(&cam);
     const int n = 3000, K = SH_STRIDE;
-    size_t np = (size_t)cam.w * cam.h;
     Set s;
-    set_alloc(&s, n);
-    tg_rng r; tg_rng_seed(&r, 23);
-    for (int i = 0; i < n; i++) {
-        float z = 1 + 4 * tg_rng_uniform(&r);
-        s.mean[3 * i] = 1.8f * z * (tg_rng_uniform(&r) - 0.5f); s.mean[3 * i + 1] = 1.4f * z * (tg_rng_uniform(&r) - 0.5f);
-        s.mean[3 * i + 2] = z;
-        float base = logf(1e-3f) + (logf(0.4f) - logf(1e-3f)) * tg_rng_uniform(&r);
-        for (int k = 0; k < 3; k++) s.scale[3 * i + k] = base + 3 * (tg_rng_uniform(&r) - 0.5f);
-        for (int k = 0; k < 4; k++) s.rot[4 * i + k] = tg_rng_normal(&r);
-        s.opac[i] = -5.4f + 11.4f * tg_rng_uniform(&r);
-        for (int c = 0; c < 3; c++) s.sh[(size_t)i * K + c] = tg_rng_uniform(&r);
-    }
-    float *dimg = malloc(np * 3 * 4);
-    for (size_t i = 0; i < np * 3; i++) dimg[i] = tg_rng_normal(&r);
+    float *dimg;
+    Cam cam = random_splats(&s, n, 23, 0, &dimg);
+    size_t np = (size_t)cam.w * cam.h;
     GaussIn g = {n, 0, s.mean, s.scale, s.rot, s.opac, s.sh, NULL};
     float bg[3] = {0.2f, 0.5f, 0.9f};
     const int lanes[2] = {8, 16};
