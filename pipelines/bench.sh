@@ -31,7 +31,7 @@ fi
 echo "$(head -c 300 "$FLAGS")" > "$out/build.txt"
 for n in 100000 300000; do
     for t in 1 2; do
-        "$BENCH" "$scene" "$ckpt" "$t" "$REPS" "$n" | tee -a "$out/bench.jsonl"
+        BENCH_FMA=1 "$BENCH" "$scene" "$ckpt" "$t" "$REPS" "$n" | tee -a "$out/bench.jsonl"
     done
 done
 /usr/bin/python3 - "$out" <<'PY'

@@ -115,7 +115,11 @@ int main(int argc, char **argv) {
         pairs += t->rc.pairs_blended;
         bpairs += t->rc.pairs_backward;
     }
-    double f8 = fma_rate8(), f16 = fma_rate16();   /* one thread, after the timed repeats */
+    /* BENCH_FMA=1 (make bench): the FMA limit too, one thread, after the timed repeats (0.4 s
+     * that paired runs and bench-ir have no use for) */
+    const char *fe = getenv("BENCH_FMA");
+    int want_fma = fe && *fe && strcmp(fe, "0") != 0;
+    double f8 = want_fma ? fma_rate8() : 0, f16 = want_fma ? fma_rate16() : 0;
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
     double mn[7] = {vmin(tp, reps), vmin(tb, reps), vmin(tf, reps), vmin(tl, reps), vmin(tbb, reps), vmin(tfu, reps), vmin(tt, reps)};
