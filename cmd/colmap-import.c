@@ -8,6 +8,8 @@ static void help(void) {
            "                     [--views N] [--downsample F] [--init colmap|random|sparse|flow|none]\n"
            "                     [--init-points N] [--seed S] [--threads T] [--colmap-exe PATH]\n"
            "                     [--flow-near K] [--flow-epi PX] [--flow-preset P] [--flow-fb PX]\n"
+           "                     [--flow-consist M] [--flow-consist-rel R] [--flow-consist-px PX]\n"
+           "                     [--flow-thin random|confidence|voxel] [--depth-ref SCENE]\n"
            "LLFF: DIR/poses_bounds.npy + DIR/images_F/ (or DIR/images/, resized with OpenImageIO).\n"
            "COLMAP: DIR/sparse/0 (bin or txt) + DIR/images/; distorted cameras are undistorted\n"
            "with 'colmap image_undistorter'.\n"
@@ -34,6 +36,17 @@ static void help(void) {
            "--flow-preset: DIS 0 ultrafast, 1 fast, 2 medium, 3 medium at full resolution (default).\n"
            "--flow-fb PX: also drop matches whose backward flow does not return within PX pixels\n"
            "(forward-backward check; not in NexusGS; default 0 = off).\n"
+           "--flow-consist M: multi-view geometric consistency as COLMAP's fusion: a depth is kept\n"
+           "only when, reprojected into the other training views, at least M of them hold a depth\n"
+           "within relative R of it (--flow-consist-rel, default 0.01) whose back-projection lands\n"
+           "within PX pixels of the pixel (--flow-consist-px, default 1); the point is the mean of\n"
+           "the agreeing estimates. Default 0 = off (not in NexusGS).\n"
+           "--flow-thin: which --init-points N are kept: random (default, NexusGS), confidence (most\n"
+           "agreeing views, then the depth least sensitive to a flow error), voxel (one point per\n"
+           "cell of the coarsest grid with >= N occupied cells, the cell's most confident).\n"
+           "--depth-ref SCENE: score the depth maps against SCENE's points (e.g. --init colmap\n"
+           "--views 0 of the same source: COLMAP's triangulation of every non-test view); the JSON\n"
+           "gets \"flow\": coverage of the reference points and their relative depth error.\n"
            "Prints the scene path and counts as JSON on stdout (with --sfm, the reconstruction's).\n",
            SFM_EXHAUSTIVE_MAX);
 }
@@ -76,6 +89,17 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--flow-epi")) o.flow_epi_px = cli_num(argc, argv, &i, 0, 1e4);
         else if (!strcmp(a, "--flow-preset")) o.flow_preset = (int)cli_int(argc, argv, &i, 0, 3);
         else if (!strcmp(a, "--flow-fb")) o.flow_fb_px = cli_num(argc, argv, &i, 0, 1e4);
+        else if (!strcmp(a, "--flow-consist")) o.flow_consist = (int)cli_int(argc, argv, &i, 0, 255);
+        else if (!strcmp(a, "--flow-consist-rel")) o.flow_consist_rel = cli_num(argc, argv, &i, 1e-6, 1);
+        else if (!strcmp(a, "--flow-consist-px")) o.flow_consist_px = cli_num(argc, argv, &i, 1e-3, 1e3);
+        else if (!strcmp(a, "--flow-thin")) {
+            const char *t = cli_arg(argc, argv, &i);
+            if (!strcmp(t, "random")) o.flow_thin = FLOW_THIN_RANDOM;
+            else if (!strcmp(t, "confidence")) o.flow_thin = FLOW_THIN_CONFIDENCE;
+            else if (!strcmp(t, "voxel")) o.flow_thin = FLOW_THIN_VOXEL;
+            else cli_usage_fail("--flow-thin is random, confidence or voxel, not '%s'", t);
+        }
+        else if (!strcmp(a, "--depth-ref")) o.depth_ref = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--colmap-exe")) o.colmap_exe = cli_arg(argc, argv, &i);
         else cli_usage_fail("unexpected argument '%s'", a);
     }
@@ -92,6 +116,8 @@ int main(int argc, char **argv) {
     if (!work) { snprintf(wbuf, sizeof wbuf, "%s.work", out); work = wbuf; }
     o.work = work;
     Scene s;
+    FlowInitStats fst = {0};
+    o.flow_stats = &fst;
     double t0 = tg_now();
     SfmReport sr = {0};
     if (sfm_dir) {
@@ -107,6 +133,17 @@ int main(int argc, char **argv) {
            "\"width\": %d, \"height\": %d, \"seconds\": %.2f",
            out, s.n_images, scene_count(&s, SPLIT_TRAIN), scene_count(&s, SPLIT_TEST), s.n_points, o.init,
            s.n_images ? s.img[0].w : 0, s.n_images ? s.img[0].h : 0, tg_now() - t0);
+    if (!strcmp(o.init, "flow")) {
+        printf(", \"flow\": {\"pixels\": %ld, \"with_depth\": %ld, \"pair_estimates\": %ld, \"pair_kept\": %ld, "
+               "\"consist_checked\": %ld, \"consist_kept\": %ld, \"consist_points\": %ld, \"consist_mean_agree\": %.4f, "
+               "\"voxel\": %.6g, \"seconds\": %.2f", fst.pixels, fst.kept, fst.pair_pixels, fst.pair_kept, fst.consist_checked,
+               fst.consist_kept, fst.consist_points, fst.consist_agree, fst.voxel, fst.total_s);
+        if (o.depth_ref)
+            printf(", \"ref\": {\"samples\": %ld, \"covered\": %ld, \"coverage\": %.4f, \"median_rel_err\": %.5f, "
+                   "\"p90_rel_err\": %.5f, \"within_1pct\": %.4f, \"within_5pct\": %.4f}", fst.ref_samples, fst.ref_covered,
+                   (double)fst.ref_covered / (fst.ref_samples ? fst.ref_samples : 1), fst.ref_med, fst.ref_p90, fst.ref_in1, fst.ref_in5);
+        printf("}");
+    }
     if (sfm_dir) {
         char esc[8192], esc2[8192];
         printf(", \"sfm\": {\"photos\": %d, \"registered\": %d, \"models\": %d, \"points\": %d, "

@@ -1,30 +1,51 @@
 #!/usr/bin/env bash
-# make flowinit: the NexusGS base (LLFF fern and flower, 3 views, SCHEDULE=short) from four
-# flow inits: DIS preset 2 (OpenCV's medium preset, whose finest level is half resolution)
-# or 3 (the same down to full resolution, the default since it measured better here), each
-# with and without the forward-backward check (--flow-fb 1). Each variant is pipelines/table2.mk with its own
-# IMPORT_nexusgs and run folder; preset 3's folder is Table 2's (runs/table2-short), so those
-# runs are made once. results/flowinit/table.md compares them (VARIANTS="p2 p3" picks some).
+# make flowinit: the flow-init variants of `colmap-import --init flow` compared before any
+# training (issue: a base that reaches the learned-prior methods), on LLFF scenes at 3 views:
+#   (a) the untrained init rendered at the validation frames (neither test nor training
+#       views: ghost layers show there), PSNR/SSIM by eval-metrics --split val;
+#   (b) the depth maps against a reference: COLMAP's triangulation of every non-test view with
+#       the known poses (colmap-import --init colmap --views 0), projected into each training
+#       view: the share of reference points whose pixel has a depth (coverage) and the median
+#       and p90 relative depth error there;
+#   (c) the trained PSNR, where pipelines/quality.mk has a row for the variant (QUALITY_ROWS).
+# Each variant's scene and records are in OUT/<scene>/<variant>/, made once (delete a folder to
+# redo it); results/flowinit/table.md is written from them. VARIANTS="nexus mv1" picks some.
 set -euo pipefail
-DATA=${DATA:-../shared/data} BIN=${BIN:-bin} THREADS=${THREADS:-1} JOBS=${JOBS:-2}
+DATA=${DATA:-../shared/data} BIN=${BIN:-bin} THREADS=${THREADS:-1}
+OUT=${OUT:-${RUNS:-runs}/flowinit} RES=${RES:-results/flowinit} VIEWS=${VIEWS:-3}
+SCENES=${SCENES:-fern flower}
 base="--init flow --init-points 200000"
-all=("p2=runs/table2-short-p2=$base --flow-preset 2"
-     "p2fb1=runs/fb1-short=$base --flow-preset 2 --flow-fb 1"
-     "p3=runs/table2-short=$base --flow-preset 3"
-     "p3fb1=runs/p3fb1-short=$base --flow-preset 3 --flow-fb 1")
+all=("nexus=$base"
+     "fb1=$base --flow-fb 1"
+     "mv1=$base --flow-consist 1"
+     "mv1-loose=$base --flow-consist 1 --flow-consist-rel 0.02 --flow-consist-px 2"
+     "mv2=$base --flow-consist 2"
+     "mv1-conf=$base --flow-consist 1 --flow-thin confidence"
+     "mv1-voxel=$base --flow-consist 1 --flow-thin voxel"
+     "conf=$base --flow-thin confidence"
+     "voxel=$base --flow-thin voxel")
 variants=()
-for v in "${all[@]}"; do [[ " ${VARIANTS:-p2 p2fb1 p3 p3fb1} " == *" ${v%%=*} "* ]] && variants+=("$v"); done
-for v in "${variants[@]}"; do
-    IFS== read -r name out flags <<< "$v"
-    make -j"$JOBS" -f pipelines/table2.mk DATA="$DATA" BIN="$BIN" THREADS="$THREADS" VIEWS=3 METHODS=nexusgs \
-        SCHEDULE=short OUT="$out" IMPORT_nexusgs="$flags" SCENES="fern flower" table2-runs
-    # the init itself, untrained: the test views rendered from the initial Gaussians (iteration 0)
-    for scene in fern flower; do
-        d=$out/${scene}_3v_nexusgs_s0
-        [ -f "$d/init_metrics.json" ] && continue
+for v in "${all[@]}"; do [[ " ${VARIANTS:-${all[*]%%=*}} " == *" ${v%%=*} "* ]] && variants+=("$v"); done
+for scene in $SCENES; do
+    if [ -f "$DATA/llff/$scene/poses_bounds.npy" ]; then src="--llff $DATA/llff/$scene --downsample 8"
+    else src="--colmap $DATA/llff-colmap/$scene --downsample 2"; fi   # COLMAP layout, ~1000x750: 1/2
+    ref=$OUT/$scene/ref.bin
+    if [ ! -f "$ref" ]; then
+        mkdir -p "$OUT/$scene"
+        "$BIN/colmap-import" $src --views 0 --init colmap --threads "$THREADS" --work "$OUT/$scene/ref.work" \
+            --out "$ref" > "$OUT/$scene/ref.json" 2> "$OUT/$scene/ref.log"
+    fi
+    for v in "${variants[@]}"; do
+        name=${v%%=*} flags=${v#*=} d=$OUT/$scene/${v%%=*}
+        [ -f "$d/init_val.json" ] && continue
+        mkdir -p "$d"
+        "$BIN/colmap-import" $src --views "$VIEWS" $flags --seed 0 --threads "$THREADS" --depth-ref "$ref" \
+            --work "$d/work" --out "$d/scene.bin" > "$d/import.json" 2> "$d/log.txt"
         "$BIN/train" --scene "$d/scene.bin" --out "$d/init.ckpt" --iters 0 --preset nexusgs --threads "$THREADS" --quiet > /dev/null
-        "$BIN/eval-metrics" --scene "$d/scene.bin" --ckpt "$d/init.ckpt" --threads "$THREADS" --out "$d/init_metrics.json.tmp" > /dev/null
-        mv "$d/init_metrics.json.tmp" "$d/init_metrics.json"; rm -f "$d/init.ckpt"
+        "$BIN/eval-metrics" --scene "$d/scene.bin" --ckpt "$d/init.ckpt" --split val --threads "$THREADS" --out "$d/init_val.json.tmp" > /dev/null
+        echo "$flags" > "$d/flags.txt"
+        mv "$d/init_val.json.tmp" "$d/init_val.json"; rm -f "$d/init.ckpt"
+        echo "flowinit: $scene $name: $(tail -1 "$d/log.txt" | cut -c1-160)" >&2
     done
 done
-/usr/bin/python3 pipelines/flowinit_table.py results/flowinit "${variants[@]}"
+/usr/bin/python3 pipelines/flowinit_table.py "$RES" "$OUT" "${QUALITY:-${RUNS:-runs}/quality-10k}" "$SCENES" "${variants[@]%%=*}"

@@ -1,35 +1,42 @@
 #!/usr/bin/env python3
-"""flowinit_table.py OUTDIR NAME=RUNSDIR=FLAGS...: the NexusGS base (3 views) under flow-init
-variants: test PSNR/SSIM/N of each run's run.json, and the init's pixel counts and flow time
-from the import log, the untrained init's test PSNR (init_metrics.json). Writes OUTDIR/table.md
-and copies each run.json and init_metrics.json to OUTDIR/runs/."""
-import json, os, re, shutil, sys
+"""flowinit_table.py RES OUT QUALITY "SCENES" VARIANT...: the flow-init comparison of
+pipelines/flowinit.sh as RES/table.md, and each variant's records as RES/runs/<scene>_<variant>.json
+(import.json with the depth-reference scores, init_val.json without per-view rows). Trained
+PSNR comes from the quality row of the variant (QUALITY/<scene>_3v_<row>_s0/run.json) when
+there is one: the row names are ROWS below."""
+import json, os, sys
 
-out = sys.argv[1]
-os.makedirs(os.path.join(out, "runs"), exist_ok=True)
-rows = []
-for spec in sys.argv[2:]:
-    name, runs, flags = spec.split("=", 2)
-    per = {}
-    for scene in ("fern", "flower"):
-        d = os.path.join(runs, f"{scene}_3v_nexusgs_s0")
-        r = json.load(open(os.path.join(d, "run.json")))
-        log = open(os.path.join(d, "log.txt")).read()
-        m = re.search(r"flow init: (\d+) of (\d+) training-view pixels have a depth \(([\d.]+)%; "
-                      r"epipolar filter kept ([\d.]+)%.*?flow ([\d.]+) s", log)
-        init = json.load(open(os.path.join(d, "init_metrics.json")))
-        per[scene] = dict(psnr=r["psnr"], ssim=r["ssim"], n=r["n_gaussians"], init_psnr=init["psnr"], kept=float(m.group(3)),
-                          epi=float(m.group(4)), flow_s=float(m.group(5)))
-        shutil.copy(os.path.join(d, "run.json"), os.path.join(out, "runs", f"{name}_{scene}.json"))
-        shutil.copy(os.path.join(d, "init_metrics.json"), os.path.join(out, "runs", f"{name}_{scene}_init.json"))
-    rows.append((name, flags, per))
-L = ["| variant | import flags | fern PSNR / SSIM / N | flower PSNR / SSIM / N | mean PSNR | init PSNR, untrained (fern / flower) | pixels with a depth (fern / flower) | epipolar filter kept | flow s |",
-     "|---|---|---|---|---|---|---|---|---|"]
-for name, flags, p in rows:
-    f, w = p["fern"], p["flower"]
-    L.append(f"| {name} | `{flags}` | {f['psnr']:.2f} / {f['ssim']:.3f} / {f['n'] // 1000}k | "
-             f"{w['psnr']:.2f} / {w['ssim']:.3f} / {w['n'] // 1000}k | {(f['psnr'] + w['psnr']) / 2:.2f} | "
-             f"{f['init_psnr']:.2f} / {w['init_psnr']:.2f} | "
-             f"{f['kept']:.1f}% / {w['kept']:.1f}% | {f['epi']:.1f}% / {w['epi']:.1f}% | {f['flow_s']:.1f} / {w['flow_s']:.1f} |")
-open(os.path.join(out, "table.md"), "w").write("\n".join(L) + "\n")
+# the quality.mk row whose import is the variant (pipelines/runs.mk)
+ROWS = {"nexus": "nexusgs", "mv1": "nexusgs-mv1", "mv1-voxel": "nexusgs-mv1-voxel"}
+
+res, out, quality, scenes = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4].split()
+variants = sys.argv[5:]
+os.makedirs(os.path.join(res, "runs"), exist_ok=True)
+L = ["| scene | variant | import flags | pixels with a depth | points | ref. coverage | ref. median / p90 rel. depth error | "
+     "within 1% | untrained val PSNR / SSIM | trained val / test PSNR (10k) |",
+     "|---|---|---|---|---|---|---|---|---|---|"]
+for scene in scenes:
+    for v in variants:
+        d = os.path.join(out, scene, v)
+        imp = json.load(open(os.path.join(d, "import.json")))
+        val = json.load(open(os.path.join(d, "init_val.json")))
+        flags = open(os.path.join(d, "flags.txt")).read().strip()
+        f, r = imp["flow"], imp["flow"]["ref"]
+        kept = f["consist_kept"] if f["consist_checked"] and "--flow-consist" in flags else f["with_depth"]
+        trained = "-"
+        row = ROWS.get(v)
+        if row:
+            rd = os.path.join(quality, f"{scene}_3v_{row}_s0")
+            try:
+                rj = json.load(open(os.path.join(rd, "run.json")))
+                trained = f"{rj['val_psnr']:.2f} / {rj['psnr']:.2f}"
+            except (OSError, KeyError, ValueError):
+                trained = f"({row}: not run)"
+        L.append(f"| {scene} | {v} | `{flags}` | {100 * kept / f['pixels']:.1f}% | {imp['points'] // 1000}k | "
+                 f"{100 * r['coverage']:.1f}% of {r['samples']} | {r['median_rel_err']:.4f} / {r['p90_rel_err']:.4f} | "
+                 f"{100 * r['within_1pct']:.1f}% | {val['psnr']:.2f} / {val['ssim']:.3f} | {trained} |")
+        val.pop("per_view", None)
+        json.dump({"scene": scene, "variant": v, "flags": flags, "import": imp, "init_val": val},
+                  open(os.path.join(res, "runs", f"{scene}_{v}.json"), "w"), indent=1)
+open(os.path.join(res, "table.md"), "w").write("\n".join(L) + "\n")
 print("\n".join(L))

@@ -1,6 +1,7 @@
 # pipelines/quality.mk - the base-quality rows (issue: a base that reaches the learned-prior
 # methods): the NexusGS base and each prior-free regularizer on top of it (runs.mk's
-# methods), on the LLFF benchmark scenes at 3 views, as one file target per run.
+# methods), on the LLFF scenes at 3 views (the benchmark format of DATA/llff at 1/8 and the
+# COLMAP layout of DATA/llff-colmap at 1/2, both about 500x375), as one file target per run.
 #
 #   make quality [RUNS=/var/tmp/tasgs-runs] [SCHEDULE=10k] [METHODS=...] [SCENES=...] [SEEDS=0] [-j2 THREADS=1]
 #
@@ -14,8 +15,7 @@ RES ?= results/quality
 VIEWS ?= 3
 METHODS ?= nexusgs nexusgs-dropout nexusgs-decay
 DOWNSAMPLE ?= 8
-SCENES ?= $(LLFF_SCENES)
-downsample = $(DOWNSAMPLE)
+SCENES ?= $(LLFF_SCENES) $(LLFF_COLMAP_SCENES)
 RUNS_quality :=
-$(call table_runs,quality,$(SCENES),$(VIEWS),$(METHODS),llff_source,downsample)
+$(call table_runs,quality,$(SCENES),$(VIEWS),$(METHODS),any_llff_source,any_llff_downsample)
 $(eval $(call table_targets,quality))

@@ -22,6 +22,10 @@
 #                    over the run, the others' opacity x 1/(1 - rate)
 #   nexusgs-decay    Binocular3DGS: opacities x 0.995 after every step while densifying,
 #                    instead of NexusGS's opacity resets
+#   nexusgs-decay-dropout  both of the above
+#   nexusgs-mv1      the flow init's depths kept only where another training view agrees
+#                    (colmap-import --flow-consist 1: COLMAP's fusion rule) and fused
+#   nexusgs-mv1-voxel  the same, thinned to 200k by voxel instead of at random
 #   <method>-b<N>k   <method> held to a budget of N thousand Gaussians (train --budget)
 #   best             the best configuration chosen so far on the validation frames
 #                    (results/quality/README.md): the NexusGS base + DropGaussian
@@ -90,6 +94,12 @@ IMPORT_best ?= $(IMPORT_nexusgs)
 ITERS_nexusgs-decay ?= $(ITERS_NEXUS)
 IMPORT_nexusgs-dropout ?= $(IMPORT_nexusgs)
 IMPORT_nexusgs-decay ?= $(IMPORT_nexusgs)
+ITERS_nexusgs-decay-dropout ?= $(ITERS_NEXUS)
+IMPORT_nexusgs-decay-dropout ?= $(IMPORT_nexusgs)
+ITERS_nexusgs-mv1 ?= $(ITERS_NEXUS)
+ITERS_nexusgs-mv1-voxel ?= $(ITERS_NEXUS)
+IMPORT_nexusgs-mv1 ?= $(IMPORT_nexusgs) --flow-consist 1
+IMPORT_nexusgs-mv1-voxel ?= $(IMPORT_nexusgs-mv1) --flow-thin voxel
 OPACITY_FLAGS ?= --lambda-opacity 0.01
 GNN_FLAGS ?= --gnn-every 100 --gnn-steps 25
 SRB_FLAGS ?= --lambda-sem 1
@@ -102,6 +112,9 @@ TRAIN_tasgs ?= $(TRAIN_gnn) $(SRB_FLAGS)
 TRAIN_nexusgs-dropout ?= $(TRAIN_nexusgs) --dropout 0.1 --dropout-steps $(ITERS_NEXUS)
 TRAIN_best ?= $(TRAIN_nexusgs-dropout)
 TRAIN_nexusgs-decay ?= $(TRAIN_nexusgs) --opacity-decay 0.995 --opacity-reset 100000000 --opacity-reset-first 100000000
+TRAIN_nexusgs-decay-dropout ?= $(TRAIN_nexusgs-decay) --dropout 0.1 --dropout-steps $(ITERS_NEXUS)
+TRAIN_nexusgs-mv1 ?= $(TRAIN_nexusgs)
+TRAIN_nexusgs-mv1-voxel ?= $(TRAIN_nexusgs)
 ENET := $(MODELS)/enet-cityscapes/enet-cityscapes-cpu.net
 SEG_tasgs ?= $(if $(wildcard $(ENET)),--model $(ENET),--method graph)
 # budget rows (the compact/fast issue): <method>-b<N>k is <method> with --budget N000, for
@@ -157,9 +170,16 @@ $$(R)/run.json: $$(R)/metrics.json $$(R)/val_metrics.json $$(R)/model.ply
 endif
 endef
 
-# every scene folder with poses_bounds.npy under DATA/llff (table2.mk, ablation.mk)
+# every scene folder with poses_bounds.npy under DATA/llff (table2.mk, ablation.mk), and the
+# LLFF scenes in COLMAP's layout under DATA/llff-colmap (sparse/0 + images/, ~1000x750)
 LLFF_SCENES = $(sort $(notdir $(patsubst %/,%,$(dir $(wildcard $(DATA)/llff/*/poses_bounds.npy)))))
+LLFF_COLMAP_SCENES = $(sort $(notdir $(patsubst %/sparse/0/,%,$(dir $(wildcard $(DATA)/llff-colmap/*/sparse/0/images.*)))))
 llff_source = --llff $(DATA)/llff/$(1)
+# either layout by the scene's name: the benchmark format at DOWNSAMPLE (8: 504x378), the
+# COLMAP layout at DOWNSAMPLE_COLMAP (2: about 500x375, the same working size)
+DOWNSAMPLE_COLMAP ?= 2
+any_llff_source = $(if $(filter $(1),$(LLFF_COLMAP_SCENES)),--colmap $(DATA)/llff-colmap/$(1),--llff $(DATA)/llff/$(1))
+any_llff_downsample = $(if $(filter $(1),$(LLFF_COLMAP_SCENES)),$(DOWNSAMPLE_COLMAP),$(DOWNSAMPLE))
 
 # table_runs(name, scenes, views, methods, source function, downsample function): the runs
 # of a table (scene x views x method x SEEDS, in OUT), their run.json files in RUNS_<name>

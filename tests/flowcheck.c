@@ -3,7 +3,10 @@
  * cameras. Checks: (1) with the exact flow, depths are recovered to float precision;
  * (2) endpoints moved off the epipolar line by more than the threshold are rejected,
  * by less are snapped back (depth still exact); (3) with OpenCV DIS flow, the median
- * relative depth error on kept pixels is <= 2%. Prints "ok"/"FAIL" lines. */
+ * relative depth error on kept pixels is <= 2%; (4) the forward-backward check removes the
+ * worse estimates; (5) multi-view consistency (flow_consistency) keeps nearly every true
+ * depth and fuses it exactly, (6) lowers the error tail of the DIS depths, and (7) removes
+ * a ghost layer: a block of one view's depths pushed 8% back. Prints "ok"/"FAIL" lines. */
 #include "flow.h"
 #include <math.h>
 #include <stdio.h>
@@ -181,7 +184,7 @@ int main(void) {
     FlowInitStats st = {0};
     float *depth[3];
     for (int v = 0; v < 3; v++) depth[v] = malloc(np * 4);
-    int rc = flow_depth_maps(&s, (const float *const *)rgb, &o, depth, &st);
+    int rc = flow_depth_maps(&s, (const float *const *)rgb, &o, depth, NULL, &st);
     CHECK(rc == 0, "flow_depth_maps runs: %s", rc == 0 ? "" : tg_errmsg());
     float *rel = malloc(3 * np * 4);
     double med, p90;
@@ -194,12 +197,69 @@ int main(void) {
     FlowInitOpts ofb = o;
     ofb.fb_px = 1.0;
     FlowInitStats st2 = {0};
-    int rc2 = flow_depth_maps(&s, (const float *const *)rgb, &ofb, depth, &st2);
+    int rc2 = flow_depth_maps(&s, (const float *const *)rgb, &ofb, depth, NULL, &st2);
     double med2, p90b;
     long m2 = rc2 == 0 ? depth_errors(depth, z, 3, np, rel, &med2, &p90b) : 0;
     CHECK(rc2 == 0 && m2 < m && m2 > (long)(0.5 * 3 * np) && st2.pair_fb_rejected > 0 && med2 <= med && p90b <= p90,
           "DIS flow + forward-backward check at 1 px: %.1f%% of pixels kept (%ld estimates removed), median relative depth error %.4f, p90 %.4f",
           100.0 * m2 / (3 * np), st2.pair_fb_rejected, med2, p90b);
+
+    /* (5) consistency on the true depths: nearly all kept, the fused points on the surface */
+    FlowInitOpts oc = o;
+    oc.consist_min = 1; oc.consist_rel = 0.01; oc.consist_px = 1;
+    float *pts[3];
+    uint8_t *agree[3];
+    for (int v = 0; v < 3; v++) { pts[v] = malloc(np * 12); agree[v] = malloc(np); memcpy(depth[v], z[v], np * 4); }
+    FlowInitStats st3 = {0};
+    flow_consistency(&s, depth, &oc, pts, agree, &st3);
+    double worst5 = 0;
+    for (int v = 0; v < 3; v++)
+        for (size_t p = 0; p < np; p++)
+            if (depth[v][p] > 0) {
+                const float *X = &pts[v][3 * p];
+                double zc = im[v].R[6] * X[0] + im[v].R[7] * X[1] + im[v].R[8] * X[2] + im[v].t[2];
+                double e = fabs(zc - z[v][p]) / z[v][p];
+                if (e > worst5) worst5 = e;
+            }
+    CHECK(st3.consist_checked == (long)(3 * np) && st3.consist_kept > (long)(0.85 * 3 * np) && worst5 < 0.01 &&
+          st3.consist_points > st3.consist_kept / 4 && st3.consist_points < st3.consist_kept / 2,
+          "consistency on the true depths: %ld of %ld kept (%.2f agreeing views on average) in %ld fused points, "
+          "worst fused relative depth error %.2e", st3.consist_kept, st3.consist_checked, st3.consist_agree, st3.consist_points, worst5);
+
+    /* (6) on the DIS depths: fewer pixels, a lower error tail (the fused point's depth) */
+    flow_depth_maps(&s, (const float *const *)rgb, &o, depth, NULL, &st);
+    float *raw[3];
+    for (int v = 0; v < 3; v++) { raw[v] = malloc(np * 4); memcpy(raw[v], depth[v], np * 4); }
+    FlowInitStats st4 = {0};
+    flow_consistency(&s, depth, &oc, pts, agree, &st4);
+    float *fz[3];
+    for (int v = 0; v < 3; v++) {
+        fz[v] = malloc(np * 4);
+        for (size_t p = 0; p < np; p++) {
+            const float *X = &pts[v][3 * p];
+            fz[v][p] = depth[v][p] > 0 ? (float)(im[v].R[6] * X[0] + im[v].R[7] * X[1] + im[v].R[8] * X[2] + im[v].t[2]) : 0;
+        }
+    }
+    double med6, p906;
+    long m6 = depth_errors(fz, z, 3, np, rel, &med6, &p906);
+    CHECK(m6 < m && m6 > (long)(0.4 * 3 * np) && med6 <= med && p906 < p90,
+          "DIS flow + consistency (1 view, 1%%, 1 px): %.1f%% of pixels kept, median relative depth error %.4f (%.4f without), p90 %.4f (%.4f)",
+          100.0 * m6 / (3 * np), med6, med, p906, p90);
+
+    /* (7) a ghost layer: 100 x 80 pixels of view 1's DIS depths 8% too far are removed */
+    for (int v = 0; v < 3; v++) memcpy(depth[v], raw[v], np * 4);
+    long ghost = 0, ghost_kept = 0;
+    for (int y = 80; y < 160; y++)
+        for (int x = 110; x < 210; x++)
+            if (depth[1][(size_t)y * W + x] > 0) { depth[1][(size_t)y * W + x] *= 1.08f; ghost++; }
+    FlowInitStats st5 = {0};
+    flow_consistency(&s, depth, &oc, pts, agree, &st5);
+    for (int y = 80; y < 160; y++)
+        for (int x = 110; x < 210; x++) ghost_kept += depth[1][(size_t)y * W + x] > 0;
+    CHECK(ghost > 4000 && ghost_kept <= ghost / 50 && st5.consist_kept > st4.consist_kept - 3 * ghost,
+          "a ghost layer (%ld depths of one view 8%% too far): %ld kept; %ld depths kept in all (%ld without the ghost)",
+          ghost, ghost_kept, st5.consist_kept, st4.consist_kept);
+    for (int v = 0; v < 3; v++) { free(pts[v]); free(agree[v]); free(raw[v]); free(fz[v]); }
     for (int v = 0; v < 3; v++) { free(rgb[v]); free(z[v]); free(depth[v]); }
     free(flow); free(d); free(sn); free(epi); free(f2); free(nrm); free(rel);
     printf("%d failed\n", fails);

@@ -174,6 +174,21 @@ bash pipelines/bench_ir.sh $B/tests/bench $B/tests/bench "$T/s.scene" "$T/none.c
 
 run "colmap-import --init flow, train --preset nexusgs --lambda-opacity 0.1 (runs)" bash -c \
     "$BIN/colmap-import --colmap '$T/synth' --init flow --views 4 --out '$T/f.scene' && $BIN/train --scene '$T/f.scene' --out '$T/f.ckpt' --preset nexusgs --iters 120 --lambda-opacity 0.1 --threads $THREADS --quiet"
+# the flow init's multi-view consistency and thinning, scored against the sparse scene's points
+for thin in voxel confidence; do
+    if $BIN/colmap-import --colmap "$T/synth" --init flow --views 4 --flow-consist 1 --flow-thin $thin --init-points 1000 \
+         --depth-ref "$T/s.scene" --out "$T/fc.scene" > "$T/fc.json" 2> "$T/e.txt" &&
+       $PY - "$T/fc.json" $thin <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1])); f = d["flow"]; r = f["ref"]
+assert 0 < f["consist_points"] < f["consist_kept"] < f["consist_checked"] == f["with_depth"], d
+assert d["points"] == 1000 < f["consist_points"], d
+assert r["samples"] > 1000 and 0 < r["covered"] <= r["samples"] and r["median_rel_err"] >= 0, r
+assert (f["voxel"] > 0) == (sys.argv[2] == "voxel"), f
+PY
+    then ok "colmap-import --flow-consist 1 --flow-thin $thin: $(grep -o 'agree with.*points;' "$T/e.txt") $(grep -o 'reference depths:[^,]*, [^,]*' "$T/e.txt")"
+    else bad "colmap-import --flow-consist 1 --flow-thin $thin: $(cat "$T/fc.json" "$T/e.txt")"; fi
+done
 
 # make's resume path: the command line that made a checkpoint, plus --resume, continues it
 # (a --preset given on resume must give the stored options; another preset is refused)
@@ -515,6 +530,8 @@ oor "train --resume --iters -1" "'--iters' needs an integer" "$T/x.ckpt" $BIN/tr
 oor "colmap-import --downsample 0" "'--downsample' needs an integer in [1, 64]" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init none --downsample 0 --out "$T/x.scene"
 oor "colmap-import --views -1" "'--views' needs an integer in [0," "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init none --views -1 --out "$T/x.scene"
 oor "colmap-import --flow-epi -1" "'--flow-epi' needs a number in [0," "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-epi -1 --out "$T/x.scene"
+oor "colmap-import --flow-consist -1" "'--flow-consist' needs an integer in [0, 255]" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-consist -1 --out "$T/x.scene"
+expect_fail "colmap-import --flow-thin grid" "--flow-thin is random, confidence or voxel, not 'grid'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-thin grid --out "$T/x.scene"
 oor "eval-metrics --repeat 0" "'--repeat' needs an integer in [1, 1000]" "$T/x.json" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --repeat 0 --out "$T/x.json"
 oor "topo-repair --topo-eta 2" "'--topo-eta' needs a number in [0, 1], not '2'" "$T/x.ckpt" $BIN/topo-repair --scene "$T/s.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt" --topo-eta 2
 oor "gnn-refine --threads 0" "'--threads' needs an integer in [1, 1024]" "$T/x.ckpt" $BIN/gnn-refine --scene "$T/s.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt" --threads 0

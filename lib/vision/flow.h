@@ -6,7 +6,11 @@
  * kept only when it was within epi_px of it; the depth along the source ray follows from
  * the snapped point. Of the estimates from the neighbours, the one whose depth is least
  * sensitive to a flow error along the line is kept. Valid pixels are back-projected with
- * their colours. Pixel (x, y) of an image is at (x + 0.5, y + 0.5) in the COLMAP camera. */
+ * their colours. Pixel (x, y) of an image is at (x + 0.5, y + 0.5) in the COLMAP camera.
+ *
+ * Not in NexusGS, each off by default: a forward-backward flow check, multi-view geometric
+ * consistency with fusion (flow_consistency), and thinning to a target count by confidence
+ * or by voxel instead of at random. */
 #ifndef TG_FLOW_H
 #define TG_FLOW_H
 #include <stdint.h>
@@ -27,16 +31,40 @@ typedef struct {
     int preset;                 /* DIS preset, see cv_flow_dis */
     double fb_px;               /* > 0: forward-backward check, reject |f_ab(p) + f_ba(p + f_ab(p))| > fb_px
                                  * (not in NexusGS; 0 = off) */
-    int target;                 /* > 0: keep a random subset of this many points */
+    int consist_min;            /* > 0: keep a depth only when this many other training views agree
+                                 * (flow_consistency), and fuse the agreeing estimates; 0 = off */
+    double consist_rel;         /* consistency: relative depth tolerance (0: 0.01) */
+    double consist_px;          /* consistency: reprojection tolerance, pixels (0: 1) */
+    int target;                 /* > 0: keep this many points, chosen by thin */
+    int thin;                   /* FLOW_THIN_*: which target points are kept */
     uint64_t seed;
+    const float *ref_xyz;       /* optional reference points (e.g. COLMAP's triangulation of every
+                                 * non-test view): the kept depths are scored against them */
+    long ref_n;
 } FlowInitOpts;
 
-typedef struct {
+enum {
+    FLOW_THIN_RANDOM = 0,       /* a seeded uniform subset of the valid pixels (NexusGS) */
+    FLOW_THIN_CONFIDENCE = 1,   /* the most agreeing views first, then the least flow-sensitive depth */
+    FLOW_THIN_VOXEL = 2         /* one point per cell of the coarsest grid holding >= target cells:
+                                 * the cell's most confident; then a seeded subset down to target */
+};
+
+typedef struct FlowInitStats {
     long pixels;                /* training-view pixels considered */
     long kept;                  /* pixels with a depth (some neighbour passed the filter) */
     long pair_pixels, pair_kept;/* per (view, neighbour) pair, summed: the epipolar filter's rate */
     long pair_fb_rejected;      /* of the pair estimates the epipolar filter kept, those the fb check removed */
+    long consist_checked, consist_kept; /* depths the consistency check saw and kept */
+    long consist_points;        /* of the kept, those that carry their fused group's point */
+    double consist_agree;       /* mean agreeing views of the kept depths */
     long points;                /* points in the cloud after thinning */
+    double voxel;               /* FLOW_THIN_VOXEL: the grid's cell size (world units) */
+    /* against ref_xyz, over the reference points seen by a training view (in front, inside):
+     * samples, those whose pixel has a depth (coverage), the median and 90th percentile of
+     * |z - z_ref| / z_ref there, and the share within 1% and 5% */
+    long ref_samples, ref_covered;
+    double ref_med, ref_p90, ref_in1, ref_in5;
     double flow_s, total_s;
 } FlowInitStats;
 
@@ -47,9 +75,25 @@ typedef struct {
 void flow_pair_depth(const SceneImage *src, const SceneImage *dst, const float *flow,
                      double epi_px, float *depth, float *sens, float *epi);
 
-/* depth maps of every training view (depth[v] is NULL for non-training views; 0 = no depth) */
+/* depth maps of every training view (depth[v] is NULL for non-training views; 0 = no depth);
+ * sens (NULL or like depth): each kept depth's sensitivity, as flow_pair_depth's */
 int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts *o,
-                    float **depth, FlowInitStats *st);
+                    float **depth, float **sens, FlowInitStats *st);
+
+/* Multi-view geometric consistency, COLMAP's fusion rule: pixel p of training view v with
+ * depth z back-projects to X; in every other training view u, X projects to pixel q at depth
+ * z_u, and u agrees when depth[u][q] > 0 is within o->consist_rel of z_u and q back-projected
+ * at depth[u][q] reprojects into v within o->consist_px pixels of p. A depth with fewer than
+ * o->consist_min agreeing views is set to 0; a kept one's point, xyz[v][3p..3p+2] (world),
+ * is the mean of X and the agreeing back-projections; agree[v][p] & FLOW_AGREE_MAX counts
+ * the agreeing views. As in COLMAP's fusion each fused group gives one point: the pixel of
+ * its lowest-index view; the others get FLOW_AGREE_DUP (they keep their depth).
+ * With o->consist_min 0 nothing is removed or fused (xyz is X): agree alone is computed.
+ * Every pixel is judged against the unfiltered maps, so the result is independent of order
+ * and thread count. */
+enum { FLOW_AGREE_MAX = 0x7f, FLOW_AGREE_DUP = 0x80 };
+int flow_consistency(const Scene *s, float *const *depth, const FlowInitOpts *o, float **xyz,
+                     uint8_t **agree, FlowInitStats *st);
 
 /* the whole init: reads the training images, replaces s->xyz / s->rgb */
 int flow_init(Scene *s, const FlowInitOpts *o, FlowInitStats *st);

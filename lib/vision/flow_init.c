@@ -155,7 +155,7 @@ static long fb_reject(const SceneImage *a, const SceneImage *b, const float *flo
 }
 
 int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts *o,
-                    float **depth, FlowInitStats *st) {
+                    float **depth, float **sens, FlowInitStats *st) {
     int n = s->n_images, rc = 0;
     uint8_t **grey = calloc((size_t)n, sizeof *grey);
     int *nb = malloc(sizeof(int) * (size_t)n + 1);
@@ -204,6 +204,7 @@ int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts 
             }
         }
         for (size_t p = 0; p < np; p++) { st->pixels++; if (depth[v][p] > 0) st->kept++; }
+        if (sens) memcpy(sens[v], best, np * sizeof(float));
         free(flow); free(d); free(sn); free(best); free(back);
     }
     for (int v = 0; v < n; v++) free(grey[v]);
@@ -211,9 +212,216 @@ int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts 
     return rc;
 }
 
+/* COLMAP camera: world point <-> pixel coordinates (pixel (x, y) at (x + 0.5, y + 0.5)) */
+static void backproject(const SceneImage *im, double px, double py, double z, double X[3]) {
+    double c[3] = {(px - im->cx) / im->fx * z, (py - im->cy) / im->fy * z, z};
+    for (int k = 0; k < 3; k++) c[k] -= im->t[k];
+    for (int k = 0; k < 3; k++) X[k] = im->R[k] * c[0] + im->R[3 + k] * c[1] + im->R[6 + k] * c[2];
+}
+
+static int project(const SceneImage *im, const double X[3], double *u, double *v, double *z) {
+    double c[3];
+    for (int i = 0; i < 3; i++) c[i] = im->R[3 * i] * X[0] + im->R[3 * i + 1] * X[1] + im->R[3 * i + 2] * X[2] + im->t[i];
+    if (!(c[2] > 0)) return 0;
+    *u = im->fx * c[0] / c[2] + im->cx; *v = im->fy * c[1] / c[2] + im->cy; *z = c[2];
+    return 1;
+}
+
+/* the pixel holding (u, v), or -1 outside the image */
+static long pixel_at(const SceneImage *im, double u, double v) {
+    if (!(u >= 0 && v >= 0 && u < im->w && v < im->h)) return -1;
+    return (long)(int)v * im->w + (int)u;
+}
+
+int flow_consistency(const Scene *s, float *const *depth, const FlowInitOpts *o, float **xyz,
+                     uint8_t **agree, FlowInitStats *st) {
+    double rel = o->consist_rel > 0 ? o->consist_rel : 0.01, tol = o->consist_px > 0 ? o->consist_px : 1;
+    int n = s->n_images;
+    long checked = 0, kept = 0, points = 0;
+    double agree_sum = 0;
+    for (int v = 0; v < n; v++) {
+        const SceneImage *a = &s->img[v];
+        if (a->split != SPLIT_TRAIN) continue;
+#pragma omp parallel for schedule(static) reduction(+ : checked, kept, points, agree_sum)
+        for (int y = 0; y < a->h; y++)
+            for (int x = 0; x < a->w; x++) {
+                size_t p = (size_t)y * a->w + x;
+                double z = depth[v][p], X[3], sum[3];
+                agree[v][p] = 0;
+                if (!(z > 0)) continue;
+                checked++;
+                backproject(a, x + 0.5, y + 0.5, z, X);
+                for (int k = 0; k < 3; k++) sum[k] = X[k];
+                int cnt = 0, first = v;
+                for (int u = 0; u < n; u++) {
+                    const SceneImage *b = &s->img[u];
+                    if (u == v || b->split != SPLIT_TRAIN) continue;
+                    double qu, qv, zu, ru, rv, rz, Y[3];
+                    if (!project(b, X, &qu, &qv, &zu)) continue;
+                    long q = pixel_at(b, qu, qv);
+                    if (q < 0) continue;
+                    double du = depth[u][q];
+                    if (!(du > 0) || fabs(du - zu) > rel * zu) continue;
+                    backproject(b, q % b->w + 0.5, q / b->w + 0.5, du, Y);
+                    if (!project(a, Y, &ru, &rv, &rz)) continue;
+                    if ((ru - x - 0.5) * (ru - x - 0.5) + (rv - y - 0.5) * (rv - y - 0.5) > tol * tol) continue;
+                    cnt++;
+                    first = u < first ? u : first;
+                    for (int k = 0; k < 3; k++) sum[k] += Y[k];
+                }
+                int fuse = o->consist_min > 0, dup = fuse && first < v;
+                agree[v][p] = (uint8_t)((cnt < FLOW_AGREE_MAX ? cnt : FLOW_AGREE_MAX) | (dup ? FLOW_AGREE_DUP : 0));
+                for (int k = 0; k < 3; k++) xyz[v][3 * p + k] = (float)(fuse ? sum[k] / (1 + cnt) : X[k]);
+                if (cnt >= o->consist_min) { kept++; points += !dup; agree_sum += cnt; }
+            }
+    }
+    /* only now, so that every view was judged against the unfiltered maps */
+    for (int v = 0; v < n; v++) {
+        if (s->img[v].split != SPLIT_TRAIN) continue;
+        size_t np = (size_t)s->img[v].w * s->img[v].h;
+        for (size_t p = 0; p < np; p++)
+            if (depth[v][p] > 0 && (agree[v][p] & FLOW_AGREE_MAX) < o->consist_min) depth[v][p] = 0;
+    }
+    st->consist_checked = checked; st->consist_kept = kept; st->consist_points = points;
+    st->consist_agree = kept ? agree_sum / kept : 0;
+    return 0;
+}
+
+/* One valid pixel of the depth maps: its view and pixel, point and confidence. */
+typedef struct {
+    int v, agree;
+    long p;
+    float xyz[3], sens;
+    int64_t cell;
+} Cand;
+
+static int cmp_conf(const Cand *a, const Cand *b) {
+    if (a->agree != b->agree) return b->agree - a->agree;
+    if (a->sens != b->sens) return a->sens < b->sens ? -1 : 1;
+    if (a->v != b->v) return a->v - b->v;
+    return (a->p > b->p) - (a->p < b->p);
+}
+static int cmp_conf_q(const void *a, const void *b) { return cmp_conf(a, b); }
+static int cmp_cell_q(const void *a, const void *b) {
+    const Cand *x = a, *y = b;
+    if (x->cell != y->cell) return x->cell < y->cell ? -1 : 1;
+    return cmp_conf(x, y);
+}
+static int cmp_int64(const void *a, const void *b) {
+    int64_t x = *(const int64_t *)a, y = *(const int64_t *)b;
+    return (x > y) - (x < y);
+}
+
+/* the cells of an h-sized grid from lo, 21 bits an axis; -1 when the grid is finer than that */
+static int cells_of(Cand *c, long nc, const double lo[3], double h) {
+    for (long i = 0; i < nc; i++) {
+        int64_t key = 0;
+        for (int k = 0; k < 3; k++) {
+            double f = floor((c[i].xyz[k] - lo[k]) / h);
+            if (!(f >= 0 && f < (1 << 21))) return -1;
+            key = key << 21 | (int64_t)f;
+        }
+        c[i].cell = key;
+    }
+    return 0;
+}
+
+static long count_cells(Cand *c, long nc, const double lo[3], double h, int64_t *tmp) {
+    if (cells_of(c, nc, lo, h) < 0) return nc;
+    for (long i = 0; i < nc; i++) tmp[i] = c[i].cell;
+    qsort(tmp, (size_t)nc, sizeof *tmp, cmp_int64);
+    long k = nc > 0;
+    for (long i = 1; i < nc; i++) k += tmp[i] != tmp[i - 1];
+    return k;
+}
+
+
+/* FLOW_THIN_VOXEL: the coarsest grid (bisection on the cell size in log space) with >= m
+ * occupied cells; the most confident candidate of each cell; c is reordered. Returns the
+ * number of candidates chosen, moved to c[0..k) */
+static long voxel_thin(Cand *c, long nc, long m, double *cell) {
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (long i = 0; i < nc; i++)
+        for (int k = 0; k < 3; k++) { lo[k] = fmin(lo[k], c[i].xyz[k]); hi[k] = fmax(hi[k], c[i].xyz[k]); }
+    double ext = fmax(fmax(hi[0] - lo[0], hi[1] - lo[1]), hi[2] - lo[2]);
+    int64_t *tmp = malloc(sizeof *tmp * (size_t)nc + 1);
+    if (!tmp) return tg_err("out of memory");
+    /* from the finest grid the keys hold (whose count is the most there is) to one cell */
+    double a = fmax(ext, 1e-30) / ((1 << 21) - 2), b = fmax(ext, 1e-30) * 1.01;
+    if (count_cells(c, nc, lo, a, tmp) >= m)
+        for (int it = 0; it < 60; it++) {
+            double h = sqrt(a * b);
+            if (count_cells(c, nc, lo, h, tmp) >= m) a = h; else b = h;
+            if (b / a < 1.001) break;
+        }
+    free(tmp);
+    *cell = a;
+    if (cells_of(c, nc, lo, a) < 0) return tg_err("voxel thinning: a grid of %g cells does not fit its keys", a);
+    qsort(c, (size_t)nc, sizeof *c, cmp_cell_q);
+    long k = 0;
+    for (long i = 0; i < nc; i++)
+        if (i == 0 || c[i].cell != c[i - 1].cell) c[k++] = c[i];
+    return k;
+}
+
+static int cmp_vp_q(const void *a, const void *b) {
+    const Cand *x = a, *y = b;
+    if (x->v != y->v) return x->v - y->v;
+    return (x->p > y->p) - (x->p < y->p);
+}
+
+static int cmp_float(const void *a, const void *b) {
+    float x = *(const float *)a, y = *(const float *)b;
+    return (x > y) - (x < y);
+}
+
+/* scores the kept depths against o->ref_xyz (see FlowInitStats) */
+static int score_ref(const Scene *s, float *const *depth, float *const *xyz, const FlowInitOpts *o, FlowInitStats *st) {
+    long cap = 0;
+    for (int v = 0; v < s->n_images; v++) cap += s->img[v].split == SPLIT_TRAIN ? o->ref_n : 0;
+    float *rel = malloc(sizeof(float) * (size_t)cap + 1);
+    if (!rel) return tg_err("out of memory");
+    long ns = 0, nr = 0, in1 = 0, in5 = 0;
+    for (int v = 0; v < s->n_images; v++) {
+        const SceneImage *im = &s->img[v];
+        if (im->split != SPLIT_TRAIN) continue;
+        for (long i = 0; i < o->ref_n; i++) {
+            double X[3] = {o->ref_xyz[3 * i], o->ref_xyz[3 * i + 1], o->ref_xyz[3 * i + 2]}, u, w, z;
+            if (!project(im, X, &u, &w, &z)) continue;
+            long q = pixel_at(im, u, w);
+            if (q < 0) continue;
+            ns++;
+            if (!(depth[v][q] > 0)) continue;
+            double Y[3] = {xyz[v][3 * q], xyz[v][3 * q + 1], xyz[v][3 * q + 2]}, du, dv, dz;
+            if (!project(im, Y, &du, &dv, &dz)) dz = 0;
+            double e = fabs(dz - z) / z;
+            rel[nr++] = (float)e;
+            in1 += e <= 0.01; in5 += e <= 0.05;
+        }
+    }
+    qsort(rel, (size_t)nr, sizeof *rel, cmp_float);
+    st->ref_samples = ns; st->ref_covered = nr;
+    st->ref_med = nr ? rel[nr / 2] : NAN; st->ref_p90 = nr ? rel[(long)(0.9 * nr)] : NAN;
+    st->ref_in1 = nr ? (double)in1 / nr : NAN; st->ref_in5 = nr ? (double)in5 / nr : NAN;
+    free(rel);
+    return 0;
+}
+
 static int cmp_long(const void *a, const void *b) {
     long x = *(const long *)a, y = *(const long *)b;
     return (x > y) - (x < y);
+}
+
+/* a seeded uniform m of keep[0..nc) (a partial Fisher-Yates shuffle), left in keep[0..m)
+ * in ascending order */
+static void random_subset(long *keep, long nc, long m, uint64_t seed) {
+    tg_rng r;
+    tg_rng_seed(&r, seed);
+    for (long i = 0; i < m; i++) {
+        long j = i + (long)(((uint64_t)tg_rng_u32(&r) << 32 | tg_rng_u32(&r)) % (uint64_t)(nc - i));
+        long t = keep[i]; keep[i] = keep[j]; keep[j] = t;
+    }
+    qsort(keep, (size_t)m, sizeof(long), cmp_long);
 }
 
 int flow_init(Scene *s, const FlowInitOpts *o, FlowInitStats *st) {
@@ -222,70 +430,101 @@ int flow_init(Scene *s, const FlowInitOpts *o, FlowInitStats *st) {
     int n = s->n_images, rc = 0;
     if (scene_count(s, SPLIT_TRAIN) < 2) return tg_err("--init flow needs at least 2 training views");
     float **rgb = calloc((size_t)n, sizeof *rgb), **depth = calloc((size_t)n, sizeof *depth);
-    if (!rgb || !depth) { free(rgb); free(depth); return tg_err("out of memory"); }
+    float **sens = calloc((size_t)n, sizeof *sens), **pts = calloc((size_t)n, sizeof *pts);
+    uint8_t **agree = calloc((size_t)n, sizeof *agree);
+    if (!rgb || !depth || !sens || !pts || !agree) rc = tg_err("out of memory");
     for (int v = 0; v < n && rc == 0; v++) {
         SceneImage *im = &s->img[v];
         if (im->split != SPLIT_TRAIN) continue;
         int w, h;
         if (!(rgb[v] = image_read_rgb(im->path, &w, &h))) { rc = -1; break; }
         if (w != im->w || h != im->h) { rc = tg_err("'%s' is %dx%d, the scene says %dx%d", im->path, w, h, im->w, im->h); break; }
-        if (!(depth[v] = malloc((size_t)w * h * sizeof(float)))) rc = tg_err("out of memory");
+        size_t np = (size_t)w * h;
+        if (!(depth[v] = malloc(np * sizeof(float))) || !(sens[v] = malloc(np * sizeof(float))) ||
+            !(pts[v] = malloc(np * 3 * sizeof(float))) || !(agree[v] = calloc(np, 1)))
+            rc = tg_err("out of memory");
     }
-    if (rc == 0) rc = flow_depth_maps(s, (const float *const *)rgb, o, depth, st);
-    long total = st->kept;
-    long *keep = NULL;
-    float *xyz = NULL;
-    uint8_t *col = NULL;
-    if (rc == 0 && total == 0) rc = tg_err("--init flow: no pixel passed the epipolar filter");
-    if (rc == 0) {
-        /* which of the valid pixels to keep: all, or a seeded random subset of o->target */
-        long m = (o->target > 0 && o->target < total) ? o->target : total;
-        keep = malloc(sizeof(long) * (size_t)total);
-        xyz = malloc((size_t)12 * m);
-        col = malloc((size_t)3 * m);
-        if (!keep || !xyz || !col) rc = tg_err("out of memory");
-        if (rc == 0) {
-            for (long i = 0; i < total; i++) keep[i] = i;
-            if (m < total) {
-                tg_rng r;
-                tg_rng_seed(&r, o->seed);
-                for (long i = 0; i < m; i++) {
-                    long j = i + (long)(((uint64_t)tg_rng_u32(&r) << 32 | tg_rng_u32(&r)) % (uint64_t)(total - i));
-                    long t = keep[i]; keep[i] = keep[j]; keep[j] = t;
+    if (rc == 0) rc = flow_depth_maps(s, (const float *const *)rgb, o, depth, sens, st);
+    int consist = o->consist_min > 0 || o->thin != FLOW_THIN_RANDOM;
+    if (rc == 0 && consist) rc = flow_consistency(s, depth, o, pts, agree, st);
+    else if (rc == 0)
+        for (int v = 0; v < n; v++) {
+            const SceneImage *im = &s->img[v];
+            if (im->split != SPLIT_TRAIN) continue;
+            for (int y = 0; y < im->h; y++)
+                for (int x = 0; x < im->w; x++) {
+                    size_t p = (size_t)y * im->w + x;
+                    double X[3];
+                    backproject(im, x + 0.5, y + 0.5, depth[v][p], X);
+                    for (int k = 0; k < 3; k++) pts[v][3 * p + k] = (float)X[k];
                 }
-                qsort(keep, (size_t)m, sizeof(long), cmp_long);
-            }
-            long idx = 0, out = 0;
-            for (int v = 0; v < n && out < m; v++) {
+        }
+    if (rc == 0 && o->ref_n > 0) rc = score_ref(s, depth, pts, o, st);
+    /* the candidates: every pixel with a depth, but one per fused group of pixels */
+    long total = 0;
+    for (int v = 0; v < n && rc == 0; v++)
+        if (s->img[v].split == SPLIT_TRAIN)
+            for (size_t p = 0; p < (size_t)s->img[v].w * s->img[v].h; p++) total += depth[v][p] > 0 && !(agree[v][p] & FLOW_AGREE_DUP);
+    if (rc == 0 && total == 0) rc = tg_err("--init flow: no pixel passed the %s", o->consist_min > 0 ? "epipolar and consistency filters" : "epipolar filter");
+    Cand *c = NULL;
+    long *keep = NULL, m = 0;
+    if (rc == 0) {
+        /* the valid pixels in view, row, column order; which of them to keep */
+        m = (o->target > 0 && o->target < total) ? o->target : total;
+        c = malloc(sizeof *c * (size_t)total);
+        keep = malloc(sizeof(long) * (size_t)total);
+        float *xyz = malloc((size_t)12 * m);
+        uint8_t *col = malloc((size_t)3 * m);
+        if (!c || !keep || !xyz || !col) { free(xyz); free(col); rc = tg_err("out of memory"); }
+        if (rc == 0) {
+            long nc = 0;
+            for (int v = 0; v < n; v++) {
                 const SceneImage *im = &s->img[v];
                 if (im->split != SPLIT_TRAIN) continue;
-                for (int y = 0; y < im->h; y++)
-                    for (int x = 0; x < im->w; x++) {
-                        size_t p = (size_t)y * im->w + x;
-                        double z = depth[v][p];
-                        if (!(z > 0)) continue;
-                        if (out < m && keep[out] == idx) {
-                            double c[3] = {((x + 0.5) - im->cx) / im->fx * z, ((y + 0.5) - im->cy) / im->fy * z, z};
-                            for (int k = 0; k < 3; k++) c[k] -= im->t[k];
-                            for (int k = 0; k < 3; k++) {
-                                xyz[3 * out + k] = (float)(im->R[k] * c[0] + im->R[3 + k] * c[1] + im->R[6 + k] * c[2]);
-                                float cv = rgb[v][3 * p + k];
-                                col[3 * out + k] = (uint8_t)lrintf((cv < 0 ? 0 : cv > 1 ? 1 : cv) * 255);
-                            }
-                            out++;
-                        }
-                        idx++;
+                for (size_t p = 0; p < (size_t)im->w * im->h; p++)
+                    if (depth[v][p] > 0 && !(agree[v][p] & FLOW_AGREE_DUP)) {
+                        Cand *e = &c[nc++];
+                        e->v = v; e->p = (long)p; e->agree = agree[v][p] & FLOW_AGREE_MAX; e->sens = sens[v][p];
+                        memcpy(e->xyz, &pts[v][3 * p], sizeof e->xyz);
                     }
             }
-            free(s->xyz); free(s->rgb);
-            s->xyz = xyz; s->rgb = col; s->n_points = (int)m;
-            xyz = NULL; col = NULL;
-            st->points = m;
+            for (long i = 0; i < total; i++) keep[i] = i;
+            if (m < total && o->thin == FLOW_THIN_CONFIDENCE) {
+                qsort(c, (size_t)total, sizeof *c, cmp_conf_q);
+                qsort(c, (size_t)m, sizeof *c, cmp_vp_q);
+            } else if (m < total && o->thin == FLOW_THIN_VOXEL) {
+                long k = voxel_thin(c, total, m, &st->voxel);
+                if (k < 0) rc = -1;
+                else {
+                    qsort(c, (size_t)k, sizeof *c, cmp_vp_q);
+                    if (k > m) random_subset(keep, k, m, o->seed);
+                    else m = k;
+                }
+            } else if (m < total) random_subset(keep, total, m, o->seed);
+            for (long i = 0; i < m && rc == 0; i++) {
+                const Cand *e = &c[keep[i]];
+                memcpy(&xyz[3 * i], e->xyz, sizeof e->xyz);
+                for (int k = 0; k < 3; k++) {
+                    float cv = rgb[e->v][3 * e->p + k];
+                    col[3 * i + k] = (uint8_t)lrintf((cv < 0 ? 0 : cv > 1 ? 1 : cv) * 255);
+                }
+            }
+            if (rc == 0) {
+                free(s->xyz); free(s->rgb);
+                s->xyz = xyz; s->rgb = col; s->n_points = (int)m;
+                st->points = m;
+            } else { free(xyz); free(col); }
         }
     }
-    free(keep); free(xyz); free(col);
-    for (int v = 0; v < n; v++) { free(rgb[v]); free(depth[v]); }
-    free(rgb); free(depth);
+    free(c); free(keep);
+    for (int v = 0; v < n; v++) {
+        if (rgb) free(rgb[v]);
+        if (depth) free(depth[v]);
+        if (sens) free(sens[v]);
+        if (pts) free(pts[v]);
+        if (agree) free(agree[v]);
+    }
+    free(rgb); free(depth); free(sens); free(pts); free(agree);
     st->total_s = tg_now() - t0;
     return rc;
 }

@@ -431,22 +431,45 @@ int import_scene(const ImportOpts *o, Scene *s) {
         } else if (!strcmp(o->init, "sparse")) {
             if (s->n_points == 0) rc = tg_err("--init sparse: the input has no sparse points (LLFF has none; use colmap or random)");
         } else if (!strcmp(o->init, "flow")) {
-            FlowInitOpts fo = {o->flow_near > 0 ? o->flow_near : 2, o->flow_epi_px > 0 ? o->flow_epi_px : 1.0,
-                               o->flow_preset, o->flow_fb_px, o->init_points, o->seed};
+            FlowInitOpts fo = {.near_n = o->flow_near > 0 ? o->flow_near : 2, .epi_px = o->flow_epi_px > 0 ? o->flow_epi_px : 1.0,
+                               .preset = o->flow_preset, .fb_px = o->flow_fb_px, .consist_min = o->flow_consist,
+                               .consist_rel = o->flow_consist_rel > 0 ? o->flow_consist_rel : 0.01,
+                               .consist_px = o->flow_consist_px > 0 ? o->flow_consist_px : 1.0, .target = o->init_points,
+                               .thin = o->flow_thin, .seed = o->seed};
             FlowInitStats st;
-            rc = flow_init(s, &fo, &st);
+            Scene ref = {0};
+            if (o->depth_ref) {
+                rc = scene_read(o->depth_ref, &ref);
+                if (rc == 0 && ref.n_points == 0) rc = tg_err("--depth-ref '%s' has no points", o->depth_ref);
+                fo.ref_xyz = ref.xyz; fo.ref_n = ref.n_points;
+            }
+            if (rc == 0) rc = flow_init(s, &fo, &st);
+            scene_free(&ref);
             if (rc == 0) {
-                char fb[160] = "";
+                char fb[160] = "", mv[200] = "", rf[200] = "";
                 if (fo.fb_px > 0) snprintf(fb, sizeof fb, ", forward-backward check at %.2f px removed %ld of them, %.1f%%", fo.fb_px,
                                            st.pair_fb_rejected, 100.0 * st.pair_fb_rejected / (st.pair_kept + st.pair_fb_rejected + 1e-300));
+                if (fo.consist_min > 0)
+                    snprintf(mv, sizeof mv, "; %ld of them (%.1f%%) agree with >= %d other view(s) (%.2f, %.1f px; %.2f on average), "
+                             "fused into %ld points", st.consist_kept, 100.0 * st.consist_kept / (st.consist_checked + 1e-300),
+                             fo.consist_min, fo.consist_rel, fo.consist_px, st.consist_agree, st.consist_points);
+                if (fo.ref_n > 0)
+                    snprintf(rf, sizeof rf, "; reference depths: %ld seen, %.1f%% with a depth, median error %.4f, p90 %.4f, within 1%% %.1f%%",
+                             st.ref_samples, 100.0 * st.ref_covered / (st.ref_samples + 1e-300), st.ref_med, st.ref_p90, 100 * st.ref_in1);
                 tg_log(TG_LOG_INFO, "flow init: %ld of %ld training-view pixels have a depth (%.1f%%; epipolar filter kept %.1f%% "
-                       "of %ld pair estimates%s), %ld points, flow %.1f s, total %.1f s\n", st.kept, st.pixels,
+                       "of %ld pair estimates%s)%s%s, %ld points, flow %.1f s, total %.1f s\n", st.kept, st.pixels,
                        100.0 * st.kept / st.pixels, 100.0 * (st.pair_kept + st.pair_fb_rejected) / st.pair_pixels, st.pair_pixels,
-                       fb, st.points, st.flow_s, st.total_s);
+                       fb, mv, rf, st.points, st.flow_s, st.total_s);
                 size_t l = strlen(s->source);
                 snprintf(s->source + l, sizeof s->source - l, "; init flow: near %d, epi %.2f px, fb %.2f px, DIS preset %d, "
                          "pixels %ld, kept %ld, pair kept %ld/%ld, points %ld, init %.2f s", fo.near_n, fo.epi_px, fo.fb_px,
                          fo.preset, st.pixels, st.kept, st.pair_kept, st.pair_pixels, st.points, st.total_s);
+                l = strlen(s->source);
+                if (fo.consist_min > 0 || fo.thin != FLOW_THIN_RANDOM)
+                    snprintf(s->source + l, sizeof s->source - l, "; consistency %d views (%.3f, %.2f px) kept %ld, thin %s",
+                             fo.consist_min, fo.consist_rel, fo.consist_px, st.consist_kept,
+                             fo.thin == FLOW_THIN_VOXEL ? "voxel" : fo.thin == FLOW_THIN_CONFIDENCE ? "confidence" : "random");
+                if (o->flow_stats) *o->flow_stats = st;
             }
         } else if (!strcmp(o->init, "none")) {
             s->n_points = 0;

@@ -5,6 +5,7 @@
 #define TG_IMPORT_H
 #include "scene.h"
 #include "colmap.h"
+#include "flow.h"
 
 /* .npy reader: 2-D little-endian float64 or float32, C order; *out [rows,cols], caller frees */
 int npy_read_f64(const char *path, double **out, int *rows, int *cols);
@@ -21,6 +22,11 @@ typedef struct {
     double flow_epi_px;         /* flow: epipolar distance threshold, pixels */
     int flow_preset;            /* flow: DIS preset 0..3 */
     double flow_fb_px;          /* flow: forward-backward consistency threshold, pixels (0: off) */
+    int flow_consist;           /* flow: agreeing views a depth needs (0: no multi-view check) */
+    double flow_consist_rel, flow_consist_px; /* flow: its tolerances (0: 0.01, 1 px) */
+    int flow_thin;              /* flow: FLOW_THIN_* */
+    const char *depth_ref;      /* flow: a scene whose points score the depth maps (or NULL) */
+    FlowInitStats *flow_stats;       /* flow: filled when not NULL */
     uint64_t seed;
     int threads;
     const char *colmap_exe;     /* "colmap" */
