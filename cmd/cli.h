@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "core.h"
-#include "optim.h"
+#include "opts.h"
 
 static const char *cli_tool = "tool";
 #define CLI_MAX_THREADS 1024   /* --threads of every tool lies in [1, CLI_MAX_THREADS] */

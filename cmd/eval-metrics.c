@@ -106,7 +106,7 @@ int main(int argc, char **argv) {
     render_ctx_init(&rc, threads);
     GaussIn gin = gs_view(&gs);
     float bg[3] = {0, 0, 0};
-    if (to.white_bg) bg[0] = bg[1] = bg[2] = 1;
+    if (to.opt.white_bg) bg[0] = bg[1] = bg[2] = 1;
     int nv = scene_count(&s, split), k = 0;
     if (nv == 0) { fprintf(stderr, "eval-metrics: '%s' has no %s views\n", scene_path, split_name); return 1; }
     double psnr_sum = 0, ssim_sum = 0, tsum = 0;

@@ -27,7 +27,7 @@ int main(int argc, char **argv) {
     if (stage_open(a.scene, a.ckpt, a.override, &s, &gs, meta, &o) < 0) cli_fail();
     GnnReport rep;
     int threads = a.threads > 0 ? a.threads : omp_get_max_threads();
-    if (gnn_refine(&gs, &s, &meta->gnn, &o, gnn_seed(&o, (int)meta->iter), threads, &rep) < 0) cli_fail();
+    if (gnn_refine(&gs, &s, &meta->gnn, &o.gnn, gnn_seed(&o, (int)meta->iter), threads, &rep) < 0) cli_fail();
     if (ckpt_write(a.out, &gs, meta) < 0) cli_fail();
     char js[2048];
     if (gnn_report_json(&rep, js, sizeof js) < 0) cli_fail();

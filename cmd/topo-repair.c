@@ -25,7 +25,7 @@ int main(int argc, char **argv) {
     if (stage_open(a.scene, a.ckpt, a.override, &s, &gs, meta, &o) < 0) cli_fail();
     TopoReport rep;
     double t0 = tg_now();
-    if (topo_cycle(&gs, &s, &o, (int)meta->iter, a.threads, &rep) < 0) cli_fail();
+    if (topo_cycle(&gs, &s, &o.topo, (int)meta->iter, a.threads, &rep) < 0) cli_fail();
     double secs = tg_now() - t0;
     if (ckpt_write(a.out, &gs, meta) < 0) cli_fail();
     char js[2048];

@@ -59,8 +59,8 @@ int main(int argc, char **argv) {
     }
     if (!scene || !out) cli_usage_fail("%s", "--scene and --out are required");
     if (follow) {   /* NexusGS passes --densify_until_iter and --position_lr_max_steps = --iterations */
-        if (!strstr(override, "densify_until=")) o.densify_until = o.iters;
-        if (!strstr(override, "lr_pos_steps=")) o.lr_pos_steps = o.iters;
+        if (!strstr(override, "densify_until=")) o.opt.densify_until = o.opt.iters;
+        if (!strstr(override, "lr_pos_steps=")) o.opt.lr_pos_steps = o.opt.iters;
     }
     Trainer *t = calloc(1, sizeof *t);
     if (!t) { fprintf(stderr, "train: out of memory\n"); return 1; }
@@ -97,7 +97,7 @@ int main(int argc, char **argv) {
     signal(SIGTERM, on_signal);
     if (!quiet)
         fprintf(stderr, "train: %d Gaussians, %d training views, extent %.4f, %d threads, from iteration %d to %d\n",
-                t->gs.n, t->n_train, t->extent, t->threads, t->iter, t->o.iters);
+                t->gs.n, t->n_train, t->extent, t->threads, t->iter, t->o.opt.iters);
     double t0 = tg_now();
     int start = t->iter;
     rc = trainer_run(t, out, save_every, &stop_flag);
@@ -120,11 +120,11 @@ int main(int argc, char **argv) {
     if (t->gnn_refines && gnn_report_json(&t->gnn_last, js, sizeof js) == 0)
         printf(", \"gnn_refines\": %d, \"gnn_seconds\": %.3f, \"gnn_last\": %s", t->gnn_refines, t->t_gnn, js);
     if (t->budget_steps)
-        printf(", \"budget\": %d, \"budget_steps\": %d, \"budget_pruned\": %ld, \"budget_seconds\": %.3f", t->o.budget,
+        printf(", \"budget\": %d, \"budget_steps\": %d, \"budget_pruned\": %ld, \"budget_seconds\": %.3f", t->o.opt.budget,
                t->budget_steps, t->budget_pruned, t->t_budget);
     if (t->srb) {
         printf(", \"sem\": {\"labels\": \"%s\", \"from\": %d, \"steps\": %ld, \"seconds\": %.3f, \"classes_present\": %d, \"rare\": [",
-               t->o.labels, sem_start(&t->o), t->srb_steps, t->t_srb, t->sem_classes_present);
+               t->o.srb.labels, sem_start(&t->o), t->srb_steps, t->t_srb, t->sem_classes_present);
         for (int c = 0, k = 0; c < t->srb->n_classes; c++) if (t->srb->rare[c]) printf("%s%d", k++ ? ", " : "", c);
         printf("]}");
     }

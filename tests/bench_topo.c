@@ -3,7 +3,7 @@
  * (504x378, like fern at 1/8), with a disc-shaped hole and N/5000 floater clusters of 20.
  * The sheet's extent is fixed; its density grows with N. Prints one JSON line (seconds per
  * phase, medians over the repeats; peak RSS). Not a test: `make bench` runs it. */
-#include "topo.h"
+#include "opts.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -71,7 +71,7 @@ int main(int argc, char **argv) {
         make(&gs, N);
         n = gs.n;
         double t0 = tg_now();
-        if (topo_cycle(&gs, &s, &o, 1, threads, &rep) < 0) { fprintf(stderr, "bench_topo: %s\n", tg_errmsg()); return 1; }
+        if (topo_cycle(&gs, &s, &o.topo, 1, threads, &rep) < 0) { fprintf(stderr, "bench_topo: %s\n", tg_errmsg()); return 1; }
         tt[k] = tg_now() - t0;
         tg[k] = rep.t_graph; tc[k] = rep.t_components; th[k] = rep.t_holes; tr[k] = rep.t_repair;
         gs_free(&gs);

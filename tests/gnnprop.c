@@ -3,7 +3,7 @@
  * After one refinement the patch's colour error must fall by >= 50% (mode 1, the default),
  * and visible Gaussians must not change; the paper's mode 0 is measured and reported.
  * usage: gnnprop [steps [threads]] */
-#include "appear.h"
+#include "opts.h"
 #include <stdlib.h>
 #include <string.h>
 
@@ -62,11 +62,11 @@ int main(int argc, char **argv) {
         memcpy(before, gs.p[P_SH], sizeof(float) * SH_STRIDE * G * G);
         TrainOpts o;
         train_opts_default(&o);
-        o.gnn_mode = mode; o.gnn_ratio = 1; o.gnn_steps = steps; o.gnn_lr = 3e-3;
+        o.gnn.mode = mode; o.gnn.ratio = 1; o.gnn.steps = steps; o.gnn.lr = 3e-3;
         Gnn *gnn = NULL;
         GnnReport rep = {0};
         double e0 = colour_err(&gs, 1), v0 = colour_err(&gs, 0);
-        if (gnn_refine_vis(&gs, vis, &gnn, &o, 5, threads, &rep) < 0) { printf("FAIL gnn_refine: %s\n", tg_errmsg()); return 1; }
+        if (gnn_refine_vis(&gs, vis, &gnn, &o.gnn, 5, threads, &rep) < 0) { printf("FAIL gnn_refine: %s\n", tg_errmsg()); return 1; }
         double e1 = colour_err(&gs, 1), v1 = colour_err(&gs, 0), vmax = 0;
         for (int i = 0; i < G * G; i++)
             if (vis[i]) for (int c = 0; c < 3; c++) { double d = fabs(C0 * (gs.p[P_SH][SH_STRIDE * i + c] - before[SH_STRIDE * i + c])); if (d > vmax) vmax = d; }

@@ -11,7 +11,7 @@
  *   eigen       the 3x3 symmetric eigen-solver on random and rank-deficient matrices
  * Prints "ok"/"FAIL" lines; exit 1 on a failure. */
 #include "graph.h"
-#include "topo.h"
+#include "opts.h"
 #include "import.h"
 #include <math.h>
 #include <stdio.h>
@@ -66,11 +66,11 @@ static void test_floater(void) {
     for (int a = 0; a < 20; a++) add_g(&gs, (double[3]){0.3 + 0.01 * (a % 5), 0.2 + 0.01 * (a / 5), 3}, 0.01, 0.01, QI, 0.9);
     Scene s = two_cams();
     TrainOpts o = opts();
-    o.topo_cams = 0;                /* pruning only */
+    o.topo.cams = 0;                /* pruning only */
     float before[1600 * 3];
     memcpy(before, gs.p[P_MEAN], sizeof before);
     TopoReport r;
-    int rc = topo_cycle(&gs, &s, &o, 100, 2, &r);
+    int rc = topo_cycle(&gs, &s, &o.topo, 100, 2, &r);
     CHECK(rc == 0 && r.components == 2 && r.pruned_components == 1 && r.pruned_gaussians == 20 && gs.n == 1600 &&
           !memcmp(before, gs.p[P_MEAN], sizeof before),
           "floater: %d components, %d pruned (%d Gaussians); the 1600 plane Gaussians kept unchanged", r.components,
@@ -93,15 +93,15 @@ static void test_bridge(void) {
     Scene s = two_cams();
     TrainOpts o = opts();
     TopoReport r;
-    int rc = topo_cycle(&gs, &s, &o, 100, 2, &r);
-    int nb = gs.n - n0, ok = rc == 0 && r.bridges == o.topo_bridge_n && nb == o.topo_bridge_n;
+    int rc = topo_cycle(&gs, &s, &o.topo, 100, 2, &r);
+    int nb = gs.n - n0, ok = rc == 0 && r.bridges == o.topo.bridge_n && nb == o.topo.bridge_n;
     /* the closest cross-patch pair overall is 0.3 apart (x = -0.15 and 0.15, same y) */
     double worst = 0;
     if (ok) {
         const float *A = NULL, *B = NULL;
         /* the bridge endpoints: the existing Gaussians at t = 0 and t = 1 of the new points' line */
         const float *p1 = gs.p[P_MEAN] + 3 * (size_t)n0, *pB = gs.p[P_MEAN] + 3 * (size_t)(gs.n - 1);
-        double step[3], Bn = o.topo_bridge_n;
+        double step[3], Bn = o.topo.bridge_n;
         for (int k = 0; k < 3; k++) step[k] = (pB[k] - p1[k]) / (Bn - 1);
         double a[3], b[3];
         for (int k = 0; k < 3; k++) { a[k] = p1[k] - step[k]; b[k] = pB[k] + step[k]; }
@@ -118,10 +118,10 @@ static void test_bridge(void) {
             for (int k = 0; k < 3; k++) worst = fmax(worst, fabs(p[k] - ((1 - t) * A[k] + t * B[k])));
         }
         ok = ok && worst < 1e-5;
-        for (int j = 0; j < nb; j++) ok = ok && gs.protect_until[n0 + j] == 100 + o.topo_grace;
+        for (int j = 0; j < nb; j++) ok = ok && gs.protect_until[n0 + j] == 100 + o.topo.grace;
     }
     CHECK(ok, "bridge: %d components on the boundary, %d bridge Gaussians on the 0.3-long closest cross-patch segment at "
-          "t = b/(B+1) (worst offset %.1e), protected until %d", r.boundary_components, nb, worst, 100 + o.topo_grace);
+          "t = b/(B+1) (worst offset %.1e), protected until %d", r.boundary_components, nb, worst, 100 + o.topo.grace);
     free(X0); gs_free(&gs); scene_free(&s);
 }
 
@@ -149,7 +149,7 @@ static void test_fill(void) {
     Scene s = two_cams();
     TrainOpts o = opts();
     TopoReport r;
-    int rc = topo_cycle(&gs, &s, &o, 100, 2, &r);
+    int rc = topo_cycle(&gs, &s, &o.topo, 100, 2, &r);
     int nf = gs.n - n0, inside = 0;
     double worst_deg = 0;
     for (int j = 0; j < nf; j++) {
@@ -181,10 +181,10 @@ static void test_protect(void) {
     tg_rng_seed(&rng, 1);
     DensifyReport rep;
     for (int i = 0; i < gs.n; i++) gs.denom[i] = 1;
-    densify_and_prune(&gs, &o, 1.0, 0, 1000, &rng, &rep);
+    densify_and_prune(&gs, &o.opt, 1.0, 0, 1000, &rng, &rep);
     int kept = gs.n == 4;
     for (int i = 0; i < gs.n; i++) gs.denom[i] = 1;
-    densify_and_prune(&gs, &o, 1.0, 0, 1600, &rng, &rep);
+    densify_and_prune(&gs, &o.opt, 1.0, 0, 1600, &rng, &rep);
     CHECK(kept && gs.n == 3, "protect: transparent protected Gaussian kept at 1000 (n %d), pruned at 1600 after its grace (n %d)",
           kept ? 4 : -1, gs.n);
     gs_free(&gs);
@@ -201,11 +201,11 @@ static void test_budget(void) {
         for (int i = 0; i < 20; i++) add_g(&gs, (double[3]){i * 0.1, 0, 5}, i % 2 ? 0.05 : 0.001, 0.001, QI, 0.5);
         for (int i = 0; i < 20; i++) { gs.accum[i] = 1e-3f * (1 + ((i * 7) % 20)); gs.denom[i] = 1; }   /* distinct, above 2e-4 */
         TrainOpts o = opts();
-        o.split_n = N; o.max_gaussians = cap;
+        o.opt.split_n = N; o.opt.max_gaussians = cap;
         tg_rng rng;
         tg_rng_seed(&rng, 1);
         DensifyReport rep;
-        densify_and_prune(&gs, &o, 1.0, 0, 1000, &rng, &rep);
+        densify_and_prune(&gs, &o.opt, 1.0, 0, 1000, &rng, &rep);
         /* the expected growth: candidates by gradient, largest first, while they fit */
         int want = 20, order[20], capped = 0;
         for (int i = 0; i < 20; i++) order[i] = i;
@@ -245,10 +245,10 @@ static void test_degenerate(void) {
         if (rc == 0) graph_free(&g);
         Scene s = two_cams();
         TrainOpts o = opts();
-        o.topo_smin = 2;
+        o.topo.smin = 2;
         TopoReport r;
         if (c == 2) for (int i = 0; i < n; i++) for (int k = 0; k < 3; k++) gs.p[P_SCALE][3 * i + k] = -60;   /* the renderer needs finite logs */
-        int rc2 = topo_cycle(&gs, &s, &o, 10, 2, &r);
+        int rc2 = topo_cycle(&gs, &s, &o.topo, 10, 2, &r);
         CHECK(sane && rc2 == 0 && all_finite(&gs), "degenerate (%s, n=%d): graph defined, cycle ran (%d -> %d Gaussians, %d fills, %d bridges), all finite",
               names[c], n, r.n_before, r.n_after, r.fills, r.bridges);
         gs_free(&gs); scene_free(&s);

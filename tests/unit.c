@@ -24,7 +24,7 @@
 #include "import.h"
 #include "loss.h"
 #include "metrics.h"
-#include "optim.h"
+#include "opts.h"
 #include "ply.h"
 #include "scene.h"
 #include "seg.h"
@@ -414,13 +414,13 @@ static int test_presets(void) {
     TrainOpts d;
     train_opts_default(&d);
     CHECK(ok && !memcmp(&a, &d, sizeof a), "preset 3dgs = the defaults");
-    CHECK(ok && b.split_n == 4 && b.split_keep_centre && b.densify_grad == 0.0005 && b.sh_interval == 500 &&
-          b.lr_scaling == 0.03 && b.prune_screen == 0 && b.opacity_reset_value == 0.05 && b.iters == 30000,
+    CHECK(ok && b.opt.split_n == 4 && b.opt.split_keep_centre && b.opt.densify_grad == 0.0005 && b.opt.sh_interval == 500 &&
+          b.opt.lr_scaling == 0.03 && b.opt.prune_screen == 0 && b.opt.opacity_reset_value == 0.05 && b.opt.iters == 30000,
           "preset nexusgs: split 4 (centre kept), grad 5e-4, SH every 500, scaling lr 0.03, no size pruning, reset to 0.05");
     int r3[8], rn[8], k3 = 0, kn = 0;
     for (int it = 1; it <= 12000; it++) {
-        if (opacity_reset_due(&a, it) && k3 < 8) r3[k3++] = it;
-        if (opacity_reset_due(&b, it) && kn < 8) rn[kn++] = it;
+        if (opacity_reset_due(&a.opt, it) && k3 < 8) r3[k3++] = it;
+        if (opacity_reset_due(&b.opt, it) && kn < 8) rn[kn++] = it;
     }
     CHECK(k3 == 4 && r3[0] == 3000 && r3[1] == 6000 && r3[3] == 12000, "3dgs resets opacity at 3000, 6000, 9000, 12000 (%d found)", k3);
     CHECK(kn == 4 && rn[0] == 2001 && rn[1] == 5001 && rn[2] == 8001 && rn[3] == 11001, "nexusgs resets opacity at 2001, 5001, 8001, 11001 (%d found)", kn);

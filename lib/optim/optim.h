@@ -5,14 +5,8 @@
 #define TG_OPTIM_H
 #include "gauss.h"
 
-/* One option: name (flag is --name with '_' -> '-'), type ('i' int, 'd' double, 's' string of
- * at most 511 bytes, default empty), offset in TrainOpts, default, the closed range [min, max]
- * a number must lie in (unused for strings), help, and late: 1 for an option newer than the
- * checkpoint format, which the options text holds only when it is not at its default (a run
- * that leaves it alone writes the checkpoint an older binary wrote; one without it reads
- * the default). */
-typedef struct { const char *name; char type; size_t off; double def, min, max; const char *help; int late; } OptDef;
-
+/* The options of the 3DGS optimizer and its density control (the prior-free part of
+ * train's options; the table of names, defaults and ranges is train's, lib/train/opts.c). */
 typedef struct {
     int iters, seed, sh_degree, sh_interval;
     double lr_pos_init, lr_pos_final, lr_pos_delay_mult; int lr_pos_steps;
@@ -23,22 +17,14 @@ typedef struct {
     int opacity_reset;
     double prune_opacity, prune_screen, prune_world;
     int prune_screen_live;
+    double prune_score;         /* opacity pruning of a scored Gaussian also needs its survival
+                                 * score below this (the GNN's tau_prune) */
     int split_n;
     int max_gaussians;          /* densification grows the set to at most this many (0: no cap) */
     int split_keep_centre;      /* 1: NexusGS split (N-1 samples at std scale (N-1), plus one at the centre) */
     int opacity_reset_first;    /* first reset iteration, later ones every opacity_reset (0: = opacity_reset) */
     double opacity_reset_value; /* reset opacities to min(o, this) */
     double lambda_opacity;      /* opacity entropy loss weight (paper Eq. 16) */
-    /* topology cycle (topo.h); topo_every 0 = off */
-    int topo_every, topo_from, topo_K, topo_k, topo_smin, topo_cams, topo_bridge_n, topo_fill_k, topo_fill_max, topo_grace;
-    double topo_tau_alpha, topo_eta;
-    /* SRB loss (srb.h); lambda_sem 0 = off */
-    double lambda_sem, sem_percentile, sem_w_base, sem_w_rare, sem_w_edge;
-    int sem_from;
-    /* appearance GNN (appear.h); gnn_every 0 = off */
-    int gnn_every, gnn_from, gnn_K, gnn_k, gnn_steps, gnn_mode;
-    double gnn_ratio, gnn_lr, gnn_w_res, gnn_mask, gnn_tau_s, gnn_tau_prune, gnn_lambda_vis, gnn_lambda_inv, gnn_lambda_score;
-    char labels[512];           /* label maps from seg-labels (type 's') */
     int white_bg;
     /* prior-free regularizers of the sparse-view literature; off in the paper-recipe rows */
     double dropout;             /* DropGaussian: training renders drop each Gaussian with rate
@@ -48,39 +34,15 @@ typedef struct {
     /* the Gaussian budget (budget.h); budget 0 = off */
     int budget, budget_every, budget_from;
     double budget_free;
-} TrainOpts;
+} OptimOpts;
 
-extern const OptDef train_optdefs[];
-extern const int train_noptdefs;
-void train_opts_default(TrainOpts *o);
-/* named option sets: "3dgs" (the reference defaults), "nexusgs" (see README); -1 unknown.
- * *follow_iters is set when the preset ties densify_until and lr_pos_steps to iters. */
-int train_opts_preset(TrainOpts *o, const char *name, int *follow_iters);
-/* the first iteration with the SRB loss: sem_from, or 2/3 of iters when sem_from < 0 */
-int sem_start(const TrainOpts *o);
-/* the first iteration of the GNN window: gnn_from, or iters - iters / 100 when gnn_from < 0 */
-int gnn_start(const TrainOpts *o);
-/* is a GNN refinement due at the end of iteration it (it < iters) */
-int gnn_due(const TrainOpts *o, int it);
 /* is a significance step due before iteration it (after it - 1 completed iterations): with
  * a budget, at budget_from and every budget_every after it up to densify_until, and at it */
-int budget_due(const TrainOpts *o, int it);
+int budget_due(const OptimOpts *o, int it);
 /* densification's cap on the set: the smaller of max_gaussians and budget that is set (0: none) */
-int growth_cap(const TrainOpts *o);
-/* the refinement's seed at iteration it */
-uint64_t gnn_seed(const TrainOpts *o, int it);
+int growth_cap(const OptimOpts *o);
 /* is iteration it an opacity-reset iteration */
-int opacity_reset_due(const TrainOpts *o, int it);
-/* "name=value\n" lines */
-int train_opts_format(const TrainOpts *o, char *buf, size_t cap);
-int train_opts_parse_text(TrainOpts *o, const char *text);
-/* the name of the first option whose value differs between a and b, or NULL when none does */
-const char *train_opts_diff(const TrainOpts *a, const TrainOpts *b);
-/* sets one option from its name and value string; -1 unknown, -2 not a number of its type,
- * -3 outside [min, max] (o is left unchanged on every failure) */
-int train_opts_set(TrainOpts *o, const char *name, const char *value);
-/* the table row of an option, or NULL */
-const OptDef *train_optdef(const char *name);
+int opacity_reset_due(const OptimOpts *o, int it);
 
 /* log-linear schedule of the reference (get_expon_lr_func, no delay steps) */
 double lr_expon(double init, double final, double delay_mult, int max_steps, int step);
@@ -112,7 +74,7 @@ typedef struct { int cloned, split, pruned, capped; } DensifyReport;
 /* densify_and_prune: clone small, split large (N = split_n, scale / (0.8 N)), prune by opacity
  * (and by size when size_threshold > 0); statistics reset afterwards. With max_gaussians,
  * only the candidates of largest gradient that fit the budget grow (capped: the others). */
-int densify_and_prune(Gaussians *gs, const TrainOpts *o, double extent, double size_threshold,
+int densify_and_prune(Gaussians *gs, const OptimOpts *o, double extent, double size_threshold,
                       int iter, tg_rng *rng, DensifyReport *rep);
 /* opacity <- min(opacity, value), its Adam moments zeroed, survival scores cleared (-1) */
 void reset_opacity(Gaussians *gs, double value);

@@ -91,9 +91,9 @@ static void normal_of(const float *ls, const float *q, double n[3]) {
 
 typedef struct { double loss_first, loss_last, dvis, dinv; long nvis_vals, ninv_vals; int edges; double score_sum; } BatchOut;
 
-static int refine_batch(Gaussians *gs, const int *idx, int B, const uint8_t *vis_all, Gnn *g, const TrainOpts *o,
+static int refine_batch(Gaussians *gs, const int *idx, int B, const uint8_t *vis_all, Gnn *g, const GnnOpts *o,
                         tg_rng *rng, int threads, GnnReport *rep, BatchOut *bo) {
-    int rc = -1, K = o->gnn_K < B - 1 ? o->gnn_K : B - 1, k = o->gnn_k < K ? o->gnn_k : K;
+    int rc = -1, K = o->K < B - 1 ? o->K : B - 1, k = o->k < K ? o->k : K;
     float *mean = malloc(sizeof(float) * 3 * B), *ls = malloc(sizeof(float) * 3 * B), *rot = malloc(sizeof(float) * 4 * B);
     real *x = NULL, *xin = NULL, *e = NULL, *dout = NULL, *a = NULL, *abar = NULL;
     double *beta = NULL, *n = NULL;
@@ -150,7 +150,7 @@ static int refine_batch(Gaussians *gs, const int *idx, int B, const uint8_t *vis
     for (int i = 0; i < B; i++) {   /* vbar_i: the visible fraction of i's neighbourhood (self included) */
         int cnt = 0;
         for (int kk = gg.off[i]; kk < gg.off[i + 1]; kk++) cnt += v[gg.adj[kk]];
-        double vbar = (double)cnt / (gg.off[i + 1] - gg.off[i]), b = o->gnn_w_res * (1 - vbar) * (v[i] ? 1 : 2);
+        double vbar = (double)cnt / (gg.off[i + 1] - gg.off[i]), b = o->w_res * (1 - vbar) * (v[i] ? 1 : 2);
         beta[i] = b > 1 ? 1 : b;
     }
     /* mode 0 targets: the mean appearance of the visible neighbours */
@@ -169,16 +169,16 @@ static int refine_batch(Gaussians *gs, const int *idx, int B, const uint8_t *vis
     }
     /* training */
     double t1 = tg_now();
-    const double tau = o->gnn_tau_s > 1e-6 ? o->gnn_tau_s : 1e-6;
+    const double tau = o->tau_s > 1e-6 ? o->tau_s : 1e-6;
     int trained = 0;   /* mode 1: did any step see a masked visible node (else there is nothing to apply) */
-    for (int step = 0; step <= o->gnn_steps; step++) {
-        int apply = step == o->gnn_steps;   /* the last pass applies instead of training */
+    for (int step = 0; step <= o->steps; step++) {
+        int apply = step == o->steps;   /* the last pass applies instead of training */
         memcpy(xin, x, sizeof(real) * B * D);
         int nmask = 0;
         for (int i = 0; i < B; i++) {
             mask[i] = 0;
-            if (o->gnn_mode == 1) {
-                mask[i] = !v[i] || (!apply && tg_rng_uniform(rng) < o->gnn_mask);
+            if (o->mode == 1) {
+                mask[i] = !v[i] || (!apply && tg_rng_uniform(rng) < o->mask);
                 if (mask[i]) memset(xin + (size_t)i * D + COL_APPEAR, 0, sizeof(real) * A);   /* = the batch mean */
                 nmask += mask[i] && v[i];
             }
@@ -191,10 +191,10 @@ static int refine_batch(Gaussians *gs, const int *idx, int B, const uint8_t *vis
             for (int i = 0; i < B; i++) {
                 int gi = idx[i];
                 const real *ui = u + (size_t)i * DO;
-                if (o->gnn_mode == 0 || (!v[i] && trained)) {
+                if (o->mode == 0 || (!v[i] && trained)) {
                     for (int cc = 0; cc < A; cc++) {
                         double ai = a[(size_t)i * A + cc], an;
-                        if (o->gnn_mode == 0) an = ai + beta[i] * sda[cc] * ui[cc];
+                        if (o->mode == 0) an = ai + beta[i] * sda[cc] * ui[cc];
                         else an = ai + beta[i] * (mua[cc] + sda[cc] * ui[cc] - ai);
                         if (v[i]) bo->dvis += fabs(an - ai); else bo->dinv += fabs(an - ai);
                         if (cc == 0) gs->p[P_OPAC][gi] = (float)an;
@@ -216,12 +216,12 @@ static int refine_batch(Gaussians *gs, const int *idx, int B, const uint8_t *vis
         for (int i = 0; i < B; i++) {
             const real *ui = u + (size_t)i * DO;
             real *di = dout + (size_t)i * DO;
-            if (o->gnn_mode == 0) {
+            if (o->mode == 0) {
                 if (v[i]) {
-                    double w = o->gnn_lambda_vis / nvis;
+                    double w = o->lambda_vis / nvis;
                     for (int cc = 0; cc < A; cc++) { double r = beta[i] * ui[cc]; L += w * r * r; di[cc] += (real)(2 * w * r * beta[i]); }
                 } else if (!isnan(abar[(size_t)i * A])) {
-                    double w = o->gnn_lambda_inv / ninv_t;
+                    double w = o->lambda_inv / ninv_t;
                     for (int cc = 0; cc < A; cc++) {
                         double r = (a[(size_t)i * A + cc] + beta[i] * sda[cc] * ui[cc] - abar[(size_t)i * A + cc]) / sda[cc];
                         L += w * r * r;
@@ -229,7 +229,7 @@ static int refine_batch(Gaussians *gs, const int *idx, int B, const uint8_t *vis
                     }
                 }
             } else if (mask[i] && v[i]) {
-                double w = o->gnn_lambda_inv / nmask;
+                double w = o->lambda_inv / nmask;
                 for (int cc = 0; cc < A; cc++) {
                     double r = ui[cc] - (a[(size_t)i * A + cc] - mua[cc]) / sda[cc];
                     L += w * r * r;
@@ -237,7 +237,7 @@ static int refine_batch(Gaussians *gs, const int *idx, int B, const uint8_t *vis
                 }
             }
             /* survival score: BCE(sigmoid(s / tau), v), log-sigmoid form */
-            double z = ui[A] / tau, p = 1 / (1 + exp(-z)), w = o->gnn_lambda_score / B;
+            double z = ui[A] / tau, p = 1 / (1 + exp(-z)), w = o->lambda_score / B;
             L += w * (v[i] ? log1p(exp(-fabs(z))) + fmax(-z, 0) : log1p(exp(-fabs(z))) + fmax(z, 0));
             di[A] += (real)(w * (p - v[i]) / tau);
         }
@@ -246,7 +246,7 @@ static int refine_batch(Gaussians *gs, const int *idx, int B, const uint8_t *vis
         bo->loss_last = L;
         memset(g->grad, 0, sizeof(real) * g->s.n_params);
         if (gnn_backward(g, &gg, xin, e, &c, dout, NULL, NULL, threads) < 0) goto done;
-        gnn_adam(g, o->gnn_lr, threads);
+        gnn_adam(g, o->lr, threads);
     }
     rep->t_train += tg_now() - t1;
     rc = 0;
@@ -259,16 +259,16 @@ done:
     return rc;
 }
 
-int gnn_refine_vis(Gaussians *gs, const uint8_t *vis, Gnn **gnn, const TrainOpts *o, uint64_t seed, int threads, GnnReport *rep) {
+int gnn_refine_vis(Gaussians *gs, const uint8_t *vis, Gnn **gnn, const GnnOpts *o, uint64_t seed, int threads, GnnReport *rep) {
     double t0 = tg_now();
     memset(rep, 0, sizeof *rep);
-    if (!(o->gnn_ratio > 0 && o->gnn_ratio <= 1)) return tg_err("--gnn-ratio %g is not in (0, 1]", o->gnn_ratio);
-    if (o->gnn_mode != 0 && o->gnn_mode != 1) return tg_err("--gnn-mode %d is not 0 or 1", o->gnn_mode);
-    if (!(o->gnn_mask >= 0 && o->gnn_mask <= 1)) return tg_err("--gnn-mask %g is not in [0, 1]", o->gnn_mask);
+    if (!(o->ratio > 0 && o->ratio <= 1)) return tg_err("--gnn-ratio %g is not in (0, 1]", o->ratio);
+    if (o->mode != 0 && o->mode != 1) return tg_err("--gnn-mode %d is not 0 or 1", o->mode);
+    if (!(o->mask >= 0 && o->mask <= 1)) return tg_err("--gnn-mask %g is not in [0, 1]", o->mask);
     if (*gnn && ((*gnn)->s.d_in != GNN_D_IN || (*gnn)->s.d_edge != GNN_D_EDGE || (*gnn)->s.d_out != GNN_D_OUT))
         return tg_err("the checkpoint's GNN has %d/%d/%d node/edge/output features, this build uses %d/%d/%d", (*gnn)->s.d_in,
                       (*gnn)->s.d_edge, (*gnn)->s.d_out, GNN_D_IN, GNN_D_EDGE, GNN_D_OUT);
-    if (o->gnn_steps < 0 || o->gnn_k < 1 || o->gnn_K < o->gnn_k) return tg_err("GNN options: steps %d, k %d, K %d", o->gnn_steps, o->gnn_k, o->gnn_K);
+    if (o->steps < 0 || o->k < 1 || o->K < o->k) return tg_err("GNN options: steps %d, k %d, K %d", o->steps, o->k, o->K);
     if (!*gnn) {
         GnnShape s;
         gnn_shape(&s, GNN_D_IN, GNN_D_EDGE, 64, (int[]){4, 4, 1}, GNN_D_OUT);
@@ -284,7 +284,7 @@ int gnn_refine_vis(Gaussians *gs, const uint8_t *vis, Gnn **gnn, const TrainOpts
     if (!perm) return tg_err("out of memory");
     for (int i = 0; i < N; i++) perm[i] = i;
     for (int i = N - 1; i > 0; i--) { int j = (int)(tg_rng_u32(&rng) % (uint32_t)(i + 1)); int t = perm[i]; perm[i] = perm[j]; perm[j] = t; }
-    int nb = (int)ceil(1.0 / o->gnn_ratio - 1e-9);
+    int nb = (int)ceil(1.0 / o->ratio - 1e-9);
     if (nb < 1) nb = 1;
     double sf = 0, sl = 0, dv = 0, di = 0, ss = 0;
     long nv = 0, ni = 0;
@@ -310,7 +310,7 @@ int gnn_refine_vis(Gaussians *gs, const uint8_t *vis, Gnn **gnn, const TrainOpts
     return rc;
 }
 
-int gnn_refine(Gaussians *gs, const Scene *sc, Gnn **gnn, const TrainOpts *o, uint64_t seed, int threads, GnnReport *rep) {
+int gnn_refine(Gaussians *gs, const Scene *sc, Gnn **gnn, const GnnOpts *o, uint64_t seed, int threads, GnnReport *rep) {
     uint8_t *vis = malloc(gs->n > 0 ? (size_t)gs->n : 1);
     if (!vis) return tg_err("out of memory");
     double t0 = tg_now();

@@ -30,13 +30,28 @@
 #ifndef TG_APPEAR_H
 #define TG_APPEAR_H
 #include "gnn.h"
-#include "optim.h"
+#include "gauss.h"
 #include "scene.h"
 
 #define APPEAR_DIM 49           /* opacity logit + 48 SH coefficients */
 #define GNN_D_IN 59
 #define GNN_D_EDGE 5
 #define GNN_D_OUT 50
+
+/* the refinement's options (train's --gnn-* flags, lib/train/opts.c) */
+typedef struct {
+    int every, from;            /* in-loop schedule: every N iterations (T_build) in the window from
+                                 * `from` (-1: the last 1% of the run); every 0: off */
+    int K, k;                   /* graph: Euclidean candidates, Mahalanobis neighbours kept */
+    int steps;                  /* Adam steps per batch and refinement */
+    int mode;                   /* 0: the paper's losses; 1: masked visible inputs (see above) */
+    double ratio;               /* batches: uniform downsamples of this ratio */
+    double lr;                  /* Adam learning rate */
+    double w_res;               /* residual blend weight */
+    double mask;                /* mode 1: fraction of visible nodes masked per step */
+    double tau_s;               /* survival score temperature */
+    double lambda_vis, lambda_inv, lambda_score;
+} GnnOpts;
 
 typedef struct {
     int nodes, batches, visible, edges;
@@ -53,8 +68,8 @@ void morton_sort(const float *xyz, int *idx, int n);
 /* v[i] = 1 when Gaussian i colours at least one pixel of a training view of sc */
 int gaussian_visibility(const Gaussians *gs, const Scene *sc, int threads, uint8_t *vis);
 /* one refinement of every Gaussian; *gnn is created on the first call */
-int gnn_refine(Gaussians *gs, const Scene *sc, Gnn **gnn, const TrainOpts *o, uint64_t seed, int threads, GnnReport *rep);
+int gnn_refine(Gaussians *gs, const Scene *sc, Gnn **gnn, const GnnOpts *o, uint64_t seed, int threads, GnnReport *rep);
 /* the same with a given visibility (tests) */
-int gnn_refine_vis(Gaussians *gs, const uint8_t *vis, Gnn **gnn, const TrainOpts *o, uint64_t seed, int threads, GnnReport *rep);
+int gnn_refine_vis(Gaussians *gs, const uint8_t *vis, Gnn **gnn, const GnnOpts *o, uint64_t seed, int threads, GnnReport *rep);
 int gnn_report_json(const GnnReport *r, char *buf, size_t cap);
 #endif

@@ -17,6 +17,14 @@
 #define SRB_MAX_CLASSES 4096
 #define SRB_NO_BACKGROUND (-1)
 
+/* the loss's options (train's --lambda-sem, --sem-* and --labels flags, lib/train/opts.c) */
+typedef struct {
+    double lambda;              /* weight of L_SRB in the loss (0: off) */
+    int from;                   /* on after this iteration (-1: 2/3 of the run) */
+    double percentile, w_base, w_rare, w_edge;
+    char labels[512];           /* the label maps' folder (seg-labels) */
+} SrbOpts;
+
 typedef struct {
     double w_base, w_rare, w_edge;  /* paper: 0.2, 1.0, 1.0 */
     int n_classes;

@@ -68,7 +68,7 @@ static double dist2(const float *a, const float *b) {
     return x * x + y * y + z * z;
 }
 
-int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int threads, TopoReport *rep) {
+int topo_cycle(Gaussians *gs, const Scene *s, const TopoOpts *o, int iter, int threads, TopoReport *rep) {
     memset(rep, 0, sizeof *rep);
     int n = gs->n, rc = 0;
     rep->n_before = rep->n_after = n;
@@ -76,7 +76,7 @@ int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int 
     if (n == 0) return 0;
     double t0 = tg_now();
     Graph g;
-    if (graph_build(n, gs->p[P_MEAN], gs->p[P_SCALE], gs->p[P_ROT], o->topo_K, o->topo_k, threads, &g) < 0) return -1;
+    if (graph_build(n, gs->p[P_MEAN], gs->p[P_SCALE], gs->p[P_ROT], o->K, o->k, threads, &g) < 0) return -1;
     double t1 = tg_now();
     int *label = malloc(sizeof(int) * (size_t)n), *csize = malloc(sizeof(int) * (size_t)n);
     uint8_t *keep = malloc((size_t)n + 1);
@@ -91,9 +91,9 @@ int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int 
     int nc = graph_components(&g, label, csize);
     if (nc < 0) { rc = -1; goto done; }
     rep->components = nc;
-    for (int c = 0; c < nc; c++) if (csize[c] < o->topo_smin) rep->pruned_components++;
+    for (int c = 0; c < nc; c++) if (csize[c] < o->smin) rep->pruned_components++;
     for (int i = 0; i < n; i++) {
-        keep[i] = !(csize[label[i]] < o->topo_smin) || gs->protect_until[i] > iter;
+        keep[i] = !(csize[label[i]] < o->smin) || gs->protect_until[i] > iter;
         if (!keep[i]) rep->pruned_gaussians++;
     }
     double t2 = tg_now();
@@ -104,7 +104,7 @@ int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int 
     for (int i = 0; i < s->n_images; i++) if (s->img[i].split == SPLIT_TRAIN) tr[ntr++] = i;
     SceneImage best = {0};
     int best_holes = -1;
-    if (ntr >= 2 && o->topo_cams > 0) {
+    if (ntr >= 2 && o->cams > 0) {
         render_ctx_init(&rc_, threads);
         const SceneImage *i0 = &s->img[tr[0]];
         size_t np = (size_t)i0->w * i0->h;
@@ -114,15 +114,15 @@ int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int 
         GaussIn gin = gs_view(gs);
         real bg[3] = {0, 0, 0};
         for (int pr = 0; pr + 1 < ntr; pr++)
-            for (int k = 1; k <= o->topo_cams; k++) {
-                double t = (double)k / (o->topo_cams + 1);
+            for (int k = 1; k <= o->cams; k++) {
+                double t = (double)k / (o->cams + 1);
                 SceneImage ci = interp_cam(&s->img[tr[pr]], &s->img[tr[pr + 1]], t);
                 ci.w = i0->w; ci.h = i0->h; ci.fx = i0->fx; ci.fy = i0->fy; ci.cx = i0->cx; ci.cy = i0->cy;
                 Cam cam = scene_cam(&ci);
                 RenderOut out = {img, depth, alpha, NULL};
                 if (render_forward(&rc_, &gin, &cam, bg, &out) < 0) { free(tr); rc = -1; goto done; }
                 int holes = 0;
-                for (size_t p = 0; p < np; p++) holes += alpha[p] < o->topo_tau_alpha;
+                for (size_t p = 0; p < np; p++) holes += alpha[p] < o->tau_alpha;
                 if (holes > best_holes) {
                     best_holes = holes; best = ci; rep->cam_pair = pr; rep->cam_t = t;
                     memcpy(best_alpha, alpha, sizeof(real) * np); memcpy(best_depth, depth, sizeof(real) * np);
@@ -144,12 +144,12 @@ int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int 
         for (int y = 0; y < H; y++)
             for (int x = 0; x < W; x++) {
                 size_t p = (size_t)y * W + x;
-                int hole = best_alpha[p] < o->topo_tau_alpha, other = 0;
+                int hole = best_alpha[p] < o->tau_alpha, other = 0;
                 for (int dy = -2; dy <= 2 && !other; dy++)
                     for (int dx = -2; dx <= 2; dx++) {
                         int xx = x + dx, yy = y + dy;
                         if (xx < 0 || yy < 0 || xx >= W || yy >= H) continue;
-                        if ((best_alpha[(size_t)yy * W + xx] < o->topo_tau_alpha) != hole) { other = 1; break; }
+                        if ((best_alpha[(size_t)yy * W + xx] < o->tau_alpha) != hole) { other = 1; break; }
                     }
                 if (!other) continue;
                 float *px = hole ? hpix + 3 * (size_t)nhp++ : bpix + 3 * (size_t)nbp;
@@ -202,8 +202,8 @@ int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int 
                     if (d < bd) { bd = d; ba = bset[a]; bb = bset[b]; }
                 }
             }
-            for (int b = 1; b <= o->topo_bridge_n && ba >= 0; b++) {
-                double t = (double)b / (o->topo_bridge_n + 1);
+            for (int b = 1; b <= o->bridge_n && ba >= 0; b++) {
+                double t = (double)b / (o->bridge_n + 1);
                 NewG ng = {t <= 0.5 ? ba : bb, {0}, 0, {0}, {0}};
                 for (int k = 0; k < 3; k++) ng.mean[k] = (float)((1 - t) * X[3 * (size_t)ba + k] + t * X[3 * (size_t)bb + k]);
                 if (push(&add, &nadd, &addcap, ng) < 0) { rc = -1; goto done; }
@@ -216,8 +216,8 @@ int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int 
              * the normal is the smallest-eigenvalue eigenvector) make a plane; the new
              * Gaussian sits where the hole pixel's ray meets that plane, so it lands in the
              * hole, on the surface around it. */
-            int fk = o->topo_fill_k < nb ? o->topo_fill_k : nb;
-            int stride = o->topo_fill_max > 0 && nhp > o->topo_fill_max ? (nhp + o->topo_fill_max - 1) / o->topo_fill_max : 1;
+            int fk = o->fill_k < nb ? o->fill_k : nb;
+            int stride = o->fill_max > 0 && nhp > o->fill_max ? (nhp + o->fill_max - 1) / o->fill_max : 1;
             int nsub = nhp > 0 ? (nhp + stride - 1) / stride : 0;
             bxyz = malloc(sizeof(float) * 3 * (size_t)nb);
             float *sub = malloc(sizeof(float) * 3 * ((size_t)nsub + 1)), *gq = malloc(sizeof(float) * 3 * ((size_t)nsub + 1));
@@ -318,10 +318,10 @@ int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int 
         if (d < 0) { rc = -1; goto done; }
         memcpy(gs->p[P_MEAN] + 3 * (size_t)d, ng->mean, 12);
         if (ng->geom) { memcpy(gs->p[P_SCALE] + 3 * (size_t)d, ng->scale, 12); memcpy(gs->p[P_ROT] + 4 * (size_t)d, ng->rot, 16); }
-        float op = (float)o->topo_eta * sigmoidf_(gs->p[P_OPAC][ng->src]);
+        float op = (float)o->eta * sigmoidf_(gs->p[P_OPAC][ng->src]);
         op = op < 1e-6f ? 1e-6f : op > 0.999f ? 0.999f : op;
         gs->p[P_OPAC][d] = logitf_(op);
-        gs->protect_until[d] = iter + o->topo_grace;
+        gs->protect_until[d] = iter + o->grace;
         keep[d] = 1;
     }
     gs_compact(gs, keep);

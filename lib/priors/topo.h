@@ -26,8 +26,20 @@
 #ifndef TG_TOPO_H
 #define TG_TOPO_H
 #include "gauss.h"
-#include "optim.h"
 #include "scene.h"
+
+/* the cycle's options (train's --topo-* flags, lib/train/opts.c) */
+typedef struct {
+    int every, from;            /* in-loop schedule: every N iterations from `from` (every 0: off) */
+    int K, k;                   /* graph: Euclidean candidates, Mahalanobis neighbours kept */
+    int smin;                   /* prune components smaller than this */
+    int cams;                   /* hole cameras interpolated per consecutive training pair */
+    int bridge_n;               /* Gaussians per bridge (B) */
+    int fill_k, fill_max;       /* fill: boundary neighbours per plane, fills per cycle */
+    int grace;                  /* inserted Gaussians are protected from pruning this long */
+    double tau_alpha;           /* hole: rendered alpha below this */
+    double eta;                 /* inserted opacity = eta x the source's */
+} TopoOpts;
 
 typedef struct {
     int n_before, n_after;
@@ -39,8 +51,8 @@ typedef struct {
     double t_graph, t_components, t_holes, t_repair;
 } TopoReport;
 
-/* one cycle; o supplies the topo_* options; bg the render background */
-int topo_cycle(Gaussians *gs, const Scene *s, const TrainOpts *o, int iter, int threads, TopoReport *rep);
+/* one cycle at iteration iter */
+int topo_cycle(Gaussians *gs, const Scene *s, const TopoOpts *o, int iter, int threads, TopoReport *rep);
 /* adds b into a (counts and times; last camera kept) */
 void topo_report_add(TopoReport *a, const TopoReport *b);
 /* one JSON object, no newline */

@@ -39,19 +39,19 @@ static void refill_stack(Trainer *t) {
 /* SRB: the training views' label maps and the rare set of their pixel counts (srb.h) */
 static int srb_setup(Trainer *t) {
     const TrainOpts *o = &t->o;
-    if (!o->labels[0]) return tg_err("--lambda-sem needs --labels DIR (label maps from seg-labels)");
+    if (!o->srb.labels[0]) return tg_err("--lambda-sem needs --labels DIR (label maps from seg-labels)");
     LabelInfo li;
-    if (labels_info_read(o->labels, &li) < 0) return -1;
+    if (labels_info_read(o->srb.labels, &li) < 0) return -1;
     uint64_t *counts = calloc(li.n_classes, sizeof(uint64_t));
     if (!counts || !(t->srb = calloc(1, sizeof *t->srb))) { free(counts); return tg_err("out of memory"); }
     for (int k = 0; k < t->n_train; k++) {
         TrainImage *ti = &t->img[k];
-        if (!(ti->lab = labels_load(o->labels, &t->scene.img[t->train_idx[k]], &li))) { free(counts); return -1; }
+        if (!(ti->lab = labels_load(o->srb.labels, &t->scene.img[t->train_idx[k]], &li))) { free(counts); return -1; }
         labels_count(ti->lab, (size_t)ti->w * ti->h, li.n_classes, counts, NULL);
     }
     for (int c = 0; c < li.n_classes; c++) t->sem_classes_present += c != li.background && counts[c] > 0;
-    t->srb->w_base = o->sem_w_base; t->srb->w_rare = o->sem_w_rare; t->srb->w_edge = o->sem_w_edge;
-    int nr = srb_rare_set(t->srb, li.n_classes, counts, o->sem_percentile, li.background);
+    t->srb->w_base = o->srb.w_base; t->srb->w_rare = o->srb.w_rare; t->srb->w_edge = o->srb.w_edge;
+    int nr = srb_rare_set(t->srb, li.n_classes, counts, o->srb.percentile, li.background);
     free(counts);
     if (nr < 0) return -1;
     return 0;
@@ -90,7 +90,7 @@ static int trainer_common(Trainer *t, const char *scene_path, int threads) {
         t->lc.w = m->w; t->lc.h = m->h;
         ssim_target_stats(&t->lc, ti->rgb, ti->mu, ti->e2);
     }
-    if (t->o.lambda_sem > 0 && srb_setup(t) < 0) return -1;
+    if (t->o.srb.lambda > 0 && srb_setup(t) < 0) return -1;
     size_t n = (size_t)3 * maxw * maxh * sizeof(float);
     if (!(t->render = tg_alloc(n)) || !(t->d_render = tg_alloc(n))) return -1;
     render_ctx_init(&t->rc, t->threads);
@@ -100,17 +100,17 @@ static int trainer_common(Trainer *t, const char *scene_path, int threads) {
 int trainer_init(Trainer *t, const char *scene_path, const TrainOpts *o, int threads) {
     memset(t, 0, sizeof *t);
     t->o = *o;
-    if (o->sh_degree < 0 || o->sh_degree > 3) return tg_err("--sh-degree must be 0..3");
+    if (o->opt.sh_degree < 0 || o->opt.sh_degree > 3) return tg_err("--sh-degree must be 0..3");
     if (trainer_common(t, scene_path, threads) < 0) return -1;
     if (t->scene.n_points == 0) return tg_err("'%s': the scene has no initial points (import it with --init)", scene_path);
-    if (gs_init_points(&t->gs, t->scene.n_points, t->scene.xyz, t->scene.rgb, o->sh_degree) < 0) return -1;
-    tg_rng_seed(&t->rng, (uint64_t)o->seed);
+    if (gs_init_points(&t->gs, t->scene.n_points, t->scene.xyz, t->scene.rgb, o->opt.sh_degree) < 0) return -1;
+    tg_rng_seed(&t->rng, (uint64_t)o->opt.seed);
     refill_stack(t);
     return 0;
 }
 
 static int reset_due(const TrainOpts *o, int it) {
-    return opacity_reset_due(o, it) && (it < o->densify_until || o->opacity_reset_first > 0);
+    return opacity_reset_due(&o->opt, it) && (it < o->opt.densify_until || o->opt.opacity_reset_first > 0);
 }
 
 int trainer_resume(Trainer *t, const char *scene_path, const char *ckpt, const char *override, int threads) {
@@ -137,8 +137,8 @@ int trainer_resume(Trainer *t, const char *scene_path, const char *ckpt, const c
     }
     t->iter = (int)meta->iter;
     /* the opacity reset deferred from the last iteration of the run that wrote the checkpoint */
-    if (t->iter == stored.iters && reset_due(&stored, t->iter) && t->o.iters > t->iter)
-        reset_opacity(&t->gs, stored.opacity_reset_value);
+    if (t->iter == stored.opt.iters && reset_due(&stored, t->iter) && t->o.opt.iters > t->iter)
+        reset_opacity(&t->gs, stored.opt.opacity_reset_value);
     t->rng = meta->rng;
     t->n_stack = meta->n_stack;
     memcpy(t->stack, meta->stack, sizeof(int32_t) * meta->n_stack);
@@ -252,19 +252,19 @@ int trainer_save(Trainer *t, const char *path) {
 /* the step's learning rates (the position schedule at iteration it) */
 static void step_lr(const Trainer *t, int it, AdamLr *lr) {
     const TrainOpts *o = &t->o;
-    lr->lr[P_MEAN] = lr_expon(o->lr_pos_init * t->extent, o->lr_pos_final * t->extent, o->lr_pos_delay_mult, o->lr_pos_steps, it);
-    lr->lr[P_SCALE] = o->lr_scaling;
-    lr->lr[P_ROT] = o->lr_rotation;
-    lr->lr[P_OPAC] = o->lr_opacity;
-    lr->lr[P_SH] = o->lr_feature;
-    lr->lr_sh_rest = o->lr_feature / 20;
+    lr->lr[P_MEAN] = lr_expon(o->opt.lr_pos_init * t->extent, o->opt.lr_pos_final * t->extent, o->opt.lr_pos_delay_mult, o->opt.lr_pos_steps, it);
+    lr->lr[P_SCALE] = o->opt.lr_scaling;
+    lr->lr[P_ROT] = o->opt.lr_rotation;
+    lr->lr[P_OPAC] = o->opt.lr_opacity;
+    lr->lr[P_SH] = o->opt.lr_feature;
+    lr->lr_sh_rest = o->opt.lr_feature / 20;
 }
 
 /* --dropout: the step's multiplier per Gaussian, 0 (dropped, with probability r) or 1/(1 - r),
  * from a hash of (seed, iteration, index): the same at any thread count and after a resume */
 static int dropout_mask(Trainer *t, int it, GaussIn *gin) {
     const TrainOpts *o = &t->o;
-    double r = o->dropout * fmin(1.0, (double)it / o->dropout_steps);
+    double r = o->opt.dropout * fmin(1.0, (double)it / o->opt.dropout_steps);
     if (!(r > 0)) return 0;
     int n = t->gs.n;
     if (n > t->opac_mul_cap) {
@@ -274,7 +274,7 @@ static int dropout_mask(Trainer *t, int it, GaussIn *gin) {
     }
     const uint64_t thr = (uint64_t)(r * 18446744073709551616.0);
     const float keep = (float)(1 / (1 - r));
-    const uint64_t base = ((uint64_t)o->seed << 32 ^ (uint64_t)it) * 0x9E3779B97F4A7C15ULL;
+    const uint64_t base = ((uint64_t)o->opt.seed << 32 ^ (uint64_t)it) * 0x9E3779B97F4A7C15ULL;
 #pragma omp parallel for schedule(static) num_threads(t->threads)
     for (int i = 0; i < n; i++) {
         uint64_t z = base + (uint64_t)i * 0xBF58476D1CE4E5B9ULL;   /* splitmix64 finalizer */
@@ -289,7 +289,7 @@ static int dropout_mask(Trainer *t, int it, GaussIn *gin) {
 
 /* --opacity-decay: o <- decay o on every Gaussian, through its logit */
 static void opacity_decay(Trainer *t) {
-    const double d = t->o.opacity_decay;
+    const double d = t->o.opt.opacity_decay;
     float *x = t->gs.p[P_OPAC];
 #pragma omp parallel for schedule(static) num_threads(t->threads)
     for (int i = 0; i < t->gs.n; i++) {
@@ -302,7 +302,7 @@ static void opacity_decay(Trainer *t) {
  * and the least significant pruned down to budget x (1 - budget_free) */
 static int budget_step(Trainer *t, const real bg[3]) {
     const TrainOpts *o = &t->o;
-    int target = (int)(o->budget * (1 - o->budget_free));
+    int target = (int)(o->opt.budget * (1 - o->opt.budget_free));
     double t0 = tg_now();
     t->budget_steps++;
     if (t->gs.n > target) {
@@ -338,7 +338,7 @@ typedef struct {
 /* the active SH degree, and the next view from the camera stack (the reference's order) */
 static void step_view(Trainer *t, Step *s) {
     const TrainOpts *o = &t->o;
-    if (o->sh_interval > 0 && s->it % o->sh_interval == 0 && t->gs.sh_degree < t->gs.sh_max) t->gs.sh_degree++;
+    if (o->opt.sh_interval > 0 && s->it % o->opt.sh_interval == 0 && t->gs.sh_degree < t->gs.sh_max) t->gs.sh_degree++;
     if (t->n_stack == 0) refill_stack(t);
     int k = (int)(tg_rng_u32(&t->rng) % (uint32_t)t->n_stack);
     int view = t->stack[k];
@@ -347,7 +347,7 @@ static void step_view(Trainer *t, Step *s) {
     s->m = &t->scene.img[t->train_idx[view]];
     s->ti = &t->img[view];
     s->cam = scene_cam(s->m);
-    s->bg[0] = s->bg[1] = s->bg[2] = o->white_bg ? 1 : 0;
+    s->bg[0] = s->bg[1] = s->bg[2] = o->opt.white_bg ? 1 : 0;
 }
 
 /* before the render: non-finite Gaussians out, the budget's significance step, the
@@ -357,9 +357,9 @@ static int step_forward(Trainer *t, Step *s) {
     inject_fault(t, s->it, INJECT_PARAM);
     if ((t->check_params || s->it % 100 == 0) && drop_nonfinite(t, s->it) < 0) return -1;
     t->check_params = 0;
-    if (budget_due(o, s->it) && budget_step(t, s->bg) < 0) return -1;
+    if (budget_due(&o->opt, s->it) && budget_step(t, s->bg) < 0) return -1;
     s->gin = gs_view(&t->gs);
-    if (o->dropout > 0 && dropout_mask(t, s->it, &s->gin) < 0) return -1;
+    if (o->opt.dropout > 0 && dropout_mask(t, s->it, &s->gin) < 0) return -1;
     RenderOut out = {t->render, NULL, NULL, NULL};
     return render_forward(&t->rc, &s->gin, &s->cam, s->bg, &out);
 }
@@ -370,11 +370,11 @@ static void step_loss(Trainer *t, Step *s) {
     const SceneImage *m = s->m;
     t->lc.w = m->w; t->lc.h = m->h;
     double l1, ssim;
-    s->loss = photometric_loss(&t->lc, t->render, s->ti->rgb, s->ti->mu, s->ti->e2, (real)o->lambda_dssim, t->d_render, &l1, &ssim);
+    s->loss = photometric_loss(&t->lc, t->render, s->ti->rgb, s->ti->mu, s->ti->e2, (real)o->opt.lambda_dssim, t->d_render, &l1, &ssim);
     if (t->srb && s->it > sem_start(o)) {
         double ts = tg_now();
-        s->loss += o->lambda_sem * srb_l1_forward_backward(t->srb, s->ti->lab, m->w, m->h, t->render, s->ti->rgb, t->d_render,
-                                                           (real)o->lambda_sem, t->threads);
+        s->loss += o->srb.lambda * srb_l1_forward_backward(t->srb, s->ti->lab, m->w, m->h, t->render, s->ti->rgb, t->d_render,
+                                                           (real)o->srb.lambda, t->threads);
         t->t_srb += tg_now() - ts;
         t->srb_steps++;
     }
@@ -388,8 +388,8 @@ static void step_loss(Trainer *t, Step *s) {
 static void step_backward(Trainer *t, Step *s) {
     const TrainOpts *o = &t->o;
     int it = s->it;
-    s->densify_now = it < o->densify_until && it > o->densify_from && o->densify_interval > 0 && it % o->densify_interval == 0;
-    s->fused = t->fuse_adam && isfinite(s->loss) && !(o->lambda_opacity > 0) && !s->densify_now && !reset_due(o, it);
+    s->densify_now = it < o->opt.densify_until && it > o->opt.densify_from && o->opt.densify_interval > 0 && it % o->opt.densify_interval == 0;
+    s->fused = t->fuse_adam && isfinite(s->loss) && !(o->opt.lambda_opacity > 0) && !s->densify_now && !reset_due(o, it);
     s->lr = (AdamLr){{0}, 0, {0}};
     step_lr(t, it, &s->lr);
     s->is = (InjectSink){{inject_sink_fn}, &s->as, t->gs.n};
@@ -404,7 +404,7 @@ static void step_backward(Trainer *t, Step *s) {
     }
     render_backward(&t->rc, &s->gin, &s->cam, s->bg, t->d_render, &gg);
     if (s->fused) t->gs.grad_zero = 1;   /* the sink left gs->g as it was: zero */
-    if (o->lambda_opacity > 0) s->loss += opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->lambda_opacity, gg.opac);
+    if (o->opt.lambda_opacity > 0) s->loss += opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->opt.lambda_opacity, gg.opac);
     if (!s->fused) inject_fault(t, it, INJECT_GRAD);
 }
 
@@ -423,7 +423,7 @@ static int step_guard(Trainer *t, Step *s) {
             tg_log(TG_LOG_WARN, "train: warning: iteration %d: %ld Gaussian(s) with non-finite gradients (first %d) zeroed for this step\n",
                     it, s->as.nbad, s->as.first_bad);
         }
-        if (it < o->densify_until) densify_stats(&t->gs, t->rc.radius, s->m->w, s->m->h);
+        if (it < o->opt.densify_until) densify_stats(&t->gs, t->rc.radius, s->m->w, s->m->h);
         return 0;
     }
     if (!isfinite(s->loss)) {
@@ -465,13 +465,13 @@ static int step_densify(Trainer *t, Step *s) {
     const TrainOpts *o = &t->o;
     int it = s->it;
     if (s->fused) return 0;
-    if (it < o->densify_until) {
+    if (it < o->opt.densify_until) {
         densify_stats(&t->gs, t->rc.radius, s->m->w, s->m->h);
         if (s->densify_now) {
-            int first_reset = o->opacity_reset_first > 0 ? o->opacity_reset_first : o->opacity_reset;
-            double size_thr = (o->opacity_reset > 0 && it > first_reset) ? o->prune_screen : 0;
+            int first_reset = o->opt.opacity_reset_first > 0 ? o->opt.opacity_reset_first : o->opt.opacity_reset;
+            double size_thr = (o->opt.opacity_reset > 0 && it > first_reset) ? o->opt.prune_screen : 0;
             DensifyReport rep;
-            if (densify_and_prune(&t->gs, o, t->extent, size_thr, it, &t->rng, &rep) < 0) return -1;
+            if (densify_and_prune(&t->gs, &o->opt, t->extent, size_thr, it, &t->rng, &rep) < 0) return -1;
             for (int g = 0; g < P_GROUPS; g++) s->lr.skip[g] = 1;
         }
     }
@@ -481,7 +481,7 @@ static int step_densify(Trainer *t, Step *s) {
      * (3000 iterations of 3DGS) would otherwise save a transparent model. The opacity step is
      * skipped either way, so the resumed run equals the straight one. */
     if (reset_due(o, it)) {
-        if (it < o->iters) reset_opacity(&t->gs, o->opacity_reset_value);
+        if (it < o->opt.iters) reset_opacity(&t->gs, o->opt.opacity_reset_value);
         s->lr.skip[P_OPAC] = 1;
     }
     return 0;
@@ -507,10 +507,10 @@ static double step_psnr(const Trainer *t, const Step *s) {
  * appearance GNN on its window's schedule (gnn-refine does the same) */
 static int step_priors(Trainer *t, int it) {
     const TrainOpts *o = &t->o;
-    if (o->topo_every > 0 && it >= o->topo_from && it % o->topo_every == 0 && it < o->iters) {
+    if (o->topo.every > 0 && it >= o->topo.from && it % o->topo.every == 0 && it < o->opt.iters) {
         double t6 = tg_now();
         TopoReport rep;
-        if (topo_cycle(&t->gs, &t->scene, o, it, t->threads, &rep) < 0) return -1;
+        if (topo_cycle(&t->gs, &t->scene, &o->topo, it, t->threads, &rep) < 0) return -1;
         topo_report_add(&t->topo, &rep);
         t->topo_cycles++;
         t->t_topo += tg_now() - t6;
@@ -521,7 +521,7 @@ static int step_priors(Trainer *t, int it) {
     }
     if (gnn_due(o, it)) {
         double t7 = tg_now();
-        if (gnn_refine(&t->gs, &t->scene, &t->gnn, o, gnn_seed(o, it), t->threads, &t->gnn_last) < 0) return -1;
+        if (gnn_refine(&t->gs, &t->scene, &t->gnn, &o->gnn, gnn_seed(o, it), t->threads, &t->gnn_last) < 0) return -1;
         t->gnn_refines++;
         t->t_gnn += tg_now() - t7;
         if (t->verbose) {
@@ -547,7 +547,7 @@ int trainer_step(Trainer *t) {
     if (step_densify(t, &s) < 0) return -1;
     double t4 = tg_now();
     if (!s.fused) adam_step(&t->gs, &s.lr, t->threads);
-    if (t->o.opacity_decay < 1 && s.it < t->o.densify_until) opacity_decay(t);
+    if (t->o.opt.opacity_decay < 1 && s.it < t->o.opt.densify_until) opacity_decay(t);
     double t5 = tg_now();
     t->t_forward += t1 - t0; t->t_loss += t2 - t1; t->t_backward += t3 - t2;
     t->t_densify += t4 - t3; t->t_adam += t5 - t4;
@@ -573,21 +573,21 @@ static int snapshot(Trainer *t, double secs) {
 int trainer_run(Trainer *t, const char *out, int save_every, volatile int *stop) {
     double start = tg_now(), last = start, saving = 0;
     int first = t->iter;
-    while (t->iter < t->o.iters) {
+    while (t->iter < t->o.opt.iters) {
         if (stop && *stop) {
             if (out && trainer_save(t, out) < 0) return -1;
             return 1;
         }
         if (trainer_step(t) < 0) return -1;
         double now = tg_now();
-        if (t->verbose && (now - last > 2 || t->iter == t->o.iters || t->iter % 1000 == 0)) {
+        if (t->verbose && (now - last > 2 || t->iter == t->o.opt.iters || t->iter % 1000 == 0)) {
             double ips = (t->iter - first) / (now - start);
-            double eta = (t->o.iters - t->iter) / (ips > 0 ? ips : 1);
-            tg_log(TG_LOG_INFO, "iter %6d/%d  loss %.4f  psnr %5.2f  n %7d  %.1f it/s  eta %dm%02ds\n", t->iter, t->o.iters,
+            double eta = (t->o.opt.iters - t->iter) / (ips > 0 ? ips : 1);
+            tg_log(TG_LOG_INFO, "iter %6d/%d  loss %.4f  psnr %5.2f  n %7d  %.1f it/s  eta %dm%02ds\n", t->iter, t->o.opt.iters,
                     t->last_loss, t->last_psnr, t->gs.n, ips, (int)eta / 60, (int)eta % 60);
             last = now;
         }
-        if (out && save_every > 0 && t->iter % save_every == 0 && t->iter < t->o.iters)
+        if (out && save_every > 0 && t->iter % save_every == 0 && t->iter < t->o.opt.iters)
             if (trainer_save(t, out) < 0) return -1;
         if (t->snap_dir && save_every > 0 && t->iter % save_every == 0 && snapshot(t, tg_now() - start - saving) < 0) return -1;
         saving = t->snap_dir ? saving + (tg_now() - now) : saving;

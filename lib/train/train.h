@@ -2,8 +2,7 @@
 #ifndef TG_TRAIN_H
 #define TG_TRAIN_H
 #include "ckpt.h"
-#include "optim.h"
-#include "topo.h"
+#include "opts.h"
 #include "scene.h"
 #include "loss.h"
 #include "srb.h"
