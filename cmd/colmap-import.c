@@ -10,6 +10,7 @@ static void help(void) {
            "                     [--flow-near K] [--flow-epi PX] [--flow-preset P] [--flow-fb PX]\n"
            "                     [--flow-consist M] [--flow-consist-rel R] [--flow-consist-px PX]\n"
            "                     [--flow-thin random|confidence|voxel] [--depth-ref SCENE]\n"
+           "                     [--flow-method dis|deepflow|tvl1|rlof]\n"
            "LLFF: DIR/poses_bounds.npy + DIR/images_F/ (or DIR/images/, resized with OpenImageIO).\n"
            "COLMAP: DIR/sparse/0 (bin or txt) + DIR/images/; distorted cameras are undistorted\n"
            "with 'colmap image_undistorter'.\n"
@@ -33,6 +34,8 @@ static void help(void) {
            "training view and its K nearest (default 2), endpoints snapped onto the epipolar line\n"
            "and kept within PX pixels of it (default 1), back-projected with their colours;\n"
            "--init-points N keeps a seeded random N of them (default: random 10000, flow all).\n"
+           "--flow-method: the dense flow: dis (default), or OpenCV contrib's deepflow, tvl1 (dual\n"
+           "TV-L1) or rlof (dense robust local flow), each at OpenCV's defaults.\n"
            "--flow-preset: DIS 0 ultrafast, 1 fast, 2 medium, 3 medium at full resolution (default).\n"
            "--flow-fb PX: also drop matches whose backward flow does not return within PX pixels\n"
            "(forward-backward check; not in NexusGS; default 0 = off).\n"
@@ -100,6 +103,14 @@ int main(int argc, char **argv) {
             else cli_usage_fail("--flow-thin is random, confidence or voxel, not '%s'", t);
         }
         else if (!strcmp(a, "--depth-ref")) o.depth_ref = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--flow-method")) {
+            const char *t = cli_arg(argc, argv, &i);
+            if (!strcmp(t, "dis")) o.flow_method = FLOW_DIS;
+            else if (!strcmp(t, "deepflow")) o.flow_method = FLOW_DEEPFLOW;
+            else if (!strcmp(t, "tvl1")) o.flow_method = FLOW_TVL1;
+            else if (!strcmp(t, "rlof")) o.flow_method = FLOW_RLOF;
+            else cli_usage_fail("--flow-method is dis, deepflow, tvl1 or rlof, not '%s'", t);
+        }
         else if (!strcmp(a, "--colmap-exe")) o.colmap_exe = cli_arg(argc, argv, &i);
         else cli_usage_fail("unexpected argument '%s'", a);
     }

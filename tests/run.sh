@@ -189,6 +189,13 @@ PY
     then ok "colmap-import --flow-consist 1 --flow-thin $thin: $(grep -o 'agree with.*points;' "$T/e.txt") $(grep -o 'reference depths:[^,]*, [^,]*' "$T/e.txt")"
     else bad "colmap-import --flow-consist 1 --flow-thin $thin: $(cat "$T/fc.json" "$T/e.txt")"; fi
 done
+# the other dense flows of --init flow: each gives depths that pass the epipolar filter
+for m in deepflow tvl1 rlof; do
+    if $BIN/colmap-import --colmap "$T/synth" --init flow --views 4 --flow-method $m --out "$T/fm.scene" > "$T/fm.json" 2> "$T/e.txt" &&
+       [ "$(json_num "$T/fm.json" points)" -gt 1000 ] && grep -q "flow method $m" "$T/fm.scene"; then
+        ok "colmap-import --flow-method $m: $(grep -o '[0-9]* of [0-9]* training-view pixels have a depth' "$T/e.txt")"
+    else bad "colmap-import --flow-method $m: $(cat "$T/fm.json" "$T/e.txt")"; fi
+done
 
 # make's resume path: the command line that made a checkpoint, plus --resume, continues it
 # (a --preset given on resume must give the stored options; another preset is refused)
@@ -531,6 +538,7 @@ oor "colmap-import --downsample 0" "'--downsample' needs an integer in [1, 64]" 
 oor "colmap-import --views -1" "'--views' needs an integer in [0," "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init none --views -1 --out "$T/x.scene"
 oor "colmap-import --flow-epi -1" "'--flow-epi' needs a number in [0," "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-epi -1 --out "$T/x.scene"
 oor "colmap-import --flow-consist -1" "'--flow-consist' needs an integer in [0, 255]" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-consist -1 --out "$T/x.scene"
+expect_fail "colmap-import --flow-method farneback" "--flow-method is dis, deepflow, tvl1 or rlof, not 'farneback'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-method farneback --out "$T/x.scene"
 expect_fail "colmap-import --flow-thin grid" "--flow-thin is random, confidence or voxel, not 'grid'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-thin grid --out "$T/x.scene"
 oor "eval-metrics --repeat 0" "'--repeat' needs an integer in [1, 1000]" "$T/x.json" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --repeat 0 --out "$T/x.json"
 oor "topo-repair --topo-eta 2" "'--topo-eta' needs a number in [0, 1], not '2'" "$T/x.ckpt" $BIN/topo-repair --scene "$T/s.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt" --topo-eta 2

@@ -1,6 +1,6 @@
 /* flow.h - NexusGS-style dense initialization from optical flow and epipolar geometry.
  *
- * For each training view, DIS optical flow (OpenCV, cv_flow_dis in flow_cv.cpp) to its
+ * For each training view, DIS optical flow (OpenCV, cv_flow_dense in flow_cv.cpp) to its
  * nearest training views by camera-centre distance; every flow endpoint is snapped onto
  * the pair's epipolar line (fundamental matrix from the known poses and intrinsics) and
  * kept only when it was within epi_px of it; the depth along the source ray follows from
@@ -18,9 +18,12 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
-/* DIS flow from grey a to grey b (w x h): flow[(y*w+x)*2 + {0,1}] = displacement of pixel
- * (x, y) of a in b. preset: 0 ultrafast, 1 fast, 2 medium, 3 medium at full resolution. */
-int cv_flow_dis(const uint8_t *a, const uint8_t *b, int w, int h, int preset, float *flow);
+enum { FLOW_DIS = 0, FLOW_DEEPFLOW = 1, FLOW_TVL1 = 2, FLOW_RLOF = 3 };
+/* dense flow from grey a to grey b (w x h): flow[(y*w+x)*2 + {0,1}] = displacement of pixel
+ * (x, y) of a in b. method: FLOW_DIS (preset: 0 ultrafast, 1 fast, 2 medium, 3 medium at
+ * full resolution), FLOW_DEEPFLOW, FLOW_TVL1 (dual TV-L1), FLOW_RLOF (dense robust local
+ * flow), each at OpenCV's defaults. 0, or -1 when OpenCV fails. */
+int cv_flow_dense(int method, const uint8_t *a, const uint8_t *b, int w, int h, int preset, float *flow);
 #ifdef __cplusplus
 }
 #endif
@@ -28,7 +31,8 @@ int cv_flow_dis(const uint8_t *a, const uint8_t *b, int w, int h, int preset, fl
 typedef struct {
     int near_n;                 /* neighbour views per view (NexusGS: 2) */
     double epi_px;              /* epipolar distance threshold, pixels (NexusGS: 1) */
-    int preset;                 /* DIS preset, see cv_flow_dis */
+    int method;                 /* FLOW_*: the dense flow (NexusGS: a learned one; DIS by default) */
+    int preset;                 /* DIS preset, see cv_flow_dense */
     double fb_px;               /* > 0: forward-backward check, reject |f_ab(p) + f_ba(p + f_ab(p))| > fb_px
                                  * (not in NexusGS; 0 = off) */
     int consist_min;            /* > 0: keep a depth only when this many other training views agree

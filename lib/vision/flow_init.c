@@ -112,15 +112,15 @@ static uint8_t *pad_grey(const uint8_t *g, int w, int h, int W, int H) {
     return c;
 }
 
-/* DIS flow from a to b at a's pixels (a->w x a->h x 2). Views of different sizes (COLMAP's
+/* the flow from a to b at a's pixels (a->w x a->h x 2). Views of different sizes (COLMAP's
  * undistortion gives each camera its own) share a canvas of the larger size with a common
  * top-left origin; endpoints outside b are rejected later by flow_pair_depth. */
-static int pair_flow(const SceneImage *a, const uint8_t *ga, const SceneImage *b, const uint8_t *gb, int preset, float *flow) {
-    if (a->w == b->w && a->h == b->h) return cv_flow_dis(ga, gb, a->w, a->h, preset, flow);
+static int pair_flow(const SceneImage *a, const uint8_t *ga, const SceneImage *b, const uint8_t *gb, int method, int preset, float *flow) {
+    if (a->w == b->w && a->h == b->h) return cv_flow_dense(method, ga, gb, a->w, a->h, preset, flow);
     int W = a->w > b->w ? a->w : b->w, H = a->h > b->h ? a->h : b->h, rc = -1;
     uint8_t *ca = pad_grey(ga, a->w, a->h, W, H), *cb = pad_grey(gb, b->w, b->h, W, H);
     float *f = malloc((size_t)W * H * 2 * sizeof(float));
-    if (ca && cb && f && cv_flow_dis(ca, cb, W, H, preset, f) == 0) {
+    if (ca && cb && f && cv_flow_dense(method, ca, cb, W, H, preset, f) == 0) {
         for (int y = 0; y < a->h; y++) memcpy(flow + (size_t)y * a->w * 2, f + (size_t)y * W * 2, (size_t)a->w * 2 * sizeof(float));
         rc = 0;
     }
@@ -187,12 +187,12 @@ int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts 
         for (int k = 0; k < m && rc == 0; k++) {
             const SceneImage *b = &s->img[nb[k]];
             double t0 = tg_now();
-            if (pair_flow(a, grey[v], b, grey[nb[k]], o->preset, flow) < 0) { rc = tg_err("OpenCV DIS flow failed on '%s' -> '%s'", a->name, b->name); break; }
+            if (pair_flow(a, grey[v], b, grey[nb[k]], o->method, o->preset, flow) < 0) { rc = tg_err("OpenCV flow failed on '%s' -> '%s'", a->name, b->name); break; }
             st->flow_s += tg_now() - t0;
             flow_pair_depth(a, b, flow, o->epi_px, d, sn, NULL);
             if (o->fb_px > 0) {
                 t0 = tg_now();
-                if (pair_flow(b, grey[nb[k]], a, grey[v], o->preset, back) < 0) { rc = tg_err("OpenCV DIS flow failed on '%s' -> '%s'", b->name, a->name); break; }
+                if (pair_flow(b, grey[nb[k]], a, grey[v], o->method, o->preset, back) < 0) { rc = tg_err("OpenCV flow failed on '%s' -> '%s'", b->name, a->name); break; }
                 st->flow_s += tg_now() - t0;
                 st->pair_fb_rejected += fb_reject(a, b, flow, back, o->fb_px, d, sn);
             }

@@ -20,6 +20,7 @@ typedef struct {
     int init_points;            /* random: number of points; flow: keep at most this many (0 = all) */
     int flow_near;              /* flow: neighbour views per view */
     double flow_epi_px;         /* flow: epipolar distance threshold, pixels */
+    int flow_method;            /* flow: FLOW_* (flow.h) */
     int flow_preset;            /* flow: DIS preset 0..3 */
     double flow_fb_px;          /* flow: forward-backward consistency threshold, pixels (0: off) */
     int flow_consist;           /* flow: agreeing views a depth needs (0: no multi-view check) */
