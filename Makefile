@@ -34,13 +34,14 @@ THREADS ?= 2
 LIB_C := $(wildcard $(LIB_LAYERS:%=lib/%/*.c))
 LIB_CXX := $(wildcard $(LIB_LAYERS:%=lib/%/*.cpp))
 LIB_H := $(wildcard $(LIB_LAYERS:%=lib/%/*.h))
-# the blend again for x86-64-v4 (16-lane AVX-512), which the build's own copy calls on a CPU
-# that has it (lib/render/render_blend.c)
-LIB_OBJ := $(LIB_C:lib/%.c=$(BUILD)/lib/%.o) $(LIB_CXX:lib/%.cpp=$(BUILD)/lib/%.o) $(BUILD)/lib/render/render_blend_v4.o
+# the blend forward and backward again for x86-64-v4 (16-lane AVX-512), which
+# lib/render/render_blend.c calls on a CPU that has it
+BLEND_V4 := $(BUILD)/lib/render/render_blend_fwd_v4.o $(BUILD)/lib/render/render_blend_bwd_v4.o
+LIB_OBJ := $(LIB_C:lib/%.c=$(BUILD)/lib/%.o) $(LIB_CXX:lib/%.cpp=$(BUILD)/lib/%.o) $(BLEND_V4)
 TOOLS := colmap-import seg-labels train topo-repair gnn-refine eval-metrics export-ply synth-scene
 TOOL_BIN := $(TOOLS:%=$(BIN)/%)
 # the differentiable pieces, again in double precision for gradient checks
-DBL_SRC := lib/core/core.c lib/render/render_project.c lib/render/render_bin.c lib/render/render_blend.c lib/optim/loss.c lib/priors/srb.c lib/priors/gnn.c
+DBL_SRC := lib/core/core.c lib/render/render_project.c lib/render/render_bin.c lib/render/render_blend.c lib/render/render_blend_fwd.c lib/render/render_blend_bwd.c lib/optim/loss.c lib/priors/srb.c lib/priors/gnn.c
 DBL_OBJ := $(DBL_SRC:lib/%.c=$(BUILD)/dbl/%.o)
 FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
 TEST_BIN := $(BUILD)/tests/hardcases $(BUILD)/tests/imgcmp $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
@@ -55,8 +56,8 @@ $(shell mkdir -p $(BUILD); [ "$$(cat $(BUILD)/flags.txt 2>/dev/null)" = '$(FLAGS
 $(BUILD)/lib/%.o: lib/%.c $(LIB_H) $(BUILD)/flags.txt
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -c $< -o $@
-$(BUILD)/lib/render/render_blend.o: CFLAGS += -DBLEND_DISPATCH
-$(BUILD)/lib/render/render_blend_v4.o: lib/render/render_blend.c $(LIB_H) $(BUILD)/flags.txt
+$(BUILD)/lib/render/render_blend.o $(BUILD)/lib/render/render_blend_fwd.o $(BUILD)/lib/render/render_blend_bwd.o: CFLAGS += -DBLEND_DISPATCH
+$(BLEND_V4): $(BUILD)/lib/render/%_v4.o: lib/render/%.c $(LIB_H) $(BUILD)/flags.txt
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -march=x86-64-v4 -DBLEND_V4 -c $< -o $@
 $(BUILD)/lib/%.o: lib/%.cpp $(LIB_H) $(BUILD)/flags.txt

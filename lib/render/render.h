@@ -3,7 +3,8 @@
  * Stages (names match diff-gaussian-rasterization; backward runs them in reverse):
  *   project   world Gaussians -> screen ellipses, colours from SH   (render_project.c)
  *   bin       ellipses -> per-tile lists sorted by depth (16x16 tiles) (render_bin.c)
- *   blend     front-to-back alpha compositing per pixel              (render_blend.c)
+ *   blend     front-to-back alpha compositing per pixel              (render_blend_fwd.c,
+ *             back to front in the backward, render_blend_bwd.c; the 8/16-lane pick: render_blend.c)
  * Forward saves what backward needs: per pixel the final T and the list position at
  * which it stopped; per tile its last colouring entry; per list entry the lane vectors it
  * coloured; per Gaussian the screen record and the SH clamp flags.
@@ -16,7 +17,7 @@
 #include <string.h>
 
 #define TILE 16
-/* the blend evaluates exp() of the falloff exponent floored here (render_blend.c, splat_G):
+/* the blend evaluates exp() of the falloff exponent floored here (render_blend.h, splat_G):
  * below it o exp(power) is far under 1/255, and the floor keeps the products normal floats */
 #define BLEND_POWER_FLOOR (-32)
 #define SH_COEFFS 16            /* degree 3: 16 coefficients per colour channel */

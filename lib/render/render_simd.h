@@ -1,4 +1,4 @@
-/* render_simd.h - the blend's vector layer (render_blend.c only): GCC vector extensions
+/* render_simd.h - the blend's vector layer (the blend files only, render_blend.h): GCC vector extensions
  * over the pixels of a tile row, with the few operations that need an instruction of their
  * own written for AVX2 and AVX-512. */
 #ifndef TG_RENDER_SIMD_H

@@ -1,0 +1,199 @@
+/* render_blend_bwd.c - the blend backward: back to front per tile, a gradient record per
+ * list entry, each Gaussian's records summed in tile order (render_blend.h). */
+#include "render_blend.h"
+
+/* ---- blend backward: a gradient record per list entry, then each Gaussian's summed */
+#ifndef BWD_PREFETCH
+#define BWD_PREFETCH 4
+#endif
+
+/* one tile of the backward: each entry that coloured a pixel writes its record (drec at
+ * rpos); has_bg is a constant at each call (a black background, the training default, adds
+ * nothing to dL/dalpha) */
+static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *c, int t, const real bg[3], const real *d_rgb,
+                                                                      const int has_bg) {
+    int W = c->w, H = c->h, ntiles = c->tw * c->th;
+    uint64_t bpairs = 0;
+    int ox = (t % c->tw) * TILE, oy = (t / c->tw) * TILE;
+    if (t + 1 < ntiles) {   /* the next tile's pixel rows (this thread's next tile, mostly) */
+        int nx = ((t + 1) % c->tw) * TILE, ny = ((t + 1) / c->tw) * TILE;
+        for (int r = 0; r < TILE && ny + r < H; r++) {
+            size_t i = (size_t)(ny + r) * W + nx;
+            __builtin_prefetch(c->T_final + i, 0, 3); __builtin_prefetch(c->n_contrib + i, 0, 3);
+            __builtin_prefetch(d_rgb + i, 0, 3); __builtin_prefetch(d_rgb + (size_t)W * H + i, 0, 3);
+            __builtin_prefetch(d_rgb + 2 * (size_t)W * H + i, 0, 3);
+        }
+    }
+    /* n0..n2: the colour behind the next contributor to meet (back to front),
+     * n_next = a c + (1 - a) n after each contributor (alpha a, colour c) */
+    vf T[NVT], Tf[NVT], n0v[NVT], n1v[NVT], n2v[NVT];
+    vf g0[NVT], g1[NVT], g2[NVT], bgTf[NVT], last[NVT], px[NVR];
+    const int full = ox + TILE <= W && oy + TILE <= H;
+    for (int v = 0; v < NVT; v++) {
+        if (full) {   /* whole rows of lanes: vector loads (the lane by lane path stalls on them) */
+            size_t i = (size_t)(oy + PIX_Y(v)) * W + ox + PIX_X(v, 0);
+            real lr[VW];
+            memcpy(&T[v], c->T_final + i, sizeof(vf)); Tf[v] = T[v];
+            memcpy(&g0[v], d_rgb + i, sizeof(vf));
+            memcpy(&g1[v], d_rgb + (size_t)W * H + i, sizeof(vf));
+            memcpy(&g2[v], d_rgb + 2 * (size_t)W * H + i, sizeof(vf));
+            for (int l = 0; l < VW; l++) {
+                uint32_t nc = c->n_contrib[i + l];
+                lr[l] = (real)nc;
+            }
+            memcpy(&last[v], lr, sizeof(vf));
+        } else
+        for (int l = 0; l < VW; l++) {
+            int x = ox + PIX_X(v, l), y = oy + PIX_Y(v), in = x < W && y < H;
+            size_t i = in ? (size_t)y * W + x : 0;
+            T[v][l] = Tf[v][l] = in ? c->T_final[i] : 1;
+            last[v][l] = in ? (real)c->n_contrib[i] : 0;
+            g0[v][l] = in ? d_rgb[i] : 0;
+            g1[v][l] = in ? d_rgb[(size_t)W * H + i] : 0;
+            g2[v][l] = in ? d_rgb[2 * (size_t)W * H + i] : 0;
+        }
+        if (has_bg) bgTf[v] = -Tf[v] * (bg[0] * g0[v] + bg[1] * g1[v] + bg[2] * g2[v]);   /* dL/dalpha's background term / (1 - alpha) */
+        n0v[v] = n1v[v] = n2v[v] = (vf){0};
+    }
+    for (int v = 0; v < NVR; v++)
+        for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
+    uint32_t s0 = c->tile_start[t];
+    for (int64_t k = (int64_t)c->tile_kend[t] - 1; k >= 0; k--) {
+        /* the gradient records are scattered (Gaussian-major), and the splats are read
+         * back to front: fetch a few entries ahead */
+        if (k >= BWD_PREFETCH) {
+            const real *dn = c->drec + 9 * (size_t)c->rpos[s0 + k - BWD_PREFETCH];
+            __builtin_prefetch(dn, 1, 3); __builtin_prefetch(dn + 8, 1, 3);
+            __builtin_prefetch(&c->psplat[s0 + k - BWD_PREFETCH], 0, 3);
+        }
+        /* only the lane vectors where the entry coloured a pixel in the forward have
+         * gradients (the lanes the backward takes, kf < last and the alpha test, are
+         * those the forward composited): the others are skipped, exactly */
+        uint64_t span = c->pvec[s0 + k];
+        if (!span) continue;
+        const Splat *s = &c->psplat[s0 + k];
+        const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
+        const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k;
+        /* with q = G dL/dalpha per lane: acc = sums of q dx, q dy, q dx^2, q dx dy,
+         * q dy^2, q, and w g_c; the conic/position terms are assembled from them below */
+        vf acc[9];
+        bpairs += (uint64_t)__builtin_popcountll(span) * VW;
+        {
+            /* two passes, as in the forward: the falloff and alpha of every vector (no
+             * dependence on the pixel state), then 1/(1 - alpha) and the state updates */
+            vf Gv[NVT], alv[NVT];
+            real b1r[TILE], c0r[TILE], dyr[TILE];         /* dyr: the sums' pass takes dy per row */
+            splat_rows(s, oy, b1r, c0r, dyr);
+            for (uint64_t sp = span; sp; sp &= sp - 1) {
+                int p = __builtin_ctzll(sp);
+                vf dx = gx - px[p / TILE];
+                vf power = splat_power(dx, A, b1r[PIX_Y(p)], c0r[PIX_Y(p)]);
+                vf G = splat_G(power);
+                vf al = splat_alpha(G, o);
+                /* kf < last: the forward composited lane l at entry k iff it passes the alpha
+                 * test there and k is before the entry at which the pixel stopped (n_contrib) */
+                vi ok = (kf < last[p]) & (al >= (real)(1.0 / 255.0));   /* power > 0: al < 1/255 (splat_G) */
+                vf alk = vand(ok, al);                     /* lanes the entry does not reach: alpha 0 */
+                Gv[p] = G; alv[p] = alk;
+            }
+            for (uint64_t sp = span; sp; sp &= sp - 1) {
+                int p = __builtin_ctzll(sp);
+                vf G = Gv[p], alk = alv[p], iom = 1 / (1 - alk);   /* here: off the falloff's long chain */
+                vi ok = alk > 0;
+                vf Tn = T[p] * iom;
+                vf e0 = cr - n0v[p], e1 = cg - n1v[p], e2 = cb - n2v[p];
+                vf dal = (e0 * g0[p] + e1 * g1[p] + e2 * g2[p]) * Tn;
+                if (has_bg) dal += iom * bgTf[p];   /* a black background adds 0 */
+                dal = vand(ok, dal);                       /* no gradient there, and the updates below add 0 */
+                vf w = alk * Tn;
+                alv[p] = G * dal;
+                Gv[p] = w;
+                n0v[p] += alk * e0;
+                n1v[p] += alk * e1;
+                n2v[p] += alk * e2;
+                T[p] = vsel(ok, Tn, T[p]);
+            }
+            /* the sums in a third pass, apart from the state updates (in named
+             * locals, which stay in registers; an indexed array of them was kept in
+             * memory, at the same measured speed). A column block's lanes share dx, and
+             * a vector's lanes share dy: per block, per lane, the sums of q, q dy and q dy^2
+             * over its rows; the moments in dx are taken from them once per block. */
+            vf a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0}, a4 = {0}, a5 = {0}, a6 = {0}, a7 = {0}, a8 = {0};
+            for (int qb = 0; qb < NVR; qb++) {
+                uint64_t sb = span >> (qb * TILE) & ((1ull << TILE) - 1);
+                if (!sb) continue;
+                vf s0 = {0}, s1 = {0}, s2 = {0};
+                for (; sb; sb &= sb - 1) {
+                    int r = __builtin_ctzll(sb), p = qb * TILE + r;
+                    real dy = dyr[r];
+                    vf w = Gv[p], q = alv[p], qdy = q * dy;
+                    s0 += q;
+                    s1 += qdy;
+                    s2 += qdy * dy;
+                    a6 += w * g0[p];
+                    a7 += w * g1[p];
+                    a8 += w * g2[p];
+                }
+                vf dx = gx - px[qb], s0dx = s0 * dx;
+                a5 += s0;
+                a0 += s0dx;
+                a2 += s0dx * dx;
+                a1 += s1;
+                a3 += s1 * dx;
+                a4 += s2;
+            }
+            acc[0] = a0; acc[1] = a1; acc[2] = a2; acc[3] = a3; acc[4] = a4;
+            acc[5] = a5; acc[6] = a6; acc[7] = a7; acc[8] = a8;
+        }
+        /* dalpha/dx = o G (-A dx - B dy), dalpha/dA = -0.5 o G dx^2, ..., dalpha/do = G */
+        real sm[8] = {0}, *d = c->drec + 9 * (size_t)c->rpos[s0 + k];
+        hsum8_add(acc, sm);
+        d[0] = -(o * (A * sm[0] + B * sm[1]));
+        d[1] = -(o * (Cc * sm[1] + B * sm[0]));
+        d[2] = -((real)0.5 * o * sm[2]);
+        d[3] = -(o * sm[3]);
+        d[4] = -((real)0.5 * o * sm[4]);
+        d[5] = sm[5];
+        d[6] = sm[6]; d[7] = sm[7];
+        d[8] = hsum(acc[8]);
+    }
+    return bpairs;
+}
+
+/* The tiles go to the threads dynamically: each entry's record has a slot of its own, so
+ * no thread waits on another's share. Then each Gaussian's dL/dsplat is the sum of its
+ * records in tile order (from 0; x - y and x + (-y) round alike): the same bits for every
+ * thread count and schedule. Entries that coloured nothing keep zero records. */
+void BLEND_API(blend_backward)(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
+    int ntiles = c->tw * c->th, nth = c->threads;
+    uint64_t bpairs = 0;
+    const int has_bg = bg[0] != 0 || bg[1] != 0 || bg[2] != 0;
+    const size_t nrec = 9 * (size_t)c->npairs;
+#pragma omp parallel num_threads(nth) reduction(+ : bpairs)
+    {
+        int tid = omp_get_thread_num(), g = omp_get_num_threads();
+        memset(c->drec + nrec * tid / g, 0, (nrec * (tid + 1) / g - nrec * tid / g) * sizeof(real));
+#pragma omp barrier
+#pragma omp for schedule(dynamic, 1)
+        for (int t = 0; t < ntiles; t++)
+            bpairs += has_bg ? blend_tile_bwd(c, t, bg, d_rgb, 1) : blend_tile_bwd(c, t, bg, d_rgb, 0);
+        /* fields 0-7 in one 8-lane vector, field 8 alone */
+        typedef real v8r __attribute__((vector_size(8 * sizeof(real))));
+        const real *drec = c->drec;
+        const uint32_t *goff = c->goff;
+#pragma omp for schedule(static)
+        for (int i = 0; i < n; i++) {
+            v8r a = {0};
+            real a8 = 0;
+            for (const real *r = drec + 9 * (size_t)goff[i], *e = drec + 9 * (size_t)goff[i + 1]; r < e; r += 9) {
+                v8r v;
+                memcpy(&v, r, sizeof v);
+                a += v;
+                a8 += r[8];
+            }
+            memcpy(c->dsplat + 9 * (size_t)i, &a, sizeof a);
+            c->dsplat[9 * (size_t)i + 8] = a8;
+        }
+    }
+    c->pairs_backward = bpairs;
+}

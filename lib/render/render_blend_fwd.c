@@ -1,0 +1,132 @@
+/* render_blend_fwd.c - the blend forward: front-to-back compositing per tile (render_blend.h). */
+#include "render_blend.h"
+
+/* ---- blend forward: one tile; want_depth and want_sig are constants at each call (training
+ * renders neither, which saves an accumulator per lane vector and a sum per entry) */
+static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, int t, const real bg[3], RenderOut *out, const int want_depth,
+                                                                  const int want_sig) {
+    int W = c->w, H = c->h;
+    uint64_t pairs = 0;
+    {
+        int ox = (t % c->tw) * TILE, oy = (t / c->tw) * TILE;
+        vf T[NVT], C0[NVT], C1[NVT], C2[NVT], D[NVT], last[NVT], px[NVR];
+        uint32_t s0 = c->tile_start[t], s1 = c->tile_start[t + 1], kend = 0;
+        vi act[NVT];
+        int nact = 0;
+        for (int v = 0; v < NVT; v++) {
+            for (int l = 0; l < VW; l++) {
+                int x = ox + PIX_X(v, l), y = oy + PIX_Y(v), in = x < W && y < H;
+                act[v][l] = in ? -1 : 0;
+                nact += in;
+            }
+            T[v] = (vf){0} + 1; C0[v] = C1[v] = C2[v] = D[v] = (vf){0};
+            last[v] = (vf){0} + (real)(s1 - s0);
+        }
+        for (int v = 0; v < NVR; v++)
+            for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
+        memset(c->pvec + s0, 0, (s1 - s0) * sizeof *c->pvec);
+        for (uint32_t k = s0; k < s1 && nact > 0; k++) {
+            if (k + 8 < s1) __builtin_prefetch(&c->psplat[k + 8], 0, 3);   /* the record's first load stalled */
+            const Splat *s = &c->psplat[k];
+            uint64_t span = splat_span(s, ox, oy);
+            if (!span) continue;
+            real b1r[TILE], c0r[TILE];
+            splat_rows(s, oy, b1r, c0r, NULL);
+            uint64_t used = 0;
+            const real gx = s->x, A = s->ca, o = s->o;
+            const real cr = s->r, cg = s->g, cb = s->b, z = s->depth, kk = (real)(k - s0);
+            pairs += (uint64_t)__builtin_popcountll(span) * VW;
+            {
+                /* two passes: the alphas of every vector first (independent of each other and
+                 * of the pixel state: the out-of-order core overlaps their long exp chains),
+                 * then the compositing, whose chain through T is short. alv = 0 off the test
+                 * and at stopped (or outside) pixels, where the compositing then changes
+                 * nothing: T (1 - 0) = T >= 1e-4 (T only ever takes values >= 1e-4), so no
+                 * stop, and C += 0 */
+                vf alv[NVT], wsum = {0};
+                for (uint64_t sp = span; sp; sp &= sp - 1) {
+                    int p = __builtin_ctzll(sp);
+                    vf dx = gx - px[p / TILE];
+                    vf power = splat_power(dx, A, b1r[PIX_Y(p)], c0r[PIX_Y(p)]);
+                    vf al = splat_alpha(splat_G(power), o);
+                    vi ok = (al >= (real)(1.0 / 255.0)) & act[p];   /* power > 0: al < 1/255 (splat_G) */
+                    alv[p] = vand(ok, al);
+                    /* bit p: a lane took the entry, or stops at it (a superset of the lanes
+                     * composited; the backward's own test leaves the stopping ones out) */
+                    used |= (vmask(ok) + ((1u << VW) - 1)) >> VW << p;   /* the mask is < 2^VW */
+                }
+                for (; span; span &= span - 1) {
+                    int p = __builtin_ctzll(span);
+                    vf al = alv[p];
+                    vf tT = T[p] * (1 - al);
+                    vi f = tT < (real)1e-4;
+                    vf w = vandn(f, al * T[p]);
+                    C0[p] += w * cr; C1[p] += w * cg; C2[p] += w * cb;
+                    if (want_depth) D[p] += w * z;
+                    if (want_sig) wsum += w;
+                    T[p] = vsel(f, T[p], tT);
+                    if (vany(f)) {   /* once per pixel: it stops at entry kk */
+                        last[p] = vsel(f, (vf){0} + kk, last[p]);
+                        act[p] &= ~f;
+                        nact -= __builtin_popcountll(vmask(f));
+                    }
+                }
+                if (want_sig) c->esig[c->rpos[k]] = hsum(wsum);
+            }
+            c->pvec[k] = used;
+            kend = used ? k - s0 + 1 : kend;
+        }
+        c->tile_kend[t] = kend;
+        const int full = ox + TILE <= W && oy + TILE <= H;
+        for (int v = 0; v < NVT && full; v++) {   /* whole rows of lanes: vector stores */
+            size_t i = (size_t)(oy + PIX_Y(v)) * W + ox + PIX_X(v, 0);
+            vf r0 = C0[v] + T[v] * bg[0], r1 = C1[v] + T[v] * bg[1], r2 = C2[v] + T[v] * bg[2];
+            memcpy(c->T_final + i, &T[v], sizeof(vf));
+            memcpy(out->rgb + i, &r0, sizeof(vf));
+            memcpy(out->rgb + (size_t)W * H + i, &r1, sizeof(vf));
+            memcpy(out->rgb + 2 * (size_t)W * H + i, &r2, sizeof(vf));
+            for (int l = 0; l < VW; l++) c->n_contrib[i + l] = (uint32_t)last[v][l];
+            if (want_depth) memcpy(out->depth + i, &D[v], sizeof(vf));
+            if (out->alpha) { vf a = 1 - T[v]; memcpy(out->alpha + i, &a, sizeof(vf)); }
+        }
+        for (int v = 0; v < NVT && !full; v++)
+        for (int l = 0; l < VW; l++) {
+            int x = ox + PIX_X(v, l), y = oy + PIX_Y(v);
+            if (x >= W || y >= H) continue;
+            size_t i = (size_t)y * W + x;
+            real Tp = T[v][l];
+            c->T_final[i] = Tp;
+            c->n_contrib[i] = (uint32_t)last[v][l];
+            out->rgb[i] = C0[v][l] + Tp * bg[0];
+            out->rgb[(size_t)W * H + i] = C1[v][l] + Tp * bg[1];
+            out->rgb[2 * (size_t)W * H + i] = C2[v][l] + Tp * bg[2];
+            if (want_depth) out->depth[i] = D[v][l];
+            if (out->alpha) out->alpha[i] = 1 - Tp;
+        }
+    }
+    return pairs;
+}
+int BLEND_API(blend_forward)(RenderCtx *c, int n, const real bg[3], RenderOut *out) {
+    int ntiles = c->tw * c->th;
+    uint64_t pairs = 0;
+    if (out->sig) {   /* entries that colour nothing keep zero weight */
+        if (render_grow((void **)&c->esig, &c->escap, c->npairs + 1, sizeof(real)) < 0) return -1;
+        memset(c->esig, 0, c->npairs * sizeof(real));
+    }
+#pragma omp parallel for schedule(dynamic, 1) num_threads(c->threads) reduction(+ : pairs)
+    for (int t = 0; t < ntiles; t++)
+        pairs += out->sig ? blend_tile(c, t, bg, out, out->depth != NULL, 1)
+               : out->depth ? blend_tile(c, t, bg, out, 1, 0) : blend_tile(c, t, bg, out, 0, 0);
+    c->pairs_blended = pairs;
+    if (out->sig) {   /* each Gaussian's entries summed in tile order: the same bits at any thread count */
+        const real *e = c->esig;
+        const uint32_t *goff = c->goff;
+#pragma omp parallel for schedule(static) num_threads(c->threads)
+        for (int i = 0; i < n; i++) {
+            real a = 0;
+            for (uint32_t r = goff[i]; r < goff[i + 1]; r++) a += e[r];
+            out->sig[i] += a;
+        }
+    }
+    return 0;
+}
