@@ -133,7 +133,7 @@ int main(int argc, char **argv) {
            "\"fma_lanes_per_s_1thread_8\": %.4g, \"fma_lanes_per_s_1thread_16\": %.4g}\n",
            t->gs.n, t->threads, render_blend_lanes(&t->rc), reps, t->scene.img[t->train_idx[0]].w, t->scene.img[t->train_idx[0]].h,
            median(tp, reps), median(tb, reps), median(tf, reps), fw, median(tl, reps), median(tbb, reps), median(tpb, reps), bw,
-           median(ta, reps), median(tfu, reps), median(tt, reps), median(ttu, reps), t->rc.npairs, (double)pairs / reps, (double)bpairs / reps,
+           median(ta, reps), median(tfu, reps), median(tt, reps), median(ttu, reps), t->rc.bins.npairs, (double)pairs / reps, (double)bpairs / reps,
            (double)pairs / reps / (median(tf, reps) * 1e-3), ru.ru_maxrss / 1024.0, mn[0], mn[1], mn[2], mn[3], mn[4], mn[5], mn[6], f8, f16);
     trainer_free(t);
     free(t);

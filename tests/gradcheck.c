@@ -113,9 +113,9 @@ static int near_cutoff(const double *x) {
     free(img);
     const double m = 1e-4;
     for (int i = 0; i < NG; i++) {
-        if (!RC.radius[i] && MUL && MUL[i] == 0) continue;   /* dropped */
-        if (!RC.radius[i]) return 1;      /* every Gaussian must be on screen */
-        const Splat *s = &RC.splat[i];
+        if (!RC.proj.radius[i] && MUL && MUL[i] == 0) continue;   /* dropped */
+        if (!RC.proj.radius[i]) return 1;      /* every Gaussian must be on screen */
+        const Splat *s = &RC.proj.splat[i];
         double S[9], cov[3];
         cov3d_forward(g.scale + 3 * i, g.rot + 4 * i, S);
         double t[3];
@@ -124,7 +124,7 @@ static int near_cutoff(const double *x) {
         double mid = 0.5 * (cov[0] + cov[2]), det = cov[0] * cov[2] - cov[1] * cov[1];
         double r = 3 * sqrt(mid + sqrt(fmax(0.1, mid * mid - det)));
         if (fabs(r - rint(r)) < m) return 1;
-        double edges[4] = {s->x - RC.radius[i], s->x + RC.radius[i] + TILE - 1, s->y - RC.radius[i], s->y + RC.radius[i] + TILE - 1};
+        double edges[4] = {s->x - RC.proj.radius[i], s->x + RC.proj.radius[i] + TILE - 1, s->y - RC.proj.radius[i], s->y + RC.proj.radius[i] + TILE - 1};
         for (int k = 0; k < 4; k++) if (fabs(edges[k] / TILE - rint(edges[k] / TILE)) < m) return 1;
         for (int py = 0; py < IH; py++)
             for (int px = 0; px < IW; px++) {
@@ -134,7 +134,7 @@ static int near_cutoff(const double *x) {
                 if (fabs(a - 1.0 / 255) < 1e-6 || fabs(a - 0.99) < 1e-6) return 1;
             }
     }
-    for (int p = 0; p < IW * IH; p++) if (fabs(RC.T_final[p] - 1e-4) < 1e-5) return 1;
+    for (int p = 0; p < IW * IH; p++) if (fabs(RC.saved.T_final[p] - 1e-4) < 1e-5) return 1;
     return 0;
 }
 

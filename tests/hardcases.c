@@ -90,15 +90,15 @@ static double alpha_rule_error(Set *s, int *nfar, int *ndrawn) {
     float bg[3] = {0, 0, 0};
     RenderOut out = {img, NULL, alp, NULL};
     double worst = render_forward(&rc, &g, &cam, bg, &out) == 0 ? 0 : 1e9;
-    const Splat *sp = &rc.splat[0];
+    const Splat *sp = &rc.proj.splat[0];
     *nfar = *ndrawn = 0;
     for (int y = 0; y < cam.h; y++)
         for (int x = 0; x < cam.w; x++) {
             double dx = sp->x - x, dy = sp->y - y;
             double pw = -0.5 * (sp->ca * dx * dx + sp->cc * dy * dy) - sp->cb * dx * dy;
             double a = fmin(0.99, sp->o * exp(pw));
-            if (!rc.radius[0] || pw > 0 || a < 1.0 / 255) a = 0;
-            *nfar += rc.radius[0] && pw < BLEND_POWER_FLOOR;
+            if (!rc.proj.radius[0] || pw > 0 || a < 1.0 / 255) a = 0;
+            *nfar += rc.proj.radius[0] && pw < BLEND_POWER_FLOOR;
             *ndrawn += a > 0;
             double e = fabs(a - alp[(size_t)y * cam.w + x]);
             if (e > worst) worst = e;
@@ -139,16 +139,16 @@ static void culling_check(void) {
         RenderOut out = {img, NULL, alp, NULL};
         if (render_forward(&rc, &g, &cam, bg, &out) < 0) { missed += 1000000; break; }
         lanes += (double)rc.pairs_blended;
-        const Splat *sp = &rc.splat[0];
-        splats += rc.radius[0] != 0;
+        const Splat *sp = &rc.proj.splat[0];
+        splats += rc.proj.radius[0] != 0;
         for (int y = 0; y < cam.h; y++)
             for (int x = 0; x < cam.w; x++) {
                 double dx = sp->x - x, dy = sp->y - y;
                 double pw = -0.5 * (sp->ca * dx * dx + sp->cc * dy * dy) - sp->cb * dx * dy;
                 double a = fmin(0.99, sp->o * exp(pw)), got = alp[(size_t)y * cam.w + x];
-                const int *rt = rc.rect;                     /* the reference draws only in its 3-sigma tile rect */
+                const int *rt = rc.proj.rect;                     /* the reference draws only in its 3-sigma tile rect */
                 int intile = x / TILE >= rt[0] && x / TILE < rt[2] && y / TILE >= rt[1] && y / TILE < rt[3];
-                if (!rc.radius[0] || pw > 0 || !intile) a = 0;
+                if (!rc.proj.radius[0] || pw > 0 || !intile) a = 0;
                 if (fabs(a * 255 - 1) < 1e-4) { border++; continue; }
                 if (a < 1.0 / 255) a = 0;
                 drawn += a > 0;
@@ -223,7 +223,7 @@ static void bin_rows_check(void) {
         GaussGrad gg = {d, d + 3 * n, d + 6 * n, d + 10 * n, d + 11 * n, d + (size_t)(11 + K) * n, NULL};
         RenderOut out = {img[v], NULL, alp[v], NULL};
         ok = ok && render_forward(&rc, &g, &cam, bg, &out) == 0 && render_backward(&rc, &g, &cam, bg, dimg, &gg) == 0;
-        npairs[v] = rc.npairs; lanes[v] = rc.pairs_blended;
+        npairs[v] = rc.bins.npairs; lanes[v] = rc.pairs_blended;
         render_ctx_free(&rc);
     }
     int same = 1;
@@ -273,20 +273,20 @@ static void significance_check(void) {
     int ok = render_forward(&rc, &g, &cam, bg, &plain) == 0 && render_forward(&rc3, &g, &cam, bg, &with3) == 0 &&
              render_forward(&rc3, &g, &cam, white, &withw) == 0 && render_forward(&rc, &g, &cam, bg, &with) == 0;
     /* the reference walk over rc's lists (the last forward: with) */
-    for (int t = 0; ok && t < rc.tw * rc.th; t++) {
-        int ox = (t % rc.tw) * TILE, oy = (t / rc.tw) * TILE;
+    for (int t = 0; ok && t < rc.bins.tw * rc.bins.th; t++) {
+        int ox = (t % rc.bins.tw) * TILE, oy = (t / rc.bins.tw) * TILE;
         for (int y = oy; y < oy + TILE && y < cam.h; y++)
             for (int x = ox; x < ox + TILE && x < cam.w; x++) {
                 double T = 1;
-                for (uint32_t k = rc.tile_start[t]; k < rc.tile_start[t + 1]; k++) {
-                    const Splat *p = &rc.psplat[k];
+                for (uint32_t k = rc.bins.tile_start[t]; k < rc.bins.tile_start[t + 1]; k++) {
+                    const Splat *p = &rc.bins.psplat[k];
                     double dx = (double)p->x - x, dy = (double)p->y - y;
                     double power = -0.5 * (p->ca * dx * dx + p->cc * dy * dy) - p->cb * dx * dy;
                     if (power > 0) continue;
                     double a = fmin(0.99, p->o * exp(power));
                     if (a < 1.0 / 255) continue;
                     if (T * (1 - a) < 1e-4) break;
-                    ref[rc.list[k]] += a * T;
+                    ref[rc.bins.list[k]] += a * T;
                     T *= 1 - a;
                 }
             }
@@ -454,9 +454,9 @@ static void project_v8_check(void) {
         int brect_off = 0, binned = 0;
         for (int i = 0; i < n; i++) {
             int b[4] = {0, 0, 0, 0};
-            if (rc.radius[i]) splat_bin_rect(&rc.splat[i], rc.rect + 4 * (size_t)i, b);
+            if (rc.proj.radius[i]) splat_bin_rect(&rc.proj.splat[i], rc.proj.rect + 4 * (size_t)i, b);
             binned += b[2] > b[0];
-            brect_off += memcmp(b, rc.brect + 4 * (size_t)i, sizeof b) != 0 || (b[2] > b[0] && rc.dkey[i] != splat_key(&rc.splat[i], (uint32_t)i));
+            brect_off += memcmp(b, rc.proj.brect + 4 * (size_t)i, sizeof b) != 0 || (b[2] > b[0] && rc.proj.dkey[i] != splat_key(&rc.proj.splat[i], (uint32_t)i));
         }
         CHECK(!brect_off && binned > 100, "project, 8 lanes, SH degree %d: binned rects and sort keys == splat_bin_rect, splat_key of its records (%d binned, %d differ)",
               deg, binned, brect_off);
@@ -464,19 +464,19 @@ static void project_v8_check(void) {
         int *rad = malloc(sizeof(int) * n), *rect = malloc(sizeof(int) * 4 * n);
         uint8_t *cl = malloc(3 * (size_t)n);
         double *kappa = calloc((size_t)n, sizeof(double));
-        memcpy(sp, rc.splat, sizeof(Splat) * n); memcpy(rad, rc.radius, sizeof(int) * n);
-        memcpy(rect, rc.rect, sizeof(int) * 4 * n); memcpy(cl, rc.clamped, 3 * (size_t)n);
+        memcpy(sp, rc.proj.splat, sizeof(Splat) * n); memcpy(rad, rc.proj.radius, sizeof(int) * n);
+        memcpy(rect, rc.proj.rect, sizeof(int) * 4 * n); memcpy(cl, rc.proj.clamped, 3 * (size_t)n);
         project_forward_scalar(&rc, &g, &cam);
         int drawn = 0, radius_off = 0, rect_off = 0, clamp_off = 0, nclamp = 0, illcond = 0;
         double worst = 0;
         for (int i = 0; i < n; i++) {
-            if ((rad[i] != 0) != (rc.radius[i] != 0)) { radius_off += 1000; continue; }
+            if ((rad[i] != 0) != (rc.proj.radius[i] != 0)) { radius_off += 1000; continue; }
             if (!rad[i]) continue;
             drawn++;
-            radius_off += rad[i] != rc.radius[i];
-            rect_off += rad[i] == rc.radius[i] && memcmp(rect + 4 * i, rc.rect + 4 * i, 4 * sizeof(int));
-            for (int k = 0; k < 3; k++) { clamp_off += cl[3 * i + k] != rc.clamped[3 * i + k]; nclamp += cl[3 * i + k]; }
-            const Splat *b = &rc.splat[i];
+            radius_off += rad[i] != rc.proj.radius[i];
+            rect_off += rad[i] == rc.proj.radius[i] && memcmp(rect + 4 * i, rc.proj.rect + 4 * i, 4 * sizeof(int));
+            for (int k = 0; k < 3; k++) { clamp_off += cl[3 * i + k] != rc.proj.clamped[3 * i + k]; nclamp += cl[3 * i + k]; }
+            const Splat *b = &rc.proj.splat[i];
             kappa[i] = ((double)b->ca * b->cc + (double)b->cb * b->cb) / fabs((double)b->ca * b->cc - (double)b->cb * b->cb);
             const Splat *a = &sp[i];
             float sa[3] = {s.scale[3 * i], s.scale[3 * i + 1], s.scale[3 * i + 2]};
@@ -497,7 +497,7 @@ static void project_v8_check(void) {
               deg, drawn, n, illcond, radius_off, rect_off, clamp_off, nclamp, worst);
         /* backward from one random dL/dsplat, on the scalar forward's records */
         for (int i = 0; i < n; i++)
-            for (int k = 0; k < 9; k++) { float v = tg_rng_normal(&r); rc.dsplat[9 * (size_t)i + k] = kappa[i] > 0 ? v : 0; }
+            for (int k = 0; k < 9; k++) { float v = tg_rng_normal(&r); rc.proj.dsplat[9 * (size_t)i + k] = kappa[i] > 0 ? v : 0; }
         Set ga, gb;
         set_zeros(&ga, n); set_zeros(&gb, n);
         float *m2a = calloc(2 * (size_t)n, 4), *m2b = calloc(2 * (size_t)n, 4);
@@ -515,7 +515,7 @@ static void project_v8_check(void) {
         sink_check(&rc, &g, &cam, &ga, 1, deg);
         sink_check(&rc, &g, &cam, &gb, 0, deg);
         for (int i = 0; i < n; i++)
-            for (int k = 0; k < 9; k++) rc.dsplat[9 * (size_t)i + k] = kappa[i] < 0 ? tg_rng_normal(&r) : 0;
+            for (int k = 0; k < 9; k++) rc.proj.dsplat[9 * (size_t)i + k] = kappa[i] < 0 ? tg_rng_normal(&r) : 0;
         project_backward_v8(&rc, &g, &cam, &da);
         fin = finite_all(ga.mean, 3 * (size_t)n) && finite_all(ga.scale, 3 * (size_t)n) && finite_all(ga.rot, 4 * (size_t)n) &&
               finite_all(ga.opac, n) && finite_all(ga.sh, SH_STRIDE * (size_t)n);

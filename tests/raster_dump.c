@@ -37,7 +37,7 @@ int main(int argc, char **argv) {
     if (!o2) { perror(argv[2]); return 1; }
     fwrite(img, sizeof(float), 3 * np, o2);
     fwrite(grad, sizeof(float), 59 * (size_t)n, o2);
-    fwrite(rc.radius, sizeof(int), n, o2);
+    fwrite(rc.proj.radius, sizeof(int), n, o2);
     fclose(o2);
     render_ctx_free(&rc);
     free(par); free(cot); free(img); free(grad);

@@ -21,7 +21,7 @@ int gaussian_visibility(const Gaussians *gs, const Scene *sc, int threads, uint8
         Cam cam = scene_cam(m);
         RenderOut out = {rgb, NULL, NULL, NULL};
         rc_ = render_forward(&rc, &gin, &cam, bg, &out);
-        for (size_t p = 0; rc_ == 0 && p < rc.npairs; p++) if (rc.pvec[p]) vis[rc.list[p]] = 1;
+        for (size_t p = 0; rc_ == 0 && p < rc.bins.npairs; p++) if (rc.saved.pvec[p]) vis[rc.bins.list[p]] = 1;
         tg_free(rgb);
     }
     render_ctx_free(&rc);

@@ -204,14 +204,8 @@ static inline uint64_t splat_key(const Splat *s, uint32_t i) {
     return (uint64_t)u << 32 | i;
 }
 
+/* project's output: per Gaussian (capacity ncap), and the backward's per-Gaussian sums */
 typedef struct {
-    int threads;
-    int blend_lanes;            /* 16: the 16-lane AVX-512 blend where the CPU has it (faster, other
-                                 * last bits); else the build's own, 8 floats in the portable build
-                                 * (render_blend_lanes: the width in use) */
-    int bin_rows_min;           /* bin finds the chords' tiles in rects of more tiles than this (init:
-                                 * BIN_ROWS_MIN; tests vary it: the lists drop only entries that colour nothing) */
-    /* per Gaussian (capacity ncap) */
     int ncap;
     Splat *splat;               /* [n] */
     int *radius;                /* [n] 0 = culled */
@@ -220,19 +214,22 @@ typedef struct {
     uint32_t *bcount;           /* [n] the list entries of each splat (splat_bin_count) */
     uint64_t *dkey;             /* [n] bin's sort key (splat_key) where brect is not empty */
     uint8_t *clamped;           /* [n,3] colour clamped at 0 (gradient blocked) */
-    /* tile lists */
+    /* [ncap][9] dL/dsplat (x y ca cb cc o r g b) of each Gaussian: blend backward sums each
+     * one's records in tile order (the same bits for every thread count), project backward
+     * reads it (tests may fill it themselves) */
+    real *dsplat;
+} RenderProj;
+
+/* bin's tile lists, its scratch, and the backward's per-entry gradient records */
+typedef struct {
     int tw, th, tcap;           /* tiles in x, y */
     uint32_t *tile_start;       /* [tw*th+1] */
     uint32_t *list;             /* [npairs] Gaussian indices, per tile sorted by depth */
     uint64_t *keys;             /* [visible] (depth bits << 32 | index), sorted */
     Splat *psplat;              /* [npairs] the splat of each list entry, gathered in tile order */
-    uint64_t *pvec;             /* [npairs] forward: the lane vectors (bits, as blend's span) in which the
-                                 * entry coloured a pixel or stopped one; the backward evaluates only these
-                                 * (0: skips it) */
     uint32_t *cursor;           /* [threads][tiles] bin: each thread's tile counts, then fill cursors */
     size_t *hist;               /* [threads][256] bin: radix histograms, then [threads][2] share sizes */
     size_t hcap, nvis;          /* nvis: Gaussians listed in some tile */
-    uint32_t *tile_kend;        /* [tiles] forward: 1 + the position of the tile's last entry that coloured a pixel (0: none) */
     /* the backward's gradient records, one per list entry, laid out Gaussian-major: Gaussian
      * i's entries, in tile order, are records goff[i] .. goff[i+1]-1; list entry q writes
      * record rpos[q] (bin fills both) */
@@ -240,23 +237,36 @@ typedef struct {
     uint32_t *rpos;             /* [npairs] */
     real *drec;                 /* [npairs][9] dL/dsplat of each entry: x y ca cb cc o r g b (36 bytes a
                                  * Gaussian-tile pair: 10.6 MB for fern's 295k pairs at 100k Gaussians) */
-    size_t npairs, pcap, kcap, ccap, pscap, pucap, tkcap, gocap, rpcap, drcap;
-    /* per pixel (capacity pxcap) */
+    size_t npairs, pcap, kcap, ccap, pscap, gocap, rpcap, drcap;
+    uint64_t *sort_tmp;         /* scratch for sorting */
+    size_t sort_cap;
+} RenderBins;
+
+/* what the forward saves for the backward: per pixel (capacity pxcap), per tile, per entry */
+typedef struct {
     int w, h;
     size_t pxcap;
     real *T_final;              /* [h*w] */
     uint32_t *n_contrib;        /* [h*w] the pixel took (at most) the entries of its tile list before this
                                  * position: the entry at which T fell below 1e-4, or the list's length */
-    /* [ncap][9] dL/dsplat (x y ca cb cc o r g b) of each Gaussian: blend backward sums each
-     * one's records in tile order (the same bits for every thread count), project backward
-     * reads it (tests may fill it themselves) */
-    real *dsplat;
-    /* scratch for sorting */
-    uint64_t *sort_tmp;
-    size_t sort_cap;
+    uint32_t *tile_kend;        /* [tiles] 1 + the position of the tile's last entry that coloured a pixel (0: none) */
+    uint64_t *pvec;             /* [npairs] the lane vectors (bits, as blend's span) in which the entry
+                                 * coloured a pixel or stopped one; the backward evaluates only these (0: skips it) */
     real *esig;                 /* [npairs] the forward's weight sum of each list entry, at its record
                                  * (rpos), when RenderOut.sig is asked for */
-    size_t escap;
+    size_t pucap, tkcap, escap;
+} RenderSaved;
+
+typedef struct {
+    int threads;
+    int blend_lanes;            /* 16: the 16-lane AVX-512 blend where the CPU has it (faster, other
+                                 * last bits); else the build's own, 8 floats in the portable build
+                                 * (render_blend_lanes: the width in use) */
+    int bin_rows_min;           /* bin finds the chords' tiles in rects of more tiles than this (init:
+                                 * BIN_ROWS_MIN; tests vary it: the lists drop only entries that colour nothing) */
+    RenderProj proj;            /* project -> bin, blend; project backward <- blend backward */
+    RenderBins bins;            /* bin -> blend, blend backward */
+    RenderSaved saved;          /* blend forward -> blend backward */
     uint64_t pairs_blended;     /* statistic: Gaussian-pixel (lane) evaluations in the last forward */
     uint64_t pairs_backward;    /* statistic: lane evaluations in the last backward */
 } RenderCtx;

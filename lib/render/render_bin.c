@@ -27,40 +27,40 @@ int render_ctx_init(RenderCtx *c, int threads) {
     return 0;
 }
 void render_ctx_free(RenderCtx *c) {
-    tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->brect); tg_free(c->clamped);
-    tg_free(c->tile_start); tg_free(c->list); tg_free(c->T_final); tg_free(c->n_contrib);
-    tg_free(c->dsplat); tg_free(c->sort_tmp); tg_free(c->keys); tg_free(c->cursor); tg_free(c->psplat); tg_free(c->pvec); tg_free(c->tile_kend); tg_free(c->hist); tg_free(c->dkey);
-    tg_free(c->goff); tg_free(c->rpos); tg_free(c->drec); tg_free(c->bcount); tg_free(c->esig);
+    tg_free(c->proj.splat); tg_free(c->proj.radius); tg_free(c->proj.rect); tg_free(c->proj.brect); tg_free(c->proj.clamped);
+    tg_free(c->bins.tile_start); tg_free(c->bins.list); tg_free(c->saved.T_final); tg_free(c->saved.n_contrib);
+    tg_free(c->proj.dsplat); tg_free(c->bins.sort_tmp); tg_free(c->bins.keys); tg_free(c->bins.cursor); tg_free(c->bins.psplat); tg_free(c->saved.pvec); tg_free(c->saved.tile_kend); tg_free(c->bins.hist); tg_free(c->proj.dkey);
+    tg_free(c->bins.goff); tg_free(c->bins.rpos); tg_free(c->bins.drec); tg_free(c->proj.bcount); tg_free(c->saved.esig);
     memset(c, 0, sizeof *c);
 }
 
 static int ctx_reserve(RenderCtx *c, int n, int w, int h) {
-    if ((size_t)n > (size_t)c->ncap) {
+    if ((size_t)n > (size_t)c->proj.ncap) {
         size_t nc = (size_t)n + n / 4 + 256;
-        tg_free(c->splat); tg_free(c->radius); tg_free(c->rect); tg_free(c->brect); tg_free(c->bcount); tg_free(c->clamped); tg_free(c->dsplat); tg_free(c->dkey);
-        c->splat = tg_alloc(nc * sizeof(Splat));
-        c->radius = tg_alloc(nc * sizeof(int));
-        c->rect = tg_alloc(nc * 4 * sizeof(int));
-        c->brect = tg_alloc(nc * 4 * sizeof(int));
-        c->bcount = tg_alloc(nc * sizeof(uint32_t));
-        c->clamped = tg_alloc(nc * 3);
-        c->dkey = tg_alloc(nc * sizeof(uint64_t));
-        c->dsplat = tg_alloc(nc * 9 * sizeof(real));
-        if (!c->splat || !c->radius || !c->rect || !c->brect || !c->bcount || !c->clamped || !c->dsplat || !c->dkey) { c->ncap = 0; return -1; }
-        c->ncap = (int)nc;
+        tg_free(c->proj.splat); tg_free(c->proj.radius); tg_free(c->proj.rect); tg_free(c->proj.brect); tg_free(c->proj.bcount); tg_free(c->proj.clamped); tg_free(c->proj.dsplat); tg_free(c->proj.dkey);
+        c->proj.splat = tg_alloc(nc * sizeof(Splat));
+        c->proj.radius = tg_alloc(nc * sizeof(int));
+        c->proj.rect = tg_alloc(nc * 4 * sizeof(int));
+        c->proj.brect = tg_alloc(nc * 4 * sizeof(int));
+        c->proj.bcount = tg_alloc(nc * sizeof(uint32_t));
+        c->proj.clamped = tg_alloc(nc * 3);
+        c->proj.dkey = tg_alloc(nc * sizeof(uint64_t));
+        c->proj.dsplat = tg_alloc(nc * 9 * sizeof(real));
+        if (!c->proj.splat || !c->proj.radius || !c->proj.rect || !c->proj.brect || !c->proj.bcount || !c->proj.clamped || !c->proj.dsplat || !c->proj.dkey) { c->proj.ncap = 0; return -1; }
+        c->proj.ncap = (int)nc;
     }
-    c->w = w; c->h = h;
-    c->tw = (w + TILE - 1) / TILE; c->th = (h + TILE - 1) / TILE;
-    size_t tcap = (size_t)c->tcap;
-    if (render_grow((void **)&c->tile_start, &tcap, (size_t)c->tw * c->th + 1, sizeof(uint32_t)) < 0) return -1;
-    c->tcap = (int)tcap;
-    size_t px = (size_t)w * h, pc = c->pxcap;
+    c->saved.w = w; c->saved.h = h;
+    c->bins.tw = (w + TILE - 1) / TILE; c->bins.th = (h + TILE - 1) / TILE;
+    size_t tcap = (size_t)c->bins.tcap;
+    if (render_grow((void **)&c->bins.tile_start, &tcap, (size_t)c->bins.tw * c->bins.th + 1, sizeof(uint32_t)) < 0) return -1;
+    c->bins.tcap = (int)tcap;
+    size_t px = (size_t)w * h, pc = c->saved.pxcap;
     if (px > pc) {
-        tg_free(c->T_final); tg_free(c->n_contrib);
-        c->T_final = tg_alloc(px * sizeof(real));
-        c->n_contrib = tg_alloc(px * sizeof(uint32_t));
-        if (!c->T_final || !c->n_contrib) { c->pxcap = 0; return -1; }
-        c->pxcap = px;
+        tg_free(c->saved.T_final); tg_free(c->saved.n_contrib);
+        c->saved.T_final = tg_alloc(px * sizeof(real));
+        c->saved.n_contrib = tg_alloc(px * sizeof(uint32_t));
+        if (!c->saved.T_final || !c->saved.n_contrib) { c->saved.pxcap = 0; return -1; }
+        c->saved.pxcap = px;
     }
     return 0;
 }
@@ -139,15 +139,15 @@ static inline void bin_put(uint32_t *restrict list, uint32_t *restrict rpos, uin
  * streams them (copied in the fill instead, they would be written scattered: slower). The
  * lists do not depend on the thread count. */
 int bin_tiles(RenderCtx *c, int n) {
-    int ntiles = c->tw * c->th, tw = c->tw, th = c->th, nt = c->threads > 0 ? c->threads : 1;
+    int ntiles = c->bins.tw * c->bins.th, tw = c->bins.tw, th = c->bins.th, nt = c->threads > 0 ? c->threads : 1;
     if (tw > INT16_MAX || th > INT16_MAX) return tg_err("image too large (%d x %d tiles)", tw, th);   /* srect below */
-    if (render_grow((void **)&c->cursor, &c->ccap, (size_t)nt * ntiles, sizeof(uint32_t)) < 0 ||
-        render_grow((void **)&c->hist, &c->hcap, (size_t)nt * 258, sizeof(size_t)) < 0 ||
-        render_grow((void **)&c->tile_kend, &c->tkcap, ntiles, sizeof(uint32_t)) < 0 ||
-        render_grow((void **)&c->goff, &c->gocap, (size_t)n + 1, sizeof(uint32_t)) < 0)
+    if (render_grow((void **)&c->bins.cursor, &c->bins.ccap, (size_t)nt * ntiles, sizeof(uint32_t)) < 0 ||
+        render_grow((void **)&c->bins.hist, &c->bins.hcap, (size_t)nt * 258, sizeof(size_t)) < 0 ||
+        render_grow((void **)&c->saved.tile_kend, &c->saved.tkcap, ntiles, sizeof(uint32_t)) < 0 ||
+        render_grow((void **)&c->bins.goff, &c->bins.gocap, (size_t)n + 1, sizeof(uint32_t)) < 0)
         return -1;
-    uint32_t *start = c->tile_start;
-    size_t *hist = c->hist;
+    uint32_t *start = c->bins.tile_start;
+    size_t *hist = c->bins.hist;
     int fail = 0;
 #pragma omp parallel num_threads(nt)
     {
@@ -155,7 +155,7 @@ int bin_tiles(RenderCtx *c, int n) {
         int i0 = (int)((int64_t)n * id / g), i1 = (int)((int64_t)n * (id + 1) / g);
         size_t tot = 0, vis = 0;
         for (int i = i0; i < i1; i++) {   /* project wrote the entry counts (splat_bin_count) */
-            size_t a = c->bcount[i];
+            size_t a = c->proj.bcount[i];
             tot += a;
             vis += a > 0;
         }
@@ -165,48 +165,48 @@ int bin_tiles(RenderCtx *c, int n) {
         {
             size_t total = 0, nvis = 0;
             for (int t = 0; t < g; t++) { total += hist[256 * g + 2 * t]; nvis += hist[256 * g + 2 * t + 1]; }
-            c->npairs = total;
-            c->nvis = nvis;
+            c->bins.npairs = total;
+            c->bins.nvis = nvis;
             if (total > 0xffffffffu) fail = tg_err("too many Gaussian-tile pairs (%zu)", total);
-            else if (render_grow((void **)&c->list, &c->pcap, total + 1, sizeof(uint32_t)) < 0 ||
-                     render_grow((void **)&c->keys, &c->kcap, nvis + 1, sizeof(uint64_t)) < 0 ||
-                     render_grow((void **)&c->psplat, &c->pscap, total + 1, sizeof(Splat)) < 0 ||
-                     render_grow((void **)&c->pvec, &c->pucap, total + 1, sizeof(uint64_t)) < 0 ||
-                     render_grow((void **)&c->rpos, &c->rpcap, total + 1, sizeof(uint32_t)) < 0 ||
-                     render_grow((void **)&c->drec, &c->drcap, 9 * (total + 1), sizeof(real)) < 0 ||
-                     render_grow((void **)&c->sort_tmp, &c->sort_cap, nvis + 1, sizeof(uint64_t)) < 0)
+            else if (render_grow((void **)&c->bins.list, &c->bins.pcap, total + 1, sizeof(uint32_t)) < 0 ||
+                     render_grow((void **)&c->bins.keys, &c->bins.kcap, nvis + 1, sizeof(uint64_t)) < 0 ||
+                     render_grow((void **)&c->bins.psplat, &c->bins.pscap, total + 1, sizeof(Splat)) < 0 ||
+                     render_grow((void **)&c->saved.pvec, &c->saved.pucap, total + 1, sizeof(uint64_t)) < 0 ||
+                     render_grow((void **)&c->bins.rpos, &c->bins.rpcap, total + 1, sizeof(uint32_t)) < 0 ||
+                     render_grow((void **)&c->bins.drec, &c->bins.drcap, 9 * (total + 1), sizeof(real)) < 0 ||
+                     render_grow((void **)&c->bins.sort_tmp, &c->bins.sort_cap, nvis + 1, sizeof(uint64_t)) < 0)
                 fail = -1;
         }
         if (!fail) {
             /* the keys of this share at its offset: index order overall; and the first
              * gradient record of each of its Gaussians */
-            size_t k = 0, nvis = c->nvis, o = 0;
+            size_t k = 0, nvis = c->bins.nvis, o = 0;
             for (int t = 0; t < id; t++) { k += hist[256 * g + 2 * t + 1]; o += hist[256 * g + 2 * t]; }
             for (int i = i0; i < i1; i++) {
-                uint32_t a = c->bcount[i];
-                c->goff[i] = (uint32_t)o;
+                uint32_t a = c->proj.bcount[i];
+                c->bins.goff[i] = (uint32_t)o;
                 if (a > 0) {
-                    c->keys[k++] = c->dkey[i];
+                    c->bins.keys[k++] = c->proj.dkey[i];
                     o += a;
                 }
             }
-            if (id == g - 1) c->goff[n] = (uint32_t)c->npairs;
+            if (id == g - 1) c->bins.goff[n] = (uint32_t)c->bins.npairs;
 #pragma omp barrier
-            uint64_t *keys = sort_keys_team(c->keys, c->sort_tmp, nvis, hist, id, g);
+            uint64_t *keys = sort_keys_team(c->bins.keys, c->bins.sort_tmp, nvis, hist, id, g);
             /* this share's rects in sorted order (16-bit tile coordinates, in the other
              * buffer), so the fill streams them; and its counts per tile */
-            int16_t (*srect)[4] = (int16_t (*)[4])(keys == c->keys ? c->sort_tmp : c->keys);
-            uint32_t *cnt = c->cursor + (size_t)ntiles * id;
+            int16_t (*srect)[4] = (int16_t (*)[4])(keys == c->bins.keys ? c->bins.sort_tmp : c->bins.keys);
+            uint32_t *cnt = c->bins.cursor + (size_t)ntiles * id;
             memset(cnt, 0, ntiles * sizeof *cnt);
             size_t j0 = nvis * id / g, j1 = nvis * (id + 1) / g;
             for (size_t j = j0; j < j1; j++) {
-                if (j + 16 < j1) __builtin_prefetch(c->brect + 4 * (size_t)(uint32_t)keys[j + 16], 0, 3);   /* by depth: scattered */
+                if (j + 16 < j1) __builtin_prefetch(c->proj.brect + 4 * (size_t)(uint32_t)keys[j + 16], 0, 3);   /* by depth: scattered */
                 uint32_t i = (uint32_t)keys[j];
-                const int *r = c->brect + 4 * (size_t)i;
+                const int *r = c->proj.brect + 4 * (size_t)i;
                 for (int q = 0; q < 4; q++) srect[j][q] = (int16_t)r[q];
                 if ((r[2] - r[0]) * (r[3] - r[1]) > c->bin_rows_min) {   /* few: the chords' tiles found again */
                     BinRows br;
-                    splat_bin_rows(&c->splat[i], r, &br);
+                    splat_bin_rows(&c->proj.splat[i], r, &br);
                     for (int ty = r[1]; ty < r[3]; ty++) {
                         int c0, c1;
                         splat_bin_cols(&br, r, ty, &c0, &c1);
@@ -223,15 +223,15 @@ int bin_tiles(RenderCtx *c, int n) {
                 for (int t = 0; t < ntiles; t++) {
                     start[t] = s;
                     for (int q = 0; q < g; q++) {
-                        uint32_t m = c->cursor[(size_t)ntiles * q + t];
-                        c->cursor[(size_t)ntiles * q + t] = s;
+                        uint32_t m = c->bins.cursor[(size_t)ntiles * q + t];
+                        c->bins.cursor[(size_t)ntiles * q + t] = s;
                         s += m;
                     }
                 }
                 start[ntiles] = s;
             }
-            uint32_t *restrict list = c->list, *restrict rpos = c->rpos, *restrict tcnt = cnt;
-            const uint32_t *goff = c->goff;
+            uint32_t *restrict list = c->bins.list, *restrict rpos = c->bins.rpos, *restrict tcnt = cnt;
+            const uint32_t *goff = c->bins.goff;
             for (size_t j = j0; j < j1; j++) {
                 if (j + 16 < j1) __builtin_prefetch(goff + (uint32_t)keys[j + 16], 0, 3);
                 uint32_t i = (uint32_t)keys[j], rec = goff[i];
@@ -239,7 +239,7 @@ int bin_tiles(RenderCtx *c, int n) {
                 if ((r[2] - r[0]) * (r[3] - r[1]) > c->bin_rows_min) {
                     const int b[4] = {r[0], r[1], r[2], r[3]};
                     BinRows br;
-                    splat_bin_rows(&c->splat[i], b, &br);
+                    splat_bin_rows(&c->proj.splat[i], b, &br);
                     for (int ty = b[1]; ty < b[3]; ty++) {
                         int c0, c1;
                         splat_bin_cols(&br, b, ty, &c0, &c1);
@@ -251,12 +251,12 @@ int bin_tiles(RenderCtx *c, int n) {
             }
             /* the splats in tile order (written in order: the blend then streams them) */
 #pragma omp barrier
-            size_t total = c->npairs;
+            size_t total = c->bins.npairs;
             size_t q1 = total * (id + 1) / g;
             for (size_t q = total * id / g; q < q1; q++) {
                 /* the sources are scattered (sorted by depth, listed by tile): fetch ahead */
-                if (q + 16 < q1) __builtin_prefetch(&c->splat[c->list[q + 16]], 0, 3);
-                c->psplat[q] = c->splat[c->list[q]];
+                if (q + 16 < q1) __builtin_prefetch(&c->proj.splat[c->bins.list[q + 16]], 0, 3);
+                c->bins.psplat[q] = c->proj.splat[c->bins.list[q]];
             }
         }
     }

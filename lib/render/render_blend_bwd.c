@@ -12,14 +12,14 @@
  * nothing to dL/dalpha) */
 static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *c, int t, const real bg[3], const real *d_rgb,
                                                                       const int has_bg) {
-    int W = c->w, H = c->h, ntiles = c->tw * c->th;
+    int W = c->saved.w, H = c->saved.h, ntiles = c->bins.tw * c->bins.th;
     uint64_t bpairs = 0;
-    int ox = (t % c->tw) * TILE, oy = (t / c->tw) * TILE;
+    int ox = (t % c->bins.tw) * TILE, oy = (t / c->bins.tw) * TILE;
     if (t + 1 < ntiles) {   /* the next tile's pixel rows (this thread's next tile, mostly) */
-        int nx = ((t + 1) % c->tw) * TILE, ny = ((t + 1) / c->tw) * TILE;
+        int nx = ((t + 1) % c->bins.tw) * TILE, ny = ((t + 1) / c->bins.tw) * TILE;
         for (int r = 0; r < TILE && ny + r < H; r++) {
             size_t i = (size_t)(ny + r) * W + nx;
-            __builtin_prefetch(c->T_final + i, 0, 3); __builtin_prefetch(c->n_contrib + i, 0, 3);
+            __builtin_prefetch(c->saved.T_final + i, 0, 3); __builtin_prefetch(c->saved.n_contrib + i, 0, 3);
             __builtin_prefetch(d_rgb + i, 0, 3); __builtin_prefetch(d_rgb + (size_t)W * H + i, 0, 3);
             __builtin_prefetch(d_rgb + 2 * (size_t)W * H + i, 0, 3);
         }
@@ -33,12 +33,12 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
         if (full) {   /* whole rows of lanes: vector loads (the lane by lane path stalls on them) */
             size_t i = (size_t)(oy + PIX_Y(v)) * W + ox + PIX_X(v, 0);
             real lr[VW];
-            memcpy(&T[v], c->T_final + i, sizeof(vf)); Tf[v] = T[v];
+            memcpy(&T[v], c->saved.T_final + i, sizeof(vf)); Tf[v] = T[v];
             memcpy(&g0[v], d_rgb + i, sizeof(vf));
             memcpy(&g1[v], d_rgb + (size_t)W * H + i, sizeof(vf));
             memcpy(&g2[v], d_rgb + 2 * (size_t)W * H + i, sizeof(vf));
             for (int l = 0; l < VW; l++) {
-                uint32_t nc = c->n_contrib[i + l];
+                uint32_t nc = c->saved.n_contrib[i + l];
                 lr[l] = (real)nc;
             }
             memcpy(&last[v], lr, sizeof(vf));
@@ -46,8 +46,8 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
         for (int l = 0; l < VW; l++) {
             int x = ox + PIX_X(v, l), y = oy + PIX_Y(v), in = x < W && y < H;
             size_t i = in ? (size_t)y * W + x : 0;
-            T[v][l] = Tf[v][l] = in ? c->T_final[i] : 1;
-            last[v][l] = in ? (real)c->n_contrib[i] : 0;
+            T[v][l] = Tf[v][l] = in ? c->saved.T_final[i] : 1;
+            last[v][l] = in ? (real)c->saved.n_contrib[i] : 0;
             g0[v][l] = in ? d_rgb[i] : 0;
             g1[v][l] = in ? d_rgb[(size_t)W * H + i] : 0;
             g2[v][l] = in ? d_rgb[2 * (size_t)W * H + i] : 0;
@@ -57,21 +57,21 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
     }
     for (int v = 0; v < NVR; v++)
         for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
-    uint32_t s0 = c->tile_start[t];
-    for (int64_t k = (int64_t)c->tile_kend[t] - 1; k >= 0; k--) {
+    uint32_t s0 = c->bins.tile_start[t];
+    for (int64_t k = (int64_t)c->saved.tile_kend[t] - 1; k >= 0; k--) {
         /* the gradient records are scattered (Gaussian-major), and the splats are read
          * back to front: fetch a few entries ahead */
         if (k >= BWD_PREFETCH) {
-            const real *dn = c->drec + 9 * (size_t)c->rpos[s0 + k - BWD_PREFETCH];
+            const real *dn = c->bins.drec + 9 * (size_t)c->bins.rpos[s0 + k - BWD_PREFETCH];
             __builtin_prefetch(dn, 1, 3); __builtin_prefetch(dn + 8, 1, 3);
-            __builtin_prefetch(&c->psplat[s0 + k - BWD_PREFETCH], 0, 3);
+            __builtin_prefetch(&c->bins.psplat[s0 + k - BWD_PREFETCH], 0, 3);
         }
         /* only the lane vectors where the entry coloured a pixel in the forward have
          * gradients (the lanes the backward takes, kf < last and the alpha test, are
          * those the forward composited): the others are skipped, exactly */
-        uint64_t span = c->pvec[s0 + k];
+        uint64_t span = c->saved.pvec[s0 + k];
         if (!span) continue;
-        const Splat *s = &c->psplat[s0 + k];
+        const Splat *s = &c->bins.psplat[s0 + k];
         const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
         const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k;
         /* with q = G dL/dalpha per lane: acc = sums of q dx, q dy, q dx^2, q dx dy,
@@ -146,7 +146,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
             acc[5] = a5; acc[6] = a6; acc[7] = a7; acc[8] = a8;
         }
         /* dalpha/dx = o G (-A dx - B dy), dalpha/dA = -0.5 o G dx^2, ..., dalpha/do = G */
-        real sm[8] = {0}, *d = c->drec + 9 * (size_t)c->rpos[s0 + k];
+        real sm[8] = {0}, *d = c->bins.drec + 9 * (size_t)c->bins.rpos[s0 + k];
         hsum8_add(acc, sm);
         d[0] = -(o * (A * sm[0] + B * sm[1]));
         d[1] = -(o * (Cc * sm[1] + B * sm[0]));
@@ -165,22 +165,22 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
  * records in tile order (from 0; x - y and x + (-y) round alike): the same bits for every
  * thread count and schedule. Entries that coloured nothing keep zero records. */
 void BLEND_API(blend_backward)(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
-    int ntiles = c->tw * c->th, nth = c->threads;
+    int ntiles = c->bins.tw * c->bins.th, nth = c->threads;
     uint64_t bpairs = 0;
     const int has_bg = bg[0] != 0 || bg[1] != 0 || bg[2] != 0;
-    const size_t nrec = 9 * (size_t)c->npairs;
+    const size_t nrec = 9 * (size_t)c->bins.npairs;
 #pragma omp parallel num_threads(nth) reduction(+ : bpairs)
     {
         int tid = omp_get_thread_num(), g = omp_get_num_threads();
-        memset(c->drec + nrec * tid / g, 0, (nrec * (tid + 1) / g - nrec * tid / g) * sizeof(real));
+        memset(c->bins.drec + nrec * tid / g, 0, (nrec * (tid + 1) / g - nrec * tid / g) * sizeof(real));
 #pragma omp barrier
 #pragma omp for schedule(dynamic, 1)
         for (int t = 0; t < ntiles; t++)
             bpairs += has_bg ? blend_tile_bwd(c, t, bg, d_rgb, 1) : blend_tile_bwd(c, t, bg, d_rgb, 0);
         /* fields 0-7 in one 8-lane vector, field 8 alone */
         typedef real v8r __attribute__((vector_size(8 * sizeof(real))));
-        const real *drec = c->drec;
-        const uint32_t *goff = c->goff;
+        const real *drec = c->bins.drec;
+        const uint32_t *goff = c->bins.goff;
 #pragma omp for schedule(static)
         for (int i = 0; i < n; i++) {
             v8r a = {0};
@@ -191,8 +191,8 @@ void BLEND_API(blend_backward)(RenderCtx *c, int n, const real bg[3], const real
                 a += v;
                 a8 += r[8];
             }
-            memcpy(c->dsplat + 9 * (size_t)i, &a, sizeof a);
-            c->dsplat[9 * (size_t)i + 8] = a8;
+            memcpy(c->proj.dsplat + 9 * (size_t)i, &a, sizeof a);
+            c->proj.dsplat[9 * (size_t)i + 8] = a8;
         }
     }
     c->pairs_backward = bpairs;

@@ -5,12 +5,12 @@
  * renders neither, which saves an accumulator per lane vector and a sum per entry) */
 static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, int t, const real bg[3], RenderOut *out, const int want_depth,
                                                                   const int want_sig) {
-    int W = c->w, H = c->h;
+    int W = c->saved.w, H = c->saved.h;
     uint64_t pairs = 0;
     {
-        int ox = (t % c->tw) * TILE, oy = (t / c->tw) * TILE;
+        int ox = (t % c->bins.tw) * TILE, oy = (t / c->bins.tw) * TILE;
         vf T[NVT], C0[NVT], C1[NVT], C2[NVT], D[NVT], last[NVT], px[NVR];
-        uint32_t s0 = c->tile_start[t], s1 = c->tile_start[t + 1], kend = 0;
+        uint32_t s0 = c->bins.tile_start[t], s1 = c->bins.tile_start[t + 1], kend = 0;
         vi act[NVT];
         int nact = 0;
         for (int v = 0; v < NVT; v++) {
@@ -24,10 +24,10 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
         }
         for (int v = 0; v < NVR; v++)
             for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
-        memset(c->pvec + s0, 0, (s1 - s0) * sizeof *c->pvec);
+        memset(c->saved.pvec + s0, 0, (s1 - s0) * sizeof *c->saved.pvec);
         for (uint32_t k = s0; k < s1 && nact > 0; k++) {
-            if (k + 8 < s1) __builtin_prefetch(&c->psplat[k + 8], 0, 3);   /* the record's first load stalled */
-            const Splat *s = &c->psplat[k];
+            if (k + 8 < s1) __builtin_prefetch(&c->bins.psplat[k + 8], 0, 3);   /* the record's first load stalled */
+            const Splat *s = &c->bins.psplat[k];
             uint64_t span = splat_span(s, ox, oy);
             if (!span) continue;
             real b1r[TILE], c0r[TILE];
@@ -71,21 +71,21 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                         nact -= __builtin_popcountll(vmask(f));
                     }
                 }
-                if (want_sig) c->esig[c->rpos[k]] = hsum(wsum);
+                if (want_sig) c->saved.esig[c->bins.rpos[k]] = hsum(wsum);
             }
-            c->pvec[k] = used;
+            c->saved.pvec[k] = used;
             kend = used ? k - s0 + 1 : kend;
         }
-        c->tile_kend[t] = kend;
+        c->saved.tile_kend[t] = kend;
         const int full = ox + TILE <= W && oy + TILE <= H;
         for (int v = 0; v < NVT && full; v++) {   /* whole rows of lanes: vector stores */
             size_t i = (size_t)(oy + PIX_Y(v)) * W + ox + PIX_X(v, 0);
             vf r0 = C0[v] + T[v] * bg[0], r1 = C1[v] + T[v] * bg[1], r2 = C2[v] + T[v] * bg[2];
-            memcpy(c->T_final + i, &T[v], sizeof(vf));
+            memcpy(c->saved.T_final + i, &T[v], sizeof(vf));
             memcpy(out->rgb + i, &r0, sizeof(vf));
             memcpy(out->rgb + (size_t)W * H + i, &r1, sizeof(vf));
             memcpy(out->rgb + 2 * (size_t)W * H + i, &r2, sizeof(vf));
-            for (int l = 0; l < VW; l++) c->n_contrib[i + l] = (uint32_t)last[v][l];
+            for (int l = 0; l < VW; l++) c->saved.n_contrib[i + l] = (uint32_t)last[v][l];
             if (want_depth) memcpy(out->depth + i, &D[v], sizeof(vf));
             if (out->alpha) { vf a = 1 - T[v]; memcpy(out->alpha + i, &a, sizeof(vf)); }
         }
@@ -95,8 +95,8 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
             if (x >= W || y >= H) continue;
             size_t i = (size_t)y * W + x;
             real Tp = T[v][l];
-            c->T_final[i] = Tp;
-            c->n_contrib[i] = (uint32_t)last[v][l];
+            c->saved.T_final[i] = Tp;
+            c->saved.n_contrib[i] = (uint32_t)last[v][l];
             out->rgb[i] = C0[v][l] + Tp * bg[0];
             out->rgb[(size_t)W * H + i] = C1[v][l] + Tp * bg[1];
             out->rgb[2 * (size_t)W * H + i] = C2[v][l] + Tp * bg[2];
@@ -107,11 +107,11 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
     return pairs;
 }
 int BLEND_API(blend_forward)(RenderCtx *c, int n, const real bg[3], RenderOut *out) {
-    int ntiles = c->tw * c->th;
+    int ntiles = c->bins.tw * c->bins.th;
     uint64_t pairs = 0;
     if (out->sig) {   /* entries that colour nothing keep zero weight */
-        if (render_grow((void **)&c->esig, &c->escap, c->npairs + 1, sizeof(real)) < 0) return -1;
-        memset(c->esig, 0, c->npairs * sizeof(real));
+        if (render_grow((void **)&c->saved.esig, &c->saved.escap, c->bins.npairs + 1, sizeof(real)) < 0) return -1;
+        memset(c->saved.esig, 0, c->bins.npairs * sizeof(real));
     }
 #pragma omp parallel for schedule(dynamic, 1) num_threads(c->threads) reduction(+ : pairs)
     for (int t = 0; t < ntiles; t++)
@@ -119,8 +119,8 @@ int BLEND_API(blend_forward)(RenderCtx *c, int n, const real bg[3], RenderOut *o
                : out->depth ? blend_tile(c, t, bg, out, 1, 0) : blend_tile(c, t, bg, out, 0, 0);
     c->pairs_blended = pairs;
     if (out->sig) {   /* each Gaussian's entries summed in tile order: the same bits at any thread count */
-        const real *e = c->esig;
-        const uint32_t *goff = c->goff;
+        const real *e = c->saved.esig;
+        const uint32_t *goff = c->bins.goff;
 #pragma omp parallel for schedule(static) num_threads(c->threads)
         for (int i = 0; i < n; i++) {
             real a = 0;

@@ -210,25 +210,25 @@ void project_backward(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad 
 }
 
 void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam) {
-    int tw = c->tw, th = c->th;
+    int tw = c->bins.tw, th = c->bins.th;
     const real *R = cam->R;
 #pragma omp parallel for schedule(static) num_threads(c->threads)
     for (int i = 0; i < g->n; i++) {
         const real *p = g->mean + 3 * i;
         real t[3];
         for (int k = 0; k < 3; k++) t[k] = R[3 * k] * p[0] + R[3 * k + 1] * p[1] + R[3 * k + 2] * p[2] + cam->t[k];
-        c->radius[i] = 0;
-        int *rect = c->rect + 4 * i, *brect = c->brect + 4 * i;
+        c->proj.radius[i] = 0;
+        int *rect = c->proj.rect + 4 * i, *brect = c->proj.brect + 4 * i;
         rect[0] = rect[1] = rect[2] = rect[3] = 0;
         brect[0] = brect[1] = brect[2] = brect[3] = 0;
-        c->bcount[i] = 0;
+        c->proj.bcount[i] = 0;
         if (!(t[2] > (real)0.2)) continue;               /* near cull z <= 0.2 */
         real S[9], cov[3];
         cov3d_forward(g->scale + 3 * i, g->rot + 4 * i, S);
         cov2d_forward(cam, t, S, cov);
         real det = cov[0] * cov[2] - cov[1] * cov[1];
         if (det == 0 || !isfinite(det)) continue;
-        Splat *s = &c->splat[i];
+        Splat *s = &c->proj.splat[i];
         real cn[3];
         conic_forward(cov, cn);
         s->ca = cn[0]; s->cb = cn[1]; s->cc = cn[2];
@@ -248,7 +248,7 @@ void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         if ((x1 - x0) * (y1 - y0) == 0) continue;
         real dir[3] = {p[0] - cam->campos[0], p[1] - cam->campos[1], p[2] - cam->campos[2]};
         real rgb[3];
-        sh_forward(g->sh_degree, g->sh + SH_STRIDE * (size_t)i, dir, rgb, c->clamped + 3 * i);
+        sh_forward(g->sh_degree, g->sh + SH_STRIDE * (size_t)i, dir, rgb, c->proj.clamped + 3 * i);
         s->r = rgb[0]; s->g = rgb[1]; s->b = rgb[2];
         s->o = sigmoid(g->opac[i]);
         if (g->opac_mul) s->o *= g->opac_mul[i];
@@ -266,21 +266,21 @@ void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         s->reach_x = !(L > 0) ? -1 : (cdet > 0 && s->cc > 0) ? ext + SPLAT_PAD(pm + ext) : (real)1e30;
         splat_chord(s, L, ddet);
         s->depth = t[2];
-        c->radius[i] = radius;
+        c->proj.radius[i] = radius;
         rect[0] = x0; rect[1] = y0; rect[2] = x1; rect[3] = y1;
         splat_bin_rect(s, rect, brect);
-        c->bcount[i] = splat_bin_count(s, brect, c->bin_rows_min);
-        c->dkey[i] = splat_key(s, (uint32_t)i);
+        c->proj.bcount[i] = splat_bin_count(s, brect, c->bin_rows_min);
+        c->proj.dkey[i] = splat_key(s, (uint32_t)i);
     }
 }
 
-/* Reads c->dsplat (blend_backward's sums); recomputes cov, T, SH. */
+/* Reads c->proj.dsplat (blend_backward's sums); recomputes cov, T, SH. */
 static void project_backward_add(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad *d) {
     const real *R = cam->R;
 #pragma omp parallel for schedule(static) num_threads(c->threads)
     for (int i = 0; i < g->n; i++) {
-        if (c->radius[i] == 0) continue;
-        const real *ds = c->dsplat + 9 * (size_t)i;
+        if (c->proj.radius[i] == 0) continue;
+        const real *ds = c->proj.dsplat + 9 * (size_t)i;
         const real *p = g->mean + 3 * i;
         real t[3];
         for (int k = 0; k < 3; k++) t[k] = R[3 * k] * p[0] + R[3 * k + 1] * p[1] + R[3 * k + 2] * p[2] + cam->t[k];
@@ -306,12 +306,12 @@ static void project_backward_add(RenderCtx *c, const GaussIn *g, const Cam *cam,
             real o = sigmoid(g->opac[i]);
             d->opac[i] += ds[5] * g->opac_mul[i] * o * (1 - o);
         } else {
-            real o = c->splat[i].o;
+            real o = c->proj.splat[i].o;
             d->opac[i] += ds[5] * o * (1 - o);
         }
         /* colour through SH, and the view direction back to the mean */
         real dir[3] = {p[0] - cam->campos[0], p[1] - cam->campos[1], p[2] - cam->campos[2]}, ddir[3];
-        sh_vjp(g->sh_degree, g->sh + SH_STRIDE * (size_t)i, dir, c->clamped + 3 * i, ds + 6,
+        sh_vjp(g->sh_degree, g->sh + SH_STRIDE * (size_t)i, dir, c->proj.clamped + 3 * i, ds + 6,
                d->sh + SH_STRIDE * (size_t)i, ddir);
         /* view space -> world: p_view = R p + t  =>  dp = R^T dt */
         for (int k = 0; k < 3; k++)

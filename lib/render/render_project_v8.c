@@ -169,7 +169,7 @@ static inline void sh_prefetch_block(const GaussIn *g, int blk) {
     for (int j = 0; j < 8 * SH_STRIDE * (int)sizeof(float); j += 64) __builtin_prefetch(a + j, 0, 3);
 }
 void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
-    const int tw = c->tw, th = c->th, nb = (g->n + 7) / 8;
+    const int tw = c->bins.tw, th = c->bins.th, nb = (g->n + 7) / 8;
     const int K = (g->sh_degree + 1) * (g->sh_degree + 1), ng = (3 * K + 7) / 8;
     /* dynamic: a block's records do not depend on which thread writes them, and on a shared
      * machine one core can run slower than the other for a while */
@@ -209,10 +209,10 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         for (int l = 0; l < 8; l++) {
             if (!(bits >> l & 1) || (lb >> l & 1)) continue;
             int i = idx[l];
-            c->radius[i] = 0;
-            memset(c->rect + 4 * (size_t)i, 0, 4 * sizeof(int));
-            memset(c->brect + 4 * (size_t)i, 0, 4 * sizeof(int));
-            c->bcount[i] = 0;
+            c->proj.radius[i] = 0;
+            memset(c->proj.rect + 4 * (size_t)i, 0, 4 * sizeof(int));
+            memset(c->proj.brect + 4 * (size_t)i, 0, 4 * sizeof(int));
+            c->proj.bcount[i] = 0;
         }
         if (!lb) continue;
         /* colour: SH at the view direction, +0.5, clamped at 0 */
@@ -269,7 +269,7 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         for (int l = 0; l < 8; l++) {
             if (!(lb >> l & 1)) continue;
             int i = idx[l];
-            Splat *s = &c->splat[i];
+            Splat *s = &c->proj.splat[i];
             s->x = sx[l]; s->y = sy[l];
             s->ca = ca[l]; s->cb = cb[l]; s->cc = cc[l];
             s->r = rgb[0][l]; s->g = rgb[1][l]; s->b = rgb[2][l];
@@ -277,14 +277,14 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
             s->reach_x = rx[l]; s->reach_y = ry[l];
             splat_chord(s, L[l], cdet[l]);
             s->depth = e.t[2][l];
-            for (int ch = 0; ch < 3; ch++) c->clamped[3 * (size_t)i + ch] = clamp[ch][l] != 0;
-            c->radius[i] = radius[l];
-            int *rect = c->rect + 4 * (size_t)i;
+            for (int ch = 0; ch < 3; ch++) c->proj.clamped[3 * (size_t)i + ch] = clamp[ch][l] != 0;
+            c->proj.radius[i] = radius[l];
+            int *rect = c->proj.rect + 4 * (size_t)i;
             rect[0] = x0[l]; rect[1] = y0[l]; rect[2] = x1[l]; rect[3] = y1[l];
-            int *br = c->brect + 4 * (size_t)i;
+            int *br = c->proj.brect + 4 * (size_t)i;
             br[0] = bx0[l]; br[1] = by0[l]; br[2] = bx1[l]; br[3] = by1[l];
-            c->bcount[i] = bnt[l] > c->bin_rows_min ? splat_bin_count(s, br, c->bin_rows_min) : (uint32_t)bnt[l];
-            c->dkey[i] = splat_key(s, (uint32_t)i);
+            c->proj.bcount[i] = bnt[l] > c->bin_rows_min ? splat_bin_count(s, br, c->bin_rows_min) : (uint32_t)bnt[l];
+            c->proj.dkey[i] = splat_key(s, (uint32_t)i);
         }
     }
 }
@@ -312,19 +312,19 @@ void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGr
             block_lanes(8 * blk, g->n, idx, &live);
             if (blk + 1 < nb) {   /* the next block's SH rows and gradient slots */
                 sh_prefetch_block(g, blk + 1);
-                const char *ds = (const char *)(c->dsplat + 9 * 8 * (size_t)(blk + 1));
+                const char *ds = (const char *)(c->proj.dsplat + 9 * 8 * (size_t)(blk + 1));
                 for (int j = 0; j < 8 * 9 * (int)sizeof(float); j += 64) __builtin_prefetch(ds + j, 0, 3);
             }
-            for (int l = 0; l < 8; l++) live[l] = live[l] && c->radius[idx[l]] != 0 ? -1 : 0;
+            for (int l = 0; l < 8; l++) live[l] = live[l] && c->proj.radius[idx[l]] != 0 ? -1 : 0;
             int lb = mask_bits(live);
             if (!lb) continue;
             v8 ds[9], p[3], ls[3], q[4], o;
-            gather(c->dsplat, 9, idx, 9, ds);
+            gather(c->proj.dsplat, 9, idx, 9, ds);
             for (int j = 0; j < 9; j++) ds[j] = sel8(live, ds[j], V8(0));
             gather(g->mean, 3, idx, 3, p);
             gather(g->scale, 3, idx, 3, ls);
             gather(g->rot, 4, idx, 4, q);
-            for (int l = 0; l < 8; l++) o[l] = c->splat[idx[l]].o;
+            for (int l = 0; l < 8; l++) o[l] = c->proj.splat[idx[l]].o;
             Geo8 e;
             geo8(cam, p, ls, q, &e);
             const v8 *t = e.t;
@@ -396,7 +396,7 @@ void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGr
             sh_gather(g->sh, idx, ng, sh);
             for (int ch = 0; ch < 3; ch++) {
                 v8i cl;
-                for (int l = 0; l < 8; l++) cl[l] = c->clamped[3 * (size_t)idx[l] + ch] ? -1 : 0;
+                for (int l = 0; l < 8; l++) cl[l] = c->proj.clamped[3 * (size_t)idx[l] + ch] ? -1 : 0;
                 gcol[ch] = sel8(cl, V8(0), ds[6 + ch]);
             }
             v8 du[3] = {V8(0), V8(0), V8(0)};

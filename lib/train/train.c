@@ -423,7 +423,7 @@ static int step_guard(Trainer *t, Step *s) {
             tg_log(TG_LOG_WARN, "train: warning: iteration %d: %ld Gaussian(s) with non-finite gradients (first %d) zeroed for this step\n",
                     it, s->as.nbad, s->as.first_bad);
         }
-        if (it < o->opt.densify_until) densify_stats(&t->gs, t->rc.radius, s->m->w, s->m->h);
+        if (it < o->opt.densify_until) densify_stats(&t->gs, t->rc.proj.radius, s->m->w, s->m->h);
         return 0;
     }
     if (!isfinite(s->loss)) {
@@ -466,7 +466,7 @@ static int step_densify(Trainer *t, Step *s) {
     int it = s->it;
     if (s->fused) return 0;
     if (it < o->opt.densify_until) {
-        densify_stats(&t->gs, t->rc.radius, s->m->w, s->m->h);
+        densify_stats(&t->gs, t->rc.proj.radius, s->m->w, s->m->h);
         if (s->densify_now) {
             int first_reset = o->opt.opacity_reset_first > 0 ? o->opt.opacity_reset_first : o->opt.opacity_reset;
             double size_thr = (o->opt.opacity_reset > 0 && it > first_reset) ? o->opt.prune_screen : 0;
