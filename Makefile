@@ -5,7 +5,7 @@
 #   make bench      rasterizer/trainer benchmark -> results/bench/
 #   make photos PHOTOS=DIR  a folder of photos (DIR/images/) -> COLMAP on the CPU -> a scored model
 #   make table2 / table3 / ablation   the paper's tables as one make target per run (pipelines/*.mk)
-#   make flowinit       the NexusGS base from four flow-init variants (results/flowinit; VARIANTS=...)
+#   make flowinit       the flow-init variants scored before training (results/flowinit; VARIANTS=...)
 SHELL := /bin/bash
 CC ?= gcc
 CXX ?= g++
@@ -184,7 +184,7 @@ quality: all
 
 # the NexusGS base from four flow-init variants (DIS preset, forward-backward check), issue #3
 flowinit: all
-	DATA=$(DATA) BIN=$(BIN) THREADS=$(THREADS) bash pipelines/flowinit.sh
+	DATA=$(DATA) BIN=$(BIN) THREADS=$(THREADS) RUNS=$(RUNS) bash pipelines/flowinit.sh
 
 # from a folder of photos to a scored model: make photos PHOTOS=DIR [OUT=runs/photos] (pipelines/photos.mk)
 photos: all

@@ -20,8 +20,9 @@ all=("nexus=$base"
      "mv1=$base --flow-consist 1"
      "mv1-loose=$base --flow-consist 1 --flow-consist-rel 0.02 --flow-consist-px 2"
      "mv2=$base --flow-consist 2"
-     "mv1-conf=$base --flow-consist 1 --flow-thin confidence"
-     "mv1-voxel=$base --flow-consist 1 --flow-thin voxel"
+     "deepflow=$base --flow-method deepflow"
+     "tvl1=$base --flow-method tvl1"
+     "rlof=$base --flow-method rlof"
      "conf=$base --flow-thin confidence"
      "voxel=$base --flow-thin voxel")
 variants=()

@@ -7,7 +7,7 @@ there is one: the row names are ROWS below."""
 import json, os, sys
 
 # the quality.mk row whose import is the variant (pipelines/runs.mk)
-ROWS = {"nexus": "nexusgs", "mv1": "nexusgs-mv1", "mv1-voxel": "nexusgs-mv1-voxel"}
+ROWS = {"nexus": "nexusgs", "mv1": "nexusgs-mv1"}
 
 res, out, quality, scenes = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4].split()
 variants = sys.argv[5:]

@@ -25,10 +25,9 @@
 #   nexusgs-decay-dropout  both of the above
 #   nexusgs-mv1      the flow init's depths kept only where another training view agrees
 #                    (colmap-import --flow-consist 1: COLMAP's fusion rule) and fused
-#   nexusgs-mv1-voxel  the same, thinned to 200k by voxel instead of at random
 #   <method>-b<N>k   <method> held to a budget of N thousand Gaussians (train --budget)
 #   best             the best configuration chosen so far on the validation frames
-#                    (results/quality/README.md): the NexusGS base + DropGaussian
+#                    (results/quality/README.md): nexusgs-decay-dropout
 # Every run also scores its validation frames (neither test nor training views):
 # val_metrics.json; choices are made there, never on the test views.
 # Schedules: SCHEDULE=full (3DGS 10k iterations, the NexusGS family 5000, topology every
@@ -97,9 +96,7 @@ IMPORT_nexusgs-decay ?= $(IMPORT_nexusgs)
 ITERS_nexusgs-decay-dropout ?= $(ITERS_NEXUS)
 IMPORT_nexusgs-decay-dropout ?= $(IMPORT_nexusgs)
 ITERS_nexusgs-mv1 ?= $(ITERS_NEXUS)
-ITERS_nexusgs-mv1-voxel ?= $(ITERS_NEXUS)
 IMPORT_nexusgs-mv1 ?= $(IMPORT_nexusgs) --flow-consist 1
-IMPORT_nexusgs-mv1-voxel ?= $(IMPORT_nexusgs-mv1) --flow-thin voxel
 OPACITY_FLAGS ?= --lambda-opacity 0.01
 GNN_FLAGS ?= --gnn-every 100 --gnn-steps 25
 SRB_FLAGS ?= --lambda-sem 1
@@ -110,11 +107,10 @@ TRAIN_topo ?= $(TRAIN_opacity) $(TOPO_SCHED)
 TRAIN_gnn ?= $(TRAIN_topo) $(GNN_FLAGS)
 TRAIN_tasgs ?= $(TRAIN_gnn) $(SRB_FLAGS)
 TRAIN_nexusgs-dropout ?= $(TRAIN_nexusgs) --dropout 0.1 --dropout-steps $(ITERS_NEXUS)
-TRAIN_best ?= $(TRAIN_nexusgs-dropout)
+TRAIN_best ?= $(TRAIN_nexusgs-decay-dropout)
 TRAIN_nexusgs-decay ?= $(TRAIN_nexusgs) --opacity-decay 0.995 --opacity-reset 100000000 --opacity-reset-first 100000000
 TRAIN_nexusgs-decay-dropout ?= $(TRAIN_nexusgs-decay) --dropout 0.1 --dropout-steps $(ITERS_NEXUS)
 TRAIN_nexusgs-mv1 ?= $(TRAIN_nexusgs)
-TRAIN_nexusgs-mv1-voxel ?= $(TRAIN_nexusgs)
 ENET := $(MODELS)/enet-cityscapes/enet-cityscapes-cpu.net
 SEG_tasgs ?= $(if $(wildcard $(ENET)),--model $(ENET),--method graph)
 # budget rows (the compact/fast issue): <method>-b<N>k is <method> with --budget N000, for
