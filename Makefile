@@ -41,7 +41,7 @@ LIB_OBJ := $(LIB_C:lib/%.c=$(BUILD)/lib/%.o) $(LIB_CXX:lib/%.cpp=$(BUILD)/lib/%.
 TOOLS := colmap-import seg-labels train topo-repair gnn-refine eval-metrics export-ply synth-scene
 TOOL_BIN := $(TOOLS:%=$(BIN)/%)
 # the differentiable pieces, again in double precision for gradient checks
-DBL_SRC := lib/core/core.c lib/render/render_project.c lib/render/render_bin.c lib/render/render_blend.c lib/render/render_blend_fwd.c lib/render/render_blend_bwd.c lib/optim/loss.c lib/priors/srb.c lib/priors/gnn.c
+DBL_SRC := lib/core/core.c lib/render/render_project.c lib/render/render_bin.c lib/render/render_blend.c lib/render/render_blend_fwd.c lib/render/render_blend_bwd.c lib/render/render_blend_ref.c lib/optim/loss.c lib/priors/srb.c lib/priors/gnn.c
 DBL_OBJ := $(DBL_SRC:lib/%.c=$(BUILD)/dbl/%.o)
 FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
 TEST_BIN := $(BUILD)/tests/hardcases $(BUILD)/tests/imgcmp $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \

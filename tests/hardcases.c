@@ -364,6 +364,72 @@ static void lanes_check(void) {
     set_free(&s);
 }
 
+/* the SIMD blend against its scalar specification (render_blend_ref.c), forward and
+ * backward, on 3000 random splats of every size and shape (needles among them) on a
+ * coloured background, at every lane width this CPU runs. The two compute alpha with other
+ * exp's (the SIMD one's cubic: 2.1e-7 relative) and sum in other orders, so a pixel may
+ * take an entry whose alpha sits at the 1/255 or T 1e-4 cut-offs on one side only: such
+ * pixels (n_contrib differs) are counted, at most 1 in 5000, and left out of the image
+ * comparison (gradcheck's rule for pairs at the cut-offs), and so are the splats with a
+ * pixel at the alpha cut-off in the backward (at most 1 in 100). The others: image and
+ * alpha within 3e-5 (measured 1.2e-5: T's float product over up to hundreds of entries);
+ * the backward, from the SIMD forward's saved state, each of the nine dL/dsplat kinds
+ * within 3e-4 of its largest value (measured 1.2e-4, in the position gradients, sums of
+ * terms of both signs). A wrong term is off by its own size. */
+static void spec_check(void) {
+    const int n = 3000;
+    Set s;
+    float *dimg;
+    Cam cam = random_splats(&s, n, 31, 1, &dimg);
+    size_t np = (size_t)cam.w * cam.h;
+    GaussIn g = {n, 0, s.mean, s.scale, s.rot, s.opac, s.sh, NULL};
+    float bg[3] = {0.2f, 0.5f, 0.9f};
+    float *img = malloc(np * 12), *alp = malloc(np * 4), *rimg = malloc(np * 12), *ralp = malloc(np * 4), *rT = malloc(np * 4);
+    float *rds = malloc((size_t)n * 9 * 4), *grad = calloc((size_t)n * (11 + SH_STRIDE + 2), 4);
+    uint32_t *rnc = malloc(np * 4);
+    uint8_t *cut = malloc((size_t)n);
+    for (int lanes = 8; lanes <= 16; lanes += 8) {
+        RenderCtx rc;
+        render_ctx_init(&rc, 2);
+        rc.blend_lanes = lanes;
+        if (render_blend_lanes(&rc) != lanes) { render_ctx_free(&rc); continue; }
+        float *d = grad;
+        GaussGrad gg = {d, d + 3 * n, d + 6 * n, d + 10 * n, d + 11 * n, d + (size_t)(11 + SH_STRIDE) * n, NULL};
+        RenderOut out = {img, NULL, alp, NULL};
+        int ok = render_forward(&rc, &g, &cam, bg, &out) == 0;
+        blend_forward_ref(&rc, bg, rimg, ralp, rT, rnc);
+        long differ = 0;
+        double di = 0;
+        for (size_t i = 0; i < np; i++) {
+            if (rnc[i] != rc.saved.n_contrib[i]) { differ++; continue; }
+            for (int c = 0; c < 3; c++) di = fmax(di, fabs(img[c * np + i] - rimg[c * np + i]));
+            di = fmax(di, fabs(alp[i] - ralp[i]));
+        }
+        ok = ok && render_backward(&rc, &g, &cam, bg, dimg, &gg) == 0;
+        memset(rds, 0, (size_t)n * 9 * 4);
+        memset(cut, 0, (size_t)n);
+        ok = ok && blend_backward_ref(&rc, n, bg, dimg, rc.saved.T_final, rc.saved.n_contrib, rds, cut) == 0;
+        double dg = 0;
+        int ncut = 0;
+        for (int i = 0; i < n; i++) ncut += cut[i];
+        for (int k = 0; k < 9; k++) {
+            double m = 0, e = 0;
+            for (int i = 0; i < n; i++) {
+                m = fmax(m, fabs(rds[9 * i + k]));
+                if (!cut[i]) e = fmax(e, fabs((double)rc.proj.dsplat[9 * i + k] - rds[9 * i + k]));
+            }
+            if (m > 0) dg = fmax(dg, e / m);
+        }
+        CHECK(ok && differ * 5000 <= (long)np && di <= 3e-5 && ncut * 100 <= n && dg <= 3e-4,
+              "blend spec: the %d-lane blend against the scalar specification on %d splats: %ld of %zu pixels at a cut-off "
+              "(n_contrib differs), the others' image and alpha within %.1e; dL/dsplat within %.1e of each kind's largest "
+              "(%d splats with a pixel at the 1/255 cut-off left out)", lanes, n, differ, np, di, dg, ncut);
+        render_ctx_free(&rc);
+    }
+    free(img); free(alp); free(rimg); free(ralp); free(rT); free(rds); free(grad); free(rnc); free(cut); free(dimg);
+    set_free(&s);
+}
+
 /* the project stage's eight-lane version (the float build's) against the per-Gaussian code:
  * 1003 random Gaussians (a tail block of 3) with some behind the camera, beyond the fov
  * clamp, needle-thin, zero quaternions, colours that clamp; every SH degree. The two round
@@ -537,6 +603,7 @@ int main(void) {
     bin_rows_check();
     significance_check();
     lanes_check();
+    spec_check();
     double cover, col;
     Set s;
     /* near plane: z = 0.2 exactly, 0.2 - 1e-7, 0 and -5 are culled; 0.2 + 1e-3 is drawn */

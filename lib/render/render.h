@@ -312,6 +312,16 @@ void project_backward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam, Gau
 int bin_tiles(RenderCtx *c, int n);
 int blend_forward(RenderCtx *c, int n, const real bg[3], RenderOut *out);   /* n: Gaussians (for out->sig) */
 void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb);
+/* The blend's specification (render_blend_ref.c): scalar, per pixel, over the lists of the
+ * last render_forward. Forward: rgb [3,h,w] (with the background), alpha, T_final and
+ * n_contrib [h,w], as blend_forward computes them; backward adds each of the n Gaussians'
+ * dL/dsplat (x y ca cb cc o r g b) to dsplat [n][9] from the forward's T_final and
+ * n_contrib (0, or -1 + tg_err), and
+ * sets at_cut[i] (NULL: not wanted) for each Gaussian with a pixel whose o exp(power) lies
+ * within a relative 1e-5 of the 1/255 cut-off, where another exp may decide the other way. */
+void blend_forward_ref(const RenderCtx *c, const real bg[3], real *rgb, real *alpha, real *T_final, uint32_t *n_contrib);
+int blend_backward_ref(const RenderCtx *c, int n, const real bg[3], const real *d_rgb, const real *T_final,
+                       const uint32_t *n_contrib, real *dsplat, uint8_t *at_cut);
 
 /* Small differentiable helpers, each beside its vector-Jacobian product. */
 void quat_to_rotmat(const real q[4], real R[9]);                 /* q normalized inside */
