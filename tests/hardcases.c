@@ -374,8 +374,9 @@ static void lanes_check(void) {
  * pixel at the alpha cut-off in the backward (at most 1 in 100). The others: image and
  * alpha within 3e-5 (measured 1.2e-5: T's float product over up to hundreds of entries);
  * the backward, from the SIMD forward's saved state, each of the nine dL/dsplat kinds
- * within 3e-4 of its largest value (measured 1.2e-4, in the position gradients, sums of
- * terms of both signs). A wrong term is off by its own size. */
+ * within 1e-3 of its largest value (measured 1.2e-4 at -O3, 3.0e-4 in the -O1 sanitizer
+ * build, in the position gradients: sums of terms of both signs). One term 1% off gives
+ * 1e-2. */
 static void spec_check(void) {
     const int n = 3000;
     Set s;
@@ -420,7 +421,7 @@ static void spec_check(void) {
             }
             if (m > 0) dg = fmax(dg, e / m);
         }
-        CHECK(ok && differ * 5000 <= (long)np && di <= 3e-5 && ncut * 100 <= n && dg <= 3e-4,
+        CHECK(ok && differ * 5000 <= (long)np && di <= 3e-5 && ncut * 100 <= n && dg <= 1e-3,
               "blend spec: the %d-lane blend against the scalar specification on %d splats: %ld of %zu pixels at a cut-off "
               "(n_contrib differs), the others' image and alpha within %.1e; dL/dsplat within %.1e of each kind's largest "
               "(%d splats with a pixel at the 1/255 cut-off left out)", lanes, n, differ, np, di, dg, ncut);
