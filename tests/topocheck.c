@@ -190,6 +190,34 @@ static void test_protect(void) {
     gs_free(&gs);
 }
 
+/* a split of a needle whose thin axes are far below the float range of exp (log-scale
+ * -120): the reference's log(exp(s) / (0.8 N)) would give -inf; the children keep finite
+ * scales, s - log(0.8 N), with NexusGS's N = 4 */
+static void test_split_needle(void) {
+    Gaussians gs = {0};
+    gs.sh_max = 0;
+    add_g(&gs, (double[3]){0, 0, 5}, 0.05, 0.001, QI, 0.5);
+    gs.p[P_SCALE][1] = gs.p[P_SCALE][2] = -120;
+    gs.accum[0] = 1e-2f; gs.denom[0] = 1;
+    TrainOpts o = opts();
+    o.opt.split_n = 4; o.opt.split_keep_centre = 1;
+    tg_rng rng;
+    tg_rng_seed(&rng, 1);
+    DensifyReport rep;
+    densify_and_prune(&gs, &o.opt, 1.0, 0, 1000, &rng, &rep);
+    int ok = rep.split == 1 && gs.n == 4;
+    double worst = 0;
+    for (int i = 0; i < gs.n; i++)
+        for (int a = 0; a < 3; a++) {
+            float v = gs.p[P_SCALE][3 * i + a];
+            ok = ok && isfinite(v);
+            if (a) worst = fmax(worst, fabs(v - (-120 - log(3.2))));
+        }
+    CHECK(ok && worst < 1e-4, "split of a needle with log-scale -120 axes: %d children, every scale finite, thin axes at "
+          "-120 - log(3.2) within %.1e", gs.n, worst);
+    gs_free(&gs);
+}
+
 /* the Gaussian budget (--max-gaussians): 10 small (clone, +1) and 10 large (split N = 2, +1
  * net; N = 4, +3) candidates of distinct gradients; the growth fits the cap and goes to the
  * largest gradients first */
@@ -295,6 +323,7 @@ int main(void) {
     test_bridge();
     test_fill();
     test_protect();
+    test_split_needle();
     test_budget();
     test_degenerate();
     printf("%d failed\n", fails);

@@ -1,5 +1,6 @@
 /* optim.c - Adam, learning-rate schedule, densification, opacity reset (see optim.h). */
 #include "optim.h"
+#include <float.h>
 #include <omp.h>
 #include <stdlib.h>
 #include <string.h>
@@ -219,7 +220,10 @@ int densify_and_prune(Gaussians *gs, const OptimOpts *o, double extent, double s
             }
             for (int a = 0; a < 3; a++) {
                 gs->p[P_MEAN][3 * d + a] = R[3 * a] * smp[0] + R[3 * a + 1] * smp[1] + R[3 * a + 2] * smp[2] + gs->p[P_MEAN][3 * i + a];
-                gs->p[P_SCALE][3 * d + a] = logf(s[a]) - shrink;
+                /* the reference's log(exp(s) / (0.8 N)); where exp(s) leaves the normal floats
+                 * (a needle's thin axis below e^-87), log(0) would be -inf: s itself instead */
+                float ls = s[a] >= FLT_MIN ? logf(s[a]) : gs->p[P_SCALE][3 * i + a];
+                gs->p[P_SCALE][3 * d + a] = ls - shrink;
             }
         }
     rep->split = ns;
