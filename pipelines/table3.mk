@@ -6,15 +6,18 @@
 # colmap-import) stands in as a 360-style scene.
 #
 #   make table3 [DATA=..] [VIEWS="12 24"] [METHODS="3dgs nexusgs tasgs"] [SEEDS=0]
-#               [SCHEDULE=full|short] [-j N] [LAUNCH=...]
+#               [SCHEDULE=full|short|10k|paper] [RUNS=/var/tmp/tasgs-runs] [-j N] [LAUNCH=...]
 include pipelines/runs.mk
-OUT ?= runs/table3$(SCHED_SUFFIX)
+RUNS ?= runs
+OUT ?= $(RUNS)/table3$(SCHED_SUFFIX)
 RES ?= results/table3
 VIEWS ?= 12 24
 METHODS ?= 3dgs nexusgs tasgs
-# Mip-NeRF 360 at 1/8 resolution (the sparse-view literature's protocol); beer's 720x1280
-# frames at 1/4 (180x320)
+# Mip-NeRF 360 at 1/8 of its original resolution (the sparse-view literature's protocol):
+# DATA/mip360/bonsai holds frames at 1/4 already (798x531), so it is read at 1/2; beer's
+# 720x1280 frames at 1/4 (180x320)
 DOWNSAMPLE ?= 8
+DOWNSAMPLE_bonsai ?= 2
 DOWNSAMPLE_beer ?= 4
 MIP360 := $(sort $(notdir $(patsubst %/sparse/0/,%,$(dir $(wildcard $(DATA)/mip360/*/sparse/0/.)))))
 SCENES ?= $(if $(MIP360),$(MIP360),$(if $(wildcard $(DATA)/colmap/beer/sparse/0),beer))
