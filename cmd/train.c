@@ -10,7 +10,7 @@ static void on_signal(int sig) { (void)sig; stop_flag = 1; }
 
 static void help(void) {
     printf("usage: train --scene SCENE --out CKPT [--resume CKPT] [--iters N] [--save-every K]\n"
-           "             [--seed S] [--threads T] [--quiet] [--snapshots DIR] [--preset 3dgs|nexusgs] [--blend-lanes 8|16]\n"
+           "             [--seed S] [--threads T] [--quiet] [--snapshots DIR] [--events FILE] [--preset 3dgs|nexusgs] [--blend-lanes 8|16]\n"
            "             [--OPTION VALUE ...]\n"
            "Trains 3D Gaussians on the training views of SCENE (from colmap-import) and writes\n"
            "a checkpoint. SIGINT/SIGTERM save a checkpoint and exit. --resume continues a\n"
@@ -21,6 +21,10 @@ static void help(void) {
            "window and position schedule follow N, as NexusGS's scripts pass them.\n"
            "--snapshots DIR keeps a checkpoint per --save-every K (DIR/iter_NNNNNN.ckpt) and appends\n"
            "\"iter,seconds\" (training time so far, saving excluded) to DIR/times.csv.\n"
+           "--events FILE: a JSON line per prior event (each topology cycle's report, the Gaussians of a\n"
+           "cycle still alive when its grace ends and at the end, each GNN refinement's report, the\n"
+           "Gaussians its survival score kept from pruning, the final opacities); a resumed run keeps\n"
+           "the lines up to its checkpoint's iteration and appends.\n"
            "--blend-lanes 16: the 16-lane AVX-512 blend where the CPU has one (a few %% faster; the\n"
            "last bits differ from the default, which gives the same bits on every x86-64-v3 CPU).\n"
            "Progress goes to stderr; stdout gets one JSON line at the end.\nOptions:\n");
@@ -29,7 +33,7 @@ static void help(void) {
 
 int main(int argc, char **argv) {
     cli_tool = "train";
-    const char *scene = NULL, *out = NULL, *resume = NULL, *snaps = NULL, *preset = NULL;
+    const char *scene = NULL, *out = NULL, *resume = NULL, *snaps = NULL, *preset = NULL, *events = NULL;
     int save_every = 0, threads = 0, quiet = 0, lanes = 0;
     TrainOpts o;
     train_opts_default(&o);
@@ -53,6 +57,7 @@ int main(int argc, char **argv) {
             if (lanes != 8 && lanes != 16) cli_usage_fail("--blend-lanes is 8 or 16, not %s", argv[i]);
         }
         else if (!strcmp(a, "--snapshots")) snaps = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--events")) events = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--preset")) preset = cli_arg(argc, argv, &i);
         else if (!strncmp(a, "--", 2)) cli_opt_override(argc, argv, &i, &o, override, sizeof override, &olen);
         else cli_usage_fail("unexpected argument '%s'", a);
@@ -93,6 +98,7 @@ int main(int argc, char **argv) {
         if (mkdir(snaps, 0755) != 0 && errno != EEXIST) { fprintf(stderr, "train: cannot create '%s': %s\n", snaps, strerror(errno)); return 1; }
         t->snap_dir = snaps;
     }
+    if (events && trainer_events_open(t, events) < 0) cli_fail();
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
     if (!quiet)
@@ -111,6 +117,14 @@ int main(int argc, char **argv) {
            done ? 1e3 * t->t_loss / done : 0, done ? 1e3 * t->t_backward / done : 0, done ? 1e3 * t->t_densify / done : 0,
            done ? 1e3 * t->t_adam / done : 0, t->fused_steps, t->last_loss, t->last_psnr, rc == 1 ? "true" : "false");
     printf(", \"blend_lanes\": %d", render_blend_lanes(&t->rc));
+    /* the schedule trained, from the options in force (a resumed run's: the checkpoint's) */
+    const TrainOpts *to = &t->o;
+    printf(", \"schedule\": {\"iters\": %d, \"densify_until\": %d, \"lr_pos_steps\": %d, \"topo_every\": %d, "
+           "\"topo_from\": %d, \"topo_bridge_n\": %d, \"sem_lambda\": %g, \"sem_from\": %d, \"gnn_every\": %d, "
+           "\"gnn_from\": %d, \"gnn_steps\": %d, \"opacity_decay\": %g, \"dropout\": %g, \"budget\": %d}",
+           to->opt.iters, to->opt.densify_until, to->opt.lr_pos_steps, to->topo.every, to->topo.from, to->topo.bridge_n,
+           to->srb.lambda, sem_start(to), to->gnn.every, gnn_start(to), to->gnn.steps, to->opt.opacity_decay,
+           to->opt.dropout, to->opt.budget);
     if (t->nonfinite_grads) printf(", \"nonfinite_gradient_zeroed\": %ld", t->nonfinite_grads);
     if (t->nonfinite_params) printf(", \"nonfinite_gaussians_removed\": %ld", t->nonfinite_params);
     if (t->skipped_steps) printf(", \"steps_skipped\": %ld", t->skipped_steps);
@@ -126,8 +140,11 @@ int main(int argc, char **argv) {
         printf(", \"sem\": {\"labels\": \"%s\", \"from\": %d, \"steps\": %ld, \"seconds\": %.3f, \"classes_present\": %d, \"rare\": [",
                t->o.srb.labels, sem_start(&t->o), t->srb_steps, t->t_srb, t->sem_classes_present);
         for (int c = 0, k = 0; c < t->srb->n_classes; c++) if (t->srb->rare[c]) printf("%s%d", k++ ? ", " : "", c);
-        printf("]}");
+        printf("], \"rare_share\": %.5f, \"boundary_share\": %.5f}", t->srb_rare_share, t->srb_boundary_share);
     }
+    if (t->score_kept) printf(", \"kept_by_score\": %ld", t->score_kept);
+    OpacityStats os = trainer_opacity_stats(t);
+    printf(", \"opacity\": {\"n\": %d, \"near0\": %.5f, \"near1\": %.5f}", os.n, os.near0, os.near1);
     printf("}\n");
     trainer_free(t);
     free(t);

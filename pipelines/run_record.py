@@ -1,8 +1,10 @@
 #!/usr/bin/python3
 """run_record.py RUNDIR SCENE VIEWS METHOD SEED OUT.json: one pipelines/*.mk run as one JSON
-record: the test-view metrics, the validation frames' (val_psnr...), the import and train summaries, every stage's wall time and peak
-memory (stages.jsonl, all attempts), the command lines (commands.txt) and the code version."""
-import json, sys
+record: the test-view metrics (boundary PSNR included), the validation frames' (val_psnr...), the
+import and train summaries, the schedule trained, each prior's mechanism (per topology cycle, per
+GNN refinement: events.jsonl), every stage's wall time and peak memory (stages.jsonl, all
+attempts), the command lines (commands.txt) and the code version."""
+import json, os, sys
 rundir, scene, views, method, seed, out = sys.argv[1:7]
 load = lambda n: json.load(open(f"{rundir}/{n}"))
 m, t, imp = load("metrics.json"), load("train.json"), load("import.json")
@@ -13,7 +15,6 @@ rec = {"method": method, "scene": scene, "views": int(views), "seed": int(seed),
        "render_ms": m["render_ms"], "per_view": m["per_view"], "stages": {},
        "git": sorted({s["git"] for s in stages}), "commands": [c for c in open(f"{rundir}/commands.txt").read().split("\n") if c]}
 # the validation frames (neither test nor training views), where choices are made
-import os.path
 if os.path.exists(f"{rundir}/val_metrics.json"):
     v = load("val_metrics.json")
     rec.update({"val_psnr": v["psnr"], "val_ssim": v["ssim"], "val_views": v["views"], "val_per_view": v["per_view"]})
@@ -32,9 +33,42 @@ for st in stages:
     if st["rc"] == 0: e["_done"] = True
 for e in rec["stages"].values(): e.pop("_done", None)
 rec["train_loop_seconds"] = t["train_seconds"]
+# the schedule trained (train's options in force: a resumed run's are its checkpoint's) and each
+# prior's mechanism: train.json's summaries, and events.jsonl (train --events) per cycle/refinement
+for k in ("schedule", "opacity", "kept_by_score", "nonfinite_gaussians_removed"):
+    if k in t: rec[k] = t[k]
+if "sem" in t:
+    rec["srb"] = {k: t["sem"][k] for k in ("from", "steps", "classes_present", "rare", "rare_share", "boundary_share") if k in t["sem"]}
+for k in ("boundary_psnr", "boundary_fraction"):
+    if k in m: rec[k] = m[k]
+if os.path.exists(f"{rundir}/events.jsonl"):
+    ev = [json.loads(l) for l in open(f"{rundir}/events.jsonl") if l.strip()]
+    grace = {e["data"]["cycle"]: e["data"]["tagged"] for e in ev if e["event"] == "topo_grace"}
+    end = {e["data"]["cycle"]: e["data"]["tagged"] for e in ev if e["event"] == "topo_end"}
+    keys = ("cam_pair", "cam_t", "hole_pixels", "boundary_pixels", "components", "pruned_components", "pruned_gaussians",
+            "bridges", "fills", "n_before", "n_after")
+    cycles = []
+    for e in ev:
+        if e["event"] != "topo": continue
+        c = {"it": e["it"], **{k: e["data"][k] for k in keys}}
+        c["inserted"] = c["n_after"] - c["n_before"] + c["pruned_gaussians"]
+        c["tagged_at_grace_end"], c["tagged_at_end"] = grace.get(e["it"]), end.get(e["it"])
+        cycles.append(c)
+    if cycles: rec["topo_cycles"] = cycles
+    gkeys = ("nodes", "visible", "invisible_fraction", "mean_change_visible", "mean_change_invisible",
+             "p95_change_visible", "p95_change_invisible", "mean_score", "loss_first", "loss_last", "seconds")
+    gnn = [{"it": e["it"], **{k: e["data"].get(k) for k in gkeys}} for e in ev if e["event"] == "gnn"]
+    if gnn: rec["gnn_refinements"] = gnn
+    kept = sum(e["data"]["kept_by_score"] for e in ev if e["event"] == "prune")
+    if gnn or kept: rec["gnn_kept_by_score"] = kept
 if "train" in rec["stages"]:
     rec["train_seconds"] = rec["stages"]["train"]["seconds"]
+# wall time and core-hours of the whole run (every stage at the train command's --threads)
+import re
+th = [int(x) for c in rec["commands"] if "/train " in c for x in re.findall(r"--threads (\d+)", c)]
+rec["threads"] = th[-1] if th else None
+rec["wall_seconds"] = round(sum(e["seconds"] for e in rec["stages"].values()), 2)
+rec["core_hours"] = round(rec["wall_seconds"] * (rec["threads"] or 1) / 3600, 4)
 json.dump(rec, open(out + ".tmp", "w"), indent=1)
-import os
 os.replace(out + ".tmp", out)
 print(f"{method} {scene} {views}v seed {seed}: PSNR {m['psnr']:.2f} SSIM {m['ssim']:.3f} N {m['n_gaussians']}")

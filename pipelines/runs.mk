@@ -113,6 +113,9 @@ TRAIN_nexusgs-decay-dropout ?= $(TRAIN_nexusgs-decay) --dropout 0.1 --dropout-st
 TRAIN_nexusgs-mv1 ?= $(TRAIN_nexusgs)
 ENET := $(MODELS)/enet-cityscapes/enet-cityscapes-cpu.net
 SEG_tasgs ?= $(if $(wildcard $(ENET)),--model $(ENET),--method graph)
+# every run's test views are also scored at their label boundaries (eval-metrics --labels:
+# boundary PSNR, where the SRB loss acts), with the labels TAS-GS trains with
+EVAL_SEG ?= $(SEG_tasgs)
 # budget rows (the compact/fast issue): <method>-b<N>k is <method> with --budget N000, for
 # every method of BUDGET_BASES and N of BUDGETS (nexusgs-b50k: the NexusGS base held to 50k
 # Gaussians by significance)
@@ -143,7 +146,7 @@ $$(R)/scene.bin:
 	$$(STAGE) $$(@D) import $$@ -- $(BIN)/colmap-import $(3) --downsample $(4) --views $(5) \
 	  $(IMPORT_$(6)) --seed $(7) --threads $(THREADS) --work $$(@D)/work --out $$@
 $$(R)/labels/labels.json: $$(R)/scene.bin
-	$$(STAGE) $$(@D)/.. seg $$@ -- $(BIN)/seg-labels --scene $$< --out $$(@D) $(SEG_$(6)) --threads $(THREADS)
+	$$(STAGE) $$(@D)/.. seg $$@ -- $(BIN)/seg-labels --scene $$< --out $$(@D) $(or $(SEG_$(6)),$(EVAL_SEG)) --threads $(THREADS)
 $$(R)/model.ckpt: $$(R)/scene.bin $(if $(SEG_$(6)),$$(R)/labels/labels.json)
 	@h=$$$$(sha256sum $(BIN)/train | cut -c1-16); \
 	if [ -f $$@.partial ] && [ -f $$(@D)/train.binary ] && [ "$$$$(cat $$(@D)/train.binary)" != "$$$$h" ]; then \
@@ -151,11 +154,12 @@ $$(R)/model.ckpt: $$(R)/scene.bin $(if $(SEG_$(6)),$$(R)/labels/labels.json)
 	echo $$$$h > $$(@D)/train.binary
 	$$(STAGE) $$(@D) train $$@.partial -- $(BIN)/train --scene $$< --out $$@.partial --iters $(ITERS_$(6)) --seed $(7) \
 	  --threads $(THREADS) --save-every 500 $$$$([ -f $$@.partial ] && echo --resume $$@.partial) \
+	  $$$$($(BIN)/train --help | grep -q -- --events && echo --events $$(@D)/events.jsonl) \
 	  $(TRAIN_$(6)) $(if $(SEG_$(6)),--labels $$(@D)/labels) --quiet
 	mv $$@.partial $$@
-$$(R)/metrics.json: $$(R)/model.ckpt
+$$(R)/metrics.json: $$(R)/model.ckpt $(if $(or $(SEG_$(6)),$(EVAL_SEG)),$$(R)/labels/labels.json)
 	$$(STAGE) $$(@D) eval $$@ -- $(BIN)/eval-metrics --scene $$(@D)/scene.bin --ckpt $$< --renders $$(@D)/renders \
-	  --sheet $$(@D)/sheet.png --threads $(THREADS) --out $$@
+	  --sheet $$(@D)/sheet.png $(if $(or $(SEG_$(6)),$(EVAL_SEG)),--labels $$(@D)/labels) --threads $(THREADS) --out $$@
 $$(R)/val_metrics.json: $$(R)/model.ckpt
 	$$(STAGE) $$(@D) val $$@ -- $(BIN)/eval-metrics --scene $$(@D)/scene.bin --ckpt $$< --split val \
 	  --threads $(THREADS) --out $$@

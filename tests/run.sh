@@ -350,9 +350,9 @@ $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/sb.ckpt" --labels "$T/lab" --o
 grep -q '"boundary_psnr": [0-9]' "$T/sm.json" && ok "eval-metrics --labels: $(grep -o '"boundary_psnr": [0-9.]*, "boundary_fraction": [0-9.]*' "$T/sm.json" | head -1)" || bad "eval-metrics --labels: $(head -c 400 "$T/sm.json")"
 
 }
-SEC_TITLES[14]="appearance GNN: propagation with a known answer, gnn-refine == the in-loop refinement"
+SEC_TITLES[14]="appearance GNN: propagation with a known answer, gnn-refine == the in-loop refinement; the prior events"
 sec_14() {
-section "appearance GNN: propagation with a known answer, gnn-refine == the in-loop refinement"
+section "appearance GNN: propagation with a known answer, gnn-refine == the in-loop refinement; the prior events"
 run "gnnprop (plane with a colour ramp, invisible corrupted patch)" $B/tests/gnnprop ${GNNPROP_STEPS:-300} "$THREADS" ${GNNPROP_BAR:-0.5}; sed 's/^/     /' "$T/out.txt"
 GF=(--gnn-every 1000 --gnn-from 200 --gnn-steps 20)
 $BIN/train --scene "$T/s.scene" --out "$T/ga.ckpt" --iters 200 --threads "$THREADS" --seed 3 --densify-from 100 --quiet "${GF[@]}" > /dev/null && \
@@ -362,6 +362,21 @@ $BIN/train --scene "$T/s.scene" --out "$T/gc.ckpt" --iters 300 --threads "$THREA
 grep -q '"gnn_refines": 1' "$T/gc.json" && cmp -s "$T/gb.ckpt" "$T/gc.ckpt" && \
     ok "train 200 -> gnn-refine -> train --resume 300 == train 300 with the refinement at 200 (bit-identical; GNN weights and Adam state in the checkpoint): $(head -c 260 "$T/gnn.json")" || \
     bad "gnn-refine composition differs from the in-loop refinement ($(cat "$T/gnn.json"))"
+# the prior events of a run (train --events): one line per cycle, grace end, refinement;
+# stopped at 150 and resumed, the same lines as the straight run (times aside)
+EF=(--densify-from 100 --topo-every 100 --topo-from 100 --topo-smin 20 --topo-grace 100 --gnn-every 50 --gnn-from 250
+    --gnn-steps 2 --lambda-sem 1 --labels "$T/lab" --sem-from 150 --threads "$THREADS" --seed 5 --quiet)
+untimed() { sed 's/"s_[a-z]*": [0-9.]*//g; s/"[a-z_]*seconds": [0-9.]*//g' "$1"; }
+$BIN/train --scene "$T/s.scene" --out "$T/ea.ckpt" --iters 300 "${EF[@]}" --events "$T/ea.ev" > "$T/ea.json" && \
+$BIN/train --scene "$T/s.scene" --out "$T/eb.ckpt" --iters 150 "${EF[@]}" --events "$T/eb.ev" > /dev/null && \
+$BIN/train --scene "$T/s.scene" --resume "$T/eb.ckpt" --out "$T/eb.ckpt" --iters 300 --threads "$THREADS" --quiet --events "$T/eb.ev" > /dev/null
+ev() { grep -c "\"event\": \"$1\"" "$T/ea.ev"; }
+if cmp -s "$T/ea.ckpt" "$T/eb.ckpt" && [ "$(untimed "$T/ea.ev")" = "$(untimed "$T/eb.ev")" ] && [ "$(ev topo)" = 2 ] && \
+   [ "$(ev topo_grace)" = 2 ] && [ "$(ev topo_end)" = 2 ] && [ "$(ev gnn)" = 1 ] && [ "$(ev opacity)" = 1 ] && \
+   grep -q '"p95_change_invisible": [0-9]' "$T/ea.ev" && grep -q '"rare_share": 0\.[0-9]*, "boundary_share": 0\.[0-9]*[1-9]' "$T/ea.json" && \
+   grep -q '"schedule": {"iters": 300, ' "$T/ea.json"; then
+    ok "train --events: 2 cycles, 2 grace ends, 1 refinement, the end's tags and opacities; 150 + --resume 300 gives the same lines: $(grep topo_grace "$T/ea.ev" | head -1)"
+else bad "train --events: $(head -c 600 "$T/ea.ev") / $(diff <(untimed "$T/ea.ev") <(untimed "$T/eb.ev") | head -c 400)"; fi
 $BIN/gnn-refine --scene "$T/s.scene" --ckpt "$T/gb.ckpt" --out "$T/gd.ckpt" --threads "$THREADS" --gnn-steps 5 > /dev/null 2>&1 && \
 $BIN/export-ply "$T/gd.ckpt" "$T/gd.ply" > /dev/null 2>&1 && ok "a refined checkpoint (GNN section, scores) refines again and exports" || bad "second refinement / export"
 
@@ -702,7 +717,7 @@ else skip "COLMAP beer undistortion import (needs ../shared/data/colmap/beer and
 # The sections in order, or with a PATTERN (tests/run.sh PATTERN, make test T=PATTERN) those
 # whose title matches it (grep -iE), each after the sections whose files and state it
 # builds on (SEC_NEEDS: the synthetic scene and checkpoint of 9, the LLFF copy of 15, ...)
-SEC_NEEDS=([10]="9" [11]="9" [12]="9" [13]="9" [14]="9" [15]="9" [16]="15" [17]="9 10 15" [18]="9 15"
+SEC_NEEDS=([10]="9" [11]="9" [12]="9" [13]="9" [14]="9 13" [15]="9" [16]="15" [17]="9 10 15" [18]="9 15"
            [19]="9 13 15" [20]="9" [21]="15" [22]="9 19")
 PATTERN=${1:-}
 declare -A sec_done

@@ -238,10 +238,12 @@ int densify_and_prune(Gaussians *gs, const OptimOpts *o, double extent, double s
     float minlogit = logf((float)o->prune_opacity / (1 - (float)o->prune_opacity));
     for (int i = 0; i < gs->n; i++) {
         /* transparent, and not kept by the GNN's survival score (when it has scored it) */
-        int pr = gs->p[P_OPAC][i] < minlogit && !(gs->score[i] >= 0 && gs->score[i] >= o->prune_score);
+        int transparent = gs->p[P_OPAC][i] < minlogit, kept = gs->score[i] >= 0 && gs->score[i] >= o->prune_score;
+        int pr = transparent && !kept;
         if (size_threshold > 0)
             pr |= gs->max_radii[i] > size_threshold || max_scale(gs, i) > o->prune_world * extent;
         if (gs->protect_until[i] > iter) pr = 0;
+        rep->kept_by_score += !pr && transparent && kept;
         keep2[i] = !pr;
     }
     gs_compact(gs, keep2);

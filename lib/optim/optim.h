@@ -70,7 +70,10 @@ void adam_fuse_begin(AdamSink *a, Gaussians *gs, const AdamLr *lr);
 /* accumulate densification statistics of one view (reference add_densification_stats) */
 void densify_stats(Gaussians *gs, const int *radius, int w, int h);
 
-typedef struct { int cloned, split, pruned, capped; } DensifyReport;
+typedef struct {
+    int cloned, split, pruned, capped;
+    int kept_by_score;          /* transparent Gaussians the GNN's survival score kept from pruning */
+} DensifyReport;
 /* densify_and_prune: clone small, split large (N = split_n, scale / (0.8 N)), prune by opacity
  * (and by size when size_threshold > 0); statistics reset afterwards. With max_gaussians,
  * only the candidates of largest gradient that fit the budget grow (capped: the others). */

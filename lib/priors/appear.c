@@ -89,7 +89,10 @@ static void normal_of(const float *ls, const float *q, double n[3]) {
     for (int r = 0; r < 3; r++) n[r] = R[r * 3 + a];
 }
 
-typedef struct { double loss_first, loss_last, dvis, dinv; long nvis_vals, ninv_vals; int edges; double score_sum; } BatchOut;
+typedef struct {
+    double loss_first, loss_last, dvis, dinv; long nvis_vals, ninv_vals; int edges; double score_sum;
+    float *change;              /* [gs->n]: each applied node's mean |a' - a| per appearance value */
+} BatchOut;
 
 static int refine_batch(Gaussians *gs, const int *idx, int B, const uint8_t *vis_all, Gnn *g, const GnnOpts *o,
                         tg_rng *rng, int threads, GnnReport *rep, BatchOut *bo) {
@@ -191,16 +194,19 @@ static int refine_batch(Gaussians *gs, const int *idx, int B, const uint8_t *vis
             for (int i = 0; i < B; i++) {
                 int gi = idx[i];
                 const real *ui = u + (size_t)i * DO;
+                double dn = 0;
                 if (o->mode == 0 || (!v[i] && trained)) {
                     for (int cc = 0; cc < A; cc++) {
                         double ai = a[(size_t)i * A + cc], an;
                         if (o->mode == 0) an = ai + beta[i] * sda[cc] * ui[cc];
                         else an = ai + beta[i] * (mua[cc] + sda[cc] * ui[cc] - ai);
-                        if (v[i]) bo->dvis += fabs(an - ai); else bo->dinv += fabs(an - ai);
+                        dn += fabs(an - ai);
                         if (cc == 0) gs->p[P_OPAC][gi] = (float)an;
                         else gs->p[P_SH][(size_t)gi * SH_STRIDE + cc - 1] = (float)an;
                     }
                 }
+                if (v[i]) bo->dvis += dn; else bo->dinv += dn;
+                bo->change[gi] = (float)(dn / A);
                 if (v[i]) bo->nvis_vals += A; else bo->ninv_vals += A;
                 double s = 1 / (1 + exp(-ui[A] / tau));
                 gs->score[gi] = (float)s;
@@ -259,6 +265,11 @@ done:
     return rc;
 }
 
+static int cmp_float(const void *a, const void *b) {
+    float x = *(const float *)a, y = *(const float *)b;
+    return (x > y) - (x < y);
+}
+
 int gnn_refine_vis(Gaussians *gs, const uint8_t *vis, Gnn **gnn, const GnnOpts *o, uint64_t seed, int threads, GnnReport *rep) {
     double t0 = tg_now();
     memset(rep, 0, sizeof *rep);
@@ -289,13 +300,16 @@ int gnn_refine_vis(Gaussians *gs, const uint8_t *vis, Gnn **gnn, const GnnOpts *
     double sf = 0, sl = 0, dv = 0, di = 0, ss = 0;
     long nv = 0, ni = 0;
     int rc = 0;
+    float *change = malloc(sizeof(float) * N);
+    if (!change) { free(perm); return tg_err("out of memory"); }
+    for (int i = 0; i < N; i++) change[i] = 0;
     for (int b = 0; b < nb && rc == 0; b++) {
         int lo = (int)((long)N * b / nb), hi = (int)((long)N * (b + 1) / nb);
         int B = hi - lo;
         if (B < 2) continue;
         int *idx = perm + lo;
         morton_sort(gs->p[P_MEAN], idx, B);
-        BatchOut bo = {0};
+        BatchOut bo = {.change = change};
         rc = refine_batch(gs, idx, B, vis, *gnn, o, &rng, threads, rep, &bo);
         sf += bo.loss_first; sl += bo.loss_last; dv += bo.dvis; di += bo.dinv; nv += bo.nvis_vals; ni += bo.ninv_vals; ss += bo.score_sum;
         rep->nodes += B; rep->batches++; rep->edges += bo.edges;
@@ -305,6 +319,20 @@ int gnn_refine_vis(Gaussians *gs, const uint8_t *vis, Gnn **gnn, const GnnOpts *
     rep->mean_change_visible = nv ? dv / nv : 0;
     rep->mean_change_invisible = ni ? di / ni : 0;
     rep->mean_score = rep->nodes ? ss / rep->nodes : 0;
+    /* the 95th percentiles of the per-node change, visible and invisible apart (a node of a
+     * batch too small to refine counts as unchanged) */
+    for (int pass = 0; pass < 2 && rc == 0; pass++) {
+        int m = 0;
+        for (int i = 0; i < N; i++) if ((vis[i] != 0) == (pass == 0)) perm[m++] = i;
+        float *vals = malloc(sizeof(float) * (m ? m : 1));
+        if (!vals) { rc = tg_err("out of memory"); break; }
+        for (int j = 0; j < m; j++) vals[j] = change[perm[j]];
+        qsort(vals, (size_t)m, sizeof(float), cmp_float);
+        double p95 = m ? vals[(int)floor(0.95 * (m - 1) + 0.5)] : 0;
+        if (pass == 0) rep->p95_change_visible = p95; else rep->p95_change_invisible = p95;
+        free(vals);
+    }
+    free(change);
     free(perm);
     rep->seconds = tg_now() - t0;
     return rc;
@@ -326,9 +354,11 @@ int gnn_refine(Gaussians *gs, const Scene *sc, Gnn **gnn, const GnnOpts *o, uint
 int gnn_report_json(const GnnReport *r, char *buf, size_t cap) {
     int w = snprintf(buf, cap,
                      "{\"nodes\": %d, \"batches\": %d, \"edges\": %d, \"visible\": %d, \"loss_first\": %.6g, \"loss_last\": %.6g, "
-                     "\"mean_change_visible\": %.6g, \"mean_change_invisible\": %.6g, \"mean_score\": %.4f, \"seconds\": %.3f, "
+                     "\"invisible_fraction\": %.5f, \"mean_change_visible\": %.6g, \"mean_change_invisible\": %.6g, "
+                     "\"p95_change_visible\": %.6g, \"p95_change_invisible\": %.6g, \"mean_score\": %.4f, \"seconds\": %.3f, "
                      "\"visibility_seconds\": %.3f, \"graph_seconds\": %.3f, \"train_seconds\": %.3f, \"apply_seconds\": %.3f}",
-                     r->nodes, r->batches, r->edges, r->visible, r->loss_first, r->loss_last, r->mean_change_visible,
-                     r->mean_change_invisible, r->mean_score, r->seconds, r->t_visibility, r->t_graph, r->t_train, r->t_apply);
+                     r->nodes, r->batches, r->edges, r->visible, r->loss_first, r->loss_last,
+                     r->nodes ? 1.0 - (double)r->visible / r->nodes : 0, r->mean_change_visible,
+                     r->mean_change_invisible, r->p95_change_visible, r->p95_change_invisible, r->mean_score, r->seconds, r->t_visibility, r->t_graph, r->t_train, r->t_apply);
     return w < 0 || (size_t)w >= cap ? tg_err("GNN report too long") : 0;
 }

@@ -58,6 +58,7 @@ typedef struct {
     double loss_first, loss_last;       /* mean over batches of the first / last step's loss */
     double seconds, t_visibility, t_graph, t_train, t_apply;
     double mean_change_visible, mean_change_invisible;   /* mean |a' - a| per appearance value */
+    double p95_change_visible, p95_change_invisible;     /* 95th percentile over nodes of their mean */
     double mean_score;
 } GnnReport;
 

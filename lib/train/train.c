@@ -10,6 +10,8 @@
 #include "seg.h"
 #include <math.h>
 #include <omp.h>
+#include <stdarg.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -54,6 +56,20 @@ static int srb_setup(Trainer *t) {
     int nr = srb_rare_set(t->srb, li.n_classes, counts, o->srb.percentile, li.background);
     free(counts);
     if (nr < 0) return -1;
+    /* the shares of the training pixels the loss weighs up: rare class, label boundary */
+    double np = 0, nrare = 0, nedge = 0;
+    for (int k = 0; k < t->n_train; k++) {
+        const TrainImage *ti = &t->img[k];
+        for (int y = 0; y < ti->h; y++)
+            for (int x = 0; x < ti->w; x++) {
+                uint16_t l = ti->lab[(size_t)y * ti->w + x];
+                nrare += l < t->srb->n_classes && t->srb->rare[l];
+                nedge += srb_boundary(ti->lab, ti->w, ti->h, x, y);
+            }
+        np += (double)ti->w * ti->h;
+    }
+    t->srb_rare_share = np > 0 ? nrare / np : 0;
+    t->srb_boundary_share = np > 0 ? nedge / np : 0;
     return 0;
 }
 
@@ -472,6 +488,8 @@ static int step_densify(Trainer *t, Step *s) {
             double size_thr = (o->opt.opacity_reset > 0 && it > first_reset) ? o->opt.prune_screen : 0;
             DensifyReport rep;
             if (densify_and_prune(&t->gs, &o->opt, t->extent, size_thr, it, &t->rng, &rep) < 0) return -1;
+            t->score_kept += rep.kept_by_score;
+            if (rep.kept_by_score && trainer_event(t, it, "prune", "{\"kept_by_score\": %d}", rep.kept_by_score) < 0) return -1;
             for (int g = 0; g < P_GROUPS; g++) s->lr.skip[g] = 1;
         }
     }
@@ -505,18 +523,36 @@ static double step_psnr(const Trainer *t, const Step *s) {
 /* the priors at the end of the iteration: the topology cycle (one due at a run's last
  * iteration is left to topo-repair: inserted Gaussians would never be optimized) and the
  * appearance GNN on its window's schedule (gnn-refine does the same) */
+static int topo_due(const TrainOpts *o, int it) {
+    return o->topo.every > 0 && it >= o->topo.from && it % o->topo.every == 0 && it < o->opt.iters;
+}
+
+/* the Gaussians carrying the protection tag of the topology cycle at iteration c: the ones it
+ * inserted that are alive, and their densified copies (which inherit the tag) */
+static int topo_tagged(const Trainer *t, int c) {
+    int k = 0, tag = c + t->o.topo.grace;
+    for (int i = 0; i < t->gs.n; i++) k += t->gs.protect_until[i] == tag;
+    return k;
+}
+
 static int step_priors(Trainer *t, int it) {
     const TrainOpts *o = &t->o;
-    if (o->topo.every > 0 && it >= o->topo.from && it % o->topo.every == 0 && it < o->opt.iters) {
+    char js[1024];
+    /* a cycle's grace ends now: how many of its Gaussians outlived this iteration's pruning */
+    if (o->topo.grace > 0 && topo_due(o, it - o->topo.grace) &&
+        trainer_event(t, it, "topo_grace", "{\"cycle\": %d, \"tagged\": %d}", it - o->topo.grace,
+                      topo_tagged(t, it - o->topo.grace)) < 0)
+        return -1;
+    if (topo_due(o, it)) {
         double t6 = tg_now();
         TopoReport rep;
         if (topo_cycle(&t->gs, &t->scene, &o->topo, it, t->threads, &rep) < 0) return -1;
         topo_report_add(&t->topo, &rep);
         t->topo_cycles++;
         t->t_topo += tg_now() - t6;
-        if (t->verbose) {
-            char js[1024];
-            if (topo_report_json(&rep, js, sizeof js) == 0) tg_log(TG_LOG_INFO, "topo %d: %s\n", it, js);
+        if (topo_report_json(&rep, js, sizeof js) == 0) {
+            if (t->verbose) tg_log(TG_LOG_INFO, "topo %d: %s\n", it, js);
+            if (trainer_event(t, it, "topo", "%s", js) < 0) return -1;
         }
     }
     if (gnn_due(o, it)) {
@@ -524,10 +560,19 @@ static int step_priors(Trainer *t, int it) {
         if (gnn_refine(&t->gs, &t->scene, &t->gnn, &o->gnn, gnn_seed(o, it), t->threads, &t->gnn_last) < 0) return -1;
         t->gnn_refines++;
         t->t_gnn += tg_now() - t7;
-        if (t->verbose) {
-            char js[1024];
-            if (gnn_report_json(&t->gnn_last, js, sizeof js) == 0) tg_log(TG_LOG_INFO, "gnn %d: %s\n", it, js);
+        if (gnn_report_json(&t->gnn_last, js, sizeof js) == 0) {
+            if (t->verbose) tg_log(TG_LOG_INFO, "gnn %d: %s\n", it, js);
+            if (trainer_event(t, it, "gnn", "%s", js) < 0) return -1;
         }
+    }
+    /* at the end: every cycle's tagged Gaussians, and the opacities */
+    if (it == o->opt.iters && t->events) {
+        for (int c = o->topo.from; o->topo.every > 0 && c < o->opt.iters; c += 1)
+            if (topo_due(o, c) && trainer_event(t, it, "topo_end", "{\"cycle\": %d, \"tagged\": %d}", c, topo_tagged(t, c)) < 0)
+                return -1;
+        OpacityStats os = trainer_opacity_stats(t);
+        if (trainer_event(t, it, "opacity", "{\"n\": %d, \"near0\": %.5f, \"near1\": %.5f}", os.n, os.near0, os.near1) < 0)
+            return -1;
     }
     return 0;
 }
@@ -570,6 +615,61 @@ static int snapshot(Trainer *t, double secs) {
     return fclose(f) == 0 ? 0 : tg_err("cannot write '%s'", p);
 }
 
+/* the events file (train --events): a line per prior event, {"it": I, "event": "...", "data": {...}} */
+int trainer_events_open(Trainer *t, const char *path) {
+    /* keep what the checkpoint's iterations wrote (a killed process may have gone further),
+     * less the end-of-run summaries */
+    FILE *f = fopen(path, "rb");
+    char *kept = NULL;
+    size_t nk = 0, cap = 0;
+    if (f) {
+        char line[8192];
+        while (fgets(line, sizeof line, f)) {
+            int it;
+            if (sscanf(line, "{\"it\": %d,", &it) != 1 || it > t->iter || !strchr(line, '\n')) continue;
+            /* the end-of-run summaries are written again at the new end */
+            if (strstr(line, "\"event\": \"topo_end\"") || strstr(line, "\"event\": \"opacity\"")) continue;
+            size_t l = strlen(line);
+            if (nk + l > cap) {
+                char *p = realloc(kept, cap = 2 * (nk + l));
+                if (!p) { free(kept); fclose(f); return tg_err("out of memory"); }
+                kept = p;
+            }
+            memcpy(kept + nk, line, l);
+            nk += l;
+        }
+        fclose(f);
+    }
+    int rc = tg_write_atomic(path, kept ? kept : "", nk);
+    free(kept);
+    if (rc < 0) return -1;
+    if (!(t->events = fopen(path, "ab"))) return tg_err("cannot append to '%s'", path);
+    return 0;
+}
+
+int trainer_event(Trainer *t, int it, const char *kind, const char *fmt, ...) {
+    if (!t->events) return 0;
+    va_list ap;
+    va_start(ap, fmt);
+    fprintf(t->events, "{\"it\": %d, \"event\": \"%s\", \"data\": ", it, kind);
+    vfprintf(t->events, fmt, ap);
+    va_end(ap);
+    fputs("}\n", t->events);
+    return fflush(t->events) == 0 && !ferror(t->events) ? 0 : tg_err("cannot write the events file");
+}
+
+OpacityStats trainer_opacity_stats(const Trainer *t) {
+    OpacityStats s = {t->gs.n, 0, 0};
+    long n0 = 0, n1 = 0;
+    for (int i = 0; i < t->gs.n; i++) {
+        double o = 1 / (1 + exp(-(double)t->gs.p[P_OPAC][i]));
+        n0 += o < 0.05;
+        n1 += o > 0.95;
+    }
+    if (t->gs.n) { s.near0 = (double)n0 / t->gs.n; s.near1 = (double)n1 / t->gs.n; }
+    return s;
+}
+
 int trainer_run(Trainer *t, const char *out, int save_every, volatile int *stop) {
     double start = tg_now(), last = start, saving = 0;
     int first = t->iter;
@@ -606,6 +706,7 @@ void trainer_free(Trainer *t) {
     render_ctx_free(&t->rc);
     gs_free(&t->gs);
     if (t->gnn) { gnn_free(t->gnn); free(t->gnn); t->gnn = NULL; }
+    if (t->events) fclose(t->events);
     scene_free(&t->scene);
     memset(t, 0, sizeof *t);
 }

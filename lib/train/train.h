@@ -61,7 +61,13 @@ typedef struct {
     int fuse_adam;              /* Adam fused into the backward in plain steps (TrainHooks.no_fuse: 0) */
     double last_loss, last_psnr;
     int verbose;
+    double srb_rare_share, srb_boundary_share;   /* of the training pixels (SRB loss on) */
+    long score_kept;            /* transparent Gaussians kept by the survival score, this process */
+    FILE *events;               /* trainer_events_open, or NULL */
 } Trainer;
+
+typedef struct { int n; double near0, near1; } OpacityStats;   /* fractions with opacity < 0.05, > 0.95 */
+OpacityStats trainer_opacity_stats(const Trainer *t);
 
 /* test hooks, set by the caller after init or resume (cmd/train.c reads them from
  * TASGS_INJECT and TASGS_NOFUSE): inject INJECT_GRAD puts NaN/Inf into the gradients after
@@ -78,6 +84,13 @@ int trainer_resume(Trainer *t, const char *scene_path, const char *ckpt, const c
 /* run until o.iters; saves to `out` every save_every iterations and at the end */
 int trainer_run(Trainer *t, const char *out, int save_every, volatile int *stop);
 int trainer_save(Trainer *t, const char *path);
+/* train --events FILE: one JSON line per prior event (a topology cycle, the end of a cycle's
+ * grace with the Gaussians still tagged, a GNN refinement, the survival score keeping Gaussians
+ * from pruning, and at the last iteration the tags of every cycle and the opacities). Lines of
+ * iterations past the trainer's, and the end-of-run lines, are dropped first, so a resumed
+ * run's file matches a straight run's. Events are written only while it is open. */
+int trainer_events_open(Trainer *t, const char *path);
+int trainer_event(Trainer *t, int it, const char *kind, const char *fmt, ...) __attribute__((format(printf, 4, 5)));
 /* one iteration (exposed for benchmarks) */
 int trainer_step(Trainer *t);
 void trainer_free(Trainer *t);
