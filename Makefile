@@ -22,7 +22,7 @@ LIB_INC := $(LIB_LAYERS:%=-Ilib/%)
 CFLAGS += $(SAN) $(SAN_C) -std=gnu11 -fopenmp -fno-math-errno -Wall -Wextra -Wno-unused-parameter -Wno-format-truncation -I/usr/include/OpenEXR $(LIB_INC)
 CXXFLAGS ?= $(OPT) $(ARCH) -g
 CXXFLAGS += $(SAN) -std=c++17 -fopenmp -Wall $(LIB_INC) -I/usr/include/opencv4
-LDLIBS := -lopencv_dnn -lopencv_optflow -lopencv_ximgproc -lopencv_video -lopencv_imgproc -lopencv_core -lOpenImageIO -lOpenImageIO_Util -lOpenEXRCore-3_1 -lflann -ljpeg -lstdc++ -lm -fopenmp
+LDLIBS := -lopencv_dnn -lopencv_optflow -lopencv_ximgproc -lopencv_video -lopencv_calib3d -lopencv_imgproc -lopencv_core -lOpenImageIO -lOpenImageIO_Util -lOpenEXRCore-3_1 -lflann -ljpeg -lstdc++ -lm -fopenmp
 BUILD ?= build
 BIN ?= bin
 

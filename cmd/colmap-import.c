@@ -10,7 +10,8 @@ static void help(void) {
            "                     [--flow-near K] [--flow-epi PX] [--flow-preset P] [--flow-fb PX]\n"
            "                     [--flow-consist M] [--flow-consist-rel R] [--flow-consist-px PX]\n"
            "                     [--flow-thin random|confidence|voxel] [--depth-ref SCENE]\n"
-           "                     [--flow-method dis|deepflow|tvl1|rlof]\n"
+           "                     [--flow-method dis|deepflow|tvl1|rlof|sgbm] [--stereo-max-disp D]\n"
+           "                     [--stereo-speckle on|off]\n"
            "LLFF: DIR/poses_bounds.npy + DIR/images_F/ (or DIR/images/, resized with OpenImageIO).\n"
            "COLMAP: DIR/sparse/0 (bin or txt) + DIR/images/; distorted cameras are undistorted\n"
            "with 'colmap image_undistorter'.\n"
@@ -35,7 +36,10 @@ static void help(void) {
            "and kept within PX pixels of it (default 1), back-projected with their colours;\n"
            "--init-points N keeps a seeded random N of them (default: random 10000, flow all).\n"
            "--flow-method: the dense flow: dis (default), or OpenCV contrib's deepflow, tvl1 (dual\n"
-           "TV-L1) or rlof (dense robust local flow), each at OpenCV's defaults.\n"
+           "TV-L1) or rlof (dense robust local flow), each at OpenCV's defaults; or sgbm: semi-global\n"
+           "stereo on each pair rectified with its known poses (left-right checked), disparities\n"
+           "0..D (--stereo-max-disp, default a quarter of the width); --stereo-speckle off keeps\n"
+           "the small regions OpenCV's speckle filter removes (on: regions of up to 100 pixels).\n"
            "--flow-preset: DIS 0 ultrafast, 1 fast, 2 medium, 3 medium at full resolution (default).\n"
            "--flow-fb PX: also drop matches whose backward flow does not return within PX pixels\n"
            "(forward-backward check; not in NexusGS; default 0 = off).\n"
@@ -91,6 +95,12 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--flow-near")) o.flow_near = (int)cli_int(argc, argv, &i, 1, 64);
         else if (!strcmp(a, "--flow-epi")) o.flow_epi_px = cli_num(argc, argv, &i, 0, 1e4);
         else if (!strcmp(a, "--flow-preset")) o.flow_preset = (int)cli_int(argc, argv, &i, 0, 3);
+        else if (!strcmp(a, "--stereo-max-disp")) o.stereo_max_disp = (int)cli_int(argc, argv, &i, 16, 1024);
+        else if (!strcmp(a, "--stereo-speckle")) {
+            const char *t = cli_arg(argc, argv, &i);
+            if (strcmp(t, "on") && strcmp(t, "off")) cli_usage_fail("--stereo-speckle is on or off, not '%s'", t);
+            o.stereo_speckle_off = !strcmp(t, "off");
+        }
         else if (!strcmp(a, "--flow-fb")) o.flow_fb_px = cli_num(argc, argv, &i, 0, 1e4);
         else if (!strcmp(a, "--flow-consist")) o.flow_consist = (int)cli_int(argc, argv, &i, 0, 255);
         else if (!strcmp(a, "--flow-consist-rel")) o.flow_consist_rel = cli_num(argc, argv, &i, 1e-6, 1);
@@ -109,7 +119,8 @@ int main(int argc, char **argv) {
             else if (!strcmp(t, "deepflow")) o.flow_method = FLOW_DEEPFLOW;
             else if (!strcmp(t, "tvl1")) o.flow_method = FLOW_TVL1;
             else if (!strcmp(t, "rlof")) o.flow_method = FLOW_RLOF;
-            else cli_usage_fail("--flow-method is dis, deepflow, tvl1 or rlof, not '%s'", t);
+            else if (!strcmp(t, "sgbm")) o.flow_method = FLOW_SGBM;
+            else cli_usage_fail("--flow-method is dis, deepflow, tvl1, rlof or sgbm, not '%s'", t);
         }
         else if (!strcmp(a, "--colmap-exe")) o.colmap_exe = cli_arg(argc, argv, &i);
         else cli_usage_fail("unexpected argument '%s'", a);

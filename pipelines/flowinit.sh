@@ -23,6 +23,9 @@ all=("nexus=$base"
      "deepflow=$base --flow-method deepflow"
      "tvl1=$base --flow-method tvl1"
      "rlof=$base --flow-method rlof"
+     "sgbm=$base --flow-method sgbm"
+     "sgbm-mv1=$base --flow-method sgbm --flow-consist 1"
+     "sgbm-nospeckle=$base --flow-method sgbm --stereo-speckle off"
      "conf=$base --flow-thin confidence"
      "voxel=$base --flow-thin voxel")
 variants=()

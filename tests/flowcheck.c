@@ -6,7 +6,11 @@
  * relative depth error on kept pixels is <= 2%; (4) the forward-backward check removes the
  * worse estimates; (5) multi-view consistency (flow_consistency) keeps nearly every true
  * depth and fuses it exactly, (6) lowers the error tail of the DIS depths, and (7) removes
- * a ghost layer: a block of one view's depths pushed 8% back. Prints "ok"/"FAIL" lines. */
+ * a ghost layer: a block of one view's depths pushed 8% back; (8) stereo on the pairs
+ * rectified with the known poses (FLOW_SGBM), the other camera left or right, and (9) above
+ * or below, recovers the depths to a median 1.5% / 2.5% (measured 1.0% / 1.8%: SGBM's
+ * sub-pixel disparities on these 15-30 px disparities read about 1% short, where DIS's
+ * depths are within 0.2%). Prints "ok"/"FAIL" lines. */
 #include "flow.h"
 #include <math.h>
 #include <stdio.h>
@@ -259,6 +263,46 @@ int main(void) {
     CHECK(ghost > 4000 && ghost_kept <= ghost / 50 && st5.consist_kept > st4.consist_kept - 3 * ghost,
           "a ghost layer (%ld depths of one view 8%% too far): %ld kept; %ld depths kept in all (%ld without the ghost)",
           ghost, ghost_kept, st5.consist_kept, st4.consist_kept);
+    /* (8) stereo on the rectified pairs (FLOW_SGBM): view 1 pairs with a camera on its left
+     * and one on its right (mirrored for SGBM), both with rotation between them */
+    FlowInitOpts os = {.near_n = 2, .epi_px = 1.0, .method = FLOW_SGBM};
+    FlowInitStats st6 = {0};
+    int rc6 = flow_depth_maps(&s, (const float *const *)rgb, &os, depth, NULL, &st6);
+    double med8 = 1, p908 = 1;
+    long m8 = rc6 == 0 ? depth_errors(depth, z, 3, np, rel, &med8, &p908) : 0, nonfinite = 0;
+    for (int v = 0; v < 3; v++)
+        for (size_t p = 0; p < np; p++) nonfinite += !isfinite(depth[v][p]) || depth[v][p] < 0;
+    CHECK(rc6 == 0 && m8 > (long)(0.6 * 3 * np) && med8 <= 0.015 && p908 <= 0.05 && nonfinite == 0,
+          "SGBM on the rectified pairs: %.1f%% of pixels kept, median relative depth error %.4f, p90 %.4f, %ld non-finite",
+          100.0 * m8 / (3 * np), med8, p908, nonfinite);
+    /* (9) a vertical baseline (a camera 0.2 above view 1, and one 0.2 below): transposed for SGBM */
+    for (int up = 0; up < 2; up++) {
+        SceneImage vb;
+        make_cam(&vb, 0.00, up ? -0.16 : 0.24, 0.00, "v.png");
+        float *vrgb = malloc(np * 12), *vz = malloc(np * 4);
+        render(&vb, vrgb, vz);
+        uint8_t *ga = malloc(np), *gb = malloc(np);
+        for (size_t p = 0; p < np; p++) {
+            ga[p] = (uint8_t)lrintf(fminf(fmaxf(0.299f * rgb[1][3 * p] + 0.587f * rgb[1][3 * p + 1] + 0.114f * rgb[1][3 * p + 2], 0), 1) * 255);
+            gb[p] = (uint8_t)lrintf(fminf(fmaxf(0.299f * vrgb[3 * p] + 0.587f * vrgb[3 * p + 1] + 0.114f * vrgb[3 * p + 2], 0), 1) * 255);
+        }
+        double Rt[9], Rab[9], tab[3];   /* x_b = R x_a + t from the two world -> camera poses */
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) Rt[3 * i + j] = im[1].R[3 * j + i];
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) Rab[3 * i + j] = vb.R[3 * i] * Rt[j] + vb.R[3 * i + 1] * Rt[3 + j] + vb.R[3 * i + 2] * Rt[6 + j];
+        for (int i = 0; i < 3; i++) tab[i] = vb.t[i] - (Rab[3 * i] * im[1].t[0] + Rab[3 * i + 1] * im[1].t[1] + Rab[3 * i + 2] * im[1].t[2]);
+        double ka[4] = {im[1].fx, im[1].fy, im[1].cx, im[1].cy}, kb[4] = {vb.fx, vb.fy, vb.cx, vb.cy};
+        int rc9 = cv_stereo_flow(ga, W, H, ka, gb, W, H, kb, Rab, tab, 80, 5, 100, flow);
+        flow_pair_depth(&im[1], &vb, flow, 1.0, d, sn, epi);
+        float *one[1] = {d}, *zt[1] = {z[1]};
+        double med9 = 1, p909 = 1;
+        long m9 = rc9 == 0 ? depth_errors(one, zt, 1, np, rel, &med9, &p909) : 0;
+        CHECK(rc9 == 0 && m9 > (long)(0.5 * np) && med9 <= 0.025 && p909 <= 0.05,
+              "SGBM, vertical baseline (the other camera %s): %.1f%% of pixels kept, median relative depth error %.4f, p90 %.4f",
+              up ? "above" : "below", 100.0 * m9 / np, med9, p909);
+        free(vrgb); free(vz); free(ga); free(gb);
+    }
     for (int v = 0; v < 3; v++) { free(pts[v]); free(agree[v]); free(raw[v]); free(fz[v]); }
     for (int v = 0; v < 3; v++) { free(rgb[v]); free(z[v]); free(depth[v]); }
     free(flow); free(d); free(sn); free(epi); free(f2); free(nrm); free(rel);

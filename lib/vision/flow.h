@@ -18,12 +18,20 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
-enum { FLOW_DIS = 0, FLOW_DEEPFLOW = 1, FLOW_TVL1 = 2, FLOW_RLOF = 3 };
+enum { FLOW_DIS = 0, FLOW_DEEPFLOW = 1, FLOW_TVL1 = 2, FLOW_RLOF = 3, FLOW_SGBM = 4 };
 /* dense flow from grey a to grey b (w x h): flow[(y*w+x)*2 + {0,1}] = displacement of pixel
  * (x, y) of a in b. method: FLOW_DIS (preset: 0 ultrafast, 1 fast, 2 medium, 3 medium at
  * full resolution), FLOW_DEEPFLOW, FLOW_TVL1 (dual TV-L1), FLOW_RLOF (dense robust local
  * flow), each at OpenCV's defaults. 0, or -1 when OpenCV fails. */
 int cv_flow_dense(int method, const uint8_t *a, const uint8_t *b, int w, int h, int preset, float *flow);
+/* FLOW_SGBM: semi-global stereo on the pair rectified with its known geometry (x_b = R x_a + t,
+ * intrinsics k = fx fy cx cy in COLMAP's convention), with OpenCV's left-right check, as a
+ * flow at a's pixels (wa x ha x 2) to the pixels of b they match; NaN where no disparity
+ * survives. Disparities 0..max_disp (rounded up to 16), block x block windows, speckles of
+ * at most `speckle` pixels removed (0: no filter). 0, or -1. */
+int cv_stereo_flow(const uint8_t *a, int wa, int ha, const double ka[4], const uint8_t *b, int wb, int hb,
+                   const double kb[4], const double R[9], const double t[3], int max_disp, int block, int speckle,
+                   float *flow);
 #ifdef __cplusplus
 }
 #endif
@@ -33,6 +41,9 @@ typedef struct {
     double epi_px;              /* epipolar distance threshold, pixels (NexusGS: 1) */
     int method;                 /* FLOW_*: the dense flow (NexusGS: a learned one; DIS by default) */
     int preset;                 /* DIS preset, see cv_flow_dense */
+    int max_disp;               /* FLOW_SGBM: the largest disparity, pixels (0: a quarter of the width) */
+    int speckle_off;            /* FLOW_SGBM: 1 keeps speckles (else regions of <= 100 pixels whose
+                                 * disparities differ from their surroundings by > 2 are removed) */
     double fb_px;               /* > 0: forward-backward check, reject |f_ab(p) + f_ba(p + f_ab(p))| > fb_px
                                  * (not in NexusGS; 0 = off) */
     int consist_min;            /* > 0: keep a depth only when this many other training views agree

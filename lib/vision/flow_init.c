@@ -115,7 +115,18 @@ static uint8_t *pad_grey(const uint8_t *g, int w, int h, int W, int H) {
 /* the flow from a to b at a's pixels (a->w x a->h x 2). Views of different sizes (COLMAP's
  * undistortion gives each camera its own) share a canvas of the larger size with a common
  * top-left origin; endpoints outside b are rejected later by flow_pair_depth. */
-static int pair_flow(const SceneImage *a, const uint8_t *ga, const SceneImage *b, const uint8_t *gb, int method, int preset, float *flow) {
+static int pair_flow(const SceneImage *a, const uint8_t *ga, const SceneImage *b, const uint8_t *gb, const FlowInitOpts *o, float *flow) {
+    int method = o->method, preset = o->preset;
+    if (method == FLOW_SGBM) {   /* stereo on the rectified pair: either size, no canvas */
+        double Rst[9], R[9], t[3];
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) Rst[3 * i + j] = a->R[3 * j + i];
+        mat3_mul(b->R, Rst, R);                         /* x_b = R x_a + t */
+        for (int i = 0; i < 3; i++) t[i] = b->t[i] - (R[3 * i] * a->t[0] + R[3 * i + 1] * a->t[1] + R[3 * i + 2] * a->t[2]);
+        double ka[4] = {a->fx, a->fy, a->cx, a->cy}, kb[4] = {b->fx, b->fy, b->cx, b->cy};
+        int maxd = o->max_disp > 0 ? o->max_disp : (a->w + 3) / 4;
+        return cv_stereo_flow(ga, a->w, a->h, ka, gb, b->w, b->h, kb, R, t, maxd, 5, o->speckle_off ? 0 : 100, flow);
+    }
     if (a->w == b->w && a->h == b->h) return cv_flow_dense(method, ga, gb, a->w, a->h, preset, flow);
     int W = a->w > b->w ? a->w : b->w, H = a->h > b->h ? a->h : b->h, rc = -1;
     uint8_t *ca = pad_grey(ga, a->w, a->h, W, H), *cb = pad_grey(gb, b->w, b->h, W, H);
@@ -187,12 +198,12 @@ int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts 
         for (int k = 0; k < m && rc == 0; k++) {
             const SceneImage *b = &s->img[nb[k]];
             double t0 = tg_now();
-            if (pair_flow(a, grey[v], b, grey[nb[k]], o->method, o->preset, flow) < 0) { rc = tg_err("OpenCV flow failed on '%s' -> '%s'", a->name, b->name); break; }
+            if (pair_flow(a, grey[v], b, grey[nb[k]], o, flow) < 0) { rc = tg_err("OpenCV flow failed on '%s' -> '%s'", a->name, b->name); break; }
             st->flow_s += tg_now() - t0;
             flow_pair_depth(a, b, flow, o->epi_px, d, sn, NULL);
             if (o->fb_px > 0) {
                 t0 = tg_now();
-                if (pair_flow(b, grey[nb[k]], a, grey[v], o->method, o->preset, back) < 0) { rc = tg_err("OpenCV flow failed on '%s' -> '%s'", b->name, a->name); break; }
+                if (pair_flow(b, grey[nb[k]], a, grey[v], o, back) < 0) { rc = tg_err("OpenCV flow failed on '%s' -> '%s'", b->name, a->name); break; }
                 st->flow_s += tg_now() - t0;
                 st->pair_fb_rejected += fb_reject(a, b, flow, back, o->fb_px, d, sn);
             }

@@ -432,7 +432,7 @@ int import_scene(const ImportOpts *o, Scene *s) {
             if (s->n_points == 0) rc = tg_err("--init sparse: the input has no sparse points (LLFF has none; use colmap or random)");
         } else if (!strcmp(o->init, "flow")) {
             FlowInitOpts fo = {.near_n = o->flow_near > 0 ? o->flow_near : 2, .epi_px = o->flow_epi_px > 0 ? o->flow_epi_px : 1.0,
-                               .method = o->flow_method, .preset = o->flow_preset, .fb_px = o->flow_fb_px, .consist_min = o->flow_consist,
+                               .method = o->flow_method, .preset = o->flow_preset, .max_disp = o->stereo_max_disp, .speckle_off = o->stereo_speckle_off, .fb_px = o->flow_fb_px, .consist_min = o->flow_consist,
                                .consist_rel = o->flow_consist_rel > 0 ? o->flow_consist_rel : 0.01,
                                .consist_px = o->flow_consist_px > 0 ? o->flow_consist_px : 1.0, .target = o->init_points,
                                .thin = o->flow_thin, .seed = o->seed};

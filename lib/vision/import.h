@@ -22,6 +22,8 @@ typedef struct {
     double flow_epi_px;         /* flow: epipolar distance threshold, pixels */
     int flow_method;            /* flow: FLOW_* (flow.h) */
     int flow_preset;            /* flow: DIS preset 0..3 */
+    int stereo_max_disp;        /* flow with FLOW_SGBM: the largest disparity (0: width / 4) */
+    int stereo_speckle_off;     /* flow with FLOW_SGBM: keep speckles */
     double flow_fb_px;          /* flow: forward-backward consistency threshold, pixels (0: off) */
     int flow_consist;           /* flow: agreeing views a depth needs (0: no multi-view check) */
     double flow_consist_rel, flow_consist_px; /* flow: its tolerances (0: 0.01, 1 px) */
