@@ -171,6 +171,28 @@ static void test_fill(void) {
     gs_free(&gs); scene_free(&s);
 }
 
+/* hole cameras beyond the end cameras (topo_extrap): a wall that every camera between the two
+ * training cameras sees whole, and one past the right camera sees its right edge of */
+static void test_extrap(void) {
+    Gaussians gs = {0}, g1 = {0};
+    for (double x = -3.5; x <= 2.85; x += 0.04)
+        for (double y = -2.5; y <= 2.5; y += 0.04) {
+            add_g(&gs, (double[3]){x, y, 5}, 0.035, 0.0035, QI, 0.95);
+            add_g(&g1, (double[3]){x, y, 5}, 0.035, 0.0035, QI, 0.95);
+        }
+    Scene s = two_cams();
+    TrainOpts o = opts();
+    TopoReport r0, r1;
+    int rc0 = topo_cycle(&gs, &s, &o.topo, 100, 2, &r0);
+    o.topo.extrap = 2;
+    int rc1 = topo_cycle(&g1, &s, &o.topo, 100, 2, &r1);
+    CHECK(rc0 == 0 && rc1 == 0 && r0.hole_pixels == 0 && r1.hole_pixels > 500 && r1.hole_pixels < 120 * 160 / 2 &&
+          r1.cam_t > 1 && r1.fills > 0,
+          "extrapolated hole cameras: between the cameras %d hole pixels; with topo_extrap 2, c* at t = %.2f with %d hole pixels, %d fills",
+          r0.hole_pixels, r1.cam_t, r1.hole_pixels, r1.fills);
+    gs_free(&gs); gs_free(&g1); scene_free(&s);
+}
+
 static void test_protect(void) {
     Gaussians gs = {0};
     gs.sh_max = 0;
@@ -322,6 +344,7 @@ int main(void) {
     test_floater();
     test_bridge();
     test_fill();
+    test_extrap();
     test_protect();
     test_split_needle();
     test_budget();

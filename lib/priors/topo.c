@@ -34,6 +34,26 @@ static SceneImage interp_cam(const SceneImage *a, const SceneImage *b, double t)
     return c;
 }
 
+/* renders the camera at t on training pair pr (interp_cam) and keeps it as c* when it has
+ * the most pixels of alpha < tau_alpha so far, and at most max_holes */
+static int hole_candidate(RenderCtx *rc, const GaussIn *gin, const Scene *s, const int *tr, int pr, double t,
+                          const SceneImage *i0, const TopoOpts *o, const real bg[3], real *img, real *depth, real *alpha,
+                          size_t np, size_t max_holes, int *best_holes, SceneImage *best, real *best_alpha, real *best_depth,
+                          TopoReport *rep) {
+    SceneImage ci = interp_cam(&s->img[tr[pr]], &s->img[tr[pr + 1]], t);
+    ci.w = i0->w; ci.h = i0->h; ci.fx = i0->fx; ci.fy = i0->fy; ci.cx = i0->cx; ci.cy = i0->cy;
+    Cam cam = scene_cam(&ci);
+    RenderOut out = {img, depth, alpha, NULL};
+    if (render_forward(rc, gin, &cam, bg, &out) < 0) return -1;
+    int holes = 0;
+    for (size_t p = 0; p < np; p++) holes += alpha[p] < o->tau_alpha;
+    if (holes > *best_holes && (size_t)holes <= max_holes) {
+        *best_holes = holes; *best = ci; rep->cam_pair = pr; rep->cam_t = t;
+        memcpy(best_alpha, alpha, sizeof(real) * np); memcpy(best_depth, depth, sizeof(real) * np);
+    }
+    return 0;
+}
+
 /* rotation quaternion (w,x,y,z) whose third axis is n */
 static void quat_from_normal(const double n[3], float q[4]) {
     double a[3] = {1, 0, 0};
@@ -113,21 +133,21 @@ int topo_cycle(Gaussians *gs, const Scene *s, const TopoOpts *o, int iter, int t
         if (!img || !alpha || !depth || !best_alpha || !best_depth) { free(tr); rc = tg_err("out of memory"); goto done; }
         GaussIn gin = gs_view(gs);
         real bg[3] = {0, 0, 0};
+        /* the paper's: cams interpolated per consecutive pair; then (extrap > 0) cams before
+         * the first training camera and cams after the last, each only when at least half of
+         * its pixels are covered (one that looks past the scene has nothing to repair; ties
+         * keep the earlier) */
         for (int pr = 0; pr + 1 < ntr; pr++)
-            for (int k = 1; k <= o->cams; k++) {
-                double t = (double)k / (o->cams + 1);
-                SceneImage ci = interp_cam(&s->img[tr[pr]], &s->img[tr[pr + 1]], t);
-                ci.w = i0->w; ci.h = i0->h; ci.fx = i0->fx; ci.fy = i0->fy; ci.cx = i0->cx; ci.cy = i0->cy;
-                Cam cam = scene_cam(&ci);
-                RenderOut out = {img, depth, alpha, NULL};
-                if (render_forward(&rc_, &gin, &cam, bg, &out) < 0) { free(tr); rc = -1; goto done; }
-                int holes = 0;
-                for (size_t p = 0; p < np; p++) holes += alpha[p] < o->tau_alpha;
-                if (holes > best_holes) {
-                    best_holes = holes; best = ci; rep->cam_pair = pr; rep->cam_t = t;
-                    memcpy(best_alpha, alpha, sizeof(real) * np); memcpy(best_depth, depth, sizeof(real) * np);
-                }
-            }
+            for (int k = 1; k <= o->cams; k++)
+                if (hole_candidate(&rc_, &gin, s, tr, pr, (double)k / (o->cams + 1), i0, o, bg, img, depth, alpha, np, np,
+                                   &best_holes, &best, best_alpha, best_depth, rep) < 0) { free(tr); rc = -1; goto done; }
+        for (int k = 1; o->extrap > 0 && k <= o->cams; k++) {
+            double e = o->extrap * k / o->cams;
+            if (hole_candidate(&rc_, &gin, s, tr, 0, -e, i0, o, bg, img, depth, alpha, np, np / 2, &best_holes, &best,
+                               best_alpha, best_depth, rep) < 0 ||
+                hole_candidate(&rc_, &gin, s, tr, ntr - 2, 1 + e, i0, o, bg, img, depth, alpha, np, np / 2, &best_holes,
+                               &best, best_alpha, best_depth, rep) < 0) { free(tr); rc = -1; goto done; }
+        }
     }
     free(tr);
     rep->hole_pixels = best_holes > 0 ? best_holes : 0;

@@ -5,8 +5,9 @@
  *  1. the Mahalanobis graph (graph.h) and its connected components;
  *  2. components with fewer than smin Gaussians are marked for pruning (Eq. 2);
  *  3. hole detection (Eq. 3-4, Alg. 3): cameras interpolated between consecutive training
- *     cameras (slerp of rotation, lerp of centre) render alpha and depth at native
- *     resolution; the one with the most pixels of alpha < tau_alpha is c*; its hole mask's
+ *     cameras (slerp of rotation, lerp of centre; with extrap > 0 also extrapolated beyond
+ *     the first and the last) render alpha and depth at native resolution; the one with the
+ *     most pixels of alpha < tau_alpha is c*; its hole mask's
  *     5x5 dilation minus the mask is the boundary; boundary pixels are unprojected with the
  *     alpha-normalized depth and snapped to their nearest Gaussian (kd-tree): the boundary
  *     set, with component labels;
@@ -34,6 +35,10 @@ typedef struct {
     int K, k;                   /* graph: Euclidean candidates, Mahalanobis neighbours kept */
     int smin;                   /* prune components smaller than this */
     int cams;                   /* hole cameras interpolated per consecutive training pair */
+    double extrap;              /* > 0: also `cams` cameras extrapolated beyond each end of the
+                                 * sequence, at t = -extrap k / cams of the first pair and
+                                 * 1 + extrap k / cams of the last, each a candidate only with
+                                 * at least half of its pixels covered (0: the paper's) */
     int bridge_n;               /* Gaussians per bridge (B) */
     int fill_k, fill_max;       /* fill: boundary neighbours per plane, fills per cycle */
     int grace;                  /* inserted Gaussians are protected from pruning this long */

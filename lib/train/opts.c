@@ -77,6 +77,7 @@ const OptDef train_optdefs[] = {
     {"budget_every", 'i', O(opt.budget_every), 500, 1, 1e8, "with --budget: a significance step every N iterations from budget_from, up to densify_until", 1},
     {"budget_from", 'i', O(opt.budget_from), 0, 0, 1e8, "with --budget: the first significance step after this many iterations (0: before the first)", 1},
     {"budget_free", 'd', O(opt.budget_free), 0, 0, 0.9, "with --budget: the fraction of the budget a significance step frees for densification (0: it prunes only what exceeds the budget)", 1},
+    {"topo_extrap", 'd', O(topo.extrap), 0, 0, 10, "hole cameras also beyond the first and the last training camera, up to this many times the end pair's spacing (0: between them only, the paper)", 1},
 };
 #undef O
 const int train_noptdefs = sizeof train_optdefs / sizeof *train_optdefs;
