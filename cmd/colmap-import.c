@@ -10,6 +10,7 @@ static void help(void) {
            "                     [--flow-near K] [--flow-epi PX] [--flow-preset P] [--flow-fb PX]\n"
            "                     [--flow-consist M] [--flow-consist-rel R] [--flow-consist-px PX]\n"
            "                     [--flow-thin random|confidence|voxel] [--depth-ref SCENE]\n"
+           "                     [--flow-texture T] [--flow-sens-max R]\n"
            "                     [--flow-method dis|deepflow|tvl1|rlof|sgbm] [--stereo-max-disp D]\n"
            "                     [--stereo-speckle on|off]\n"
            "LLFF: DIR/poses_bounds.npy + DIR/images_F/ (or DIR/images/, resized with OpenImageIO).\n"
@@ -41,6 +42,10 @@ static void help(void) {
            "0..D (--stereo-max-disp, default a quarter of the width); --stereo-speckle off keeps\n"
            "the small regions OpenCV's speckle filter removes (on: regions of up to 100 pixels).\n"
            "--flow-preset: DIS 0 ultrafast, 1 fast, 2 medium, 3 medium at full resolution (default).\n"
+           "--flow-texture T: no depth where the grey levels of the pixel's 5x5 window have a standard\n"
+           "deviation below T (of 255): textureless regions, where a flow only guesses (default 0 = off).\n"
+           "--flow-sens-max R: drop a pair's estimate whose depth moves by more than R of itself when\n"
+           "its endpoint slides one pixel along the epipolar line (a tiny baseline; default 0 = off).\n"
            "--flow-fb PX: also drop matches whose backward flow does not return within PX pixels\n"
            "(forward-backward check; not in NexusGS; default 0 = off).\n"
            "--flow-consist M: multi-view geometric consistency as COLMAP's fusion: a depth is kept\n"
@@ -102,6 +107,8 @@ int main(int argc, char **argv) {
             o.stereo_speckle_off = !strcmp(t, "off");
         }
         else if (!strcmp(a, "--flow-fb")) o.flow_fb_px = cli_num(argc, argv, &i, 0, 1e4);
+        else if (!strcmp(a, "--flow-texture")) o.flow_texture = cli_num(argc, argv, &i, 0, 255);
+        else if (!strcmp(a, "--flow-sens-max")) o.flow_sens_max = cli_num(argc, argv, &i, 0, 1e6);
         else if (!strcmp(a, "--flow-consist")) o.flow_consist = (int)cli_int(argc, argv, &i, 0, 255);
         else if (!strcmp(a, "--flow-consist-rel")) o.flow_consist_rel = cli_num(argc, argv, &i, 1e-6, 1);
         else if (!strcmp(a, "--flow-consist-px")) o.flow_consist_px = cli_num(argc, argv, &i, 1e-3, 1e3);
@@ -158,8 +165,9 @@ int main(int argc, char **argv) {
     if (!strcmp(o.init, "flow")) {
         printf(", \"flow\": {\"pixels\": %ld, \"with_depth\": %ld, \"pair_estimates\": %ld, \"pair_kept\": %ld, "
                "\"consist_checked\": %ld, \"consist_kept\": %ld, \"consist_points\": %ld, \"consist_mean_agree\": %.4f, "
-               "\"voxel\": %.6g, \"seconds\": %.2f", fst.pixels, fst.kept, fst.pair_pixels, fst.pair_kept, fst.consist_checked,
-               fst.consist_kept, fst.consist_points, fst.consist_agree, fst.voxel, fst.total_s);
+               "\"voxel\": %.6g, \"texture_rejected\": %ld, \"sens_rejected\": %ld, \"seconds\": %.2f", fst.pixels, fst.kept,
+               fst.pair_pixels, fst.pair_kept, fst.consist_checked, fst.consist_kept, fst.consist_points, fst.consist_agree,
+               fst.voxel, fst.texture_rejected, fst.pair_sens_rejected, fst.total_s);
         if (o.depth_ref)
             printf(", \"ref\": {\"samples\": %ld, \"covered\": %ld, \"coverage\": %.4f, \"median_rel_err\": %.5f, "
                    "\"p90_rel_err\": %.5f, \"within_1pct\": %.4f, \"within_5pct\": %.4f}", fst.ref_samples, fst.ref_covered,

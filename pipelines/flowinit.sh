@@ -26,6 +26,8 @@ all=("nexus=$base"
      "sgbm=$base --flow-method sgbm"
      "sgbm-mv1=$base --flow-method sgbm --flow-consist 1"
      "sgbm-nospeckle=$base --flow-method sgbm --stereo-speckle off"
+     "texture2=$base --flow-texture 2"
+     "sens02=$base --flow-sens-max 0.02"
      "conf=$base --flow-thin confidence"
      "voxel=$base --flow-thin voxel")
 variants=()

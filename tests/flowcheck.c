@@ -10,7 +10,11 @@
  * rectified with the known poses (FLOW_SGBM), the other camera left or right, and (9) above
  * or below, recovers the depths to a median 1.5% / 2.5% (measured 1.0% / 1.8%: SGBM's
  * sub-pixel disparities on these 15-30 px disparities read about 1% short, where DIS's
- * depths are within 0.2%). Prints "ok"/"FAIL" lines. */
+ * depths are within 0.2%); the init's hard cases: (10) a textureless wall (its flow-made
+ * depths pass every geometric test; --flow-texture removes them), (11) a repeated pattern
+ * (the consistency check removes most of the aliased depths, not all), (12) a tiny baseline
+ * (the least sensitive estimate wins; alone, --flow-sens-max removes it), (13) pixels seen by
+ * one view only (none gets a depth). Prints "ok"/"FAIL" lines. */
 #include "flow.h"
 #include <math.h>
 #include <stdio.h>
@@ -34,7 +38,18 @@ static double vnoise(double s, double t, int k) {
     double a = hash2(i, j, k), b = hash2(i + 1, j, k), c = hash2(i, j + 1, k), d = hash2(i + 1, j + 1, k);
     return (a * (1 - fs) + b * fs) * (1 - ft) + (c * (1 - fs) + d * fs) * ft;
 }
+/* the scene's texture: TEX_NOISE (value noise on both planes), TEX_FLAT_WALL (the back wall
+ * one flat grey), TEX_STRIPES (both planes vertical stripes of period 0.1: about 5 px on the
+ * wall, where the pair disparities are 10-12 px) */
+enum { TEX_NOISE, TEX_FLAT_WALL, TEX_STRIPES };
+static int tex_mode = TEX_NOISE;
 static void texture(double s, double t, int plane, float *rgb) {
+    if (tex_mode == TEX_FLAT_WALL && plane == 0) { rgb[0] = rgb[1] = rgb[2] = 0.5f; return; }
+    if (tex_mode == TEX_STRIPES) {
+        double v = 0.5 + 0.4 * sin(2 * M_PI * s / 0.1);
+        for (int c = 0; c < 3; c++) rgb[c] = (float)v;
+        return;
+    }
     for (int c = 0; c < 3; c++) {
         double v = 0.5 * vnoise(3 * s, 3 * t, 10 * plane + c) + 0.3 * vnoise(7 * s, 7 * t, 10 * plane + c + 3)
                  + 0.2 * vnoise(15 * s, 15 * t, 10 * plane + c + 6);
@@ -113,6 +128,47 @@ static void true_flow(const SceneImage *a, const SceneImage *b, const float *za,
 
 static int cmp_f(const void *a, const void *b) { float x = *(const float *)a, y = *(const float *)b; return (x > y) - (x < y); }
 
+/* the plane id at each pixel centre, and whether its surface point is inside another view */
+static void surface(const SceneImage *im, const SceneImage *others, int no, uint8_t *plane, uint8_t *shared) {
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            double o[3], d[3], s, t, X[3]; int pl = 0;
+            ray(im, x + 0.5, y + 0.5, o, d);
+            double l = cast(o, d, &pl, &s, &t);
+            for (int k = 0; k < 3; k++) X[k] = o[k] + l * d[k];
+            int in = 0;
+            for (int j = 0; j < no; j++) {
+                const SceneImage *b = &others[j];
+                double c[3];
+                for (int i = 0; i < 3; i++) c[i] = b->R[3 * i] * X[0] + b->R[3 * i + 1] * X[1] + b->R[3 * i + 2] * X[2] + b->t[i];
+                double u = b->fx * c[0] / c[2] + b->cx, v = b->fy * c[1] / c[2] + b->cy;
+                in |= c[2] > 0 && u >= 0 && u <= W && v >= 0 && v <= H;
+            }
+            plane[(size_t)y * W + x] = (uint8_t)pl;
+            shared[(size_t)y * W + x] = (uint8_t)in;
+        }
+}
+
+/* the depths of one view over a mask: pixels in it, kept, median relative error, share
+ * within 5%, non-finite or negative */
+typedef struct { long n, kept, bad; double med, in5; } MaskStats;
+static MaskStats mask_stats(const float *depth, const float *z, const uint8_t *mask, float *rel) {
+    MaskStats m = {0};
+    long k = 0, w5 = 0;
+    for (size_t p = 0; p < (size_t)W * H; p++) {
+        if (!mask[p]) continue;
+        m.n++;
+        if (!isfinite(depth[p]) || depth[p] < 0) { m.bad++; continue; }
+        if (depth[p] > 0) { rel[k] = fabsf(depth[p] - z[p]) / z[p]; w5 += rel[k] <= 0.05f; k++; }
+    }
+    m.kept = k;
+    qsort(rel, (size_t)k, 4, cmp_f);
+    m.med = k ? rel[k / 2] : 0;
+    m.in5 = k ? (double)w5 / k : 0;
+    return m;
+}
+
+
 /* relative depth errors of the kept pixels (depth > 0) against the truth: count, median, p90 */
 static long depth_errors(float *const *depth, float *const *z, int nv, size_t np, float *rel, double *med, double *p90) {
     long m = 0;
@@ -122,6 +178,95 @@ static long depth_errors(float *const *depth, float *const *z, int nv, size_t np
     qsort(rel, (size_t)m, 4, cmp_f);
     *med = m ? rel[m / 2] : 1; *p90 = m ? rel[(long)(0.9 * m)] : 1;
     return m;
+}
+
+/* the DIS depth maps of views im[0..2] (the scene as tex_mode draws it; views not SPLIT_TRAIN
+ * get none) with the extra options of x (texture, sens_max), raw into depth and, with the
+ * consistency check (1 view, 1%, 1 px), into cdepth; true depths into z */
+static int dis_maps(SceneImage *im, const FlowInitOpts *x, float **rgb, float **z, float **depth, float **cdepth) {
+    Scene s = {.n_images = 3, .img = im};
+    for (int v = 0; v < 3; v++) { render(&im[v], rgb[v], z[v]); memset(depth[v], 0, (size_t)W * H * 4); }
+    FlowInitOpts o = {.near_n = 2, .epi_px = 1.0, .preset = 2, .texture = x->texture, .sens_max = x->sens_max};
+    FlowInitStats st = {0};
+    if (flow_depth_maps(&s, (const float *const *)rgb, &o, depth, NULL, &st) < 0) return -1;
+    float *pts[3];
+    uint8_t *agree[3];
+    for (int v = 0; v < 3; v++) { pts[v] = malloc((size_t)W * H * 12); agree[v] = malloc((size_t)W * H); memcpy(cdepth[v], depth[v], (size_t)W * H * 4); }
+    FlowInitOpts oc = o;
+    oc.consist_min = 1; oc.consist_rel = 0.01; oc.consist_px = 1;
+    int rc = flow_consistency(&s, cdepth, &oc, pts, agree, &st);
+    for (int v = 0; v < 3; v++) { free(pts[v]); free(agree[v]); }
+    return rc;
+}
+
+/* (10)-(13) the init's hard cases, on one view of three: what is kept is finite and bounded
+ * in error, what is recoverable stays covered, and where an option is needed it is named */
+static void hard_cases(const SceneImage *im0, float *rel) {
+    size_t np = (size_t)W * H;
+    float *rgb[3], *z[3], *d[3], *c[3];
+    for (int v = 0; v < 3; v++) { rgb[v] = malloc(np * 12); z[v] = malloc(np * 4); d[v] = malloc(np * 4); c[v] = malloc(np * 4); }
+    uint8_t *plane = malloc(np), *shared = malloc(np), *wall = malloc(np), *front = malloc(np), *all = malloc(np);
+    SceneImage im[3];
+    memcpy(im, im0, sizeof im);
+    const FlowInitOpts none = {0}, tex = {.texture = 1}, sens = {.sens_max = 0.02};
+    for (size_t p = 0; p < np; p++) all[p] = 1;
+    surface(&im[1], im, 1, plane, shared);
+    for (size_t p = 0; p < np; p++) { wall[p] = plane[p] == 0; front[p] = plane[p] == 1; }
+
+    /* (10) a textureless back wall: DIS fills it from the front plane's flow, consistently in
+     * every view, so neither the epipolar nor the consistency test removes it; the texture
+     * check (--flow-texture 1) does, and keeps the textured plane */
+    tex_mode = TEX_FLAT_WALL;
+    int rc = dis_maps(im, &none, rgb, z, d, c);
+    MaskStats wr = mask_stats(d[1], z[1], wall, rel), wc = mask_stats(c[1], z[1], wall, rel);
+    rc |= dis_maps(im, &tex, rgb, z, d, c);
+    MaskStats wt = mask_stats(d[1], z[1], wall, rel), ft = mask_stats(d[1], z[1], front, rel);
+    CHECK(rc == 0 && wr.bad + wt.bad == 0 && wr.kept > wr.n / 4 && wr.med > 0.1 && wc.kept > wr.kept / 2 &&
+          wt.kept <= wt.n / 25 && ft.kept >= (long)(0.95 * ft.n) && ft.med <= 0.01,
+          "hard case, a textureless wall: %ld of %ld wall pixels get a depth %.0f%% off (median), %ld after the consistency "
+          "check; --flow-texture 1 leaves %ld (the band within 2 px of texture), and the textured plane keeps %ld of %ld at a median %.4f",
+          wr.kept, wr.n, 100 * wr.med, wc.kept, wt.kept, ft.kept, ft.n, ft.med);
+
+    /* (11) a repeated pattern: stripes of period 5 px under disparities of 10-12 px. Both
+     * neighbours are 0.25 away, so a match one period off is consistent between them too:
+     * the consistency check removes most depths, and what it keeps is not bounded */
+    tex_mode = TEX_STRIPES;
+    rc = dis_maps(im, &none, rgb, z, d, c);
+    MaskStats sr = mask_stats(d[1], z[1], all, rel), sc = mask_stats(c[1], z[1], all, rel);
+    CHECK(rc == 0 && sr.bad == 0 && sc.kept <= sr.kept / 2,
+          "hard case, a repeated pattern: %ld of %ld pixels get a depth (median error %.1f%%, %.0f%% within 5%%); the "
+          "consistency check keeps %ld (median %.1f%%, %.0f%% within 5%%)",
+          sr.kept, sr.n, 100 * sr.med, 100 * sr.in5, sc.kept, 100 * sc.med, 100 * sc.in5);
+
+    /* (12) a tiny baseline: view 1's other views 5 mm away and 0.25 away: the least
+     * sensitive estimate is the wide pair's; with the 5 mm one alone the depths are noise,
+     * and --flow-sens-max 0.02 removes them */
+    tex_mode = TEX_NOISE;
+    SceneImage tb[3];
+    memcpy(tb, im, sizeof tb);
+    make_cam(&tb[0], 0.005, 0.04, 0.0, "a.png");
+    rc = dis_maps(tb, &none, rgb, z, d, c);
+    MaskStats tw = mask_stats(d[1], z[1], all, rel);
+    tb[2].split = SPLIT_UNUSED;
+    rc |= dis_maps(tb, &none, rgb, z, d, c);
+    MaskStats tt = mask_stats(d[1], z[1], all, rel);
+    rc |= dis_maps(tb, &sens, rgb, z, d, c);
+    MaskStats ts = mask_stats(d[1], z[1], all, rel);
+    CHECK(rc == 0 && tw.bad + tt.bad + ts.bad == 0 && tw.kept >= (long)(0.9 * np) && tw.med <= 0.01 && tt.med > 0.02 &&
+          ts.kept <= tt.kept / 10,
+          "hard case, a 5 mm baseline: beside a 0.25 one, %ld of %ld pixels at a median %.4f; alone, %ld at %.3f; "
+          "--flow-sens-max 0.02 leaves %ld of them", tw.kept, tw.n, tw.med, tt.kept, tt.med, ts.kept);
+
+    /* (13) pixels seen by one view only (view 0's left edge, outside views 1 and 2): their
+     * flow endpoints leave the other images, and none gets a depth */
+    rc = dis_maps(im, &none, rgb, z, d, c);
+    surface(&im[0], im + 1, 2, plane, shared);
+    for (size_t p = 0; p < np; p++) plane[p] = !shared[p];
+    MaskStats orw = mask_stats(d[0], z[0], plane, rel);
+    CHECK(rc == 0 && orw.n > 500 && orw.kept <= orw.n / 100 && orw.bad == 0,
+          "hard case, pixels seen by one view only: %ld of %ld get a depth", orw.kept, orw.n);
+    for (int v = 0; v < 3; v++) { free(rgb[v]); free(z[v]); free(d[v]); free(c[v]); }
+    free(plane); free(shared); free(wall); free(front); free(all);
 }
 
 int main(void) {
@@ -303,6 +448,7 @@ int main(void) {
               up ? "above" : "below", 100.0 * m9 / np, med9, p909);
         free(vrgb); free(vz); free(ga); free(gb);
     }
+    hard_cases(im, rel);
     for (int v = 0; v < 3; v++) { free(pts[v]); free(agree[v]); free(raw[v]); free(fz[v]); }
     for (int v = 0; v < 3; v++) { free(rgb[v]); free(z[v]); free(depth[v]); }
     free(flow); free(d); free(sn); free(epi); free(f2); free(nrm); free(rel);

@@ -46,6 +46,10 @@ typedef struct {
                                  * disparities differ from their surroundings by > 2 are removed) */
     double fb_px;               /* > 0: forward-backward check, reject |f_ab(p) + f_ba(p + f_ab(p))| > fb_px
                                  * (not in NexusGS; 0 = off) */
+    double texture;             /* > 0: no depth where the 5x5 grey standard deviation (0-255) is
+                                 * below this (not in NexusGS; 0 = off) */
+    double sens_max;            /* > 0: no pair estimate whose depth moves by more than this
+                                 * fraction of itself for one pixel along the line (0 = off) */
     int consist_min;            /* > 0: keep a depth only when this many other training views agree
                                  * (flow_consistency), and fuse the agreeing estimates; 0 = off */
     double consist_rel;         /* consistency: relative depth tolerance (0: 0.01) */
@@ -70,6 +74,8 @@ typedef struct FlowInitStats {
     long kept;                  /* pixels with a depth (some neighbour passed the filter) */
     long pair_pixels, pair_kept;/* per (view, neighbour) pair, summed: the epipolar filter's rate */
     long pair_fb_rejected;      /* of the pair estimates the epipolar filter kept, those the fb check removed */
+    long pair_sens_rejected;    /* pair estimates removed by sens_max */
+    long texture_rejected;      /* depths removed by the texture check */
     long consist_checked, consist_kept; /* depths the consistency check saw and kept */
     long consist_points;        /* of the kept, those that carry their fused group's point */
     double consist_agree;       /* mean agreeing views of the kept depths */

@@ -165,6 +165,26 @@ static long fb_reject(const SceneImage *a, const SceneImage *b, const float *flo
     return removed;
 }
 
+/* no depth where the grey levels of the 5x5 window (inside the image) have a standard
+ * deviation below t: a textureless region, where the flow is its surroundings' guess;
+ * returns how many depths it removed */
+static long texture_reject(const uint8_t *g, int w, int h, double t, float *depth) {
+    long removed = 0;
+#pragma omp parallel for schedule(static) reduction(+:removed)
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            if (!(depth[(size_t)y * w + x] > 0)) continue;
+            double s1 = 0, s2 = 0;
+            int n = 0;
+            for (int yy = y - 2; yy <= y + 2; yy++)
+                for (int xx = x - 2; xx <= x + 2; xx++)
+                    if (yy >= 0 && yy < h && xx >= 0 && xx < w) { double v = g[(size_t)yy * w + xx]; s1 += v; s2 += v * v; n++; }
+            double var = s2 / n - (s1 / n) * (s1 / n);
+            if (!(var >= t * t)) { depth[(size_t)y * w + x] = 0; removed++; }
+        }
+    return removed;
+}
+
 int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts *o,
                     float **depth, float **sens, FlowInitStats *st) {
     int n = s->n_images, rc = 0;
@@ -209,11 +229,15 @@ int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts 
             }
             for (size_t p = 0; p < np; p++) {
                 st->pair_pixels++;
+                /* a depth that a flow error of one pixel along the line moves by more than
+                 * sens_max of itself says little (a tiny baseline): none */
+                if (o->sens_max > 0 && d[p] > 0 && !(sn[p] <= o->sens_max * d[p])) { d[p] = 0; st->pair_sens_rejected++; }
                 if (d[p] > 0) st->pair_kept++;
                 /* the estimate least sensitive to flow error wins; a valid one beats none */
                 if (d[p] > 0 && (depth[v][p] == 0 || sn[p] < best[p])) { depth[v][p] = d[p]; best[p] = sn[p]; }
             }
         }
+        if (o->texture > 0) st->texture_rejected += texture_reject(grey[v], a->w, a->h, o->texture, depth[v]);
         for (size_t p = 0; p < np; p++) { st->pixels++; if (depth[v][p] > 0) st->kept++; }
         if (sens) memcpy(sens[v], best, np * sizeof(float));
         free(flow); free(d); free(sn); free(best); free(back);

@@ -432,7 +432,8 @@ int import_scene(const ImportOpts *o, Scene *s) {
             if (s->n_points == 0) rc = tg_err("--init sparse: the input has no sparse points (LLFF has none; use colmap or random)");
         } else if (!strcmp(o->init, "flow")) {
             FlowInitOpts fo = {.near_n = o->flow_near > 0 ? o->flow_near : 2, .epi_px = o->flow_epi_px > 0 ? o->flow_epi_px : 1.0,
-                               .method = o->flow_method, .preset = o->flow_preset, .max_disp = o->stereo_max_disp, .speckle_off = o->stereo_speckle_off, .fb_px = o->flow_fb_px, .consist_min = o->flow_consist,
+                               .method = o->flow_method, .preset = o->flow_preset, .max_disp = o->stereo_max_disp, .speckle_off = o->stereo_speckle_off, .fb_px = o->flow_fb_px,
+                               .texture = o->flow_texture, .sens_max = o->flow_sens_max, .consist_min = o->flow_consist,
                                .consist_rel = o->flow_consist_rel > 0 ? o->flow_consist_rel : 0.01,
                                .consist_px = o->flow_consist_px > 0 ? o->flow_consist_px : 1.0, .target = o->init_points,
                                .thin = o->flow_thin, .seed = o->seed};
@@ -458,14 +459,14 @@ int import_scene(const ImportOpts *o, Scene *s) {
                              st.ref_samples, 100.0 * st.ref_covered / (st.ref_samples + 1e-300), st.ref_med, st.ref_p90, 100 * st.ref_in1);
                 tg_log(TG_LOG_INFO, "flow init: %ld of %ld training-view pixels have a depth (%.1f%%; epipolar filter kept %.1f%% "
                        "of %ld pair estimates%s)%s%s, %ld points, flow %.1f s, total %.1f s\n", st.kept, st.pixels,
-                       100.0 * st.kept / st.pixels, 100.0 * (st.pair_kept + st.pair_fb_rejected) / st.pair_pixels, st.pair_pixels,
+                       100.0 * st.kept / st.pixels, 100.0 * (st.pair_kept + st.pair_fb_rejected + st.pair_sens_rejected) / st.pair_pixels, st.pair_pixels,
                        fb, mv, rf, st.points, st.flow_s, st.total_s);
                 size_t l = strlen(s->source);
                 snprintf(s->source + l, sizeof s->source - l, "; init flow: near %d, epi %.2f px, fb %.2f px, DIS preset %d, "
                          "pixels %ld, kept %ld, pair kept %ld/%ld, points %ld, init %.2f s", fo.near_n, fo.epi_px, fo.fb_px,
                          fo.preset, st.pixels, st.kept, st.pair_kept, st.pair_pixels, st.points, st.total_s);
                 l = strlen(s->source);
-                static const char *const methods[] = {"dis", "deepflow", "tvl1", "rlof"};
+                static const char *const methods[] = {"dis", "deepflow", "tvl1", "rlof", "sgbm"};
                 if (fo.method != FLOW_DIS)
                     snprintf(s->source + l, sizeof s->source - l, "; flow method %s", methods[fo.method]);
                 l = strlen(s->source);

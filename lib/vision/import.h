@@ -25,6 +25,8 @@ typedef struct {
     int stereo_max_disp;        /* flow with FLOW_SGBM: the largest disparity (0: width / 4) */
     int stereo_speckle_off;     /* flow with FLOW_SGBM: keep speckles */
     double flow_fb_px;          /* flow: forward-backward consistency threshold, pixels (0: off) */
+    double flow_texture;        /* flow: no depth below this 5x5 grey standard deviation (0: off) */
+    double flow_sens_max;       /* flow: no pair estimate more sensitive than this (0: off) */
     int flow_consist;           /* flow: agreeing views a depth needs (0: no multi-view check) */
     double flow_consist_rel, flow_consist_px; /* flow: its tolerances (0: 0.01, 1 px) */
     int flow_thin;              /* flow: FLOW_THIN_* */
