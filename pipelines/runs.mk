@@ -26,6 +26,9 @@
 #   nexusgs-mv1      the flow init's depths kept only where another training view agrees
 #                    (colmap-import --flow-consist 1: COLMAP's fusion rule) and fused
 #   <method>-b<N>k   <method> held to a budget of N thousand Gaussians (train --budget)
+# A row that makes an inert prior act (the paper-tables issue's diagnosis):
+#   tasgs-graphlab   SRB with the model-free graph labels (seg-labels --method graph: regions
+#                    of this scene) instead of ENet's Cityscapes classes
 #   best             the best configuration chosen so far on the validation frames
 #                    (results/quality/README.md): nexusgs-decay-dropout
 # Every run also scores its validation frames (neither test nor training views):
@@ -111,6 +114,10 @@ TRAIN_best ?= $(TRAIN_nexusgs-decay-dropout)
 TRAIN_nexusgs-decay ?= $(TRAIN_nexusgs) --opacity-decay 0.995 --opacity-reset 100000000 --opacity-reset-first 100000000
 TRAIN_nexusgs-decay-dropout ?= $(TRAIN_nexusgs-decay) --dropout 0.1 --dropout-steps $(ITERS_NEXUS)
 TRAIN_nexusgs-mv1 ?= $(TRAIN_nexusgs)
+ITERS_tasgs-graphlab ?= $(ITERS_NEXUS)
+IMPORT_tasgs-graphlab ?= $(IMPORT_nexusgs)
+TRAIN_tasgs-graphlab ?= $(TRAIN_tasgs)
+SEG_tasgs-graphlab ?= --method graph
 ENET := $(MODELS)/enet-cityscapes/enet-cityscapes-cpu.net
 SEG_tasgs ?= $(if $(wildcard $(ENET)),--model $(ENET),--method graph)
 # every run's test views are also scored at their label boundaries (eval-metrics --labels:
