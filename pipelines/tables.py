@@ -31,14 +31,15 @@ def ms(v):
 def f(m, s, d):
     return "n/a" if m is None else (f"{m:.{d}f}" if not s else f"{m:.{d}f} ± {s:.{d}f}")
 name = lambda m: NAME.get(m, m)
-rows, out = [], ["| method | views | iters | scene | seeds | PSNR | SSIM | LPIPS | val PSNR | worst test view | Gaussians | model MB | train s |",
-                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+rows, out = [], ["| method | views | iters | scene | seeds | PSNR | SSIM | LPIPS | val PSNR | boundary PSNR | worst test view | Gaussians | model MB | train s | core-h |",
+                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 for (meth, v, it, sc), g in sorted(by.items(), key=lambda kv: key(kv[0])):
     p, s, l = ms([x["psnr"] for x in g]), ms([x["ssim"] for x in g]), ms([x["lpips"] for x in g])
     vp, w = ms([x.get("val_psnr") for x in g]), ms([min(pv["psnr"] for pv in x["per_view"]) for x in g])
     n, b, t = ms([x["n_gaussians"] for x in g]), ms([x["model_bytes"] for x in g]), ms([x["train_seconds"] for x in g])
-    out.append(f"| {name(meth)} | {v} | {it} | {sc} | {len(g)} | {f(*p, 2)} | {f(*s, 3)} | {f(*l, 3)} | {f(*vp, 2)} | {f(*w, 2)} | "
-               f"{n[0]:.0f} | {b[0] / 1e6:.1f} | {t[0]:.0f} |")
+    bp, ch = ms([x.get("boundary_psnr") for x in g]), ms([x.get("core_hours") for x in g])
+    out.append(f"| {name(meth)} | {v} | {it} | {sc} | {len(g)} | {f(*p, 2)} | {f(*s, 3)} | {f(*l, 3)} | {f(*vp, 2)} | {f(*bp, 2)} | {f(*w, 2)} | "
+               f"{n[0]:.0f} | {b[0] / 1e6:.1f} | {t[0]:.0f} | {f(ch[0], 0, 2)} |")
     rows.append([meth, v, it, sc, len(g), p[0], p[1], s[0], s[1], l[0], n[0], b[0], t[0], vp[0]])
 out += ["", f"Mean over the scenes present (the paper: {SCENES}):", "",
         "| method | views | iters | scenes | PSNR | SSIM | " + ("delta PSNR | " if target == "ablation" else "") + "paper PSNR | paper SSIM |",
