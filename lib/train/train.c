@@ -520,9 +520,8 @@ static double step_psnr(const Trainer *t, const Step *s) {
     return -10 * log10(mse / n + 1e-20);
 }
 
-/* the priors at the end of the iteration: the topology cycle (one due at a run's last
- * iteration is left to topo-repair: inserted Gaussians would never be optimized) and the
- * appearance GNN on its window's schedule (gnn-refine does the same) */
+/* a topology cycle at the end of iteration it (one due at a run's last iteration is left
+ * to topo-repair: inserted Gaussians would never be optimized) */
 static int topo_due(const TrainOpts *o, int it) {
     return o->topo.every > 0 && it >= o->topo.from && it % o->topo.every == 0 && it < o->opt.iters;
 }
@@ -535,6 +534,8 @@ static int topo_tagged(const Trainer *t, int c) {
     return k;
 }
 
+/* the priors at the end of the iteration: the topology cycle and the appearance GNN on its
+ * window's schedule (gnn-refine does the same), with their events (trainer_events_open) */
 static int step_priors(Trainer *t, int it) {
     const TrainOpts *o = &t->o;
     char js[1024];
@@ -567,7 +568,8 @@ static int step_priors(Trainer *t, int it) {
     }
     /* at the end: every cycle's tagged Gaussians, and the opacities */
     if (it == o->opt.iters && t->events) {
-        for (int c = o->topo.from; o->topo.every > 0 && c < o->opt.iters; c += 1)
+        int e = o->topo.every, f = o->topo.from > 1 ? o->topo.from : 1, c0 = e > 0 ? (f + e - 1) / e * e : o->opt.iters;
+        for (int c = c0; c < o->opt.iters; c += e)
             if (topo_due(o, c) && trainer_event(t, it, "topo_end", "{\"cycle\": %d, \"tagged\": %d}", c, topo_tagged(t, c)) < 0)
                 return -1;
         OpacityStats os = trainer_opacity_stats(t);
