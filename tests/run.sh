@@ -553,7 +553,12 @@ oor "colmap-import --downsample 0" "'--downsample' needs an integer in [1, 64]" 
 oor "colmap-import --views -1" "'--views' needs an integer in [0," "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init none --views -1 --out "$T/x.scene"
 oor "colmap-import --flow-epi -1" "'--flow-epi' needs a number in [0," "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-epi -1 --out "$T/x.scene"
 oor "colmap-import --flow-consist -1" "'--flow-consist' needs an integer in [0, 255]" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-consist -1 --out "$T/x.scene"
-expect_fail "colmap-import --flow-method farneback" "--flow-method is dis, deepflow, tvl1 or rlof, not 'farneback'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-method farneback --out "$T/x.scene"
+expect_fail "colmap-import --flow-method farneback" "--flow-method is dis, deepflow, tvl1, rlof or sgbm, not 'farneback'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-method farneback --out "$T/x.scene"
+oor "colmap-import --stereo-max-disp 8" "'--stereo-max-disp' needs an integer in [16, 1024]" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-method sgbm --stereo-max-disp 8 --out "$T/x.scene"
+expect_fail "colmap-import --stereo-speckle maybe" "--stereo-speckle is on or off, not 'maybe'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-method sgbm --stereo-speckle maybe --out "$T/x.scene"
+oor "colmap-import --flow-texture -1" "'--flow-texture' needs a number in [0, 255]" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-texture -1 --out "$T/x.scene"
+oor "colmap-import --flow-sens-max nan" "'--flow-sens-max' needs a number in [0," "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-sens-max nan --out "$T/x.scene"
+oor "train --topo-extrap -1" "'--topo-extrap' needs a number in [0, 10]" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --topo-extrap -1
 expect_fail "colmap-import --flow-thin grid" "--flow-thin is random, confidence or voxel, not 'grid'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-thin grid --out "$T/x.scene"
 oor "eval-metrics --repeat 0" "'--repeat' needs an integer in [1, 1000]" "$T/x.json" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --repeat 0 --out "$T/x.json"
 oor "topo-repair --topo-eta 2" "'--topo-eta' needs a number in [0, 1], not '2'" "$T/x.ckpt" $BIN/topo-repair --scene "$T/s.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt" --topo-eta 2
