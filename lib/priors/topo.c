@@ -34,22 +34,35 @@ static SceneImage interp_cam(const SceneImage *a, const SceneImage *b, double t)
     return c;
 }
 
+/* the search for c*: the render scratch, and the best candidate so far */
+typedef struct {
+    RenderCtx *rc;
+    GaussIn gin;
+    const Scene *s;
+    const int *tr;              /* the training views' image indices, in order */
+    const SceneImage *i0;       /* the intrinsics every candidate takes */
+    const TopoOpts *o;
+    real *img, *depth, *alpha;  /* [np]: this candidate's render */
+    size_t np;
+    int best_holes;             /* -1 before the first candidate */
+    SceneImage best;
+    real *best_alpha, *best_depth;
+} HoleSearch;
+
 /* renders the camera at t on training pair pr (interp_cam) and keeps it as c* when it has
  * the most pixels of alpha < tau_alpha so far, and at most max_holes */
-static int hole_candidate(RenderCtx *rc, const GaussIn *gin, const Scene *s, const int *tr, int pr, double t,
-                          const SceneImage *i0, const TopoOpts *o, const real bg[3], real *img, real *depth, real *alpha,
-                          size_t np, size_t max_holes, int *best_holes, SceneImage *best, real *best_alpha, real *best_depth,
-                          TopoReport *rep) {
-    SceneImage ci = interp_cam(&s->img[tr[pr]], &s->img[tr[pr + 1]], t);
-    ci.w = i0->w; ci.h = i0->h; ci.fx = i0->fx; ci.fy = i0->fy; ci.cx = i0->cx; ci.cy = i0->cy;
+static int hole_candidate(HoleSearch *h, int pr, double t, size_t max_holes, TopoReport *rep) {
+    SceneImage ci = interp_cam(&h->s->img[h->tr[pr]], &h->s->img[h->tr[pr + 1]], t);
+    ci.w = h->i0->w; ci.h = h->i0->h; ci.fx = h->i0->fx; ci.fy = h->i0->fy; ci.cx = h->i0->cx; ci.cy = h->i0->cy;
     Cam cam = scene_cam(&ci);
-    RenderOut out = {img, depth, alpha, NULL};
-    if (render_forward(rc, gin, &cam, bg, &out) < 0) return -1;
+    const real bg[3] = {0, 0, 0};
+    RenderOut out = {h->img, h->depth, h->alpha, NULL};
+    if (render_forward(h->rc, &h->gin, &cam, bg, &out) < 0) return -1;
     int holes = 0;
-    for (size_t p = 0; p < np; p++) holes += alpha[p] < o->tau_alpha;
-    if (holes > *best_holes && (size_t)holes <= max_holes) {
-        *best_holes = holes; *best = ci; rep->cam_pair = pr; rep->cam_t = t;
-        memcpy(best_alpha, alpha, sizeof(real) * np); memcpy(best_depth, depth, sizeof(real) * np);
+    for (size_t p = 0; p < h->np; p++) holes += h->alpha[p] < h->o->tau_alpha;
+    if (holes > h->best_holes && (size_t)holes <= max_holes) {
+        h->best_holes = holes; h->best = ci; rep->cam_pair = pr; rep->cam_t = t;
+        memcpy(h->best_alpha, h->alpha, sizeof(real) * h->np); memcpy(h->best_depth, h->depth, sizeof(real) * h->np);
     }
     return 0;
 }
@@ -131,23 +144,23 @@ int topo_cycle(Gaussians *gs, const Scene *s, const TopoOpts *o, int iter, int t
         img = malloc(sizeof(real) * 3 * np); alpha = malloc(sizeof(real) * np); depth = malloc(sizeof(real) * np);
         best_alpha = malloc(sizeof(real) * np); best_depth = malloc(sizeof(real) * np);
         if (!img || !alpha || !depth || !best_alpha || !best_depth) { free(tr); rc = tg_err("out of memory"); goto done; }
-        GaussIn gin = gs_view(gs);
-        real bg[3] = {0, 0, 0};
+        HoleSearch h = {.rc = &rc_, .gin = gs_view(gs), .s = s, .tr = tr, .i0 = i0, .o = o, .img = img, .depth = depth,
+                        .alpha = alpha, .np = np, .best_holes = -1, .best_alpha = best_alpha, .best_depth = best_depth};
         /* the paper's: cams interpolated per consecutive pair; then (extrap > 0) cams before
          * the first training camera and cams after the last, each only when at least half of
          * its pixels are covered (one that looks past the scene has nothing to repair; ties
          * keep the earlier) */
-        for (int pr = 0; pr + 1 < ntr; pr++)
-            for (int k = 1; k <= o->cams; k++)
-                if (hole_candidate(&rc_, &gin, s, tr, pr, (double)k / (o->cams + 1), i0, o, bg, img, depth, alpha, np, np,
-                                   &best_holes, &best, best_alpha, best_depth, rep) < 0) { free(tr); rc = -1; goto done; }
-        for (int k = 1; o->extrap > 0 && k <= o->cams; k++) {
+        int hrc = 0;
+        for (int pr = 0; pr + 1 < ntr && hrc == 0; pr++)
+            for (int k = 1; k <= o->cams && hrc == 0; k++) hrc = hole_candidate(&h, pr, (double)k / (o->cams + 1), np, rep);
+        for (int k = 1; o->extrap > 0 && k <= o->cams && hrc == 0; k++) {
             double e = o->extrap * k / o->cams;
-            if (hole_candidate(&rc_, &gin, s, tr, 0, -e, i0, o, bg, img, depth, alpha, np, np / 2, &best_holes, &best,
-                               best_alpha, best_depth, rep) < 0 ||
-                hole_candidate(&rc_, &gin, s, tr, ntr - 2, 1 + e, i0, o, bg, img, depth, alpha, np, np / 2, &best_holes,
-                               &best, best_alpha, best_depth, rep) < 0) { free(tr); rc = -1; goto done; }
+            hrc = hole_candidate(&h, 0, -e, np / 2, rep);
+            if (hrc == 0) hrc = hole_candidate(&h, ntr - 2, 1 + e, np / 2, rep);
         }
+        if (hrc < 0) { free(tr); rc = -1; goto done; }
+        best_holes = h.best_holes;
+        best = h.best;
     }
     free(tr);
     rep->hole_pixels = best_holes > 0 ? best_holes : 0;

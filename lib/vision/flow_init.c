@@ -16,12 +16,18 @@ static void mat3_mul(const double *a, const double *b, double *c) {
         for (int j = 0; j < 3; j++) c[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
 }
 
-static void pair_geom(const SceneImage *s, const SceneImage *d, PairGeom *g) {
-    double Rst[9], R[9], t[3];
+/* the pose of camera d relative to camera s: x_d = R x_s + t */
+static void relative_pose(const SceneImage *s, const SceneImage *d, double R[9], double t[3]) {
+    double Rst[9];
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++) Rst[3 * i + j] = s->R[3 * j + i];
-    mat3_mul(d->R, Rst, R);                         /* x_d = R x_s + t */
+    mat3_mul(d->R, Rst, R);
     for (int i = 0; i < 3; i++) t[i] = d->t[i] - (R[3 * i] * s->t[0] + R[3 * i + 1] * s->t[1] + R[3 * i + 2] * s->t[2]);
+}
+
+static void pair_geom(const SceneImage *s, const SceneImage *d, PairGeom *g) {
+    double R[9], t[3];
+    relative_pose(s, d, R, t);
     double tx[9] = {0, -t[2], t[1], t[2], 0, -t[0], -t[1], t[0], 0}, E[9];
     mat3_mul(tx, R, E);
     double Kdi_T[9] = {1 / d->fx, 0, 0, 0, 1 / d->fy, 0, -d->cx / d->fx, -d->cy / d->fy, 1};
@@ -118,11 +124,8 @@ static uint8_t *pad_grey(const uint8_t *g, int w, int h, int W, int H) {
 static int pair_flow(const SceneImage *a, const uint8_t *ga, const SceneImage *b, const uint8_t *gb, const FlowInitOpts *o, float *flow) {
     int method = o->method, preset = o->preset;
     if (method == FLOW_SGBM) {   /* stereo on the rectified pair: either size, no canvas */
-        double Rst[9], R[9], t[3];
-        for (int i = 0; i < 3; i++)
-            for (int j = 0; j < 3; j++) Rst[3 * i + j] = a->R[3 * j + i];
-        mat3_mul(b->R, Rst, R);                         /* x_b = R x_a + t */
-        for (int i = 0; i < 3; i++) t[i] = b->t[i] - (R[3 * i] * a->t[0] + R[3 * i + 1] * a->t[1] + R[3 * i + 2] * a->t[2]);
+        double R[9], t[3];
+        relative_pose(a, b, R, t);
         double ka[4] = {a->fx, a->fy, a->cx, a->cy}, kb[4] = {b->fx, b->fy, b->cx, b->cy};
         int maxd = o->max_disp > 0 ? o->max_disp : (a->w + 3) / 4;
         return cv_stereo_flow(ga, a->w, a->h, ka, gb, b->w, b->h, kb, R, t, maxd, 5, o->speckle_off ? 0 : 100, flow);
