@@ -142,6 +142,9 @@ int main(int argc, char **argv) {
         for (int c = 0, k = 0; c < t->srb->n_classes; c++) if (t->srb->rare[c]) printf("%s%d", k++ ? ", " : "", c);
         printf("], \"rare_share\": %.5f, \"boundary_share\": %.5f}", t->srb_rare_share, t->srb_boundary_share);
     }
+    if (t->o.opt.lambda_depth > 0)
+        printf(", \"depth\": {\"lambda\": %g, \"until\": %d, \"coverage\": %.5f, \"steps\": %ld, \"seconds\": %.3f}",
+               t->o.opt.lambda_depth, t->o.opt.depth_until, t->depth_coverage, t->depth_steps, t->t_depth);
     if (t->score_kept) printf(", \"kept_by_score\": %ld", t->score_kept);
     OpacityStats os = trainer_opacity_stats(t);
     printf(", \"opacity\": {\"n\": %d, \"near0\": %.5f, \"near1\": %.5f}", os.n, os.near0, os.near1);

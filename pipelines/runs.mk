@@ -25,6 +25,9 @@
 #   nexusgs-decay-dropout  both of the above
 #   nexusgs-mv1      the flow init's depths kept only where another training view agrees
 #                    (colmap-import --flow-consist 1: COLMAP's fusion rule) and fused
+#   nexusgs-depth    a depth loss against the init's points (train --lambda-depth 0.1: the
+#                    rendered expected depth's relative error, alpha-weighted, where a point lands)
+#   nexusgs-decay-dropout-depth  decay, dropout and the depth loss
 #   <method>-b<N>k   <method> held to a budget of N thousand Gaussians (train --budget)
 # A row that makes an inert prior act (the paper-tables issue's diagnosis):
 #   tasgs-graphlab   SRB with the model-free graph labels (seg-labels --method graph: regions
@@ -114,6 +117,13 @@ TRAIN_best ?= $(TRAIN_nexusgs-decay-dropout)
 TRAIN_nexusgs-decay ?= $(TRAIN_nexusgs) --opacity-decay 0.995 --opacity-reset 100000000 --opacity-reset-first 100000000
 TRAIN_nexusgs-decay-dropout ?= $(TRAIN_nexusgs-decay) --dropout 0.1 --dropout-steps $(ITERS_NEXUS)
 TRAIN_nexusgs-mv1 ?= $(TRAIN_nexusgs)
+DEPTH_FLAGS ?= --lambda-depth 0.1
+ITERS_nexusgs-depth ?= $(ITERS_NEXUS)
+IMPORT_nexusgs-depth ?= $(IMPORT_nexusgs)
+TRAIN_nexusgs-depth ?= $(TRAIN_nexusgs) $(DEPTH_FLAGS)
+ITERS_nexusgs-decay-dropout-depth ?= $(ITERS_NEXUS)
+IMPORT_nexusgs-decay-dropout-depth ?= $(IMPORT_nexusgs)
+TRAIN_nexusgs-decay-dropout-depth ?= $(TRAIN_nexusgs-decay-dropout) $(DEPTH_FLAGS)
 ITERS_tasgs-graphlab ?= $(ITERS_NEXUS)
 IMPORT_tasgs-graphlab ?= $(IMPORT_nexusgs)
 TRAIN_tasgs-graphlab ?= $(TRAIN_tasgs)

@@ -95,7 +95,7 @@ int main(int argc, char **argv) {
         double f = tg_now();
         gs_zero_grad(&t->gs);
         GaussGrad gg = gs_grad(&t->gs);
-        blend_backward(&t->rc, gin.n, bg, t->d_render);
+        blend_backward(&t->rc, gin.n, bg, t->d_render, NULL);
         double g = tg_now();
         project_backward(&t->rc, &gin, &cam, &gg);
         double h = tg_now();

@@ -101,8 +101,30 @@ static void v_render(const double *x, const double *u, double *dx, void *c) {
     render_forward(&RC, &g, &CAM, BG, &o);
     memset(dx, 0, NG * 59 * sizeof(double));
     GaussGrad d = {dx, dx + 3 * NG, dx + 6 * NG, dx + 10 * NG, dx + 11 * NG, NULL, NULL};
-    render_backward(&RC, &g, &CAM, BG, u, &d);
+    render_backward(&RC, &g, &CAM, BG, u, NULL, &d);
     free(img);
+}
+/* the depth term: X = D - A t per pixel, t a fixed target (render.h's DepthTerm) */
+static double ZT[IW * IH];
+static void f_depth(const double *x, double *y, void *c) {
+    GaussIn g = unpack(x);
+    double *img = malloc(3 * IW * IH * sizeof(double)), *D = malloc(IW * IH * sizeof(double));
+    RenderOut o = {img, D, y, NULL};
+    render_forward(&RC, &g, &CAM, BG, &o);
+    for (int p = 0; p < IW * IH; p++) y[p] = D[p] - y[p] * ZT[p];
+    free(img); free(D);
+}
+static void v_depth(const double *x, const double *u, double *dx, void *c) {
+    GaussIn g = unpack(x);
+    double *img = calloc(3 * IW * IH, sizeof(double)), *D = malloc(IW * IH * sizeof(double)), *A = malloc(IW * IH * sizeof(double));
+    RenderOut o = {img, D, A, NULL};
+    render_forward(&RC, &g, &CAM, BG, &o);
+    memset(dx, 0, NG * 59 * sizeof(double));
+    memset(img, 0, 3 * IW * IH * sizeof(double));   /* no colour gradient: the depth term alone */
+    GaussGrad d = {dx, dx + 3 * NG, dx + 6 * NG, dx + 10 * NG, dx + 11 * NG, NULL, NULL};
+    DepthTerm dt = {u, ZT};
+    render_backward(&RC, &g, &CAM, BG, img, &dt, &d);
+    free(img); free(D); free(A);
 }
 /* margin test: does any pair sit near a cutoff? */
 static int near_cutoff(const double *x) {
@@ -148,6 +170,12 @@ static void v_l1(const double *x, const double *u, double *dx, void *c) { memset
 static void f_ssim(const double *x, double *y, void *c) { y[0] = ssim_forward_backward(&LC, x, GT, NULL, NULL, NULL, 0); }
 static void v_ssim(const double *x, const double *u, double *dx, void *c) { memset(dx, 0, sizeof(double) * 3 * LW * LH); ssim_forward_backward(&LC, x, GT, NULL, NULL, dx, u[0]); }
 
+static const double *DTGT, *DALPHA;   /* the depth loss's target and alpha; the check varies D */
+static void f_dl1(const double *x, double *y, void *c) { y[0] = depth_l1_forward_backward(LW * LH, x, DALPHA, DTGT, 0.7, NULL); }
+static void v_dl1(const double *x, const double *u, double *dx, void *c) {
+    depth_l1_forward_backward(LW * LH, x, DALPHA, DTGT, 0.7, dx);
+    for (int q = 0; q < LW * LH; q++) dx[q] *= u[0];
+}
 static void f_ent(const double *x, double *y, void *c) { y[0] = opacity_entropy(*(int *)c, x, 0.7, NULL); }
 static void v_ent(const double *x, const double *u, double *dx, void *c) {
     int n = *(int *)c;
@@ -256,6 +284,15 @@ int main(void) {
     printf("opacity multiplier: redrawn %d times to stay away from cutoffs\n", redraws);
     check("render with an opacity multiplier (1/4 dropped)", NG * 59, 3 * IW * IH, f_render, v_render, p, NULL);
     MUL = NULL;
+    /* the depth term, on the same scene (no draws from U before its check's own) */
+    for (int q = 0; q < IW * IH; q++) ZT[q] = 2.0 + 0.5 * sin(0.37 * q);
+    check("render depth term D - A t", NG * 59, IW * IH, f_depth, v_depth, p, NULL);
+    {   /* the depth loss, at pixels with and without a target */
+        static double dD[LW * LH], dA[LW * LH], dt[LW * LH];
+        for (int q = 0; q < LW * LH; q++) { dA[q] = U(0.2, 1); dt[q] = q % 5 == 0 ? 0 : U(1, 4); dD[q] = dA[q] * (dt[q] + U(0.05, 0.5) * (U(0, 1) < 0.5 ? -1 : 1)); }
+        DTGT = dt; DALPHA = dA;
+        check("depth L1 (relative, masked)", LW * LH, 1, f_dl1, v_dl1, dD, NULL);
+    }
     free(p);
     render_ctx_free(&RC);
     printf("%d passed, %d failed\n", failures ? 0 : 1, failures ? 1 : 0);

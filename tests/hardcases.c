@@ -61,7 +61,7 @@ static int run(const char *name, Set *s, int sh_degree, double *cover, double *c
     Set d; set_zeros(&d, s->n);
     float *m2d = calloc((size_t)s->n * 2, 4);
     GaussGrad gg = {d.mean, d.scale, d.rot, d.opac, d.sh, m2d, NULL};
-    ok = ok && render_backward(&rc, &g, &cam, bg, dimg, &gg) == 0;
+    ok = ok && render_backward(&rc, &g, &cam, bg, dimg, NULL, &gg) == 0;
     int fin_img = finite_all(img, np * 3) && finite_all(dep, np) && finite_all(alp, np);
     int fin_grad = finite_all(d.mean, (size_t)s->n * 3) && finite_all(d.scale, (size_t)s->n * 3) && finite_all(d.rot, (size_t)s->n * 4) &&
                    finite_all(d.opac, (size_t)s->n) && finite_all(d.sh, (size_t)s->n * SH_STRIDE) && finite_all(m2d, (size_t)s->n * 2);
@@ -222,7 +222,7 @@ static void bin_rows_check(void) {
         float *d = grad[v];
         GaussGrad gg = {d, d + 3 * n, d + 6 * n, d + 10 * n, d + 11 * n, d + (size_t)(11 + K) * n, NULL};
         RenderOut out = {img[v], NULL, alp[v], NULL};
-        ok = ok && render_forward(&rc, &g, &cam, bg, &out) == 0 && render_backward(&rc, &g, &cam, bg, dimg, &gg) == 0;
+        ok = ok && render_forward(&rc, &g, &cam, bg, &out) == 0 && render_backward(&rc, &g, &cam, bg, dimg, NULL, &gg) == 0;
         npairs[v] = rc.bins.npairs; lanes[v] = rc.pairs_blended;
         render_ctx_free(&rc);
     }
@@ -341,7 +341,7 @@ static void lanes_check(void) {
         float *d = grad[v];
         GaussGrad gg = {d, d + 3 * n, d + 6 * n, d + 10 * n, d + 11 * n, d + (size_t)(11 + K) * n, NULL};
         RenderOut out = {img[v], NULL, alp[v], NULL};
-        ok = ok && render_forward(&rc, &g, &cam, bg, &out) == 0 && render_backward(&rc, &g, &cam, bg, dimg, &gg) == 0;
+        ok = ok && render_forward(&rc, &g, &cam, bg, &out) == 0 && render_backward(&rc, &g, &cam, bg, dimg, NULL, &gg) == 0;
         evals[v] = rc.pairs_blended;
         render_ctx_free(&rc);
     }
@@ -389,6 +389,15 @@ static void spec_check(void) {
     float *rds = malloc((size_t)n * 9 * 4), *grad = calloc((size_t)n * (11 + SH_STRIDE + 2), 4);
     uint32_t *rnc = malloc(np * 4);
     uint8_t *cut = malloc((size_t)n);
+    float *zgrad = malloc(np * 4), *ztgt = malloc(np * 4), *rdz = malloc((size_t)n * 4);
+    {
+        tg_rng zr;
+        tg_rng_seed(&zr, 77);
+        for (size_t i = 0; i < np; i++) {
+            zgrad[i] = (float)(tg_rng_u32(&zr) / 4294967296.0 - 0.5);
+            ztgt[i] = (float)(1 + 4 * (tg_rng_u32(&zr) / 4294967296.0));
+        }
+    }
     for (int lanes = 8; lanes <= 16; lanes += 8) {
         RenderCtx rc;
         render_ctx_init(&rc, 2);
@@ -406,28 +415,42 @@ static void spec_check(void) {
             for (int c = 0; c < 3; c++) di = fmax(di, fabs(img[c * np + i] - rimg[c * np + i]));
             di = fmax(di, fabs(alp[i] - ralp[i]));
         }
-        ok = ok && render_backward(&rc, &g, &cam, bg, dimg, &gg) == 0;
-        memset(rds, 0, (size_t)n * 9 * 4);
-        memset(cut, 0, (size_t)n);
-        ok = ok && blend_backward_ref(&rc, n, bg, dimg, rc.saved.T_final, rc.saved.n_contrib, rds, cut) == 0;
-        double dg = 0;
-        int ncut = 0;
-        for (int i = 0; i < n; i++) ncut += cut[i];
-        for (int k = 0; k < 9; k++) {
-            double m = 0, e = 0;
-            for (int i = 0; i < n; i++) {
-                m = fmax(m, fabs(rds[9 * i + k]));
-                if (!cut[i]) e = fmax(e, fabs((double)rc.proj.dsplat[9 * i + k] - rds[9 * i + k]));
+        /* the backward without, then with a depth term (render.h's DepthTerm: a fourth
+         * channel; its target near the splats' depths, random gradients) */
+        for (int zt = 0; zt < 2; zt++) {
+            DepthTerm dt = {zgrad, ztgt};
+            memset(grad, 0, (size_t)n * (11 + SH_STRIDE + 2) * 4);
+            int okb = ok && render_backward(&rc, &g, &cam, bg, dimg, zt ? &dt : NULL, &gg) == 0;
+            memset(rds, 0, (size_t)n * 9 * 4);
+            memset(rdz, 0, (size_t)n * 4);
+            memset(cut, 0, (size_t)n);
+            okb = okb && blend_backward_ref(&rc, n, bg, dimg, zt ? &dt : NULL, rc.saved.T_final, rc.saved.n_contrib, rds, rdz, cut) == 0;
+            double dg = 0, dgz = 0, mz = 0;
+            int ncut = 0;
+            for (int i = 0; i < n; i++) ncut += cut[i];
+            for (int k = 0; k < 9; k++) {
+                double m = 0, e = 0;
+                for (int i = 0; i < n; i++) {
+                    m = fmax(m, fabs(rds[9 * i + k]));
+                    if (!cut[i]) e = fmax(e, fabs((double)rc.proj.dsplat[9 * i + k] - rds[9 * i + k]));
+                }
+                if (m > 0) dg = fmax(dg, e / m);
             }
-            if (m > 0) dg = fmax(dg, e / m);
+            for (int i = 0; zt && i < n; i++) {
+                mz = fmax(mz, fabs(rdz[i]));
+                if (!cut[i]) dgz = fmax(dgz, fabs((double)rc.proj.dz[i] - rdz[i]));
+            }
+            if (zt) dgz = mz > 0 ? dgz / mz : 1;   /* a depth term whose gradient is 0 everywhere fails */
+            CHECK(okb && differ * 5000 <= (long)np && di <= 3e-5 && ncut * 100 <= n && dg <= 1e-3 && dgz <= 1e-3 && rc.proj.dz_on == zt,
+                  "blend spec: the %d-lane blend against the scalar specification on %d splats%s: %ld of %zu pixels at a cut-off "
+                  "(n_contrib differs), the others' image and alpha within %.1e; dL/dsplat within %.1e of each kind's largest, "
+                  "dL/dz within %.1e (%d splats with a pixel at the 1/255 cut-off left out)", lanes, n,
+                  zt ? " with a depth term" : "", differ, np, di, dg, dgz, ncut);
         }
-        CHECK(ok && differ * 5000 <= (long)np && di <= 3e-5 && ncut * 100 <= n && dg <= 1e-3,
-              "blend spec: the %d-lane blend against the scalar specification on %d splats: %ld of %zu pixels at a cut-off "
-              "(n_contrib differs), the others' image and alpha within %.1e; dL/dsplat within %.1e of each kind's largest "
-              "(%d splats with a pixel at the 1/255 cut-off left out)", lanes, n, differ, np, di, dg, ncut);
         render_ctx_free(&rc);
     }
     free(img); free(alp); free(rimg); free(ralp); free(rT); free(rds); free(grad); free(rnc); free(cut); free(dimg);
+    free(zgrad); free(ztgt); free(rdz);
     set_free(&s);
 }
 

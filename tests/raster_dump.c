@@ -32,7 +32,7 @@ int main(int argc, char **argv) {
     RenderOut o = {img, NULL, NULL, NULL};
     if (render_forward(&rc, &g, &c, bg, &o) < 0) { fprintf(stderr, "raster_dump: %s\n", tg_errmsg()); return 1; }
     GaussGrad d = {grad, grad + 3 * n, grad + 6 * n, grad + 10 * n, grad + 11 * n, NULL, NULL};
-    render_backward(&rc, &g, &c, bg, cot, &d);
+    render_backward(&rc, &g, &c, bg, cot, NULL, &d);
     FILE *o2 = fopen(argv[2], "wb");
     if (!o2) { perror(argv[2]); return 1; }
     fwrite(img, sizeof(float), 3 * np, o2);

@@ -309,6 +309,22 @@ double photometric_loss(LossCtx *l, const real *img, const real *gt, const real 
     return (1 - lambda) * a + lambda * (1 - b);
 }
 
+double depth_l1_forward_backward(size_t npix, const real *D, const real *A, const real *t, real lambda, real *grad) {
+    size_t m = 0;
+    for (size_t p = 0; p < npix; p++) m += t[p] > 0;
+    double sum = 0, k = m ? (double)lambda / (double)m : 0;
+    for (size_t p = 0; p < npix; p++) {
+        double g = 0;
+        if (t[p] > 0) {
+            double x = (double)D[p] - (double)A[p] * t[p];
+            sum += fabs(x) / t[p];
+            g = x > 0 ? k / t[p] : x < 0 ? -k / t[p] : 0;
+        }
+        if (grad) grad[p] = (real)g;
+    }
+    return k * sum;
+}
+
 static double softplus(double x) { return x > 0 ? x + log1p(exp(-x)) : log1p(exp(x)); }
 
 double opacity_entropy(int n, const real *logit, real lambda, real *d_logit) {

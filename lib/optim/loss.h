@@ -48,6 +48,13 @@ double l1_forward_backward(int n, const real *img, const real *gt, real *d_img, 
 double photometric_loss(LossCtx *l, const real *img, const real *gt, const real *gt_mu,
                         const real *gt_e2, real lambda, real *d_img, double *l1, double *ssim);
 
+/* The depth loss against a target depth map t [npix] (t_p = 0: no target at p):
+ * L = lambda / m sum_{t_p > 0} |D_p - A_p t_p| / t_p over the m pixels with a target, where
+ * D = sum_i w_i z_i and A = sum_i w_i are the render's depth and alpha: the relative error of
+ * the expected depth D / A, weighted by A (render.h's DepthTerm, X = D - A t). grad [npix]
+ * (or NULL) gets dL/dX (written; 0 where t_p = 0). Returns L (0 without targets). */
+double depth_l1_forward_backward(size_t npix, const real *D, const real *A, const real *t, real lambda, real *grad);
+
 /* Opacity entropy (paper Eq. 16): lambda * mean_i H(o_i), H(o) = -[o log o + (1-o) log(1-o)],
  * o = sigmoid(logit). The logs are log-sigmoids of the logit (log o = -softplus(-x),
  * log(1-o) = -softplus(x)), which is what clamping o away from 0 and 1 before the log

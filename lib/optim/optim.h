@@ -31,6 +31,8 @@ typedef struct {
                                  * r = dropout x min(1, it / dropout_steps) */
     int dropout_steps;
     double opacity_decay;       /* Binocular3DGS: opacities x this after every step while densifying (1: off) */
+    double lambda_depth;        /* depth loss against the init's points (loss.h, depth_l1_forward_backward; 0: off) */
+    int depth_until;            /* the depth loss in iterations <= this (0: every iteration) */
     /* the Gaussian budget (budget.h); budget 0 = off */
     int budget, budget_every, budget_from;
     double budget_free;

@@ -218,6 +218,11 @@ typedef struct {
      * one's records in tile order (the same bits for every thread count), project backward
      * reads it (tests may fill it themselves) */
     real *dsplat;
+    /* [dzcap] dL/d(view-space z) of each Gaussian, from a backward with a depth term
+     * (dz_on: the last backward had one; project backward then adds it to the mean) */
+    real *dz;
+    size_t dzcap;
+    int dz_on;
 } RenderProj;
 
 /* bin's tile lists, its scratch, and the backward's per-entry gradient records */
@@ -237,7 +242,8 @@ typedef struct {
     uint32_t *rpos;             /* [npairs] */
     real *drec;                 /* [npairs][9] dL/dsplat of each entry: x y ca cb cc o r g b (36 bytes a
                                  * Gaussian-tile pair: 10.6 MB for fern's 295k pairs at 100k Gaussians) */
-    size_t npairs, pcap, kcap, ccap, pscap, gocap, rpcap, drcap;
+    real *zrec;                 /* [npairs] dL/dz of each entry at its record (a backward with a depth term) */
+    size_t npairs, pcap, kcap, ccap, pscap, gocap, rpcap, drcap, zrcap;
     uint64_t *sort_tmp;         /* scratch for sorting */
     size_t sort_cap;
 } RenderBins;
@@ -288,11 +294,19 @@ typedef struct {
                                  * scores it; the weights of a pixel sum to 1 - T_final) */
 } RenderOut;
 
+/* A depth term of the loss, for the backward: per pixel [h,w] the target t and the
+ * gradient g = dL/dX of X = D - A t = sum_i w_i (z_i - t) (D and A as RenderOut's depth
+ * and alpha, w_i the blending weights; Sum w_i = A). X is the alpha-weighted error of the
+ * expected depth D / A, with no background term: it is the blend of a fourth channel
+ * whose colour is z_i - t. */
+typedef struct { const real *grad, *target; } DepthTerm;
+
 /* Full forward: project, bin, blend. bg = background colour [3]. */
 int render_forward(RenderCtx *c, const GaussIn *g, const Cam *cam, const real bg[3], RenderOut *out);
-/* Full backward from dL/drgb [3,h,w]; needs the ctx state of the matching forward. */
+/* Full backward from dL/drgb [3,h,w] and, where dz is not NULL, a depth term; needs the
+ * ctx state of the matching forward (0, or -1 + tg_err when out of memory). */
 int render_backward(RenderCtx *c, const GaussIn *g, const Cam *cam, const real bg[3],
-                    const real *d_rgb, GaussGrad *d);
+                    const real *d_rgb, const DepthTerm *dz, GaussGrad *d);
 
 /* The stages, exposed for tests and benchmarks. */
 void project_forward(RenderCtx *c, const GaussIn *g, const Cam *cam);
@@ -311,17 +325,18 @@ void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam);
 void project_backward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad *d);
 int bin_tiles(RenderCtx *c, int n);
 int blend_forward(RenderCtx *c, int n, const real bg[3], RenderOut *out);   /* n: Gaussians (for out->sig) */
-void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb);
+int blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb, const DepthTerm *dz);
 /* The blend's specification (render_blend_ref.c): scalar, per pixel, over the lists of the
  * last render_forward. Forward: rgb [3,h,w] (with the background), alpha, T_final and
  * n_contrib [h,w], as blend_forward computes them; backward adds each of the n Gaussians'
  * dL/dsplat (x y ca cb cc o r g b) to dsplat [n][9] from the forward's T_final and
- * n_contrib (0, or -1 + tg_err), and
+ * n_contrib (0, or -1 + tg_err), with dz set also the depth term's dL/dsplat and dL/dz (to
+ * dzs [n]), and
  * sets at_cut[i] (NULL: not wanted) for each Gaussian with a pixel whose o exp(power) lies
  * within a relative 1e-5 of the 1/255 cut-off, where another exp may decide the other way. */
 void blend_forward_ref(const RenderCtx *c, const real bg[3], real *rgb, real *alpha, real *T_final, uint32_t *n_contrib);
-int blend_backward_ref(const RenderCtx *c, int n, const real bg[3], const real *d_rgb, const real *T_final,
-                       const uint32_t *n_contrib, real *dsplat, uint8_t *at_cut);
+int blend_backward_ref(const RenderCtx *c, int n, const real bg[3], const real *d_rgb, const DepthTerm *dz,
+                       const real *T_final, const uint32_t *n_contrib, real *dsplat, real *dzs, uint8_t *at_cut);
 
 /* Small differentiable helpers, each beside its vector-Jacobian product. */
 void quat_to_rotmat(const real q[4], real R[9]);                 /* q normalized inside */

@@ -31,6 +31,7 @@ void render_ctx_free(RenderCtx *c) {
     tg_free(c->bins.tile_start); tg_free(c->bins.list); tg_free(c->saved.T_final); tg_free(c->saved.n_contrib);
     tg_free(c->proj.dsplat); tg_free(c->bins.sort_tmp); tg_free(c->bins.keys); tg_free(c->bins.cursor); tg_free(c->bins.psplat); tg_free(c->saved.pvec); tg_free(c->saved.tile_kend); tg_free(c->bins.hist); tg_free(c->proj.dkey);
     tg_free(c->bins.goff); tg_free(c->bins.rpos); tg_free(c->bins.drec); tg_free(c->proj.bcount); tg_free(c->saved.esig);
+    tg_free(c->bins.zrec); tg_free(c->proj.dz);
     memset(c, 0, sizeof *c);
 }
 
@@ -271,8 +272,8 @@ int render_forward(RenderCtx *c, const GaussIn *g, const Cam *cam, const real bg
 }
 
 int render_backward(RenderCtx *c, const GaussIn *g, const Cam *cam, const real bg[3],
-                    const real *d_rgb, GaussGrad *d) {
-    blend_backward(c, g->n, bg, d_rgb);
+                    const real *d_rgb, const DepthTerm *dz, GaussGrad *d) {
+    if (blend_backward(c, g->n, bg, d_rgb, dz) < 0) return -1;
     project_backward(c, g, cam, d);
     return 0;
 }

@@ -5,9 +5,9 @@
 
 #if defined(BLEND_PICK)
 int blend_forward_base(RenderCtx *c, int n, const real bg[3], RenderOut *out);
-void blend_backward_base(RenderCtx *c, int n, const real bg[3], const real *d_rgb);
+int blend_backward_base(RenderCtx *c, int n, const real bg[3], const real *d_rgb, const DepthTerm *dz);
 int blend_forward_v4(RenderCtx *c, int n, const real bg[3], RenderOut *out);
-void blend_backward_v4(RenderCtx *c, int n, const real bg[3], const real *d_rgb);
+int blend_backward_v4(RenderCtx *c, int n, const real bg[3], const real *d_rgb, const DepthTerm *dz);
 /* the CPU runs the AVX-512 subset of x86-64-v4 (valgrind's virtual CPU does not) */
 static int cpu_v4(void) {
     static int ok = -1;
@@ -22,9 +22,8 @@ int render_blend_lanes(const RenderCtx *c) { return c->blend_lanes == 16 && cpu_
 int blend_forward(RenderCtx *c, int n, const real bg[3], RenderOut *out) {
     return render_blend_lanes(c) == 16 ? blend_forward_v4(c, n, bg, out) : blend_forward_base(c, n, bg, out);
 }
-void blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
-    if (render_blend_lanes(c) == 16) blend_backward_v4(c, n, bg, d_rgb);
-    else blend_backward_base(c, n, bg, d_rgb);
+int blend_backward(RenderCtx *c, int n, const real bg[3], const real *d_rgb, const DepthTerm *dz) {
+    return render_blend_lanes(c) == 16 ? blend_backward_v4(c, n, bg, d_rgb, dz) : blend_backward_base(c, n, bg, d_rgb, dz);
 }
 #elif !defined(BLEND_V4)
 int render_blend_lanes(const RenderCtx *c) { return VW; }

@@ -8,10 +8,11 @@
 #endif
 
 /* one tile of the backward: each entry that coloured a pixel writes its record (drec at
- * rpos); has_bg is a constant at each call (a black background, the training default, adds
- * nothing to dL/dalpha) */
+ * rpos, and with a depth term its dL/dz to zrec); has_bg and has_z are constants at each
+ * call (a black background, the training default, adds nothing to dL/dalpha; the depth
+ * term is a fourth channel, render.h's DepthTerm) */
 static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *c, int t, const real bg[3], const real *d_rgb,
-                                                                      const int has_bg) {
+                                                                      const DepthTerm *dz, const int has_bg, const int has_z) {
     int W = c->saved.w, H = c->saved.h, ntiles = c->bins.tw * c->bins.th;
     uint64_t bpairs = 0;
     int ox = (t % c->bins.tw) * TILE, oy = (t / c->bins.tw) * TILE;
@@ -28,6 +29,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
      * n_next = a c + (1 - a) n after each contributor (alpha a, colour c) */
     vf T[NVT], Tf[NVT], n0v[NVT], n1v[NVT], n2v[NVT];
     vf g0[NVT], g1[NVT], g2[NVT], bgTf[NVT], last[NVT], px[NVR];
+    vf gz[NVT], tz[NVT], n3v[NVT];   /* the depth term's gradient, target, behind */
     const int full = ox + TILE <= W && oy + TILE <= H;
     for (int v = 0; v < NVT; v++) {
         if (full) {   /* whole rows of lanes: vector loads (the lane by lane path stalls on them) */
@@ -37,6 +39,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
             memcpy(&g0[v], d_rgb + i, sizeof(vf));
             memcpy(&g1[v], d_rgb + (size_t)W * H + i, sizeof(vf));
             memcpy(&g2[v], d_rgb + 2 * (size_t)W * H + i, sizeof(vf));
+            if (has_z) { memcpy(&gz[v], dz->grad + i, sizeof(vf)); memcpy(&tz[v], dz->target + i, sizeof(vf)); }
             for (int l = 0; l < VW; l++) {
                 uint32_t nc = c->saved.n_contrib[i + l];
                 lr[l] = (real)nc;
@@ -51,9 +54,11 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
             g0[v][l] = in ? d_rgb[i] : 0;
             g1[v][l] = in ? d_rgb[(size_t)W * H + i] : 0;
             g2[v][l] = in ? d_rgb[2 * (size_t)W * H + i] : 0;
+            if (has_z) { gz[v][l] = in ? dz->grad[i] : 0; tz[v][l] = in ? dz->target[i] : 0; }
         }
         if (has_bg) bgTf[v] = -Tf[v] * (bg[0] * g0[v] + bg[1] * g1[v] + bg[2] * g2[v]);   /* dL/dalpha's background term / (1 - alpha) */
         n0v[v] = n1v[v] = n2v[v] = (vf){0};
+        if (has_z) n3v[v] = (vf){0};
     }
     for (int v = 0; v < NVR; v++)
         for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
@@ -73,7 +78,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
         if (!span) continue;
         const Splat *s = &c->bins.psplat[s0 + k];
         const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
-        const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k;
+        const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k, z = s->depth;
         /* with q = G dL/dalpha per lane: acc = sums of q dx, q dy, q dx^2, q dx dy,
          * q dy^2, q, and w g_c; the conic/position terms are assembled from them below */
         vf acc[9];
@@ -102,7 +107,9 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
                 vi ok = alk > 0;
                 vf Tn = T[p] * iom;
                 vf e0 = cr - n0v[p], e1 = cg - n1v[p], e2 = cb - n2v[p];
-                vf dal = (e0 * g0[p] + e1 * g1[p] + e2 * g2[p]) * Tn;
+                vf e3 = {0};
+                if (has_z) e3 = (z - tz[p]) - n3v[p];
+                vf dal = (has_z ? e0 * g0[p] + e1 * g1[p] + e2 * g2[p] + e3 * gz[p] : e0 * g0[p] + e1 * g1[p] + e2 * g2[p]) * Tn;
                 if (has_bg) dal += iom * bgTf[p];   /* a black background adds 0 */
                 dal = vand(ok, dal);                       /* no gradient there, and the updates below add 0 */
                 vf w = alk * Tn;
@@ -111,6 +118,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
                 n0v[p] += alk * e0;
                 n1v[p] += alk * e1;
                 n2v[p] += alk * e2;
+                if (has_z) n3v[p] += alk * e3;
                 T[p] = vsel(ok, Tn, T[p]);
             }
             /* the sums in a third pass, apart from the state updates (in named
@@ -118,7 +126,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
              * memory, at the same measured speed). A column block's lanes share dx, and
              * a vector's lanes share dy: per block, per lane, the sums of q, q dy and q dy^2
              * over its rows; the moments in dx are taken from them once per block. */
-            vf a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0}, a4 = {0}, a5 = {0}, a6 = {0}, a7 = {0}, a8 = {0};
+            vf a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0}, a4 = {0}, a5 = {0}, a6 = {0}, a7 = {0}, a8 = {0}, a9 = {0};
             for (int qb = 0; qb < NVR; qb++) {
                 uint64_t sb = span >> (qb * TILE) & ((1ull << TILE) - 1);
                 if (!sb) continue;
@@ -133,6 +141,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
                     a6 += w * g0[p];
                     a7 += w * g1[p];
                     a8 += w * g2[p];
+                    if (has_z) a9 += w * gz[p];
                 }
                 vf dx = gx - px[qb], s0dx = s0 * dx;
                 a5 += s0;
@@ -144,6 +153,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
             }
             acc[0] = a0; acc[1] = a1; acc[2] = a2; acc[3] = a3; acc[4] = a4;
             acc[5] = a5; acc[6] = a6; acc[7] = a7; acc[8] = a8;
+            if (has_z) c->bins.zrec[c->bins.rpos[s0 + k]] = hsum(a9);
         }
         /* dalpha/dx = o G (-A dx - B dy), dalpha/dA = -0.5 o G dx^2, ..., dalpha/do = G */
         real sm[8] = {0}, *d = c->bins.drec + 9 * (size_t)c->bins.rpos[s0 + k];
@@ -164,11 +174,17 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
  * no thread waits on another's share. Then each Gaussian's dL/dsplat is the sum of its
  * records in tile order (from 0; x - y and x + (-y) round alike): the same bits for every
  * thread count and schedule. Entries that coloured nothing keep zero records. */
-void BLEND_API(blend_backward)(RenderCtx *c, int n, const real bg[3], const real *d_rgb) {
+int BLEND_API(blend_backward)(RenderCtx *c, int n, const real bg[3], const real *d_rgb, const DepthTerm *dz) {
     int ntiles = c->bins.tw * c->bins.th, nth = c->threads;
     uint64_t bpairs = 0;
     const int has_bg = bg[0] != 0 || bg[1] != 0 || bg[2] != 0;
     const size_t nrec = 9 * (size_t)c->bins.npairs;
+    c->proj.dz_on = 0;
+    if (dz) {   /* the depth term's records (entries that colour nothing keep 0) and sums */
+        if (render_grow((void **)&c->bins.zrec, &c->bins.zrcap, c->bins.npairs + 1, sizeof(real)) < 0 ||
+            render_grow((void **)&c->proj.dz, &c->proj.dzcap, (size_t)n + 1, sizeof(real)) < 0) return -1;
+        memset(c->bins.zrec, 0, c->bins.npairs * sizeof(real));
+    }
 #pragma omp parallel num_threads(nth) reduction(+ : bpairs)
     {
         int tid = omp_get_thread_num(), g = omp_get_num_threads();
@@ -176,7 +192,8 @@ void BLEND_API(blend_backward)(RenderCtx *c, int n, const real bg[3], const real
 #pragma omp barrier
 #pragma omp for schedule(dynamic, 1)
         for (int t = 0; t < ntiles; t++)
-            bpairs += has_bg ? blend_tile_bwd(c, t, bg, d_rgb, 1) : blend_tile_bwd(c, t, bg, d_rgb, 0);
+            bpairs += dz ? (has_bg ? blend_tile_bwd(c, t, bg, d_rgb, dz, 1, 1) : blend_tile_bwd(c, t, bg, d_rgb, dz, 0, 1))
+                         : has_bg ? blend_tile_bwd(c, t, bg, d_rgb, dz, 1, 0) : blend_tile_bwd(c, t, bg, d_rgb, dz, 0, 0);
         /* fields 0-7 in one 8-lane vector, field 8 alone */
         typedef real v8r __attribute__((vector_size(8 * sizeof(real))));
         const real *drec = c->bins.drec;
@@ -193,7 +210,14 @@ void BLEND_API(blend_backward)(RenderCtx *c, int n, const real bg[3], const real
             }
             memcpy(c->proj.dsplat + 9 * (size_t)i, &a, sizeof a);
             c->proj.dsplat[9 * (size_t)i + 8] = a8;
+            if (dz) {
+                real az = 0;
+                for (uint32_t r = goff[i]; r < goff[i + 1]; r++) az += c->bins.zrec[r];
+                c->proj.dz[i] = az;
+            }
         }
     }
     c->pairs_backward = bpairs;
+    c->proj.dz_on = dz != NULL;
+    return 0;
 }

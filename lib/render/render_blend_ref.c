@@ -56,11 +56,11 @@ void blend_forward_ref(const RenderCtx *c, const real bg[3], real *rgb, real *al
         }
 }
 
-int blend_backward_ref(const RenderCtx *c, int n, const real bg[3], const real *d_rgb, const real *T_final,
-                       const uint32_t *n_contrib, real *dsplat, uint8_t *at_cut) {
+int blend_backward_ref(const RenderCtx *c, int n, const real bg[3], const real *d_rgb, const DepthTerm *dz,
+                       const real *T_final, const uint32_t *n_contrib, real *dsplat, real *dzs, uint8_t *at_cut) {
     int W = c->saved.w, H = c->saved.h;
     size_t np = (size_t)W * H;
-    double *acc = calloc((size_t)n * 9 + 1, sizeof *acc);
+    double *acc = calloc((size_t)n * 10 + 1, sizeof *acc);   /* per Gaussian: dsplat's 9, then dL/dz */
     if (!acc) return tg_err("out of memory");
     for (int y = 0; y < H; y++)
         for (int x = 0; x < W; x++) {
@@ -68,7 +68,9 @@ int blend_backward_ref(const RenderCtx *c, int n, const real bg[3], const real *
             uint32_t s0 = c->bins.tile_start[t];
             size_t i = (size_t)y * W + x;
             double g[3] = {d_rgb[i], d_rgb[np + i], d_rgb[2 * np + i]};
-            double T = T_final[i], behind[3] = {0, 0, 0};   /* the colour composited behind the entry */
+            /* the depth term: a fourth channel of colour z - target, gradient gz, no background */
+            double gz = dz ? dz->grad[i] : 0, tz = dz ? dz->target[i] : 0;
+            double T = T_final[i], behind[4] = {0, 0, 0, 0};   /* the colour composited behind the entry */
             double dbg = -T_final[i] * (bg[0] * g[0] + bg[1] * g[1] + bg[2] * g[2]);
             for (int64_t k = (int64_t)n_contrib[i] - 1; k >= 0; k--) {
                 const Splat *s = &c->bins.psplat[s0 + k];
@@ -77,13 +79,13 @@ int blend_backward_ref(const RenderCtx *c, int n, const real bg[3], const real *
                 if (cut && at_cut) at_cut[c->bins.list[s0 + k]] = 1;
                 if (a == 0) continue;
                 T /= 1 - a;                                 /* T before this entry */
-                const double col[3] = {s->r, s->g, s->b};
+                const double col[4] = {s->r, s->g, s->b, s->depth - tz}, gg[4] = {g[0], g[1], g[2], gz};
                 double dal = 0;
-                for (int ch = 0; ch < 3; ch++) dal += (col[ch] - behind[ch]) * g[ch];
+                for (int ch = 0; ch < 4; ch++) dal += (col[ch] - behind[ch]) * gg[ch];
                 dal = dal * T + dbg / (1 - a);              /* dL/dalpha */
-                for (int ch = 0; ch < 3; ch++) behind[ch] += a * (col[ch] - behind[ch]);
+                for (int ch = 0; ch < 4; ch++) behind[ch] += a * (col[ch] - behind[ch]);
                 /* alpha = o G: dalpha/do = G; dalpha/dpower = o G; the conic and centre by the chain rule */
-                double q = G * dal, *d = acc + 9 * (size_t)c->bins.list[s0 + k];
+                double q = G * dal, *d = acc + 10 * (size_t)c->bins.list[s0 + k];
                 d[0] += -s->o * q * (s->ca * dx + s->cb * dy);
                 d[1] += -s->o * q * (s->cc * dy + s->cb * dx);
                 d[2] += -0.5 * s->o * q * dx * dx;
@@ -91,9 +93,13 @@ int blend_backward_ref(const RenderCtx *c, int n, const real bg[3], const real *
                 d[4] += -0.5 * s->o * q * dy * dy;
                 d[5] += q;
                 for (int ch = 0; ch < 3; ch++) d[6 + ch] += a * T * g[ch];
+                d[9] += a * T * gz;
             }
         }
-    for (size_t j = 0; j < (size_t)n * 9; j++) dsplat[j] += (real)acc[j];
+    for (size_t j = 0; j < (size_t)n; j++) {
+        for (int f = 0; f < 9; f++) dsplat[9 * j + f] += (real)acc[10 * j + f];
+        if (dzs) dzs[j] += (real)acc[10 * j + 9];
+    }
     free(acc);
     return 0;
 }

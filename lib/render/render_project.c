@@ -290,6 +290,7 @@ static void project_backward_add(RenderCtx *c, const GaussIn *g, const Cam *cam,
         dt[0] += ds[0] * cam->fx * iz;
         dt[1] += ds[1] * cam->fy * iz;
         dt[2] += -(ds[0] * cam->fx * t[0] + ds[1] * cam->fy * t[1]) * iz * iz;
+        if (c->proj.dz_on) dt[2] += c->proj.dz[i];   /* the depth term: the splat's depth is t_z */
         if (d->mean2d) { d->mean2d[2 * i] += ds[0]; d->mean2d[2 * i + 1] += ds[1]; }
         /* conic <- cov2d <- (t, Sigma) <- (scale, rot) */
         real S[9], cov[3], dcov[3];

@@ -333,6 +333,11 @@ void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGr
             dt[0] = ds[0] * cam->fx * iz;
             dt[1] = ds[1] * cam->fy * iz;
             dt[2] = -(ds[0] * cam->fx * t[0] + ds[1] * cam->fy * t[1]) * iz * iz;
+            if (c->proj.dz_on) {   /* the depth term: the splat's depth is t_z */
+                v8 dzv;
+                gather(c->proj.dz, 1, idx, 1, &dzv);
+                dt[2] += sel8(live, dzv, V8(0));
+            }
             /* conic_vjp */
             v8 a = e.cov[0], bb = e.cov[1], cc = e.cov[2];
             v8 det = a * cc - bb * bb, i2 = 1 / (det * det + 1e-7f);

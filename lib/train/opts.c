@@ -77,6 +77,8 @@ const OptDef train_optdefs[] = {
     {"budget_every", 'i', O(opt.budget_every), 500, 1, 1e8, "with --budget: a significance step every N iterations from budget_from, up to densify_until", 1},
     {"budget_from", 'i', O(opt.budget_from), 0, 0, 1e8, "with --budget: the first significance step after this many iterations (0: before the first)", 1},
     {"budget_free", 'd', O(opt.budget_free), 0, 0, 0.9, "with --budget: the fraction of the budget a significance step frees for densification (0: it prunes only what exceeds the budget)", 1},
+    {"lambda_depth", 'd', O(opt.lambda_depth), 0, 0, 1000, "depth loss weight: lambda x the mean over the pixels that the scene's points reach (the nearest point's depth t) of |D - A t| / t, the alpha-weighted relative error of the rendered expected depth (0: off)", 1},
+    {"depth_until", 'i', O(opt.depth_until), 0, 0, 1e8, "with --lambda-depth: the depth loss in iterations up to this (0: all)", 1},
     {"topo_extrap", 'd', O(topo.extrap), 0, 0, 10, "hole cameras also beyond the first and the last training camera, up to this many times the end pair's spacing (0: between them only, the paper)", 1},
 };
 #undef O

@@ -73,6 +73,42 @@ static int srb_setup(Trainer *t) {
     return 0;
 }
 
+/* the depth loss's targets: per training view, the depth of the nearest of the scene's
+ * points at each pixel (z-buffered, in front of the near plane z > 0.2; 0 where none lands).
+ * The points are the init's (colmap-import), so this is the init's depth where it has one;
+ * a resumed run builds the same targets from the same scene. */
+static int depth_setup(Trainer *t, int maxw, int maxh) {
+    size_t mp = (size_t)maxw * maxh, hit = 0, all = 0;
+    if (!(t->zD = tg_alloc(mp * sizeof(float))) || !(t->zA = tg_alloc(mp * sizeof(float))) ||
+        !(t->zgrad = tg_alloc(mp * sizeof(float)))) return -1;
+    for (int k = 0; k < t->n_train; k++) {
+        TrainImage *ti = &t->img[k];
+        Cam c = scene_cam(&t->scene.img[t->train_idx[k]]);
+        size_t np = (size_t)ti->w * ti->h;
+        if (!(ti->ztgt = tg_alloc(np * sizeof(float)))) return -1;
+        memset(ti->ztgt, 0, np * sizeof(float));
+        for (int i = 0; i < t->scene.n_points; i++) {
+            const float *p = t->scene.xyz + 3 * (size_t)i;
+            double v[3];
+            for (int r = 0; r < 3; r++) v[r] = c.R[3 * r] * p[0] + c.R[3 * r + 1] * p[1] + c.R[3 * r + 2] * p[2] + c.t[r];
+            if (!(v[2] > 0.2)) continue;
+            double u = c.fx * v[0] / v[2] + c.cx - 0.5, w = c.fy * v[1] / v[2] + c.cy - 0.5;
+            if (!(u > -0.5 && u < ti->w - 0.5 && w > -0.5 && w < ti->h - 0.5)) continue;
+            size_t q = (size_t)rint(w) * ti->w + (size_t)rint(u);
+            if (ti->ztgt[q] == 0 || v[2] < ti->ztgt[q]) ti->ztgt[q] = (float)v[2];
+        }
+        for (size_t q = 0; q < np; q++) hit += ti->ztgt[q] > 0;
+        all += np;
+    }
+    t->depth_coverage = all ? (double)hit / all : 0;
+    return 0;
+}
+
+/* is the depth loss on at iteration it */
+static int depth_due(const TrainOpts *o, int it) {
+    return o->opt.lambda_depth > 0 && (o->opt.depth_until == 0 || it <= o->opt.depth_until);
+}
+
 static int trainer_common(Trainer *t, const char *scene_path, int threads) {
     t->inject = INJECT_NONE;
     t->fuse_adam = 1;
@@ -109,6 +145,7 @@ static int trainer_common(Trainer *t, const char *scene_path, int threads) {
     if (t->o.srb.lambda > 0 && srb_setup(t) < 0) return -1;
     size_t n = (size_t)3 * maxw * maxh * sizeof(float);
     if (!(t->render = tg_alloc(n)) || !(t->d_render = tg_alloc(n))) return -1;
+    if (t->o.opt.lambda_depth > 0 && depth_setup(t, maxw, maxh) < 0) return -1;
     render_ctx_init(&t->rc, t->threads);
     return 0;
 }
@@ -377,6 +414,7 @@ static int step_forward(Trainer *t, Step *s) {
     s->gin = gs_view(&t->gs);
     if (o->opt.dropout > 0 && dropout_mask(t, s->it, &s->gin) < 0) return -1;
     RenderOut out = {t->render, NULL, NULL, NULL};
+    if (depth_due(o, s->it)) { out.depth = t->zD; out.alpha = t->zA; }
     return render_forward(&t->rc, &s->gin, &s->cam, s->bg, &out);
 }
 
@@ -394,6 +432,12 @@ static void step_loss(Trainer *t, Step *s) {
         t->t_srb += tg_now() - ts;
         t->srb_steps++;
     }
+    if (depth_due(o, s->it)) {
+        double ts = tg_now();
+        s->loss += depth_l1_forward_backward((size_t)m->w * m->h, t->zD, t->zA, s->ti->ztgt, (real)o->opt.lambda_depth, t->zgrad);
+        t->t_depth += tg_now() - ts;
+        t->depth_steps++;
+    }
     if (t->inject == INJECT_LOSS && t->inject_iter == s->it) s->loss = NAN;
 }
 
@@ -401,7 +445,7 @@ static void step_loss(Trainer *t, Step *s) {
  * bit-identical, and the gradients never go through memory) in the plain steps: a finite
  * loss, no other gradient to add, and no densification or opacity reset, which come
  * between the backward and Adam */
-static void step_backward(Trainer *t, Step *s) {
+static int step_backward(Trainer *t, Step *s) {
     const TrainOpts *o = &t->o;
     int it = s->it;
     s->densify_now = it < o->opt.densify_until && it > o->opt.densify_from && o->opt.densify_interval > 0 && it % o->opt.densify_interval == 0;
@@ -418,10 +462,12 @@ static void step_backward(Trainer *t, Step *s) {
         if (gg.sink == &s->is.sink)
             tg_log(TG_LOG_WARN, "train: test: injected NaN/Inf into the gradients of 4 Gaussians at iteration %d\n", it);
     }
-    render_backward(&t->rc, &s->gin, &s->cam, s->bg, t->d_render, &gg);
+    DepthTerm dt = {t->zgrad, s->ti->ztgt};
+    if (render_backward(&t->rc, &s->gin, &s->cam, s->bg, t->d_render, depth_due(o, it) ? &dt : NULL, &gg) < 0) return -1;
     if (s->fused) t->gs.grad_zero = 1;   /* the sink left gs->g as it was: zero */
     if (o->opt.lambda_opacity > 0) s->loss += opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->opt.lambda_opacity, gg.opac);
     if (!s->fused) inject_fault(t, it, INJECT_GRAD);
+    return 0;
 }
 
 /* the non-finite rules: a non-finite loss skips the step (returns 1: no update, no
@@ -587,7 +633,7 @@ int trainer_step(Trainer *t) {
     double t1 = tg_now();
     step_loss(t, &s);
     double t2 = tg_now();
-    step_backward(t, &s);
+    if (step_backward(t, &s) < 0) return -1;
     double t3 = tg_now();
     int g = step_guard(t, &s);
     if (g != 0) return g < 0 ? -1 : 0;   /* 1: the step was skipped */
@@ -699,11 +745,11 @@ int trainer_run(Trainer *t, const char *out, int save_every, volatile int *stop)
 
 void trainer_free(Trainer *t) {
     for (int k = 0; t->img && k < t->n_train; k++) {
-        tg_free(t->img[k].rgb); tg_free(t->img[k].mu); tg_free(t->img[k].e2); free(t->img[k].lab);
+        tg_free(t->img[k].rgb); tg_free(t->img[k].mu); tg_free(t->img[k].e2); free(t->img[k].lab); tg_free(t->img[k].ztgt);
     }
     free(t->img); free(t->train_idx);
     free(t->srb);
-    tg_free(t->render); tg_free(t->d_render); tg_free(t->opac_mul);
+    tg_free(t->render); tg_free(t->d_render); tg_free(t->opac_mul); tg_free(t->zD); tg_free(t->zA); tg_free(t->zgrad);
     loss_free(&t->lc);
     render_ctx_free(&t->rc);
     gs_free(&t->gs);
