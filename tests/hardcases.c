@@ -602,6 +602,23 @@ static void project_v8_check(void) {
         for (int k = 0; k < 6; k++) we = fmax(we, e[k]);
         CHECK(fin && we < 1e-5 && drawn - illcond > 300, "project backward, 8 lanes vs per Gaussian, SH degree %d, %d well-conditioned: rel err (to each array's max) mean %.1e scale %.1e rot %.1e opacity %.1e sh %.1e mean2d %.1e",
               deg, drawn - illcond, e[0], e[1], e[2], e[3], e[4], e[5]);
+        {   /* with a depth term's dL/dz as well (RenderProj.dz, as blend backward leaves it) */
+            Set gc, gd;
+            set_zeros(&gc, n); set_zeros(&gd, n);
+            GaussGrad dc = {gc.mean, gc.scale, gc.rot, gc.opac, gc.sh, NULL, NULL}, dd = {gd.mean, gd.scale, gd.rot, gd.opac, gd.sh, NULL, NULL};
+            tg_rng zr;
+            tg_rng_seed(&zr, 5);
+            int okz = render_grow((void **)&rc.proj.dz, &rc.proj.dzcap, (size_t)n + 1, sizeof(real)) == 0;
+            for (int i = 0; okz && i < n; i++) rc.proj.dz[i] = kappa[i] > 0 ? 100 * tg_rng_normal(&zr) : 0;   /* dL/dz of the size of fx / z dL/dx */
+            rc.proj.dz_on = 1;
+            if (okz) { project_backward_v8(&rc, &g, &cam, &dc); project_backward_scalar(&rc, &g, &cam, &dd); }
+            rc.proj.dz_on = 0;
+            double ez = relerr(gc.mean, gd.mean, 3 * (size_t)n), dm = relerr(gc.mean, ga.mean, 3 * (size_t)n);
+            CHECK(okz && ez < 1e-5 && dm > 1e-3 && finite_all(gc.mean, 3 * (size_t)n),
+                  "project backward with a depth term's dL/dz, 8 lanes vs per Gaussian, SH degree %d: mean rel err %.1e (and %.1e from the gradient without it)",
+                  deg, ez, dm);
+            set_free(&gc); set_free(&gd);
+        }
         sink_check(&rc, &g, &cam, &ga, 1, deg);
         sink_check(&rc, &g, &cam, &gb, 0, deg);
         for (int i = 0; i < n; i++)

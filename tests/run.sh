@@ -236,6 +236,18 @@ pd=$($BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/dr1.ckpt" --repeat 1 2> /
 cmp -s "$T/dr1.ckpt" "$T/dr3.ckpt" && cmp -s "$T/dr1.ckpt" "$T/drh.ckpt" && ! cmp -s "$T/dr1.ckpt" "$T/dr0.ckpt" && awk -v a="$pd" 'BEGIN { exit !(a > 15) }' \
     && ok "--dropout 0.2 --opacity-decay 0.995: 1 and 3 threads and a resume at 200 give one checkpoint, not the plain run's (test PSNR $pd dB)" \
     || bad "--dropout/--opacity-decay: thread count or resume changes the checkpoint, or PSNR $pd"
+# --lambda-depth: the targets come from the scene's points (rebuilt on resume), the loss adds
+# no random draw: 1 and 3 threads and a resume give one checkpoint, not the plain run's
+DZ=(--seed 3 --densify-from 100 --lambda-depth 0.5 --quiet)
+for th in 1 3; do $BIN/train --scene "$T/s.scene" --out "$T/dz$th.ckpt" --iters 400 --threads $th "${DZ[@]}" > "$T/dz$th.json"; done
+$BIN/train --scene "$T/s.scene" --out "$T/dzh.ckpt" --iters 200 --threads "$THREADS" "${DZ[@]}" > /dev/null
+$BIN/train --scene "$T/s.scene" --out "$T/dzh.ckpt" --resume "$T/dzh.ckpt" --iters 400 --threads "$THREADS" --quiet > "$T/dzh.json"
+pz=$($BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/dz1.ckpt" --repeat 1 2> /dev/null | grep -o '"psnr": [0-9.]*' | head -1 | cut -d' ' -f2)
+cz=$(grep -o '"coverage": [0-9.]*' "$T/dz1.json" | cut -d' ' -f2)
+cmp -s "$T/dz1.ckpt" "$T/dz3.ckpt" && cmp -s "$T/dz1.ckpt" "$T/dzh.ckpt" && ! cmp -s "$T/dz1.ckpt" "$T/dr0.ckpt" && grep -q '"steps": 200' "$T/dzh.json" \
+    && awk -v a="$pz" -v c="$cz" 'BEGIN { exit !(a > 15 && c > 0.001) }' \
+    && ok "--lambda-depth 0.5: 1 and 3 threads and a resume at 200 give one checkpoint, not the plain run's (test PSNR $pz dB, targets at $cz of the training pixels)" \
+    || bad "--lambda-depth: thread count or resume changes the checkpoint, PSNR $pz, coverage $cz"
 # --budget: the init thinned to the budget before the first step (600 sparse points to 300);
 # densification held to the budget, and with --budget-free 0.2 each significance step pruning
 # to 1200 for it to grow into; one checkpoint at 1 and 3 threads and across a resume that
@@ -558,6 +570,8 @@ oor "colmap-import --stereo-max-disp 8" "'--stereo-max-disp' needs an integer in
 expect_fail "colmap-import --stereo-speckle maybe" "--stereo-speckle is on or off, not 'maybe'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-method sgbm --stereo-speckle maybe --out "$T/x.scene"
 oor "colmap-import --flow-texture -1" "'--flow-texture' needs a number in [0, 255]" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-texture -1 --out "$T/x.scene"
 oor "colmap-import --flow-sens-max nan" "'--flow-sens-max' needs a number in [0," "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-sens-max nan --out "$T/x.scene"
+oor "train --lambda-depth -1" "'--lambda-depth' needs a number in [0, 1000]" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --lambda-depth -1
+oor "train --depth-until -1" "'--depth-until' needs an integer in [0," "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --depth-until -1
 oor "train --topo-extrap -1" "'--topo-extrap' needs a number in [0, 10]" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --topo-extrap -1
 expect_fail "colmap-import --flow-thin grid" "--flow-thin is random, confidence or voxel, not 'grid'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-thin grid --out "$T/x.scene"
 oor "eval-metrics --repeat 0" "'--repeat' needs an integer in [1, 1000]" "$T/x.json" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --repeat 0 --out "$T/x.json"

@@ -333,11 +333,6 @@ void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGr
             dt[0] = ds[0] * cam->fx * iz;
             dt[1] = ds[1] * cam->fy * iz;
             dt[2] = -(ds[0] * cam->fx * t[0] + ds[1] * cam->fy * t[1]) * iz * iz;
-            if (c->proj.dz_on) {   /* the depth term: the splat's depth is t_z */
-                v8 dzv;
-                gather(c->proj.dz, 1, idx, 1, &dzv);
-                dt[2] += sel8(live, dzv, V8(0));
-            }
             /* conic_vjp */
             v8 a = e.cov[0], bb = e.cov[1], cc = e.cov[2];
             v8 det = a * cc - bb * bb, i2 = 1 / (det * det + 1e-7f);
@@ -413,6 +408,12 @@ void project_backward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGr
             for (int j = 3 * K; j < 8 * ng; j++) dsh[j] = V8(0);
             v8 udu = vdot3(u, du), dmean[3];
             for (int k = 0; k < 3; k++) dmean[k] = W[k] * dt[0] + W[3 + k] * dt[1] + W[6 + k] * dt[2] + (du[k] - u[k] * udu) * inv;
+            if (c->proj.dz_on) {   /* the depth term's dL/dt_z (the splat's depth is t_z), through p_view = W p + t */
+                v8 dzv;
+                gather(c->proj.dz, 1, idx, 1, &dzv);
+                dzv = sel8(live, dzv, V8(0));
+                for (int k = 0; k < 3; k++) dmean[k] += W[6 + k] * dzv;
+            }
             /* scatter: += into the gradient arrays (or the scratch rows), live lanes only */
             float *gm = d->mean, *gsc = d->scale, *grt = d->rot, *gop = d->opac, *gsh = d->sh;
             int ridx[8];
