@@ -28,6 +28,10 @@
 #   nexusgs-depth    a depth loss against the init's points (train --lambda-depth 0.1: the
 #                    rendered expected depth's relative error, alpha-weighted, where a point lands)
 #   nexusgs-decay-dropout-depth  decay, dropout and the depth loss
+#   nexusgs-warp     Binocular3DGS's warp loss: each step also renders a camera shifted along
+#                    the training camera's x axis (up to 5 px of disparity at the median
+#                    depth) and warps it back with the rendered depth (train --lambda-warp 1)
+#   nexusgs-decay-dropout-warp   decay, dropout and the warp loss
 #   <method>-b<N>k   <method> held to a budget of N thousand Gaussians (train --budget)
 # A row that makes an inert prior act (the paper-tables issue's diagnosis):
 #   tasgs-graphlab   SRB with the model-free graph labels (seg-labels --method graph: regions
@@ -124,6 +128,13 @@ TRAIN_nexusgs-depth ?= $(TRAIN_nexusgs) $(DEPTH_FLAGS)
 ITERS_nexusgs-decay-dropout-depth ?= $(ITERS_NEXUS)
 IMPORT_nexusgs-decay-dropout-depth ?= $(IMPORT_nexusgs)
 TRAIN_nexusgs-decay-dropout-depth ?= $(TRAIN_nexusgs-decay-dropout) $(DEPTH_FLAGS)
+WARP_FLAGS ?= --lambda-warp 1 --warp-disp 5
+ITERS_nexusgs-warp ?= $(ITERS_NEXUS)
+IMPORT_nexusgs-warp ?= $(IMPORT_nexusgs)
+TRAIN_nexusgs-warp ?= $(TRAIN_nexusgs) $(WARP_FLAGS)
+ITERS_nexusgs-decay-dropout-warp ?= $(ITERS_NEXUS)
+IMPORT_nexusgs-decay-dropout-warp ?= $(IMPORT_nexusgs)
+TRAIN_nexusgs-decay-dropout-warp ?= $(TRAIN_nexusgs-decay-dropout) $(WARP_FLAGS)
 ITERS_tasgs-graphlab ?= $(ITERS_NEXUS)
 IMPORT_tasgs-graphlab ?= $(IMPORT_nexusgs)
 TRAIN_tasgs-graphlab ?= $(TRAIN_tasgs)

@@ -104,15 +104,13 @@ static void v_render(const double *x, const double *u, double *dx, void *c) {
     render_backward(&RC, &g, &CAM, BG, u, NULL, &d);
     free(img);
 }
-/* the depth term: X = D - A t per pixel, t a fixed target (render.h's DepthTerm) */
-static double ZT[IW * IH];
+/* the depth term: the render's depth D and alpha A [h,w] (render.h's DepthTerm) */
 static void f_depth(const double *x, double *y, void *c) {
     GaussIn g = unpack(x);
-    double *img = malloc(3 * IW * IH * sizeof(double)), *D = malloc(IW * IH * sizeof(double));
-    RenderOut o = {img, D, y, NULL};
+    double *img = malloc(3 * IW * IH * sizeof(double));
+    RenderOut o = {img, y, y + IW * IH, NULL};
     render_forward(&RC, &g, &CAM, BG, &o);
-    for (int p = 0; p < IW * IH; p++) y[p] = D[p] - y[p] * ZT[p];
-    free(img); free(D);
+    free(img);
 }
 static void v_depth(const double *x, const double *u, double *dx, void *c) {
     GaussIn g = unpack(x);
@@ -122,7 +120,7 @@ static void v_depth(const double *x, const double *u, double *dx, void *c) {
     memset(dx, 0, NG * 59 * sizeof(double));
     memset(img, 0, 3 * IW * IH * sizeof(double));   /* no colour gradient: the depth term alone */
     GaussGrad d = {dx, dx + 3 * NG, dx + 6 * NG, dx + 10 * NG, dx + 11 * NG, NULL, NULL};
-    DepthTerm dt = {u, ZT};
+    DepthTerm dt = {u, u + IW * IH};
     render_backward(&RC, &g, &CAM, BG, img, &dt, &d);
     free(img); free(D); free(A);
 }
@@ -171,10 +169,20 @@ static void f_ssim(const double *x, double *y, void *c) { y[0] = ssim_forward_ba
 static void v_ssim(const double *x, const double *u, double *dx, void *c) { memset(dx, 0, sizeof(double) * 3 * LW * LH); ssim_forward_backward(&LC, x, GT, NULL, NULL, dx, u[0]); }
 
 static const double *DTGT, *DALPHA;   /* the depth loss's target and alpha; the check varies D */
-static void f_dl1(const double *x, double *y, void *c) { y[0] = depth_l1_forward_backward(LW * LH, x, DALPHA, DTGT, 0.7, NULL); }
+static void f_dl1(const double *x, double *y, void *c) { y[0] = depth_l1_forward_backward(LW * LH, x, DALPHA, DTGT, 0.7, NULL, NULL); }
 static void v_dl1(const double *x, const double *u, double *dx, void *c) {
-    depth_l1_forward_backward(LW * LH, x, DALPHA, DTGT, 0.7, dx);
+    static double da[LW * LH];
+    memset(dx, 0, LW * LH * sizeof(double));
+    depth_l1_forward_backward(LW * LH, x, DALPHA, DTGT, 0.7, dx, da);
     for (int q = 0; q < LW * LH; q++) dx[q] *= u[0];
+}
+static void f_warp(const double *x, double *y, void *c) {
+    y[0] = warp_l1_forward_backward(LW, LH, x, x + 3 * LW * LH, x + 4 * LW * LH, GT, 3.0, 0.9, NULL, NULL, NULL);
+}
+static void v_warp(const double *x, const double *u, double *dx, void *c) {
+    memset(dx, 0, 5 * LW * LH * sizeof(double));
+    warp_l1_forward_backward(LW, LH, x, x + 3 * LW * LH, x + 4 * LW * LH, GT, 3.0, 0.9, dx, dx + 3 * LW * LH, dx + 4 * LW * LH);
+    for (int q = 0; q < 5 * LW * LH; q++) dx[q] *= u[0];
 }
 static void f_ent(const double *x, double *y, void *c) { y[0] = opacity_entropy(*(int *)c, x, 0.7, NULL); }
 static void v_ent(const double *x, const double *u, double *dx, void *c) {
@@ -285,13 +293,18 @@ int main(void) {
     check("render with an opacity multiplier (1/4 dropped)", NG * 59, 3 * IW * IH, f_render, v_render, p, NULL);
     MUL = NULL;
     /* the depth term, on the same scene (no draws from U before its check's own) */
-    for (int q = 0; q < IW * IH; q++) ZT[q] = 2.0 + 0.5 * sin(0.37 * q);
-    check("render depth term D - A t", NG * 59, IW * IH, f_depth, v_depth, p, NULL);
+    check("render depth and alpha", NG * 59, 2 * IW * IH, f_depth, v_depth, p, NULL);
     {   /* the depth loss, at pixels with and without a target */
         static double dD[LW * LH], dA[LW * LH], dt[LW * LH];
         for (int q = 0; q < LW * LH; q++) { dA[q] = U(0.2, 1); dt[q] = q % 5 == 0 ? 0 : U(1, 4); dD[q] = dA[q] * (dt[q] + U(0.05, 0.5) * (U(0, 1) < 0.5 ? -1 : 1)); }
         DTGT = dt; DALPHA = dA;
         check("depth L1 (relative, masked)", LW * LH, 1, f_dl1, v_dl1, dD, NULL);
+        /* the warp loss in (V, D, A): depths 2-4 and fx b = 3 (disparities of about 1 px), A
+         * from 0.3 (some pixels left out) to 1; V near gt */
+        static double xw[5 * LW * LH];
+        for (int q = 0; q < 3 * LW * LH; q++) xw[q] = GT[q] + U(0.05, 0.3) * (U(0, 1) < 0.5 ? -1 : 1);
+        for (int q = 0; q < LW * LH; q++) { double a = U(0.3, 1); xw[4 * LW * LH + q] = a; xw[3 * LW * LH + q] = a * U(2, 4); }
+        check("warp L1 (V, D, A)", 5 * LW * LH, 1, f_warp, v_warp, xw, NULL);
     }
     free(p);
     render_ctx_free(&RC);

@@ -389,13 +389,13 @@ static void spec_check(void) {
     float *rds = malloc((size_t)n * 9 * 4), *grad = calloc((size_t)n * (11 + SH_STRIDE + 2), 4);
     uint32_t *rnc = malloc(np * 4);
     uint8_t *cut = malloc((size_t)n);
-    float *zgrad = malloc(np * 4), *ztgt = malloc(np * 4), *rdz = malloc((size_t)n * 4);
+    float *zgrad = malloc(np * 4), *zga = malloc(np * 4), *rdz = malloc((size_t)n * 4);
     {
         tg_rng zr;
         tg_rng_seed(&zr, 77);
         for (size_t i = 0; i < np; i++) {
             zgrad[i] = (float)(tg_rng_u32(&zr) / 4294967296.0 - 0.5);
-            ztgt[i] = (float)(1 + 4 * (tg_rng_u32(&zr) / 4294967296.0));
+            zga[i] = (float)(2 * (tg_rng_u32(&zr) / 4294967296.0) - 1);
         }
     }
     for (int lanes = 8; lanes <= 16; lanes += 8) {
@@ -416,9 +416,9 @@ static void spec_check(void) {
             di = fmax(di, fabs(alp[i] - ralp[i]));
         }
         /* the backward without, then with a depth term (render.h's DepthTerm: a fourth
-         * channel; its target near the splats' depths, random gradients) */
+         * channel; random dL/dD and dL/dA) */
         for (int zt = 0; zt < 2; zt++) {
-            DepthTerm dt = {zgrad, ztgt};
+            DepthTerm dt = {zgrad, zga};
             memset(grad, 0, (size_t)n * (11 + SH_STRIDE + 2) * 4);
             int okb = ok && render_backward(&rc, &g, &cam, bg, dimg, zt ? &dt : NULL, &gg) == 0;
             memset(rds, 0, (size_t)n * 9 * 4);
@@ -450,7 +450,7 @@ static void spec_check(void) {
         render_ctx_free(&rc);
     }
     free(img); free(alp); free(rimg); free(ralp); free(rT); free(rds); free(grad); free(rnc); free(cut); free(dimg);
-    free(zgrad); free(ztgt); free(rdz);
+    free(zgrad); free(zga); free(rdz);
     set_free(&s);
 }
 

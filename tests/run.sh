@@ -248,6 +248,18 @@ cmp -s "$T/dz1.ckpt" "$T/dz3.ckpt" && cmp -s "$T/dz1.ckpt" "$T/dzh.ckpt" && ! cm
     && awk -v a="$pz" -v c="$cz" 'BEGIN { exit !(a > 15 && c > 0.001) }' \
     && ok "--lambda-depth 0.5: 1 and 3 threads and a resume at 200 give one checkpoint, not the plain run's (test PSNR $pz dB, targets at $cz of the training pixels)" \
     || bad "--lambda-depth: thread count or resume changes the checkpoint, PSNR $pz, coverage $cz"
+# --lambda-warp: the virtual camera's shift is a hash of (seed, iteration), the two backwards
+# add in one order: 1 and 3 threads and a resume give one checkpoint, not the plain run's
+WZ=(--seed 3 --densify-from 100 --lambda-warp 1 --warp-disp 3 --quiet)
+for th in 1 3; do $BIN/train --scene "$T/s.scene" --out "$T/wz$th.ckpt" --iters 300 --threads $th "${WZ[@]}" > "$T/wz$th.json"; done
+$BIN/train --scene "$T/s.scene" --out "$T/wzh.ckpt" --iters 150 --threads "$THREADS" "${WZ[@]}" > /dev/null
+$BIN/train --scene "$T/s.scene" --out "$T/wzh.ckpt" --resume "$T/wzh.ckpt" --iters 300 --threads "$THREADS" --quiet > "$T/wzh.json"
+$BIN/train --scene "$T/s.scene" --out "$T/wz0.ckpt" --iters 300 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
+pw=$($BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/wz1.ckpt" --repeat 1 2> /dev/null | grep -o '"psnr": [0-9.]*' | head -1 | cut -d' ' -f2)
+cmp -s "$T/wz1.ckpt" "$T/wz3.ckpt" && cmp -s "$T/wz1.ckpt" "$T/wzh.ckpt" && ! cmp -s "$T/wz1.ckpt" "$T/wz0.ckpt" && grep -q '"warp": {[^}]*"steps": 150' "$T/wzh.json" \
+    && awk -v a="$pw" 'BEGIN { exit !(a > 15) }' \
+    && ok "--lambda-warp 1: 1 and 3 threads and a resume at 150 give one checkpoint, not the plain run's (test PSNR $pw dB; $(grep -o '"warp": {[^}]*}' "$T/wz1.json"))" \
+    || bad "--lambda-warp: thread count or resume changes the checkpoint, PSNR $pw: $(grep -o '"warp": {[^}]*}' "$T/wzh.json")"
 # --budget: the init thinned to the budget before the first step (600 sparse points to 300);
 # densification held to the budget, and with --budget-free 0.2 each significance step pruning
 # to 1200 for it to grow into; one checkpoint at 1 and 3 threads and across a resume that
@@ -572,6 +584,8 @@ oor "colmap-import --flow-texture -1" "'--flow-texture' needs a number in [0, 25
 oor "colmap-import --flow-sens-max nan" "'--flow-sens-max' needs a number in [0," "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-sens-max nan --out "$T/x.scene"
 oor "train --lambda-depth -1" "'--lambda-depth' needs a number in [0, 1000]" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --lambda-depth -1
 oor "train --depth-until -1" "'--depth-until' needs an integer in [0," "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --depth-until -1
+oor "train --lambda-warp nan" "'--lambda-warp' needs a number in [0, 1000]" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --lambda-warp nan
+oor "train --warp-disp 0" "'--warp-disp' needs a number in [0.1, 1000]" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --warp-disp 0
 oor "train --topo-extrap -1" "'--topo-extrap' needs a number in [0, 10]" "$T/x.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/x.ckpt" --topo-extrap -1
 expect_fail "colmap-import --flow-thin grid" "--flow-thin is random, confidence or voxel, not 'grid'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-thin grid --out "$T/x.scene"
 oor "eval-metrics --repeat 0" "'--repeat' needs an integer in [1, 1000]" "$T/x.json" $BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/a.ckpt" --repeat 0 --out "$T/x.json"

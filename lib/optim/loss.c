@@ -309,19 +309,60 @@ double photometric_loss(LossCtx *l, const real *img, const real *gt, const real 
     return (1 - lambda) * a + lambda * (1 - b);
 }
 
-double depth_l1_forward_backward(size_t npix, const real *D, const real *A, const real *t, real lambda, real *grad) {
+double depth_l1_forward_backward(size_t npix, const real *D, const real *A, const real *t, real lambda, real *dD, real *dA) {
     size_t m = 0;
     for (size_t p = 0; p < npix; p++) m += t[p] > 0;
     double sum = 0, k = m ? (double)lambda / (double)m : 0;
     for (size_t p = 0; p < npix; p++) {
-        double g = 0;
-        if (t[p] > 0) {
-            double x = (double)D[p] - (double)A[p] * t[p];
-            sum += fabs(x) / t[p];
-            g = x > 0 ? k / t[p] : x < 0 ? -k / t[p] : 0;
-        }
-        if (grad) grad[p] = (real)g;
+        if (!(t[p] > 0)) continue;
+        double x = (double)D[p] - (double)A[p] * t[p];
+        sum += fabs(x) / t[p];
+        double g = x > 0 ? k / t[p] : x < 0 ? -k / t[p] : 0;   /* dL/dx, x = D - A t */
+        if (dD) { dD[p] += (real)g; dA[p] -= (real)(g * t[p]); }
     }
+    return k * sum;
+}
+
+double warp_l1_forward_backward(int w, int h, const real *V, const real *D, const real *A, const real *gt, double fxb,
+                                real lambda, real *dV, real *dD, real *dA) {
+    const size_t np = (size_t)w * h;
+    size_t m = 0;
+    /* the sample position of pixel p, or -1 where it does not count */
+#define WARP_XS(p, x, z) ((z) = A[p] >= (real)0.5 ? (double)D[p] / A[p] : 0, \
+                          (z) > 0 && (x) - fxb / (z) >= 0 && (x) - fxb / (z) <= w - 1 ? (x) - fxb / (z) : -1)
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            size_t p = (size_t)y * w + x;
+            double z, xs = WARP_XS(p, x, z);
+            m += xs >= 0;
+        }
+    if (dV) memset(dV, 0, 3 * np * sizeof(real));
+    if (!m) return 0;
+    const double k = (double)lambda / (3.0 * (double)m);
+    double sum = 0;
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            size_t p = (size_t)y * w + x;
+            double z, xs = WARP_XS(p, x, z);
+            if (xs < 0) continue;
+            int x0 = (int)xs, x1 = x0 + 1 < w ? x0 + 1 : x0;
+            double f = xs - x0, dxs = 0;
+            size_t q0 = (size_t)y * w + x0, q1 = (size_t)y * w + x1;
+            for (int c = 0; c < 3; c++) {
+                const real *Vc = V + c * np;
+                double v = (1 - f) * Vc[q0] + f * Vc[q1], d = v - gt[c * np + p];
+                sum += fabs(d);
+                double s = d > 0 ? k : d < 0 ? -k : 0;
+                if (dV) { dV[c * np + q0] += (real)(s * (1 - f)); dV[c * np + q1] += (real)(s * f); }
+                dxs += s * ((double)Vc[q1] - Vc[q0]);
+            }
+            if (dD) {   /* xs = x - fxb / z, z = D / A: dxs/dz = fxb / z^2 */
+                double dz = dxs * fxb / (z * z);
+                dD[p] += (real)(dz / A[p]);
+                dA[p] -= (real)(dz * z / A[p]);
+            }
+        }
+#undef WARP_XS
     return k * sum;
 }
 

@@ -51,9 +51,19 @@ double photometric_loss(LossCtx *l, const real *img, const real *gt, const real 
 /* The depth loss against a target depth map t [npix] (t_p = 0: no target at p):
  * L = lambda / m sum_{t_p > 0} |D_p - A_p t_p| / t_p over the m pixels with a target, where
  * D = sum_i w_i z_i and A = sum_i w_i are the render's depth and alpha: the relative error of
- * the expected depth D / A, weighted by A (render.h's DepthTerm, X = D - A t). grad [npix]
- * (or NULL) gets dL/dX (written; 0 where t_p = 0). Returns L (0 without targets). */
-double depth_l1_forward_backward(size_t npix, const real *D, const real *A, const real *t, real lambda, real *grad);
+ * the expected depth D / A, weighted by A. If dD and dA [npix] are not NULL, ADDS dL/dD and
+ * dL/dA to them (render.h's DepthTerm). Returns L (0 without targets). */
+double depth_l1_forward_backward(size_t npix, const real *D, const real *A, const real *t, real lambda, real *dD, real *dA);
+
+/* The binocular warp loss (Binocular3DGS, Han et al. 2024): V [3,h,w] is the render of a
+ * virtual camera, the training camera moved by b along its own x axis; warped back with
+ * the training render's expected depth z = D / A, pixel (x, y) takes V at (x - fxb / z, y)
+ * (fxb = fx b), linear between the two columns. L = lambda / (3 m) sum over channels and
+ * the m pixels with A >= 0.5, z > 0 and the sample inside the row, of |V(x - fxb / z, y) -
+ * gt(x, y)|. With dV [3,h,w] (written) and dD, dA [h,w] (added to: the chain through
+ * z = D / A) not NULL, its gradients. Returns L (0 when no pixel counts). */
+double warp_l1_forward_backward(int w, int h, const real *V, const real *D, const real *A, const real *gt, double fxb,
+                                real lambda, real *dV, real *dD, real *dA);
 
 /* Opacity entropy (paper Eq. 16): lambda * mean_i H(o_i), H(o) = -[o log o + (1-o) log(1-o)],
  * o = sigmoid(logit). The logs are log-sigmoids of the logit (log o = -softplus(-x),

@@ -33,6 +33,9 @@ typedef struct {
     double opacity_decay;       /* Binocular3DGS: opacities x this after every step while densifying (1: off) */
     double lambda_depth;        /* depth loss against the init's points (loss.h, depth_l1_forward_backward; 0: off) */
     int depth_until;            /* the depth loss in iterations <= this (0: every iteration) */
+    double lambda_warp;         /* the binocular warp loss (loss.h, warp_l1_forward_backward; 0: off) */
+    double warp_disp;           /* its virtual camera's shift: a disparity of up to this many pixels at the median target depth */
+    int warp_until;             /* the warp loss in iterations <= this (0: every iteration) */
     /* the Gaussian budget (budget.h); budget 0 = off */
     int budget, budget_every, budget_from;
     double budget_free;

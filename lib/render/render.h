@@ -294,12 +294,11 @@ typedef struct {
                                  * scores it; the weights of a pixel sum to 1 - T_final) */
 } RenderOut;
 
-/* A depth term of the loss, for the backward: per pixel [h,w] the target t and the
- * gradient g = dL/dX of X = D - A t = sum_i w_i (z_i - t) (D and A as RenderOut's depth
- * and alpha, w_i the blending weights; Sum w_i = A). X is the alpha-weighted error of the
- * expected depth D / A, with no background term: it is the blend of a fourth channel
- * whose colour is z_i - t. */
-typedef struct { const real *grad, *target; } DepthTerm;
+/* A depth term of the loss, for the backward: per pixel [h,w] the gradients dL/dD and
+ * dL/dA of the render's depth D = sum_i w_i z_i and alpha A = sum_i w_i (RenderOut's depth
+ * and alpha, w_i the blending weights). Their sum dD D + dA A = sum_i w_i (dD z_i + dA) is
+ * the blend of a fourth channel of colour dD z_i + dA with gradient 1 and no background. */
+typedef struct { const real *dD, *dA; } DepthTerm;
 
 /* Full forward: project, bin, blend. bg = background colour [3]. */
 int render_forward(RenderCtx *c, const GaussIn *g, const Cam *cam, const real bg[3], RenderOut *out);

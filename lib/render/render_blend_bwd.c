@@ -29,7 +29,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
      * n_next = a c + (1 - a) n after each contributor (alpha a, colour c) */
     vf T[NVT], Tf[NVT], n0v[NVT], n1v[NVT], n2v[NVT];
     vf g0[NVT], g1[NVT], g2[NVT], bgTf[NVT], last[NVT], px[NVR];
-    vf gz[NVT], tz[NVT], n3v[NVT];   /* the depth term's gradient, target, behind */
+    vf gz[NVT], ga[NVT], n3v[NVT];   /* the depth term's dL/dD, dL/dA, and its channel behind */
     const int full = ox + TILE <= W && oy + TILE <= H;
     for (int v = 0; v < NVT; v++) {
         if (full) {   /* whole rows of lanes: vector loads (the lane by lane path stalls on them) */
@@ -39,7 +39,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
             memcpy(&g0[v], d_rgb + i, sizeof(vf));
             memcpy(&g1[v], d_rgb + (size_t)W * H + i, sizeof(vf));
             memcpy(&g2[v], d_rgb + 2 * (size_t)W * H + i, sizeof(vf));
-            if (has_z) { memcpy(&gz[v], dz->grad + i, sizeof(vf)); memcpy(&tz[v], dz->target + i, sizeof(vf)); }
+            if (has_z) { memcpy(&gz[v], dz->dD + i, sizeof(vf)); memcpy(&ga[v], dz->dA + i, sizeof(vf)); }
             for (int l = 0; l < VW; l++) {
                 uint32_t nc = c->saved.n_contrib[i + l];
                 lr[l] = (real)nc;
@@ -54,7 +54,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
             g0[v][l] = in ? d_rgb[i] : 0;
             g1[v][l] = in ? d_rgb[(size_t)W * H + i] : 0;
             g2[v][l] = in ? d_rgb[2 * (size_t)W * H + i] : 0;
-            if (has_z) { gz[v][l] = in ? dz->grad[i] : 0; tz[v][l] = in ? dz->target[i] : 0; }
+            if (has_z) { gz[v][l] = in ? dz->dD[i] : 0; ga[v][l] = in ? dz->dA[i] : 0; }
         }
         if (has_bg) bgTf[v] = -Tf[v] * (bg[0] * g0[v] + bg[1] * g1[v] + bg[2] * g2[v]);   /* dL/dalpha's background term / (1 - alpha) */
         n0v[v] = n1v[v] = n2v[v] = (vf){0};
@@ -108,8 +108,8 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
                 vf Tn = T[p] * iom;
                 vf e0 = cr - n0v[p], e1 = cg - n1v[p], e2 = cb - n2v[p];
                 vf e3 = {0};
-                if (has_z) e3 = (z - tz[p]) - n3v[p];
-                vf dal = (has_z ? e0 * g0[p] + e1 * g1[p] + e2 * g2[p] + e3 * gz[p] : e0 * g0[p] + e1 * g1[p] + e2 * g2[p]) * Tn;
+                if (has_z) e3 = (z * gz[p] + ga[p]) - n3v[p];   /* the depth term's channel: gradient 1 */
+                vf dal = (has_z ? e0 * g0[p] + e1 * g1[p] + e2 * g2[p] + e3 : e0 * g0[p] + e1 * g1[p] + e2 * g2[p]) * Tn;
                 if (has_bg) dal += iom * bgTf[p];   /* a black background adds 0 */
                 dal = vand(ok, dal);                       /* no gradient there, and the updates below add 0 */
                 vf w = alk * Tn;

@@ -79,6 +79,9 @@ const OptDef train_optdefs[] = {
     {"budget_free", 'd', O(opt.budget_free), 0, 0, 0.9, "with --budget: the fraction of the budget a significance step frees for densification (0: it prunes only what exceeds the budget)", 1},
     {"lambda_depth", 'd', O(opt.lambda_depth), 0, 0, 1000, "depth loss weight: lambda x the mean over the pixels that the scene's points reach (the nearest point's depth t) of |D - A t| / t, the alpha-weighted relative error of the rendered expected depth (0: off)", 1},
     {"depth_until", 'i', O(opt.depth_until), 0, 0, 1e8, "with --lambda-depth: the depth loss in iterations up to this (0: all)", 1},
+    {"lambda_warp", 'd', O(opt.lambda_warp), 0, 0, 1000, "binocular warp loss weight (Binocular3DGS): a camera shifted along the training camera's x axis is rendered and warped back with the training render's depth; L1 against the training image (0: off)", 1},
+    {"warp_disp", 'd', O(opt.warp_disp), 5, 0.1, 1000, "with --lambda-warp: the shift's disparity at the median target depth, uniform in [-this, this] pixels per iteration", 1},
+    {"warp_until", 'i', O(opt.warp_until), 0, 0, 1e8, "with --lambda-warp: the warp loss in iterations up to this (0: all)", 1},
     {"topo_extrap", 'd', O(topo.extrap), 0, 0, 10, "hole cameras also beyond the first and the last training camera, up to this many times the end pair's spacing (0: between them only, the paper)", 1},
 };
 #undef O

@@ -73,14 +73,21 @@ static int srb_setup(Trainer *t) {
     return 0;
 }
 
+static int cmp_float(const void *a, const void *b) { float x = *(const float *)a, y = *(const float *)b; return (x > y) - (x < y); }
+
 /* the depth loss's targets: per training view, the depth of the nearest of the scene's
  * points at each pixel (z-buffered, in front of the near plane z > 0.2; 0 where none lands).
  * The points are the init's (colmap-import), so this is the init's depth where it has one;
- * a resumed run builds the same targets from the same scene. */
+ * a resumed run builds the same targets from the same scene. Their median over the views
+ * sets the warp loss's baseline. */
 static int depth_setup(Trainer *t, int maxw, int maxh) {
     size_t mp = (size_t)maxw * maxh, hit = 0, all = 0;
     if (!(t->zD = tg_alloc(mp * sizeof(float))) || !(t->zA = tg_alloc(mp * sizeof(float))) ||
-        !(t->zgrad = tg_alloc(mp * sizeof(float)))) return -1;
+        !(t->zgD = tg_alloc(mp * sizeof(float))) || !(t->zgA = tg_alloc(mp * sizeof(float)))) return -1;
+    if (t->o.opt.lambda_warp > 0) {
+        if (!(t->vrender = tg_alloc(3 * mp * sizeof(float))) || !(t->d_vrender = tg_alloc(3 * mp * sizeof(float)))) return -1;
+        render_ctx_init(&t->rcv, t->threads);
+    }
     for (int k = 0; k < t->n_train; k++) {
         TrainImage *ti = &t->img[k];
         Cam c = scene_cam(&t->scene.img[t->train_idx[k]]);
@@ -101,12 +108,39 @@ static int depth_setup(Trainer *t, int maxw, int maxh) {
         all += np;
     }
     t->depth_coverage = all ? (double)hit / all : 0;
+    float *zs = malloc((hit + 1) * sizeof(float));
+    if (!zs) return tg_err("out of memory");
+    size_t nz = 0;
+    for (int k = 0; k < t->n_train; k++)
+        for (size_t q = 0; q < (size_t)t->img[k].w * t->img[k].h; q++) if (t->img[k].ztgt[q] > 0) zs[nz++] = t->img[k].ztgt[q];
+    qsort(zs, nz, sizeof(float), cmp_float);
+    t->zmed = nz ? zs[nz / 2] : 0;
+    free(zs);
+    if (t->o.opt.lambda_warp > 0 && !(t->zmed > 0)) return tg_err("--lambda-warp: no scene point lands in a training view (the baseline follows their depth)");
     return 0;
 }
 
-/* is the depth loss on at iteration it */
+/* is the depth loss, the warp loss on at iteration it */
 static int depth_due(const TrainOpts *o, int it) {
     return o->opt.lambda_depth > 0 && (o->opt.depth_until == 0 || it <= o->opt.depth_until);
+}
+static int warp_due(const TrainOpts *o, int it) {
+    return o->opt.lambda_warp > 0 && (o->opt.warp_until == 0 || it <= o->opt.warp_until);
+}
+/* the warp loss's virtual camera at iteration it: cam moved along its x axis by b, a
+ * disparity fx b / zmed uniform in [-warp_disp, warp_disp] from a hash of (seed, it) (so a
+ * resume draws the same); returns fx b */
+static double warp_cam(const Trainer *t, int it, const Cam *cam, Cam *vc) {
+    uint64_t z = ((uint64_t)t->o.opt.seed << 32 ^ (uint64_t)it) * 0xD1B54A32D192ED03ULL + 0x8CB92BA72F3D8DD7ULL;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;   /* splitmix64 finalizer */
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    z ^= z >> 31;
+    double u = 2 * ((double)(z >> 11) / 9007199254740992.0) - 1;
+    double b = u * t->o.opt.warp_disp * t->zmed / cam->fx;
+    *vc = *cam;
+    vc->t[0] -= (real)b;   /* p_v = R p + t - (b, 0, 0) */
+    cam_finish(vc);
+    return cam->fx * b;
 }
 
 static int trainer_common(Trainer *t, const char *scene_path, int threads) {
@@ -145,7 +179,7 @@ static int trainer_common(Trainer *t, const char *scene_path, int threads) {
     if (t->o.srb.lambda > 0 && srb_setup(t) < 0) return -1;
     size_t n = (size_t)3 * maxw * maxh * sizeof(float);
     if (!(t->render = tg_alloc(n)) || !(t->d_render = tg_alloc(n))) return -1;
-    if (t->o.opt.lambda_depth > 0 && depth_setup(t, maxw, maxh) < 0) return -1;
+    if ((t->o.opt.lambda_depth > 0 || t->o.opt.lambda_warp > 0) && depth_setup(t, maxw, maxh) < 0) return -1;
     render_ctx_init(&t->rc, t->threads);
     return 0;
 }
@@ -382,6 +416,9 @@ typedef struct {
     float bg[3];
     GaussIn gin;
     double loss;
+    int zterm, warp;            /* a depth term this step (the depth or warp loss), the warp loss */
+    Cam vcam;                   /* the warp loss's virtual camera */
+    double fxb;                 /* its fx b */
     int densify_now, fused;     /* fused: Adam runs inside the backward (optim.h) */
     AdamLr lr;
     AdamSink as;
@@ -414,8 +451,18 @@ static int step_forward(Trainer *t, Step *s) {
     s->gin = gs_view(&t->gs);
     if (o->opt.dropout > 0 && dropout_mask(t, s->it, &s->gin) < 0) return -1;
     RenderOut out = {t->render, NULL, NULL, NULL};
-    if (depth_due(o, s->it)) { out.depth = t->zD; out.alpha = t->zA; }
-    return render_forward(&t->rc, &s->gin, &s->cam, s->bg, &out);
+    s->warp = warp_due(o, s->it);
+    s->zterm = s->warp || depth_due(o, s->it);
+    if (s->zterm) { out.depth = t->zD; out.alpha = t->zA; }
+    if (render_forward(&t->rc, &s->gin, &s->cam, s->bg, &out) < 0) return -1;
+    if (s->warp) {
+        double tw = tg_now();
+        s->fxb = warp_cam(t, s->it, &s->cam, &s->vcam);
+        RenderOut vo = {t->vrender, NULL, NULL, NULL};
+        if (render_forward(&t->rcv, &s->gin, &s->vcam, s->bg, &vo) < 0) return -1;
+        t->t_warp += tg_now() - tw;
+    }
+    return 0;
 }
 
 /* 0.8 L1 + 0.2 (1 - SSIM), + lambda_sem L_SRB after its warm-up; dL/drender into d_render */
@@ -432,11 +479,22 @@ static void step_loss(Trainer *t, Step *s) {
         t->t_srb += tg_now() - ts;
         t->srb_steps++;
     }
+    if (s->zterm) {
+        memset(t->zgD, 0, (size_t)m->w * m->h * sizeof(float));
+        memset(t->zgA, 0, (size_t)m->w * m->h * sizeof(float));
+    }
     if (depth_due(o, s->it)) {
         double ts = tg_now();
-        s->loss += depth_l1_forward_backward((size_t)m->w * m->h, t->zD, t->zA, s->ti->ztgt, (real)o->opt.lambda_depth, t->zgrad);
+        s->loss += depth_l1_forward_backward((size_t)m->w * m->h, t->zD, t->zA, s->ti->ztgt, (real)o->opt.lambda_depth, t->zgD, t->zgA);
         t->t_depth += tg_now() - ts;
         t->depth_steps++;
+    }
+    if (s->warp) {
+        double ts = tg_now();
+        s->loss += warp_l1_forward_backward(m->w, m->h, t->vrender, t->zD, t->zA, s->ti->rgb, s->fxb, (real)o->opt.lambda_warp,
+                                            t->d_vrender, t->zgD, t->zgA);
+        t->t_warp += tg_now() - ts;
+        t->warp_steps++;
     }
     if (t->inject == INJECT_LOSS && t->inject_iter == s->it) s->loss = NAN;
 }
@@ -449,7 +507,7 @@ static int step_backward(Trainer *t, Step *s) {
     const TrainOpts *o = &t->o;
     int it = s->it;
     s->densify_now = it < o->opt.densify_until && it > o->opt.densify_from && o->opt.densify_interval > 0 && it % o->opt.densify_interval == 0;
-    s->fused = t->fuse_adam && isfinite(s->loss) && !(o->opt.lambda_opacity > 0) && !s->densify_now && !reset_due(o, it);
+    s->fused = t->fuse_adam && isfinite(s->loss) && !(o->opt.lambda_opacity > 0) && !s->densify_now && !reset_due(o, it) && !s->warp;
     s->lr = (AdamLr){{0}, 0, {0}};
     step_lr(t, it, &s->lr);
     s->is = (InjectSink){{inject_sink_fn}, &s->as, t->gs.n};
@@ -462,8 +520,15 @@ static int step_backward(Trainer *t, Step *s) {
         if (gg.sink == &s->is.sink)
             tg_log(TG_LOG_WARN, "train: test: injected NaN/Inf into the gradients of 4 Gaussians at iteration %d\n", it);
     }
-    DepthTerm dt = {t->zgrad, s->ti->ztgt};
-    if (render_backward(&t->rc, &s->gin, &s->cam, s->bg, t->d_render, depth_due(o, it) ? &dt : NULL, &gg) < 0) return -1;
+    if (s->warp) {   /* the virtual view's gradients first (no fused step: two backwards add up) */
+        double tw = tg_now();
+        GaussGrad gv = gg;
+        gv.mean2d = NULL;   /* densification counts the training views' screen gradients only */
+        if (render_backward(&t->rcv, &s->gin, &s->vcam, s->bg, t->d_vrender, NULL, &gv) < 0) return -1;
+        t->t_warp += tg_now() - tw;
+    }
+    DepthTerm dt = {t->zgD, t->zgA};
+    if (render_backward(&t->rc, &s->gin, &s->cam, s->bg, t->d_render, s->zterm ? &dt : NULL, &gg) < 0) return -1;
     if (s->fused) t->gs.grad_zero = 1;   /* the sink left gs->g as it was: zero */
     if (o->opt.lambda_opacity > 0) s->loss += opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->opt.lambda_opacity, gg.opac);
     if (!s->fused) inject_fault(t, it, INJECT_GRAD);
@@ -749,7 +814,9 @@ void trainer_free(Trainer *t) {
     }
     free(t->img); free(t->train_idx);
     free(t->srb);
-    tg_free(t->render); tg_free(t->d_render); tg_free(t->opac_mul); tg_free(t->zD); tg_free(t->zA); tg_free(t->zgrad);
+    tg_free(t->render); tg_free(t->d_render); tg_free(t->opac_mul); tg_free(t->zD); tg_free(t->zA); tg_free(t->zgD); tg_free(t->zgA);
+    tg_free(t->vrender); tg_free(t->d_vrender);
+    render_ctx_free(&t->rcv);
     loss_free(&t->lc);
     render_ctx_free(&t->rc);
     gs_free(&t->gs);

@@ -15,7 +15,7 @@ typedef struct {
     float *rgb;                 /* [3,h,w] */
     float *mu, *e2;             /* SSIM target statistics, [3,h,w] */
     uint16_t *lab;              /* label map [h,w] when the SRB loss is on */
-    float *ztgt;                /* [h,w] the depth loss's target (0: none) when it is on */
+    float *ztgt;                /* [h,w] the depth loss's target (0: none) when it or the warp loss is on */
 } TrainImage;
 
 typedef struct {
@@ -31,10 +31,16 @@ typedef struct {
     int *train_idx;             /* scene image index of each training view */
     TrainImage *img;            /* [n_train] */
     float *render, *d_render;   /* [3,h,w] at the largest training size */
-    float *zD, *zA, *zgrad;     /* [h,w] the depth loss's rendered depth, alpha and dL/dX (when it is on) */
+    float *zD, *zA;             /* [h,w] the rendered depth and alpha (the depth or warp loss on) */
+    float *zgD, *zgA;           /* [h,w] their gradients */
+    RenderCtx rcv;              /* the warp loss's virtual view */
+    float *vrender, *d_vrender; /* [3,h,w] its render and dL/d(render) */
+    double t_warp;              /* the warp loss's share of forward, loss and backward */
+    long warp_steps;
     double t_depth;             /* the depth loss's share of t_loss */
     long depth_steps;
     double depth_coverage;      /* the fraction of training pixels with a depth target */
+    double zmed;                /* the targets' median (the warp loss's baseline) */
     float *opac_mul;            /* --dropout: this step's opacity multiplier per Gaussian */
     int opac_mul_cap;
     tg_rng rng;
