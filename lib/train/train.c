@@ -465,7 +465,9 @@ static int step_forward(Trainer *t, Step *s) {
     return 0;
 }
 
-/* 0.8 L1 + 0.2 (1 - SSIM), + lambda_sem L_SRB after its warm-up; dL/drender into d_render */
+/* 0.8 L1 + 0.2 (1 - SSIM), + lambda_sem L_SRB after its warm-up; dL/drender into d_render;
+ * + the depth and warp losses, their dL/dD and dL/dA into zgD, zgA (dL/d(virtual render)
+ * into d_vrender) */
 static void step_loss(Trainer *t, Step *s) {
     const TrainOpts *o = &t->o;
     const SceneImage *m = s->m;
