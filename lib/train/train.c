@@ -73,6 +73,13 @@ static int srb_setup(Trainer *t) {
     return 0;
 }
 
+/* the splitmix64 finalizer: the per-(seed, iteration) draws of --dropout and --lambda-warp */
+static inline uint64_t mix64(uint64_t z) {
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return z ^ (z >> 31);
+}
+
 static int cmp_float(const void *a, const void *b) { float x = *(const float *)a, y = *(const float *)b; return (x > y) - (x < y); }
 
 /* the depth loss's targets: per training view, the depth of the nearest of the scene's
@@ -131,10 +138,7 @@ static int warp_due(const TrainOpts *o, int it) {
  * disparity fx b / zmed uniform in [-warp_disp, warp_disp] from a hash of (seed, it) (so a
  * resume draws the same); returns fx b */
 static double warp_cam(const Trainer *t, int it, const Cam *cam, Cam *vc) {
-    uint64_t z = ((uint64_t)t->o.opt.seed << 32 ^ (uint64_t)it) * 0xD1B54A32D192ED03ULL + 0x8CB92BA72F3D8DD7ULL;
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;   /* splitmix64 finalizer */
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    z ^= z >> 31;
+    uint64_t z = mix64(((uint64_t)t->o.opt.seed << 32 ^ (uint64_t)it) * 0xD1B54A32D192ED03ULL + 0x8CB92BA72F3D8DD7ULL);
     double u = 2 * ((double)(z >> 11) / 9007199254740992.0) - 1;
     double b = u * t->o.opt.warp_disp * t->zmed / cam->fx;
     *vc = *cam;
@@ -364,10 +368,7 @@ static int dropout_mask(Trainer *t, int it, GaussIn *gin) {
     const uint64_t base = ((uint64_t)o->opt.seed << 32 ^ (uint64_t)it) * 0x9E3779B97F4A7C15ULL;
 #pragma omp parallel for schedule(static) num_threads(t->threads)
     for (int i = 0; i < n; i++) {
-        uint64_t z = base + (uint64_t)i * 0xBF58476D1CE4E5B9ULL;   /* splitmix64 finalizer */
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-        z ^= z >> 31;
+        uint64_t z = mix64(base + (uint64_t)i * 0xBF58476D1CE4E5B9ULL);
         t->opac_mul[i] = z < thr ? 0.0f : keep;
     }
     gin->opac_mul = t->opac_mul;
