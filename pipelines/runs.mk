@@ -36,6 +36,9 @@
 # A row that makes an inert prior act (the paper-tables issue's diagnosis):
 #   tasgs-graphlab   SRB with the model-free graph labels (seg-labels --method graph: regions
 #                    of this scene) instead of ENet's Cityscapes classes
+#   tasgs-decay-dropout  TAS-GS's priors (opacity entropy, topology, GNN, SRB) on top of the
+#                    prior-free pair (opacity decay, DropGaussian): whether the priors add
+#                    to the best row, and a TAS-GS whose Gaussian count the decay decides
 #   best             the best configuration chosen so far on the validation frames
 #                    (results/quality/README.md): nexusgs-decay-dropout
 # Every run also scores its validation frames (neither test nor training views):
@@ -118,8 +121,10 @@ TRAIN_gnn ?= $(TRAIN_topo) $(GNN_FLAGS)
 TRAIN_tasgs ?= $(TRAIN_gnn) $(SRB_FLAGS)
 TRAIN_nexusgs-dropout ?= $(TRAIN_nexusgs) --dropout 0.1 --dropout-steps $(ITERS_NEXUS)
 TRAIN_best ?= $(TRAIN_nexusgs-decay-dropout)
-TRAIN_nexusgs-decay ?= $(TRAIN_nexusgs) --opacity-decay 0.995 --opacity-reset 100000000 --opacity-reset-first 100000000
-TRAIN_nexusgs-decay-dropout ?= $(TRAIN_nexusgs-decay) --dropout 0.1 --dropout-steps $(ITERS_NEXUS)
+DECAY_FLAGS ?= --opacity-decay 0.995 --opacity-reset 100000000 --opacity-reset-first 100000000
+DECAY_DROPOUT_FLAGS ?= $(DECAY_FLAGS) --dropout 0.1 --dropout-steps $(ITERS_NEXUS)
+TRAIN_nexusgs-decay ?= $(TRAIN_nexusgs) $(DECAY_FLAGS)
+TRAIN_nexusgs-decay-dropout ?= $(TRAIN_nexusgs) $(DECAY_DROPOUT_FLAGS)
 TRAIN_nexusgs-mv1 ?= $(TRAIN_nexusgs)
 DEPTH_FLAGS ?= --lambda-depth 0.1
 ITERS_nexusgs-depth ?= $(ITERS_NEXUS)
@@ -135,6 +140,10 @@ TRAIN_nexusgs-warp ?= $(TRAIN_nexusgs) $(WARP_FLAGS)
 ITERS_nexusgs-decay-dropout-warp ?= $(ITERS_NEXUS)
 IMPORT_nexusgs-decay-dropout-warp ?= $(IMPORT_nexusgs)
 TRAIN_nexusgs-decay-dropout-warp ?= $(TRAIN_nexusgs-decay-dropout) $(WARP_FLAGS)
+ITERS_tasgs-decay-dropout ?= $(ITERS_NEXUS)
+IMPORT_tasgs-decay-dropout ?= $(IMPORT_nexusgs)
+TRAIN_tasgs-decay-dropout ?= $(TRAIN_tasgs) $(DECAY_DROPOUT_FLAGS)
+SEG_tasgs-decay-dropout ?= $(SEG_tasgs)
 ITERS_tasgs-graphlab ?= $(ITERS_NEXUS)
 IMPORT_tasgs-graphlab ?= $(IMPORT_nexusgs)
 TRAIN_tasgs-graphlab ?= $(TRAIN_tasgs)
