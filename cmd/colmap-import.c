@@ -11,8 +11,8 @@ static void help(void) {
            "                     [--flow-consist M] [--flow-consist-rel R] [--flow-consist-px PX]\n"
            "                     [--flow-thin random|confidence|voxel] [--depth-ref SCENE]\n"
            "                     [--flow-texture T] [--flow-sens-max R]\n"
-           "                     [--flow-method dis|deepflow|tvl1|rlof|sgbm] [--stereo-max-disp D]\n"
-           "                     [--stereo-speckle on|off]\n"
+           "                     [--flow-method dis|deepflow|tvl1|rlof|sgbm|sweep] [--stereo-max-disp D]\n"
+           "                     [--stereo-speckle on|off] [--sweep-ncc T]\n"
            "LLFF: DIR/poses_bounds.npy + DIR/images_F/ (or DIR/images/, resized with OpenImageIO).\n"
            "COLMAP: DIR/sparse/0 (bin or txt) + DIR/images/; distorted cameras are undistorted\n"
            "with 'colmap image_undistorter'.\n"
@@ -40,7 +40,11 @@ static void help(void) {
            "TV-L1) or rlof (dense robust local flow), each at OpenCV's defaults; or sgbm: semi-global\n"
            "stereo on each pair rectified with its known poses (left-right checked), disparities\n"
            "0..D (--stereo-max-disp, default a quarter of the width); --stereo-speckle off keeps\n"
-           "the small regions OpenCV's speckle filter removes (on: regions of up to 100 pixels).\n"
+           "the small regions OpenCV's speckle filter removes (on: regions of up to 100 pixels);\n"
+           "or sweep: plane-sweep stereo over the known poses (no rectification, so forward\n"
+           "baselines work too): D + 1 fronto-parallel planes from infinity to where the pixel that\n"
+           "moves most has moved D pixels, 7x7 zero-mean NCC, the best plane refined by a parabola,\n"
+           "kept where its NCC is at least T (--sweep-ncc, default 0.5).\n"
            "--flow-preset: DIS 0 ultrafast, 1 fast, 2 medium, 3 medium at full resolution (default).\n"
            "--flow-texture T: no depth where the grey levels of the pixel's 5x5 window have a standard\n"
            "deviation below T (of 255): textureless regions, where a flow only guesses (default 0 = off).\n"
@@ -101,6 +105,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--flow-epi")) o.flow_epi_px = cli_num(argc, argv, &i, 0, 1e4);
         else if (!strcmp(a, "--flow-preset")) o.flow_preset = (int)cli_int(argc, argv, &i, 0, 3);
         else if (!strcmp(a, "--stereo-max-disp")) o.stereo_max_disp = (int)cli_int(argc, argv, &i, 16, 1024);
+        else if (!strcmp(a, "--sweep-ncc")) o.sweep_ncc = cli_num(argc, argv, &i, 0.01, 1);
         else if (!strcmp(a, "--stereo-speckle")) {
             const char *t = cli_arg(argc, argv, &i);
             if (strcmp(t, "on") && strcmp(t, "off")) cli_usage_fail("--stereo-speckle is on or off, not '%s'", t);
@@ -127,7 +132,8 @@ int main(int argc, char **argv) {
             else if (!strcmp(t, "tvl1")) o.flow_method = FLOW_TVL1;
             else if (!strcmp(t, "rlof")) o.flow_method = FLOW_RLOF;
             else if (!strcmp(t, "sgbm")) o.flow_method = FLOW_SGBM;
-            else cli_usage_fail("--flow-method is dis, deepflow, tvl1, rlof or sgbm, not '%s'", t);
+            else if (!strcmp(t, "sweep")) o.flow_method = FLOW_SWEEP;
+            else cli_usage_fail("--flow-method is dis, deepflow, tvl1, rlof, sgbm or sweep, not '%s'", t);
         }
         else if (!strcmp(a, "--colmap-exe")) o.colmap_exe = cli_arg(argc, argv, &i);
         else cli_usage_fail("unexpected argument '%s'", a);

@@ -14,7 +14,10 @@
  * depths pass every geometric test; --flow-texture removes them), (11) a repeated pattern
  * (the consistency check removes most of the aliased depths, not all), (12) a tiny baseline
  * (the least sensitive estimate wins; alone, --flow-sens-max removes it), (13) pixels seen by
- * one view only (none gets a depth). Prints "ok"/"FAIL" lines. */
+ * one view only (none gets a depth); (14) plane-sweep stereo over the known poses (FLOW_SWEEP)
+ * recovers the lateral pairs' depths to a median 1% (measured 0.3%) and, where SGBM's
+ * rectification fails (a mostly forward baseline: 7% of the pixels kept, at absurd depths),
+ * keeps over 40% (measured 77%) at a median 2% (0.3%). Prints "ok"/"FAIL" lines. */
 #include "flow.h"
 #include <math.h>
 #include <stdio.h>
@@ -72,17 +75,18 @@ static double cast(const double o[3], const double d[3], int *plane, double *s, 
     return best;
 }
 
-static void make_cam(SceneImage *im, double cxw, double cyw, double yaw, const char *name) {
+static void make_cam_at(SceneImage *im, double cxw, double cyw, double czw, double yaw, const char *name) {
     memset(im, 0, sizeof *im);
     snprintf(im->name, sizeof im->name, "%s", name);
     im->w = W; im->h = H; im->fx = im->fy = 280; im->cx = W / 2.0 + 3; im->cy = H / 2.0 - 2;
     double c = cos(yaw), s = sin(yaw);
     double R[9] = {c, 0, -s, 0, 1, 0, s, 0, c};   /* world -> camera */
     memcpy(im->R, R, sizeof R);
-    double C[3] = {cxw, cyw, 0};
+    double C[3] = {cxw, cyw, czw};
     for (int i = 0; i < 3; i++) im->t[i] = -(R[3 * i] * C[0] + R[3 * i + 1] * C[1] + R[3 * i + 2] * C[2]);
     im->split = SPLIT_TRAIN;
 }
+static void make_cam(SceneImage *im, double cxw, double cyw, double yaw, const char *name) { make_cam_at(im, cxw, cyw, 0, yaw, name); }
 
 static void ray(const SceneImage *im, double px, double py, double o[3], double d[3]) {
     double rc[3] = {(px - im->cx) / im->fx, (py - im->cy) / im->fy, 1};
@@ -447,6 +451,51 @@ int main(void) {
               "SGBM, vertical baseline (the other camera %s): %.1f%% of pixels kept, median relative depth error %.4f, p90 %.4f",
               up ? "above" : "below", 100.0 * m9 / np, med9, p909);
         free(vrgb); free(vz); free(ga); free(gb);
+    }
+    /* (14) plane-sweep stereo over the known poses (FLOW_SWEEP): the lateral pairs of (8), and a
+     * pair whose baseline is mostly forward (0.5 along the view axis, 0.05 across), where
+     * rectification puts the epipole inside the image; SGBM on that pair for comparison */
+    FlowInitOpts ow = {.near_n = 2, .epi_px = 1.0, .method = FLOW_SWEEP};
+    FlowInitStats st7 = {0};
+    int rc7 = flow_depth_maps(&s, (const float *const *)rgb, &ow, depth, NULL, &st7);
+    double med14 = 1, p9014 = 1;
+    long m14 = rc7 == 0 ? depth_errors(depth, z, 3, np, rel, &med14, &p9014) : 0, nonfinite14 = 0;
+    for (int v = 0; v < 3; v++)
+        for (size_t p = 0; p < np; p++) nonfinite14 += !isfinite(depth[v][p]) || depth[v][p] < 0;
+    CHECK(rc7 == 0 && m14 > (long)(0.6 * 3 * np) && med14 <= 0.01 && p9014 <= 0.05 && nonfinite14 == 0,
+          "plane sweep on the lateral pairs: %.1f%% of pixels kept, median relative depth error %.4f, p90 %.4f, %ld non-finite",
+          100.0 * m14 / (3 * np), med14, p9014, nonfinite14);
+    {
+        SceneImage fw;
+        make_cam_at(&fw, 0.05, 0.00, 0.5, 0.00, "f.png");
+        float *frgb = malloc(np * 12), *fz = malloc(np * 4);
+        render(&fw, frgb, fz);
+        uint8_t *ga = malloc(np), *gb = malloc(np);
+        for (size_t p = 0; p < np; p++) {
+            ga[p] = (uint8_t)lrintf(fminf(fmaxf(0.299f * rgb[1][3 * p] + 0.587f * rgb[1][3 * p + 1] + 0.114f * rgb[1][3 * p + 2], 0), 1) * 255);
+            gb[p] = (uint8_t)lrintf(fminf(fmaxf(0.299f * frgb[3 * p] + 0.587f * frgb[3 * p + 1] + 0.114f * frgb[3 * p + 2], 0), 1) * 255);
+        }
+        double Rt[9], Rab[9], tab[3];
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) Rt[3 * i + j] = im[1].R[3 * j + i];
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) Rab[3 * i + j] = fw.R[3 * i] * Rt[j] + fw.R[3 * i + 1] * Rt[3 + j] + fw.R[3 * i + 2] * Rt[6 + j];
+        for (int i = 0; i < 3; i++) tab[i] = fw.t[i] - (Rab[3 * i] * im[1].t[0] + Rab[3 * i + 1] * im[1].t[1] + Rab[3 * i + 2] * im[1].t[2]);
+        double ka[4] = {im[1].fx, im[1].fy, im[1].cx, im[1].cy}, kb[4] = {fw.fx, fw.fy, fw.cx, fw.cy};
+        float *one[1] = {d}, *zt[1] = {z[1]};
+        int rcw = cv_sweep_flow(ga, W, H, ka, gb, W, H, kb, Rab, tab, 80, 7, 0.5, flow);
+        flow_pair_depth(&im[1], &fw, flow, 1.0, d, sn, epi);
+        double medw = 1, p90w = 1;
+        long mw = rcw == 0 ? depth_errors(one, zt, 1, np, rel, &medw, &p90w) : 0;
+        int rcs = cv_stereo_flow(ga, W, H, ka, gb, W, H, kb, Rab, tab, 80, 5, 100, flow);
+        flow_pair_depth(&im[1], &fw, flow, 1.0, d, sn, epi);
+        double meds = 1, p90s = 1;
+        long ms = rcs == 0 ? depth_errors(one, zt, 1, np, rel, &meds, &p90s) : 0;
+        CHECK(rcw == 0 && mw > (long)(0.4 * np) && medw <= 0.02,
+              "plane sweep, forward baseline: %.1f%% of pixels kept, median relative depth error %.4f, p90 %.4f "
+              "(SGBM on the rectified pair: %.1f%%, %.4f, p90 %.4f)",
+              100.0 * mw / np, medw, p90w, 100.0 * ms / np, meds, p90s);
+        free(frgb); free(fz); free(ga); free(gb);
     }
     hard_cases(im, rel);
     for (int v = 0; v < 3; v++) { free(pts[v]); free(agree[v]); free(raw[v]); free(fz[v]); }

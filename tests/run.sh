@@ -190,7 +190,7 @@ PY
     else bad "colmap-import --flow-consist 1 --flow-thin $thin: $(cat "$T/fc.json" "$T/e.txt")"; fi
 done
 # the other dense flows of --init flow: each gives depths that pass the epipolar filter
-for m in deepflow tvl1 rlof; do
+for m in deepflow tvl1 rlof sweep; do
     if $BIN/colmap-import --colmap "$T/synth" --init flow --views 4 --flow-method $m --out "$T/fm.scene" > "$T/fm.json" 2> "$T/e.txt" &&
        [ "$(json_num "$T/fm.json" points)" -gt 1000 ] && grep -q "flow method $m" "$T/fm.scene"; then
         ok "colmap-import --flow-method $m: $(grep -o '[0-9]* of [0-9]* training-view pixels have a depth' "$T/e.txt")"
@@ -577,8 +577,9 @@ oor "colmap-import --downsample 0" "'--downsample' needs an integer in [1, 64]" 
 oor "colmap-import --views -1" "'--views' needs an integer in [0," "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init none --views -1 --out "$T/x.scene"
 oor "colmap-import --flow-epi -1" "'--flow-epi' needs a number in [0," "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-epi -1 --out "$T/x.scene"
 oor "colmap-import --flow-consist -1" "'--flow-consist' needs an integer in [0, 255]" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-consist -1 --out "$T/x.scene"
-expect_fail "colmap-import --flow-method farneback" "--flow-method is dis, deepflow, tvl1, rlof or sgbm, not 'farneback'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-method farneback --out "$T/x.scene"
+expect_fail "colmap-import --flow-method farneback" "--flow-method is dis, deepflow, tvl1, rlof, sgbm or sweep, not 'farneback'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-method farneback --out "$T/x.scene"
 oor "colmap-import --stereo-max-disp 8" "'--stereo-max-disp' needs an integer in [16, 1024]" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-method sgbm --stereo-max-disp 8 --out "$T/x.scene"
+oor "colmap-import --sweep-ncc 0" "'--sweep-ncc' needs a number in [0.01, 1], not '0'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-method sweep --sweep-ncc 0 --out "$T/x.scene"
 expect_fail "colmap-import --stereo-speckle maybe" "--stereo-speckle is on or off, not 'maybe'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-method sgbm --stereo-speckle maybe --out "$T/x.scene"
 oor "colmap-import --flow-texture -1" "'--flow-texture' needs a number in [0, 255]" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-texture -1 --out "$T/x.scene"
 oor "colmap-import --flow-sens-max nan" "'--flow-sens-max' needs a number in [0," "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-sens-max nan --out "$T/x.scene"

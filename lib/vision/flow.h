@@ -18,7 +18,7 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
-enum { FLOW_DIS = 0, FLOW_DEEPFLOW = 1, FLOW_TVL1 = 2, FLOW_RLOF = 3, FLOW_SGBM = 4 };
+enum { FLOW_DIS = 0, FLOW_DEEPFLOW = 1, FLOW_TVL1 = 2, FLOW_RLOF = 3, FLOW_SGBM = 4, FLOW_SWEEP = 5 };
 /* dense flow from grey a to grey b (w x h): flow[(y*w+x)*2 + {0,1}] = displacement of pixel
  * (x, y) of a in b. method: FLOW_DIS (preset: 0 ultrafast, 1 fast, 2 medium, 3 medium at
  * full resolution), FLOW_DEEPFLOW, FLOW_TVL1 (dual TV-L1), FLOW_RLOF (dense robust local
@@ -32,6 +32,16 @@ int cv_flow_dense(int method, const uint8_t *a, const uint8_t *b, int w, int h, 
 int cv_stereo_flow(const uint8_t *a, int wa, int ha, const double ka[4], const uint8_t *b, int wb, int hb,
                    const double kb[4], const double R[9], const double t[3], int max_disp, int block, int speckle,
                    float *flow);
+/* FLOW_SWEEP: plane-sweep stereo over the known poses (no rectification, so a forward baseline
+ * works too): fronto-parallel planes of a's camera, uniform in inverse depth from infinity to
+ * where the pixel that moves most has moved max_disp pixels (max_disp + 1 planes), b warped
+ * onto each by its homography, the zero-mean NCC of win x win windows, the best plane per
+ * pixel refined by a parabola; NaN where the best score is under min_ncc, the peak is at
+ * the range's ends, the window leaves b or has no texture. As a flow like cv_stereo_flow's.
+ * 0, or -1 (also when no pixel ever moves max_disp pixels: no baseline). */
+int cv_sweep_flow(const uint8_t *a, int wa, int ha, const double ka[4], const uint8_t *b, int wb, int hb,
+                  const double kb[4], const double R[9], const double t[3], int max_disp, int win, double min_ncc,
+                  float *flow);
 #ifdef __cplusplus
 }
 #endif
@@ -41,7 +51,8 @@ typedef struct {
     double epi_px;              /* epipolar distance threshold, pixels (NexusGS: 1) */
     int method;                 /* FLOW_*: the dense flow (NexusGS: a learned one; DIS by default) */
     int preset;                 /* DIS preset, see cv_flow_dense */
-    int max_disp;               /* FLOW_SGBM: the largest disparity, pixels (0: a quarter of the width) */
+    int max_disp;               /* FLOW_SGBM, FLOW_SWEEP: the largest disparity, pixels (0: a quarter of the width) */
+    double sweep_ncc;           /* FLOW_SWEEP: the lowest NCC kept (0: 0.5) */
     int speckle_off;            /* FLOW_SGBM: 1 keeps speckles (else regions of <= 100 pixels whose
                                  * disparities differ from their surroundings by > 2 are removed) */
     double fb_px;               /* > 0: forward-backward check, reject |f_ab(p) + f_ba(p + f_ab(p))| > fb_px

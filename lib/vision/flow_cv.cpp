@@ -1,14 +1,16 @@
 // flow_cv.cpp - the extern "C" shim over OpenCV's dense optical flows (DIS of the video
-// module; DeepFlow, dual TV-L1 and dense RLOF of contrib's optflow) and its rectified
-// semi-global stereo (calib3d). Nothing else of OpenCV leaks into the library: grey 8-bit in,
+// module; DeepFlow, dual TV-L1 and dense RLOF of contrib's optflow), its rectified
+// semi-global stereo (calib3d) and a plane sweep over the known poses (imgproc's warps). Nothing else of OpenCV leaks into the library: grey 8-bit in,
 // float flow out.
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <opencv2/optflow.hpp>
 #include <opencv2/calib3d.hpp>
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <vector>
 #include "flow.h"
 
 extern "C" int cv_flow_dense(int method, const uint8_t *a, const uint8_t *b, int w, int h, int preset, float *flow) {
@@ -116,6 +118,95 @@ extern "C" int cv_stereo_flow(const uint8_t *a, int wa, int ha, const double ka[
                 double xb = K2.at<double>(0, 0) * p[0] / p[2] + K2.at<double>(0, 2), yb = K2.at<double>(1, 1) * p[1] / p[2] + K2.at<double>(1, 2);
                 f[0] = (float)(xb - x);
                 f[1] = (float)(yb - y);
+            }
+        return 0;
+    } catch (const std::exception &) {
+        return -1;
+    }
+}
+
+// Plane-sweep stereo over the known poses, as a flow: fronto-parallel planes of a's camera at
+// inverse depths rho_k = k rho_max / (n - 1), k = 0 (the plane at infinity) .. n - 1. The plane
+// n.X = 1 / rho maps a's pixel p to b by the homography H = K_b (R + rho t n^T) K_a^-1; b is
+// warped into a's frame by each H and scored by the zero-mean NCC of win x win windows
+// (box filters of a, b, a^2, b^2, ab). Per pixel the best plane wins and a parabola through its
+// neighbours' scores refines rho by a fraction of a step; peaks at the range's ends, scores
+// below min_ncc, windows not wholly inside b, and windows whose grey levels vary by less than
+// 1 level (standard deviation) are left out. rho_max is where some pixel of a 9 x 9 grid over
+// a moves max_disp pixels from its place at infinity, and n = max_disp + 1: a step moves no
+// grid pixel by more than about one pixel. Unlike rectification this needs no lateral
+// baseline: a forward one only shrinks the parallax near the epipole.
+extern "C" int cv_sweep_flow(const uint8_t *a, int wa, int ha, const double ka[4], const uint8_t *b, int wb, int hb,
+                             const double kb[4], const double Rab[9], const double tab[3], int max_disp, int win,
+                             double min_ncc, float *flow) {
+    try {
+        cv::Mat A8(ha, wa, CV_8UC1, const_cast<uint8_t *>(a)), B8(hb, wb, CV_8UC1, const_cast<uint8_t *>(b)), A, B;
+        A8.convertTo(A, CV_32F, 1.0 / 255);
+        B8.convertTo(B, CV_32F, 1.0 / 255);
+        cv::Matx33d K1(ka[0], 0, ka[2] - 0.5, 0, ka[1], ka[3] - 0.5, 0, 0, 1), K2(kb[0], 0, kb[2] - 0.5, 0, kb[1], kb[3] - 0.5, 0, 0, 1);
+        cv::Matx33d R(Rab), K1i = K1.inv(), M = K2 * R * K1i;   // p -> b at infinity
+        cv::Vec3d e = K2 * cv::Vec3d(tab[0], tab[1], tab[2]);   // p -> b: M p + rho e (K1i p has z 1)
+        // rho at which grid pixel p has moved D pixels: |x(rho) - x(0)| = rho |m| / (qz (qz + rho ez))
+        // with q = M p, m = e_xy qz - q_xy ez, solved for rho
+        double D = max_disp, rho_max = INFINITY;
+        for (int gy = 0; gy < 9; gy++)
+            for (int gx = 0; gx < 9; gx++) {
+                cv::Vec3d q = M * cv::Vec3d((wa - 1) * gx / 8.0, (ha - 1) * gy / 8.0, 1);
+                if (!(q[2] > 0)) continue;
+                double mx = e[0] * q[2] - q[0] * e[2], my = e[1] * q[2] - q[1] * e[2], mn = std::sqrt(mx * mx + my * my);
+                double den = mn - D * q[2] * e[2];
+                if (den > 0) rho_max = std::min(rho_max, D * q[2] * q[2] / den);
+            }
+        if (!std::isfinite(rho_max) || max_disp < 2 || win < 3) return -1;
+        int n = max_disp + 1;
+        double step = rho_max / (n - 1);
+        cv::Size bw(win, win);
+        cv::Mat ma, maa, A2 = A.mul(A), ones(hb, wb, CV_32F, cv::Scalar(1));
+        cv::boxFilter(A, ma, CV_32F, bw, cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
+        cv::boxFilter(A2, maa, CV_32F, bw, cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
+        size_t np = (size_t)wa * ha;
+        std::vector<float> best(np, -2.f), left(np, -2.f), right(np, -2.f), prev(np, -2.f);
+        std::vector<int> bestk(np, -1);
+        const float var_min = (float)(1.0 / (255.0 * 255.0));
+        cv::Mat Bw, Mw, mb, mbb, mab, mm, tmp;
+        for (int k = 0; k < n; k++) {
+            double rho = k * step;
+            cv::Matx33d H = K2 * (R + rho * cv::Matx33d(0, 0, tab[0], 0, 0, tab[1], 0, 0, tab[2])) * K1i;
+            cv::warpPerspective(B, Bw, cv::Mat(H), A.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 0);
+            cv::warpPerspective(ones, Mw, cv::Mat(H), A.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 0);
+            cv::boxFilter(Bw, mb, CV_32F, bw, cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
+            tmp = Bw.mul(Bw);
+            cv::boxFilter(tmp, mbb, CV_32F, bw, cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
+            tmp = A.mul(Bw);
+            cv::boxFilter(tmp, mab, CV_32F, bw, cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
+            cv::boxFilter(Mw, mm, CV_32F, bw, cv::Point(-1, -1), true, cv::BORDER_CONSTANT);
+            for (int y = 0; y < ha; y++) {
+                const float *pa = ma.ptr<float>(y), *paa = maa.ptr<float>(y), *pb = mb.ptr<float>(y), *pbb = mbb.ptr<float>(y),
+                            *pab = mab.ptr<float>(y), *pm = mm.ptr<float>(y);
+                for (int x = 0; x < wa; x++) {
+                    size_t p = (size_t)y * wa + x;
+                    float va = paa[x] - pa[x] * pa[x], vb = pbb[x] - pb[x] * pb[x], c = -2.f;
+                    if (pm[x] > 0.999f && va > var_min && vb > var_min) c = (pab[x] - pa[x] * pb[x]) / std::sqrt(va * vb);
+                    if (c > best[p]) { best[p] = c; bestk[p] = k; left[p] = prev[p]; right[p] = -2.f; }
+                    else if (bestk[p] == k - 1) right[p] = c;
+                    prev[p] = c;
+                }
+            }
+        }
+        for (int y = 0; y < ha; y++)
+            for (int x = 0; x < wa; x++) {
+                size_t p = (size_t)y * wa + x;
+                float *f = flow + p * 2;
+                f[0] = f[1] = NAN;
+                int k = bestk[p];
+                if (k <= 0 || k >= n - 1 || best[p] < min_ncc || left[p] < -1.5f || right[p] < -1.5f) continue;
+                double l = left[p], c = best[p], r = right[p], den = l - 2 * c + r, d = den < 0 ? 0.5 * (l - r) / den : 0;
+                d = std::max(-0.5, std::min(0.5, d));
+                double rho = (k + d) * step;
+                cv::Vec3d q = M * cv::Vec3d(x, y, 1) + rho * e;
+                if (!(q[2] > 0)) continue;
+                f[0] = (float)(q[0] / q[2] - x);
+                f[1] = (float)(q[1] / q[2] - y);
             }
         return 0;
     } catch (const std::exception &) {

@@ -123,11 +123,13 @@ static uint8_t *pad_grey(const uint8_t *g, int w, int h, int W, int H) {
  * top-left origin; endpoints outside b are rejected later by flow_pair_depth. */
 static int pair_flow(const SceneImage *a, const uint8_t *ga, const SceneImage *b, const uint8_t *gb, const FlowInitOpts *o, float *flow) {
     int method = o->method, preset = o->preset;
-    if (method == FLOW_SGBM) {   /* stereo on the rectified pair: either size, no canvas */
+    if (method == FLOW_SGBM || method == FLOW_SWEEP) {   /* stereo over the known poses: either size, no canvas */
         double R[9], t[3];
         relative_pose(a, b, R, t);
         double ka[4] = {a->fx, a->fy, a->cx, a->cy}, kb[4] = {b->fx, b->fy, b->cx, b->cy};
         int maxd = o->max_disp > 0 ? o->max_disp : (a->w + 3) / 4;
+        if (method == FLOW_SWEEP)
+            return cv_sweep_flow(ga, a->w, a->h, ka, gb, b->w, b->h, kb, R, t, maxd, 7, o->sweep_ncc > 0 ? o->sweep_ncc : 0.5, flow);
         return cv_stereo_flow(ga, a->w, a->h, ka, gb, b->w, b->h, kb, R, t, maxd, 5, o->speckle_off ? 0 : 100, flow);
     }
     if (a->w == b->w && a->h == b->h) return cv_flow_dense(method, ga, gb, a->w, a->h, preset, flow);

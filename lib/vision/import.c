@@ -432,7 +432,7 @@ int import_scene(const ImportOpts *o, Scene *s) {
             if (s->n_points == 0) rc = tg_err("--init sparse: the input has no sparse points (LLFF has none; use colmap or random)");
         } else if (!strcmp(o->init, "flow")) {
             FlowInitOpts fo = {.near_n = o->flow_near > 0 ? o->flow_near : 2, .epi_px = o->flow_epi_px > 0 ? o->flow_epi_px : 1.0,
-                               .method = o->flow_method, .preset = o->flow_preset, .max_disp = o->stereo_max_disp, .speckle_off = o->stereo_speckle_off, .fb_px = o->flow_fb_px,
+                               .method = o->flow_method, .preset = o->flow_preset, .max_disp = o->stereo_max_disp, .sweep_ncc = o->sweep_ncc, .speckle_off = o->stereo_speckle_off, .fb_px = o->flow_fb_px,
                                .texture = o->flow_texture, .sens_max = o->flow_sens_max, .consist_min = o->flow_consist,
                                .consist_rel = o->flow_consist_rel > 0 ? o->flow_consist_rel : 0.01,
                                .consist_px = o->flow_consist_px > 0 ? o->flow_consist_px : 1.0, .target = o->init_points,
@@ -466,9 +466,13 @@ int import_scene(const ImportOpts *o, Scene *s) {
                          "pixels %ld, kept %ld, pair kept %ld/%ld, points %ld, init %.2f s", fo.near_n, fo.epi_px, fo.fb_px,
                          fo.preset, st.pixels, st.kept, st.pair_kept, st.pair_pixels, st.points, st.total_s);
                 l = strlen(s->source);
-                static const char *const methods[] = {"dis", "deepflow", "tvl1", "rlof", "sgbm"};
+                static const char *const methods[] = {"dis", "deepflow", "tvl1", "rlof", "sgbm", "sweep"};
+                _Static_assert(sizeof methods / sizeof *methods == FLOW_SWEEP + 1, "a name per FLOW_* method");
                 if (fo.method != FLOW_DIS)
                     snprintf(s->source + l, sizeof s->source - l, "; flow method %s", methods[fo.method]);
+                l = strlen(s->source);
+                if (fo.method == FLOW_SWEEP)
+                    snprintf(s->source + l, sizeof s->source - l, " (NCC >= %.2f)", fo.sweep_ncc > 0 ? fo.sweep_ncc : 0.5);
                 l = strlen(s->source);
                 if (fo.consist_min > 0 || fo.thin != FLOW_THIN_RANDOM)
                     snprintf(s->source + l, sizeof s->source - l, "; consistency %d views (%.3f, %.2f px) kept %ld, thin %s",

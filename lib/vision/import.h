@@ -22,7 +22,8 @@ typedef struct {
     double flow_epi_px;         /* flow: epipolar distance threshold, pixels */
     int flow_method;            /* flow: FLOW_* (flow.h) */
     int flow_preset;            /* flow: DIS preset 0..3 */
-    int stereo_max_disp;        /* flow with FLOW_SGBM: the largest disparity (0: width / 4) */
+    int stereo_max_disp;        /* flow with FLOW_SGBM or FLOW_SWEEP: the largest disparity (0: width / 4) */
+    double sweep_ncc;           /* flow with FLOW_SWEEP: the lowest NCC kept (0: 0.5) */
     int stereo_speckle_off;     /* flow with FLOW_SGBM: keep speckles */
     double flow_fb_px;          /* flow: forward-backward consistency threshold, pixels (0: off) */
     double flow_texture;        /* flow: no depth below this 5x5 grey standard deviation (0: off) */
