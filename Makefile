@@ -6,6 +6,7 @@
 #   make photos PHOTOS=DIR  a folder of photos (DIR/images/) -> COLMAP on the CPU -> a scored model
 #   make table2 / table3 / ablation   the paper's tables as one make target per run (pipelines/*.mk)
 #   make flowinit       the flow-init variants scored before training (results/flowinit; VARIANTS=...)
+#   make gnn-control    the appearance GNN on a scene whose far side only test cameras see
 SHELL := /bin/bash
 CC ?= gcc
 CXX ?= g++
@@ -47,7 +48,7 @@ FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
 TEST_BIN := $(BUILD)/tests/hardcases $(BUILD)/tests/imgcmp $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
   $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz_%)
 
-.PHONY: all deps photos quality table2 table3 ablation flowinit speed-error test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench bench-ab bench-ir clean
+.PHONY: all deps photos quality table2 table3 ablation flowinit gnn-control speed-error test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench bench-ab bench-ir clean
 all: $(TOOL_BIN)
 
 # rebuild everything when the flags change (NATIVE=1 vs the portable default)
@@ -185,6 +186,11 @@ quality: all
 # the NexusGS base from four flow-init variants (DIS preset, forward-backward check), issue #3
 flowinit: all
 	DATA=$(DATA) BIN=$(BIN) THREADS=$(THREADS) RUNS=$(RUNS) bash pipelines/flowinit.sh
+
+# the appearance GNN where it should act: a synthetic ring whose far side no training
+# camera sees, 3 seeds, with and without gnn-refine (results/gnn-control; SEEDS, ITERS)
+gnn-control: all
+	BIN=$(BIN) THREADS=$(THREADS) $(if $(SEEDS),SEEDS="$(SEEDS)") $(if $(ITERS),ITERS=$(ITERS)) bash pipelines/gnn_control.sh
 
 # from a folder of photos to a scored model: make photos PHOTOS=DIR [OUT=runs/photos] (pipelines/photos.mk)
 photos: all
