@@ -132,6 +132,24 @@ static void true_flow(const SceneImage *a, const SceneImage *b, const float *za,
 
 static int cmp_f(const void *a, const void *b) { float x = *(const float *)a, y = *(const float *)b; return (x > y) - (x < y); }
 
+/* the inputs of one stereo pair (a, b): both renders as 8-bit grey, a -> b as x_b = R x_a + t
+ * from the two world -> camera poses, and the intrinsics as fx fy cx cy */
+static void pair_inputs(const SceneImage *a, const float *rgba, const SceneImage *b, const float *rgbb, uint8_t *ga,
+                        uint8_t *gb, double Rab[9], double tab[3], double ka[4], double kb[4]) {
+    for (size_t p = 0; p < (size_t)W * H; p++) {
+        ga[p] = (uint8_t)lrintf(fminf(fmaxf(0.299f * rgba[3 * p] + 0.587f * rgba[3 * p + 1] + 0.114f * rgba[3 * p + 2], 0), 1) * 255);
+        gb[p] = (uint8_t)lrintf(fminf(fmaxf(0.299f * rgbb[3 * p] + 0.587f * rgbb[3 * p + 1] + 0.114f * rgbb[3 * p + 2], 0), 1) * 255);
+    }
+    double Rt[9];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) Rt[3 * i + j] = a->R[3 * j + i];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) Rab[3 * i + j] = b->R[3 * i] * Rt[j] + b->R[3 * i + 1] * Rt[3 + j] + b->R[3 * i + 2] * Rt[6 + j];
+    for (int i = 0; i < 3; i++) tab[i] = b->t[i] - (Rab[3 * i] * a->t[0] + Rab[3 * i + 1] * a->t[1] + Rab[3 * i + 2] * a->t[2]);
+    ka[0] = a->fx; ka[1] = a->fy; ka[2] = a->cx; ka[3] = a->cy;
+    kb[0] = b->fx; kb[1] = b->fy; kb[2] = b->cx; kb[3] = b->cy;
+}
+
 /* the plane id at each pixel centre, and whether its surface point is inside another view */
 static void surface(const SceneImage *im, const SceneImage *others, int no, uint8_t *plane, uint8_t *shared) {
     for (int y = 0; y < H; y++)
@@ -182,6 +200,21 @@ static long depth_errors(float *const *depth, float *const *z, int nv, size_t np
     qsort(rel, (size_t)m, 4, cmp_f);
     *med = m ? rel[m / 2] : 1; *p90 = m ? rel[(long)(0.9 * m)] : 1;
     return m;
+}
+
+/* the depth maps of every view of s by flow method `method` (2 neighbours, 1 px), scored
+ * against the true depths z: the kept count (0 when the maps fail), the median and p90 of the
+ * relative error, and how many depths are negative or not finite */
+static long method_maps(const Scene *s, float *const *rgb, float *const *z, float **depth, float *rel, int method,
+                        double *med, double *p90, long *bad) {
+    FlowInitOpts o = {.near_n = 2, .epi_px = 1.0, .method = method};
+    FlowInitStats st = {0};
+    size_t np = (size_t)W * H;
+    *med = *p90 = 1; *bad = 0;
+    if (flow_depth_maps(s, (const float *const *)rgb, &o, depth, NULL, &st) != 0) return 0;
+    for (int v = 0; v < s->n_images; v++)
+        for (size_t p = 0; p < np; p++) *bad += !isfinite(depth[v][p]) || depth[v][p] < 0;
+    return depth_errors(depth, z, s->n_images, np, rel, med, p90);
 }
 
 /* the DIS depth maps of views im[0..2] (the scene as tex_mode draws it; views not SPLIT_TRAIN
@@ -414,14 +447,9 @@ int main(void) {
           ghost, ghost_kept, st5.consist_kept, st4.consist_kept);
     /* (8) stereo on the rectified pairs (FLOW_SGBM): view 1 pairs with a camera on its left
      * and one on its right (mirrored for SGBM), both with rotation between them */
-    FlowInitOpts os = {.near_n = 2, .epi_px = 1.0, .method = FLOW_SGBM};
-    FlowInitStats st6 = {0};
-    int rc6 = flow_depth_maps(&s, (const float *const *)rgb, &os, depth, NULL, &st6);
-    double med8 = 1, p908 = 1;
-    long m8 = rc6 == 0 ? depth_errors(depth, z, 3, np, rel, &med8, &p908) : 0, nonfinite = 0;
-    for (int v = 0; v < 3; v++)
-        for (size_t p = 0; p < np; p++) nonfinite += !isfinite(depth[v][p]) || depth[v][p] < 0;
-    CHECK(rc6 == 0 && m8 > (long)(0.6 * 3 * np) && med8 <= 0.015 && p908 <= 0.05 && nonfinite == 0,
+    double med8, p908;
+    long nonfinite, m8 = method_maps(&s, rgb, z, depth, rel, FLOW_SGBM, &med8, &p908, &nonfinite);
+    CHECK(m8 > (long)(0.6 * 3 * np) && med8 <= 0.015 && p908 <= 0.05 && nonfinite == 0,
           "SGBM on the rectified pairs: %.1f%% of pixels kept, median relative depth error %.4f, p90 %.4f, %ld non-finite",
           100.0 * m8 / (3 * np), med8, p908, nonfinite);
     /* (9) a vertical baseline (a camera 0.2 above view 1, and one 0.2 below): transposed for SGBM */
@@ -431,17 +459,8 @@ int main(void) {
         float *vrgb = malloc(np * 12), *vz = malloc(np * 4);
         render(&vb, vrgb, vz);
         uint8_t *ga = malloc(np), *gb = malloc(np);
-        for (size_t p = 0; p < np; p++) {
-            ga[p] = (uint8_t)lrintf(fminf(fmaxf(0.299f * rgb[1][3 * p] + 0.587f * rgb[1][3 * p + 1] + 0.114f * rgb[1][3 * p + 2], 0), 1) * 255);
-            gb[p] = (uint8_t)lrintf(fminf(fmaxf(0.299f * vrgb[3 * p] + 0.587f * vrgb[3 * p + 1] + 0.114f * vrgb[3 * p + 2], 0), 1) * 255);
-        }
-        double Rt[9], Rab[9], tab[3];   /* x_b = R x_a + t from the two world -> camera poses */
-        for (int i = 0; i < 3; i++)
-            for (int j = 0; j < 3; j++) Rt[3 * i + j] = im[1].R[3 * j + i];
-        for (int i = 0; i < 3; i++)
-            for (int j = 0; j < 3; j++) Rab[3 * i + j] = vb.R[3 * i] * Rt[j] + vb.R[3 * i + 1] * Rt[3 + j] + vb.R[3 * i + 2] * Rt[6 + j];
-        for (int i = 0; i < 3; i++) tab[i] = vb.t[i] - (Rab[3 * i] * im[1].t[0] + Rab[3 * i + 1] * im[1].t[1] + Rab[3 * i + 2] * im[1].t[2]);
-        double ka[4] = {im[1].fx, im[1].fy, im[1].cx, im[1].cy}, kb[4] = {vb.fx, vb.fy, vb.cx, vb.cy};
+        double Rab[9], tab[3], ka[4], kb[4];
+        pair_inputs(&im[1], rgb[1], &vb, vrgb, ga, gb, Rab, tab, ka, kb);
         int rc9 = cv_stereo_flow(ga, W, H, ka, gb, W, H, kb, Rab, tab, 80, 5, 100, flow);
         flow_pair_depth(&im[1], &vb, flow, 1.0, d, sn, epi);
         float *one[1] = {d}, *zt[1] = {z[1]};
@@ -455,14 +474,9 @@ int main(void) {
     /* (14) plane-sweep stereo over the known poses (FLOW_SWEEP): the lateral pairs of (8), and a
      * pair whose baseline is mostly forward (0.5 along the view axis, 0.05 across), where
      * rectification puts the epipole inside the image; SGBM on that pair for comparison */
-    FlowInitOpts ow = {.near_n = 2, .epi_px = 1.0, .method = FLOW_SWEEP};
-    FlowInitStats st7 = {0};
-    int rc7 = flow_depth_maps(&s, (const float *const *)rgb, &ow, depth, NULL, &st7);
-    double med14 = 1, p9014 = 1;
-    long m14 = rc7 == 0 ? depth_errors(depth, z, 3, np, rel, &med14, &p9014) : 0, nonfinite14 = 0;
-    for (int v = 0; v < 3; v++)
-        for (size_t p = 0; p < np; p++) nonfinite14 += !isfinite(depth[v][p]) || depth[v][p] < 0;
-    CHECK(rc7 == 0 && m14 > (long)(0.6 * 3 * np) && med14 <= 0.01 && p9014 <= 0.05 && nonfinite14 == 0,
+    double med14, p9014;
+    long nonfinite14, m14 = method_maps(&s, rgb, z, depth, rel, FLOW_SWEEP, &med14, &p9014, &nonfinite14);
+    CHECK(m14 > (long)(0.6 * 3 * np) && med14 <= 0.01 && p9014 <= 0.05 && nonfinite14 == 0,
           "plane sweep on the lateral pairs: %.1f%% of pixels kept, median relative depth error %.4f, p90 %.4f, %ld non-finite",
           100.0 * m14 / (3 * np), med14, p9014, nonfinite14);
     {
@@ -471,17 +485,8 @@ int main(void) {
         float *frgb = malloc(np * 12), *fz = malloc(np * 4);
         render(&fw, frgb, fz);
         uint8_t *ga = malloc(np), *gb = malloc(np);
-        for (size_t p = 0; p < np; p++) {
-            ga[p] = (uint8_t)lrintf(fminf(fmaxf(0.299f * rgb[1][3 * p] + 0.587f * rgb[1][3 * p + 1] + 0.114f * rgb[1][3 * p + 2], 0), 1) * 255);
-            gb[p] = (uint8_t)lrintf(fminf(fmaxf(0.299f * frgb[3 * p] + 0.587f * frgb[3 * p + 1] + 0.114f * frgb[3 * p + 2], 0), 1) * 255);
-        }
-        double Rt[9], Rab[9], tab[3];
-        for (int i = 0; i < 3; i++)
-            for (int j = 0; j < 3; j++) Rt[3 * i + j] = im[1].R[3 * j + i];
-        for (int i = 0; i < 3; i++)
-            for (int j = 0; j < 3; j++) Rab[3 * i + j] = fw.R[3 * i] * Rt[j] + fw.R[3 * i + 1] * Rt[3 + j] + fw.R[3 * i + 2] * Rt[6 + j];
-        for (int i = 0; i < 3; i++) tab[i] = fw.t[i] - (Rab[3 * i] * im[1].t[0] + Rab[3 * i + 1] * im[1].t[1] + Rab[3 * i + 2] * im[1].t[2]);
-        double ka[4] = {im[1].fx, im[1].fy, im[1].cx, im[1].cy}, kb[4] = {fw.fx, fw.fy, fw.cx, fw.cy};
+        double Rab[9], tab[3], ka[4], kb[4];
+        pair_inputs(&im[1], rgb[1], &fw, frgb, ga, gb, Rab, tab, ka, kb);
         float *one[1] = {d}, *zt[1] = {z[1]};
         int rcw = cv_sweep_flow(ga, W, H, ka, gb, W, H, kb, Rab, tab, 80, 7, 0.5, flow);
         flow_pair_depth(&im[1], &fw, flow, 1.0, d, sn, epi);
