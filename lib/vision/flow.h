@@ -37,8 +37,9 @@ int cv_stereo_flow(const uint8_t *a, int wa, int ha, const double ka[4], const u
  * where the pixel that moves most has moved max_disp pixels (max_disp + 1 planes), b warped
  * onto each by its homography, the zero-mean NCC of win x win windows, the best plane per
  * pixel refined by a parabola; NaN where the best score is under min_ncc, the peak is at
- * the range's ends, the window leaves b or has no texture. As a flow like cv_stereo_flow's.
- * 0, or -1 (also when no pixel ever moves max_disp pixels: no baseline). */
+ * the range's ends, the window leaves b or has no texture; NaN everywhere when no pixel ever
+ * moves max_disp pixels in front of b (no baseline, or cameras facing each other). As a flow
+ * like cv_stereo_flow's. 0, or -1 when OpenCV fails. */
 int cv_sweep_flow(const uint8_t *a, int wa, int ha, const double ka[4], const uint8_t *b, int wb, int hb,
                   const double kb[4], const double R[9], const double t[3], int max_disp, int win, double min_ncc,
                   float *flow);

@@ -134,8 +134,9 @@ extern "C" int cv_stereo_flow(const uint8_t *a, int wa, int ha, const double ka[
 // below min_ncc, windows not wholly inside b, and windows whose grey levels vary by less than
 // 1 level (standard deviation) are left out. rho_max is where some pixel of a 9 x 9 grid over
 // a moves max_disp pixels from its place at infinity, and n = max_disp + 1: a step moves no
-// grid pixel by more than about one pixel. Unlike rectification this needs no lateral
-// baseline: a forward one only shrinks the parallax near the epipole.
+// grid pixel by more than about one pixel (no such rho, as for cameras facing each other:
+// no depth from the pair). Unlike rectification this needs no lateral baseline: a forward one
+// only shrinks the parallax near the epipole.
 extern "C" int cv_sweep_flow(const uint8_t *a, int wa, int ha, const double ka[4], const uint8_t *b, int wb, int hb,
                              const double kb[4], const double Rab[9], const double tab[3], int max_disp, int win,
                              double min_ncc, float *flow) {
@@ -157,7 +158,11 @@ extern "C" int cv_sweep_flow(const uint8_t *a, int wa, int ha, const double ka[4
                 double den = mn - D * q[2] * e[2];
                 if (den > 0) rho_max = std::min(rho_max, D * q[2] * q[2] / den);
             }
-        if (!std::isfinite(rho_max) || max_disp < 2 || win < 3) return -1;
+        if (max_disp < 2 || win < 3) return -1;
+        if (!std::isfinite(rho_max)) {   // no pixel moves max_disp pixels in front of b: no depth from this pair
+            for (size_t p = 0; p < (size_t)wa * ha * 2; p++) flow[p] = NAN;
+            return 0;
+        }
         int n = max_disp + 1;
         double step = rho_max / (n - 1);
         cv::Size bw(win, win);
