@@ -19,6 +19,7 @@
 extern "C" {
 #endif
 enum { FLOW_DIS = 0, FLOW_DEEPFLOW = 1, FLOW_TVL1 = 2, FLOW_RLOF = 3, FLOW_SGBM = 4, FLOW_SWEEP = 5 };
+#define FLOW_SWEEP_NCC 0.5   /* FLOW_SWEEP's default lowest NCC */
 /* dense flow from grey a to grey b (w x h): flow[(y*w+x)*2 + {0,1}] = displacement of pixel
  * (x, y) of a in b. method: FLOW_DIS (preset: 0 ultrafast, 1 fast, 2 medium, 3 medium at
  * full resolution), FLOW_DEEPFLOW, FLOW_TVL1 (dual TV-L1), FLOW_RLOF (dense robust local
@@ -53,7 +54,7 @@ typedef struct {
     int method;                 /* FLOW_*: the dense flow (NexusGS: a learned one; DIS by default) */
     int preset;                 /* DIS preset, see cv_flow_dense */
     int max_disp;               /* FLOW_SGBM, FLOW_SWEEP: the largest disparity, pixels (0: a quarter of the width) */
-    double sweep_ncc;           /* FLOW_SWEEP: the lowest NCC kept (0: 0.5) */
+    double sweep_ncc;           /* FLOW_SWEEP: the lowest NCC kept (0: FLOW_SWEEP_NCC) */
     int speckle_off;            /* FLOW_SGBM: 1 keeps speckles (else regions of <= 100 pixels whose
                                  * disparities differ from their surroundings by > 2 are removed) */
     double fb_px;               /* > 0: forward-backward check, reject |f_ab(p) + f_ba(p + f_ab(p))| > fb_px

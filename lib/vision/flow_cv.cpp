@@ -140,6 +140,7 @@ extern "C" int cv_stereo_flow(const uint8_t *a, int wa, int ha, const double ka[
 extern "C" int cv_sweep_flow(const uint8_t *a, int wa, int ha, const double ka[4], const uint8_t *b, int wb, int hb,
                              const double kb[4], const double Rab[9], const double tab[3], int max_disp, int win,
                              double min_ncc, float *flow) {
+    if (max_disp < 2 || win < 3) return -1;
     try {
         cv::Mat A8(ha, wa, CV_8UC1, const_cast<uint8_t *>(a)), B8(hb, wb, CV_8UC1, const_cast<uint8_t *>(b)), A, B;
         A8.convertTo(A, CV_32F, 1.0 / 255);
@@ -158,7 +159,6 @@ extern "C" int cv_sweep_flow(const uint8_t *a, int wa, int ha, const double ka[4
                 double den = mn - D * q[2] * e[2];
                 if (den > 0) rho_max = std::min(rho_max, D * q[2] * q[2] / den);
             }
-        if (max_disp < 2 || win < 3) return -1;
         if (!std::isfinite(rho_max)) {   // no pixel moves max_disp pixels in front of b: no depth from this pair
             for (size_t p = 0; p < (size_t)wa * ha * 2; p++) flow[p] = NAN;
             return 0;

@@ -129,7 +129,7 @@ static int pair_flow(const SceneImage *a, const uint8_t *ga, const SceneImage *b
         double ka[4] = {a->fx, a->fy, a->cx, a->cy}, kb[4] = {b->fx, b->fy, b->cx, b->cy};
         int maxd = o->max_disp > 0 ? o->max_disp : (a->w + 3) / 4;
         if (method == FLOW_SWEEP)
-            return cv_sweep_flow(ga, a->w, a->h, ka, gb, b->w, b->h, kb, R, t, maxd, 7, o->sweep_ncc > 0 ? o->sweep_ncc : 0.5, flow);
+            return cv_sweep_flow(ga, a->w, a->h, ka, gb, b->w, b->h, kb, R, t, maxd, 7, o->sweep_ncc > 0 ? o->sweep_ncc : FLOW_SWEEP_NCC, flow);
         return cv_stereo_flow(ga, a->w, a->h, ka, gb, b->w, b->h, kb, R, t, maxd, 5, o->speckle_off ? 0 : 100, flow);
     }
     if (a->w == b->w && a->h == b->h) return cv_flow_dense(method, ga, gb, a->w, a->h, preset, flow);

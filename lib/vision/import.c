@@ -472,7 +472,7 @@ int import_scene(const ImportOpts *o, Scene *s) {
                     snprintf(s->source + l, sizeof s->source - l, "; flow method %s", methods[fo.method]);
                 l = strlen(s->source);
                 if (fo.method == FLOW_SWEEP)
-                    snprintf(s->source + l, sizeof s->source - l, " (NCC >= %.2f)", fo.sweep_ncc > 0 ? fo.sweep_ncc : 0.5);
+                    snprintf(s->source + l, sizeof s->source - l, " (NCC >= %.2f)", fo.sweep_ncc > 0 ? fo.sweep_ncc : FLOW_SWEEP_NCC);
                 l = strlen(s->source);
                 if (fo.consist_min > 0 || fo.thin != FLOW_THIN_RANDOM)
                     snprintf(s->source + l, sizeof s->source - l, "; consistency %d views (%.3f, %.2f px) kept %ld, thin %s",
