@@ -33,6 +33,7 @@
 #                    depth) and warps it back with the rendered depth (train --lambda-warp 1)
 #   nexusgs-decay-dropout-warp   decay, dropout and the warp loss
 #   <method>-b<N>k   <method> held to a budget of N thousand Gaussians (train --budget)
+#   nexusgs-d<D>-p<P>  decay 0.<D> and dropout 0.<P>: the grid the best row's strengths come from
 # A row that makes an inert prior act (the paper-tables issue's diagnosis):
 #   tasgs-graphlab   SRB with the model-free graph labels (seg-labels --method graph: regions
 #                    of this scene) instead of ENet's Cityscapes classes
@@ -165,6 +166,17 @@ TRAIN_$(1)-b$(2)k ?= $$(TRAIN_$(1)) --budget $(2)000
 SEG_$(1)-b$(2)k ?= $$(SEG_$(1))
 endef
 $(foreach m,$(BUDGET_BASES),$(foreach b,$(BUDGETS),$(eval $(call budget_row,$(m),$(b)))))
+# the best row's two strengths, chosen on the validation frames: nexusgs-d<D>-p<P> is
+# nexusgs with opacity x 0.<D> per step (decay, as nexusgs-decay) and a dropout rate
+# ramped to 0.<P> (nexusgs-decay-dropout is d995-p10)
+DECAY_GRID ?= 990 995 998
+DROPOUT_GRID ?= 05 10 20
+define decay_dropout_row
+ITERS_nexusgs-d$(1)-p$(2) ?= $$(ITERS_NEXUS)
+IMPORT_nexusgs-d$(1)-p$(2) ?= $$(IMPORT_nexusgs)
+TRAIN_nexusgs-d$(1)-p$(2) ?= $$(TRAIN_nexusgs) $$(subst 0.995,0.$(1),$$(DECAY_FLAGS)) --dropout 0.$(2) --dropout-steps $$(ITERS_NEXUS)
+endef
+$(foreach d,$(DECAY_GRID),$(foreach p,$(DROPOUT_GRID),$(eval $(call decay_dropout_row,$(d),$(p)))))
 STAGE = $(LAUNCH) bash pipelines/stage.sh
 # the run folders of the short schedule are apart from the full one's (runs/table2-short/...)
 SCHED_SUFFIX := $(if $(filter short,$(SCHEDULE)),-short)$(if $(filter 10k,$(SCHEDULE)),-10k)$(if $(filter paper,$(SCHEDULE)),-paper)
