@@ -393,6 +393,12 @@ $BIN/train --scene "$T/s.scene" --out "$T/gc.ckpt" --iters 300 --threads "$THREA
 grep -q '"gnn_refines": 1' "$T/gc.json" && cmp -s "$T/gb.ckpt" "$T/gc.ckpt" && \
     ok "train 200 -> gnn-refine -> train --resume 300 == train 300 with the refinement at 200 (bit-identical; GNN weights and Adam state in the checkpoint): $(head -c 260 "$T/gnn.json")" || \
     bad "gnn-refine composition differs from the in-loop refinement ($(cat "$T/gnn.json"))"
+# the refinement's backward sums its attention and edge-weight gradients per fixed block of
+# nodes: 1 and 3 threads give the checkpoint of $THREADS
+for th in 1 3; do $BIN/train --scene "$T/s.scene" --out "$T/gt$th.ckpt" --iters 300 --threads $th --seed 3 --densify-from 100 --quiet "${GF[@]}" > /dev/null; done
+cmp -s "$T/gc.ckpt" "$T/gt1.ckpt" && cmp -s "$T/gc.ckpt" "$T/gt3.ckpt" && \
+    ok "train with a GNN refinement at 200: 1, $THREADS and 3 threads give one checkpoint" || \
+    bad "the thread count changes the checkpoint of a run with a GNN refinement"
 # the prior events of a run (train --events): one line per cycle, grace end, refinement;
 # stopped at 150 and resumed, the same lines as the straight run (times aside)
 EF=(--densify-from 100 --topo-every 100 --topo-from 100 --topo-smin 20 --topo-grace 100 --gnn-every 50 --gnn-from 250

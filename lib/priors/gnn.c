@@ -275,7 +275,13 @@ int gnn_backward(Gnn *g, const GnnGraph *gg, const real *x, const real *e, GnnCa
     colsum(G + s->c1, c->dh2, n, H, threads);
     matmul_dw(G + s->M1, c->h[GNN_LAYERS], c->dh2, n, H, H, threads);
     matmul_dx(c->dh, c->dh2, P + s->M1, n, H, H, 0, threads);    /* dh = dL/dh3 */
-    real *part = tg_alloc((size_t)threads * (H + (size_t)de * H) * sizeof(real));
+    /* the attention vector's and edge weights' gradients are summed per block of
+     * GNN_SUM_BLOCK nodes, then over the blocks in their order: the same bits at any
+     * thread count */
+    enum { GNN_SUM_BLOCK = 64 };
+    int nblk = (n + GNN_SUM_BLOCK - 1) / GNN_SUM_BLOCK;
+    size_t pw = H + (size_t)de * H;
+    real *part = tg_alloc(((size_t)nblk + 1) * pw * sizeof(real));
     if (!part) return -1;
     for (int l = GNN_LAYERS - 1; l >= 0; l--) {
         int fin = l == 0 ? s->d_in : H, nh = s->heads[l], F = H / nh;
@@ -284,14 +290,13 @@ int gnn_backward(Gnn *g, const GnnGraph *gg, const real *x, const real *e, GnnCa
         real *dpre = c->dh2, *ds = c->dz;   /* ds: [ne, nh] */
         for (size_t i = 0; i < (size_t)n * H; i++) dpre[i] = c->dh[i] * (1 - hout[i] * hout[i]);
         colsum(G + s->bv[l], dpre, n, H, threads);
-        memset(part, 0, (size_t)threads * (H + (size_t)de * H) * sizeof(real));
+        memset(part, 0, (size_t)nblk * pw * sizeof(real));
         /* pass 1, per node i (its own row): dalpha, softmax backward -> ds, dz -> dP_i, de, da, dWe */
-        #pragma omp parallel num_threads(threads)
-        {
-            int t = omp_get_thread_num();
-            real *da = part + (size_t)t * (H + (size_t)de * H), *dWe = da + H;
-            #pragma omp for schedule(static)
-            for (int i = 0; i < n; i++) {
+        #pragma omp parallel for num_threads(threads) schedule(static)
+        for (int blk = 0; blk < nblk; blk++) {
+            real *da = part + (size_t)blk * pw, *dWe = da + H;
+            int i0 = blk * GNN_SUM_BLOCK, i1 = i0 + GNN_SUM_BLOCK < n ? i0 + GNN_SUM_BLOCK : n;
+            for (int i = i0; i < i1; i++) {
                 real z[1024], dot[64];
                 int e0 = gg->off[i], e1 = gg->off[i + 1];
                 const real *dp = dpre + (size_t)i * H;
@@ -330,8 +335,8 @@ int gnn_backward(Gnn *g, const GnnGraph *gg, const real *x, const real *e, GnnCa
                 }
             }
         }
-        for (int t = 0; t < threads; t++) {   /* fixed-order reduction of the per-thread sums */
-            const real *da = part + (size_t)t * (H + (size_t)de * H);
+        for (int blk = 0; blk < nblk; blk++) {   /* the blocks' sums, in block order */
+            const real *da = part + (size_t)blk * pw;
             for (int b = 0; b < H; b++) G[s->a[l] + b] += da[b];
             for (int b = 0; b < de * H; b++) G[s->We[l] + b] += da[H + b];
         }
