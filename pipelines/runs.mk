@@ -34,6 +34,7 @@
 #   nexusgs-decay-dropout-warp   decay, dropout and the warp loss
 #   <method>-b<N>k   <method> held to a budget of N thousand Gaussians (train --budget)
 #   nexusgs-d<D>-p<P>  decay 0.<D> and dropout 0.<P>: the grid the best row's strengths come from
+#   nexusgs-decay-dropout-sh<D>  the best row with SH up to degree D (0 or 1) instead of 3
 # A row that makes an inert prior act (the paper-tables issue's diagnosis):
 #   tasgs-graphlab   SRB with the model-free graph labels (seg-labels --method graph: regions
 #                    of this scene) instead of ENet's Cityscapes classes
@@ -177,6 +178,14 @@ IMPORT_nexusgs-d$(1)-p$(2) ?= $$(IMPORT_nexusgs)
 TRAIN_nexusgs-d$(1)-p$(2) ?= $$(TRAIN_nexusgs) $$(subst 0.995,0.$(1),$$(DECAY_FLAGS)) --dropout 0.$(2) --dropout-steps $$(ITERS_NEXUS)
 endef
 $(foreach d,$(DECAY_GRID),$(foreach p,$(DROPOUT_GRID),$(eval $(call decay_dropout_row,$(d),$(p)))))
+# the best row at a lower SH degree (train --sh-degree D): three views pin down little of a
+# colour's view dependence, and degree 1 keeps 12 of the 48 colour values per Gaussian
+ITERS_nexusgs-decay-dropout-sh1 ?= $(ITERS_NEXUS)
+IMPORT_nexusgs-decay-dropout-sh1 ?= $(IMPORT_nexusgs)
+TRAIN_nexusgs-decay-dropout-sh1 ?= $(TRAIN_nexusgs-decay-dropout) --sh-degree 1
+ITERS_nexusgs-decay-dropout-sh0 ?= $(ITERS_NEXUS)
+IMPORT_nexusgs-decay-dropout-sh0 ?= $(IMPORT_nexusgs)
+TRAIN_nexusgs-decay-dropout-sh0 ?= $(TRAIN_nexusgs-decay-dropout) --sh-degree 0
 STAGE = $(LAUNCH) bash pipelines/stage.sh
 # the run folders of the short schedule are apart from the full one's (runs/table2-short/...)
 SCHED_SUFFIX := $(if $(filter short,$(SCHEDULE)),-short)$(if $(filter 10k,$(SCHEDULE)),-10k)$(if $(filter paper,$(SCHEDULE)),-paper)
