@@ -14,7 +14,8 @@ DOWNSAMPLE ?= 4
 ITERS ?= 7000
 SFM_FLAGS ?=
 TRAIN_FLAGS ?=
-STAGE = bash pipelines/stage.sh
+# exec: a SIGTERM to make reaches stage.sh (see runs.mk)
+STAGE = exec bash pipelines/stage.sh
 ifeq ($(PHOTOS),)
 $(error usage: make photos PHOTOS=DIR (DIR/images/ holds the photos) [OUT=runs/photos] [VIEWS=0] [DOWNSAMPLE=4] [ITERS=7000] [SFM_FLAGS=...] [TRAIN_FLAGS=...])
 endif

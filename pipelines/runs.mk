@@ -186,7 +186,9 @@ TRAIN_nexusgs-decay-dropout-sh1 ?= $(TRAIN_nexusgs-decay-dropout) --sh-degree 1
 ITERS_nexusgs-decay-dropout-sh0 ?= $(ITERS_NEXUS)
 IMPORT_nexusgs-decay-dropout-sh0 ?= $(IMPORT_nexusgs)
 TRAIN_nexusgs-decay-dropout-sh0 ?= $(TRAIN_nexusgs-decay-dropout) --sh-degree 0
-STAGE = $(LAUNCH) bash pipelines/stage.sh
+# exec: make's shell becomes the stage, so a SIGTERM to make (which make passes to its
+# children) reaches stage.sh, which stops the tool (train saves) before make exits
+STAGE = exec $(LAUNCH) bash pipelines/stage.sh
 # the run folders of the short schedule are apart from the full one's (runs/table2-short/...)
 SCHED_SUFFIX := $(if $(filter short,$(SCHEDULE)),-short)$(if $(filter 10k,$(SCHEDULE)),-10k)$(if $(filter paper,$(SCHEDULE)),-paper)
 

@@ -676,6 +676,20 @@ if make -s "${P2[@]}" table2 > "$T/t2.txt" 2>&1 && [ -f "$T/t2res/table.md" ] &&
     grep -q "is not the binary this run started with" "$T/t2c.txt" && [ -f "$r/model.ckpt" ] && ! tail -1 "$r/commands.txt" | grep -q -- --resume \
         && ok "a partial checkpoint of another train binary (train.binary) is not resumed: the run starts again" \
         || bad "train binary change: $(cat "$T/t2c.txt"; tail -1 "$r/commands.txt")"
+    # a make stopped with SIGTERM in the middle of a TAS-GS train (every prior on) and run
+    # again resumes and ends on the checkpoint of the run that was not stopped
+    P3=("${P2[@]}" OUT="$T/t2s" ITERS_tasgs=400 TRAIN_tasgs="--lambda-opacity 0.01 --topo-every 50 --topo-from 50 --topo-smin 20 --gnn-every 100 --gnn-from 200 --gnn-steps 2 --lambda-sem 1 --sem-from 100")
+    rs=$T/t2s/synth_3v_tasgs_s0
+    make -s "${P3[@]}" "$rs/model.ckpt" > /dev/null 2>&1 && mv "$rs/model.ckpt" "$T/t2s_straight.ckpt" && rm -f "$rs/events.jsonl"
+    make -s "${P3[@]}" "$rs/model.ckpt" > "$T/t2s.txt" 2>&1 &
+    mp=$!
+    for i in $(seq 1 600); do [ -s "$rs/events.jsonl" ] && break; sleep 0.05; done
+    kill -TERM $mp; wait $mp; mrc=$?
+    stopped=$(grep -o '"interrupted": true' "$rs/train.json" 2>/dev/null)
+    make -s "${P3[@]}" "$rs/model.ckpt" > "$T/t2s2.txt" 2>&1
+    if [ $mrc -ne 0 ] && [ -n "$stopped" ] && tail -1 "$rs/commands.txt" | grep -q -- "--resume" && cmp -s "$T/t2s_straight.ckpt" "$rs/model.ckpt"; then
+        ok "make stopped with SIGTERM during a TAS-GS train (at iteration $(grep -o '"iter": [0-9]*' "$rs/train.attempts.jsonl" | sed -n 2p | cut -d' ' -f2) of 400), then run again: it resumes, and the checkpoint is the unstopped run's (bit-identical)"
+    else bad "make SIGTERM + resume: make rc $mrc, train report '$stopped', last command $(tail -1 "$rs/commands.txt" | head -c 200), $(cat "$T/t2s2.txt" | tail -3)"; fi
 else bad "make table2 (tiny): $(tail -5 "$T/t2.txt")"; fi
 
 }
