@@ -13,11 +13,13 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
         uint32_t s0 = c->bins.tile_start[t], s1 = c->bins.tile_start[t + 1], kend = 0;
         vi act[NVT];
         int nact = 0;
+        uint64_t live = 0;   /* bit v: a lane of vector v still composites */
         for (int v = 0; v < NVT; v++) {
             for (int l = 0; l < VW; l++) {
                 int x = ox + PIX_X(v, l), y = oy + PIX_Y(v), in = x < W && y < H;
                 act[v][l] = in ? -1 : 0;
                 nact += in;
+                live |= (uint64_t)in << v;
             }
             T[v] = (vf){0} + 1; C0[v] = C1[v] = C2[v] = D[v] = (vf){0};
             last[v] = (vf){0} + (real)(s1 - s0);
@@ -28,7 +30,9 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
         for (uint32_t k = s0; k < s1 && nact > 0; k++) {
             if (k + 8 < s1) __builtin_prefetch(&c->bins.psplat[k + 8], 0, 3);   /* the record's first load stalled */
             const Splat *s = &c->bins.psplat[k];
-            uint64_t span = splat_span(s, ox, oy);
+            /* vectors whose lanes have all stopped (or are outside the image) are left
+             * out: their alpha would be masked to 0, which composites nothing */
+            uint64_t span = splat_span(s, ox, oy) & live;
             if (!span) continue;
             real b1r[TILE], c0r[TILE];
             splat_rows(s, oy, b1r, c0r, NULL);
@@ -69,6 +73,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                         last[p] = vsel(f, (vf){0} + kk, last[p]);
                         act[p] &= ~f;
                         nact -= __builtin_popcountll(vmask(f));
+                        if (!vmask(act[p])) live &= ~(1ull << p);
                     }
                 }
                 if (want_sig) c->saved.esig[c->bins.rpos[k]] = hsum(wsum);
