@@ -2,8 +2,10 @@
 """tables.py TARGET RESULTS_DIR RUN.json...: RESULTS_DIR/table.md and table.csv for one of
 the pipelines (table2: LLFF, table3: Mip-NeRF 360, ablation, quality: the base-quality rows) from the runs that exist: one
 row per scene x views x method (mean +- std over the seeds run, and how many), then the
-mean over the scenes present beside the paper's number for the same row where this project
-quotes it. The paper averages 8 LLFF / 7-9 Mip-NeRF 360 scenes; we average what is present."""
+mean over the scenes present (LLFF: over the benchmark-format scenes apart from all of them)
+beside the paper's number for the same row where this project quotes it, and the paired
+differences of rows over the (scene, seed) pairs both ran. The paper averages 8 LLFF / 7-9
+Mip-NeRF 360 scenes; we average what is present."""
 import collections, csv, json, math, os, sys
 
 target, res, runs = sys.argv[1], sys.argv[2], [r for r in sys.argv[3:] if os.path.exists(r)]
@@ -44,18 +46,53 @@ for (meth, v, it, sc), g in sorted(by.items(), key=lambda kv: key(kv[0])):
 out += ["", f"Mean over the scenes present (the paper: {SCENES}):", "",
         "| method | views | iters | scenes | PSNR | SSIM | " + ("delta PSNR | " if target == "ablation" else "") + "paper PSNR | paper SSIM |",
         "|---|---|---|---|---|---|" + ("---|" if target == "ablation" else "") + "---|---|"]
-scenes = collections.defaultdict(list)
+# the scene's layout, from its import command: the LLFF benchmark format (--llff: the poses
+# the published numbers use) or a COLMAP model (--colmap: our own poses, comparable between
+# our methods only); LLFF means are given over the benchmark scenes apart from all of them
+def layout(r):
+    imp = next((c for c in r.get("commands", []) if "colmap-import" in c), "")
+    return "colmap" if " --colmap " in imp else "llff"
+scenes, lay = collections.defaultdict(list), {}
 for (meth, v, it, sc), g in by.items():
     scenes[(meth, v, it)].append((sc, sum(x["psnr"] for x in g) / len(g), sum(x["ssim"] for x in g) / len(g)))
+    lay[sc] = layout(g[0])
+subsets = lambda g: ([[x for x in g if lay[x[0]] == "llff"], g] if target != "table3" and
+                     any(lay[x[0]] == "colmap" for x in g) and any(lay[x[0]] == "llff" for x in g) else [g])
 prev = {}
-for (meth, v, it), g in sorted(scenes.items(), key=lambda kv: key(kv[0])):
-    pp, mp = PAPER.get((meth, v), (None, None)), sum(x[1] for x in g) / len(g)
-    d = ""
-    if target == "ablation":   # against the row above, over the same scenes
-        d = "- | " if v not in prev or prev[v][1] != sorted(x[0] for x in g) else f"{mp - prev[v][0]:+.2f} | "
-        prev[v] = (mp, sorted(x[0] for x in g))
-    out.append(f"| {name(meth)} | {v} | {it} | {', '.join(sorted(x[0] for x in g))} | {mp:.2f} | "
-               f"{sum(x[2] for x in g) / len(g):.3f} | {d}{f(pp[0], 0, 2)} | {f(pp[1], 0, 3)} |")
+for (meth, v, it), g0 in sorted(scenes.items(), key=lambda kv: key(kv[0])):
+    for g in subsets(g0):
+        pp, mp = PAPER.get((meth, v), (None, None)), sum(x[1] for x in g) / len(g)
+        sn = sorted(x[0] for x in g)
+        d = ""
+        if target == "ablation":   # against the row above, over the same scenes
+            d = "- | " if (v, tuple(sn)) not in prev else f"{mp - prev[(v, tuple(sn))]:+.2f} | "
+        prev[(v, tuple(sn))] = mp
+        out.append(f"| {name(meth)} | {v} | {it} | {', '.join(sn)} | {mp:.2f} | "
+                   f"{sum(x[2] for x in g) / len(g):.3f} | {d}{f(pp[0], 0, 2)} | {f(pp[1], 0, 3)} |")
+# paired comparisons over the (scene, seed) pairs both rows ran, against the seed spread
+# (the mean over scenes of the per-scene std of either row's seeds, where it has two or more)
+PAIRS = [("tasgs", "nexusgs"), ("best", "nexusgs"), ("nexusgs-decay-dropout", "nexusgs"), ("tasgs-decay-dropout", "best")]
+pair_lines = []
+for a, b in PAIRS:
+    for v, ita in sorted({(k[1], k[2]) for k in by if k[0] == a}):
+        itb = max((k[2] for k in by if k[0] == b and k[1] == v), default=None)   # b at its longest schedule
+        ra = {(x["scene"], x["seed"]): x for k, g in by.items() if k[:3] == (a, v, ita) for x in g}
+        rb = {(x["scene"], x["seed"]): x for k, g in by.items() if k[:3] == (b, v, itb) for x in g}
+        common = sorted(set(ra) & set(rb))
+        if not common: continue
+        dd = [ra[c]["psnr"] - rb[c]["psnr"] for c in common]
+        dv = [ra[c]["val_psnr"] - rb[c]["val_psnr"] for c in common if ra[c].get("val_psnr") and rb[c].get("val_psnr")]
+        stds = [ms([x["psnr"] for x in g])[1] for k, g in by.items() if k[:3] in ((a, v, ita), (b, v, itb)) and len(g) > 1]
+        spread = sum(stds) / len(stds) if stds else None
+        md, sd = ms(dd)
+        verdict = "no seed spread yet (one seed per scene)" if spread is None else \
+                  ("outside" if abs(md) > spread else "inside") + f" the seed spread ({spread:.2f})"
+        pair_lines.append(f"| {name(a)} ({ita}) - {name(b)} ({itb}) | {v} | {len(common)} | {', '.join(f'{c[0]} s{c[1]}' for c in common)} | "
+                          f"{md:+.2f} | {f(sd, 0, 2) if len(dd) > 1 else 'n/a'} | {format(ms(dv)[0], '+.2f') if dv else 'n/a'} | {verdict} |")
+if pair_lines:
+    out += ["", "Paired differences over the (scene, seed) pairs both rows ran (test PSNR; val: the validation frames):", "",
+            "| pair (iterations) | views | pairs | which | mean test delta | std | mean val delta | against the seed spread |",
+            "|---|---|---|---|---|---|---|---|"] + pair_lines
 out += ["", "LPIPS is n/a where eval-metrics ran without a weights file (see README); 'n/a' paper cells",
         "are numbers not quoted in this project's issues."]
 if target == "ablation":
