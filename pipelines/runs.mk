@@ -42,7 +42,8 @@
 #                    prior-free pair (opacity decay, DropGaussian): whether the priors add
 #                    to the best row, and a TAS-GS whose Gaussian count the decay decides
 #   best             the best configuration chosen so far on the validation frames
-#                    (results/quality/README.md): nexusgs-decay-dropout
+#                    (results/quality/README.md): nexusgs-decay-dropout, 10k iterations
+#                    at SCHEDULE=paper too (its count was chosen there)
 # Every run also scores its validation frames (neither test nor training views):
 # val_metrics.json; choices are made there, never on the test views.
 # Schedules: SCHEDULE=full (3DGS 10k iterations, the NexusGS family 5000, topology every
@@ -103,7 +104,9 @@ IMPORT_topo ?= $(IMPORT_nexusgs)
 IMPORT_gnn ?= $(IMPORT_nexusgs)
 IMPORT_tasgs ?= $(IMPORT_nexusgs)
 ITERS_nexusgs-dropout ?= $(ITERS_NEXUS)
-ITERS_best ?= $(ITERS_NEXUS)
+# best's iteration count was chosen on the validation frames (fern, flower: 10k above 30k),
+# so at the paper's schedule it trains 10k iterations, its schedule compressed into them
+ITERS_best ?= $(if $(filter paper,$(SCHEDULE)),10000,$(ITERS_NEXUS))
 IMPORT_best ?= $(IMPORT_nexusgs)
 ITERS_nexusgs-decay ?= $(ITERS_NEXUS)
 IMPORT_nexusgs-dropout ?= $(IMPORT_nexusgs)
@@ -122,7 +125,7 @@ TRAIN_topo ?= $(TRAIN_opacity) $(TOPO_SCHED)
 TRAIN_gnn ?= $(TRAIN_topo) $(GNN_FLAGS)
 TRAIN_tasgs ?= $(TRAIN_gnn) $(SRB_FLAGS)
 TRAIN_nexusgs-dropout ?= $(TRAIN_nexusgs) --dropout 0.1 --dropout-steps $(ITERS_NEXUS)
-TRAIN_best ?= $(TRAIN_nexusgs-decay-dropout)
+TRAIN_best ?= $(TRAIN_nexusgs) $(DECAY_FLAGS) --dropout 0.1 --dropout-steps $(ITERS_best)
 DECAY_FLAGS ?= --opacity-decay 0.995 --opacity-reset 100000000 --opacity-reset-first 100000000
 DECAY_DROPOUT_FLAGS ?= $(DECAY_FLAGS) --dropout 0.1 --dropout-steps $(ITERS_NEXUS)
 TRAIN_nexusgs-decay ?= $(TRAIN_nexusgs) $(DECAY_FLAGS)
