@@ -42,8 +42,9 @@
 #                    prior-free pair (opacity decay, DropGaussian): whether the priors add
 #                    to the best row, and a TAS-GS whose Gaussian count the decay decides
 #   best             the best configuration chosen so far on the validation frames
-#                    (results/quality/README.md): nexusgs-decay-dropout, 10k iterations
-#                    at SCHEDULE=paper too (its count was chosen there)
+#                    (results/quality/README.md): nexusgs-d995-p20 (decay and a dropout
+#                    rate ramped to 0.2), 10k iterations at SCHEDULE=paper too (its
+#                    count was chosen there)
 # Every run also scores its validation frames (neither test nor training views):
 # val_metrics.json; choices are made there, never on the test views.
 # Schedules: SCHEDULE=full (3DGS 10k iterations, the NexusGS family 5000, topology every
@@ -125,7 +126,7 @@ TRAIN_topo ?= $(TRAIN_opacity) $(TOPO_SCHED)
 TRAIN_gnn ?= $(TRAIN_topo) $(GNN_FLAGS)
 TRAIN_tasgs ?= $(TRAIN_gnn) $(SRB_FLAGS)
 TRAIN_nexusgs-dropout ?= $(TRAIN_nexusgs) --dropout 0.1 --dropout-steps $(ITERS_NEXUS)
-TRAIN_best ?= $(TRAIN_nexusgs) $(DECAY_FLAGS) --dropout 0.1 --dropout-steps $(ITERS_best)
+TRAIN_best ?= $(TRAIN_nexusgs) $(DECAY_FLAGS) --dropout 0.2 --dropout-steps $(ITERS_best)
 DECAY_FLAGS ?= --opacity-decay 0.995 --opacity-reset 100000000 --opacity-reset-first 100000000
 DECAY_DROPOUT_FLAGS ?= $(DECAY_FLAGS) --dropout 0.1 --dropout-steps $(ITERS_NEXUS)
 TRAIN_nexusgs-decay ?= $(TRAIN_nexusgs) $(DECAY_FLAGS)
@@ -174,7 +175,7 @@ $(foreach m,$(BUDGET_BASES),$(foreach b,$(BUDGETS),$(eval $(call budget_row,$(m)
 # nexusgs with opacity x 0.<D> per step (decay, as nexusgs-decay) and a dropout rate
 # ramped to 0.<P> (nexusgs-decay-dropout is d995-p10)
 DECAY_GRID ?= 990 995 998
-DROPOUT_GRID ?= 05 10 20
+DROPOUT_GRID ?= 05 10 20 30
 define decay_dropout_row
 ITERS_nexusgs-d$(1)-p$(2) ?= $$(ITERS_NEXUS)
 IMPORT_nexusgs-d$(1)-p$(2) ?= $$(IMPORT_nexusgs)
