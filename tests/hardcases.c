@@ -318,8 +318,13 @@ static void lanes_check(void) {
     render_ctx_init(&probe, 1);
     probe.blend_lanes = 16;
     int wide = render_blend_lanes(&probe);
+    probe.blend_lanes = 8;
+    int narrow = render_blend_lanes(&probe);
     render_ctx_free(&probe);
-    if (wide != 16) { printf("ok   blend lanes: this CPU (or build) has no 16-lane blend, only the %d-lane one runs\n", wide); return; }
+    if (wide != 16 || narrow != 8) {   /* a portable build on a CPU without AVX-512, or NATIVE=1 on one with it */
+        printf("ok   blend lanes: this CPU and build run one blend, of %d lanes\n", wide);
+        return;
+    }
     const int n = 3000, K = SH_STRIDE;
     Set s;
     float *dimg;
@@ -357,7 +362,7 @@ static void lanes_check(void) {
     }
     CHECK(ok && di <= 1e-6 && dg <= 1e-5 && finite_all(grad[1], glen),
           "blend lanes: 16 (AVX-512) against 8 on %d splats: image and alpha within %.1e, gradients within %.1e of each kind's "
-          "largest; lane evaluations %llu and %llu (16-lane rows evaluate whole tile rows)", n, di, dg,
+          "largest; lane evaluations %llu and %llu (16 lanes in 4 x 4 blocks)", n, di, dg,
           (unsigned long long)evals[0], (unsigned long long)evals[1]);
     for (int v = 0; v < 2; v++) { free(img[v]); free(alp[v]); free(grad[v]); }
     free(dimg);

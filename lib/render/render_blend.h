@@ -40,11 +40,44 @@
 #define BLEND_API(f) f
 #endif
 
-/* The pixel state of a tile is NVT vectors, column-block major: vector p = q TILE + r holds
- * row r, columns q VW .. q VW + VW - 1 (so the vectors of one column block are consecutive
- * bits of a span mask). */
-#define PIX_X(p, l) ((p) / TILE * VW + (l))
-#define PIX_Y(p) ((p) % TILE)
+/* The pixel state of a tile is NVT vectors, each a block of BW x BH pixels: a row of 8 (8
+ * lanes), or 4 x 4 (16 lanes: a row of 16 would reach past most splats' chords; results/bench
+ * counts 0.71-0.75x the lanes). Column-block major: vector p = q NBY + r holds the pixels
+ * x = q BW + l % BW, y = r BH + l / BW of its lanes l (so the vectors of one column block
+ * are consecutive bits of a span mask, and share the lanes' dx). */
+#if VB == 64 && !defined(TG_DOUBLE)   /* 16 float lanes */
+#define BH 4
+#else
+#define BH 1
+#endif
+#define BW (VW / BH)
+#define NBX (TILE / BW)          /* column blocks */
+#define NBY (TILE / BH)          /* row blocks */
+#define PIX_X(p, l) ((p) / NBY * BW + (l) % BW)
+#define PIX_Y(p, l) ((p) % NBY * BH + (l) / BW)
+/* lane l's pixel in an image of width W, from lane 0's */
+#define LANE_OFF(l, W) ((size_t)((l) / BW) * (W) + (l) % BW)
+/* a vector's lanes from (load) or to (store) the image at lane 0's pixel i */
+static inline vf vload_block(const real *src, size_t i, int W) {
+    vf v;
+    for (int r = 0; r < BH; r++) memcpy((real *)&v + r * BW, src + i + (size_t)r * W, BW * sizeof(real));
+    return v;
+}
+static inline void vstore_block(real *dst, size_t i, int W, vf v) {
+    for (int r = 0; r < BH; r++) memcpy(dst + i + (size_t)r * W, (const real *)&v + r * BW, BW * sizeof(real));
+}
+/* a row constant (b1, c0 or dy of splat_rows, one per tile row) at the lanes of row block
+ * r: a broadcast for row vectors, a permute of the tile's 16 rows for 4 x 4 blocks */
+#if BH == 1
+typedef real rowc;
+#define ROWC(a, r) ((a)[r])
+#else
+typedef vf rowc;
+static inline vf ROWC(const real *a, int r) {
+    const __m512i base = _mm512_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3);
+    return (vf)_mm512_permutexvar_ps(_mm512_add_epi32(base, _mm512_set1_epi32(BH * r)), _mm512_loadu_ps(a));
+}
+#endif
 
 #define NRV (TILE / VW)          /* vectors of rows */
 /* The falloff's row constants: at row r of the tile (dy = y - py), power = dx (-0.5 A dx +
@@ -83,9 +116,15 @@ static inline uint64_t splat_span(const Splat *s, int ox, int oy) {
         vf pad = SPLAT_PAD((xc < 0 ? -xc : xc) + vabs(bv) + h + (real)TILE);
         vf lo = mid - h - pad, hi = mid + h + pad;
         vi rows = hh >= 0;   /* within the ellipse's y-extent, inside the reach box */
-        for (int q = 0; q < NVR; q++) {
-            vi need = rows & (hi >= (real)(q * VW)) & (lo <= (real)(q * VW + VW - 1));
+        for (int q = 0; q < NBX; q++) {
+            vi need = rows & (hi >= (real)(q * BW)) & (lo <= (real)(q * BW + BW - 1));
+#if BH == 1
             m |= vmask(need) << (q * TILE + j * VW);
+#else       /* the 16 rows' bits, four to a row block: bit r of the block's 4 if any of them */
+            uint64_t b = vmask(need);
+            b |= b >> 1; b |= b >> 2;
+            m |= (uint64_t)_pext_u32((uint32_t)b, 0x1111u) << (q * NBY);
+#endif
         }
     }
     return m;
@@ -93,7 +132,7 @@ static inline uint64_t splat_span(const Splat *s, int ox, int oy) {
 
 /* The Gaussian falloff of one splat at a row of lanes, and its clamped alpha: the one
  * place forward and backward compute them, so both passes see the same alpha bits. */
-static inline vf splat_power(vf dx, real A, real b1, real c0) {
+static inline vf splat_power(vf dx, real A, rowc b1, rowc c0) {
     /* -0.5 (A dx^2 + C dy^2) - B dx dy in Horner form, b1 and c0 from splat_rows */
     return dx * ((real)-0.5 * A * dx + b1) + c0;
 }

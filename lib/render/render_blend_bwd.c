@@ -28,26 +28,26 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
     /* n0..n2: the colour behind the next contributor to meet (back to front),
      * n_next = a c + (1 - a) n after each contributor (alpha a, colour c) */
     vf T[NVT], Tf[NVT], n0v[NVT], n1v[NVT], n2v[NVT];
-    vf g0[NVT], g1[NVT], g2[NVT], bgTf[NVT], last[NVT], px[NVR];
+    vf g0[NVT], g1[NVT], g2[NVT], bgTf[NVT], last[NVT], px[NBX];
     vf gz[NVT], ga[NVT], n3v[NVT];   /* the depth term's dL/dD, dL/dA, and its channel behind */
     const int full = ox + TILE <= W && oy + TILE <= H;
     for (int v = 0; v < NVT; v++) {
-        if (full) {   /* whole rows of lanes: vector loads (the lane by lane path stalls on them) */
-            size_t i = (size_t)(oy + PIX_Y(v)) * W + ox + PIX_X(v, 0);
+        if (full) {   /* whole rows of a block's lanes: vector loads (the lane by lane path stalls on them) */
+            size_t i = (size_t)(oy + PIX_Y(v, 0)) * W + ox + PIX_X(v, 0);
             real lr[VW];
-            memcpy(&T[v], c->saved.T_final + i, sizeof(vf)); Tf[v] = T[v];
-            memcpy(&g0[v], d_rgb + i, sizeof(vf));
-            memcpy(&g1[v], d_rgb + (size_t)W * H + i, sizeof(vf));
-            memcpy(&g2[v], d_rgb + 2 * (size_t)W * H + i, sizeof(vf));
-            if (has_z) { memcpy(&gz[v], dz->dD + i, sizeof(vf)); memcpy(&ga[v], dz->dA + i, sizeof(vf)); }
+            T[v] = Tf[v] = vload_block(c->saved.T_final, i, W);
+            g0[v] = vload_block(d_rgb, i, W);
+            g1[v] = vload_block(d_rgb + (size_t)W * H, i, W);
+            g2[v] = vload_block(d_rgb + 2 * (size_t)W * H, i, W);
+            if (has_z) { gz[v] = vload_block(dz->dD, i, W); ga[v] = vload_block(dz->dA, i, W); }
             for (int l = 0; l < VW; l++) {
-                uint32_t nc = c->saved.n_contrib[i + l];
+                uint32_t nc = c->saved.n_contrib[i + LANE_OFF(l, W)];
                 lr[l] = (real)nc;
             }
             memcpy(&last[v], lr, sizeof(vf));
         } else
         for (int l = 0; l < VW; l++) {
-            int x = ox + PIX_X(v, l), y = oy + PIX_Y(v), in = x < W && y < H;
+            int x = ox + PIX_X(v, l), y = oy + PIX_Y(v, l), in = x < W && y < H;
             size_t i = in ? (size_t)y * W + x : 0;
             T[v][l] = Tf[v][l] = in ? c->saved.T_final[i] : 1;
             last[v][l] = in ? (real)c->saved.n_contrib[i] : 0;
@@ -60,8 +60,8 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
         n0v[v] = n1v[v] = n2v[v] = (vf){0};
         if (has_z) n3v[v] = (vf){0};
     }
-    for (int v = 0; v < NVR; v++)
-        for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
+    for (int v = 0; v < NBX; v++)
+        for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * BW + l % BW);
     uint32_t s0 = c->bins.tile_start[t];
     for (int64_t k = (int64_t)c->saved.tile_kend[t] - 1; k >= 0; k--) {
         /* the gradient records are scattered (Gaussian-major), and the splats are read
@@ -91,8 +91,8 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
             splat_rows(s, oy, b1r, c0r, dyr);
             for (uint64_t sp = span; sp; sp &= sp - 1) {
                 int p = __builtin_ctzll(sp);
-                vf dx = gx - px[p / TILE];
-                vf power = splat_power(dx, A, b1r[PIX_Y(p)], c0r[PIX_Y(p)]);
+                vf dx = gx - px[p / NBY];
+                vf power = splat_power(dx, A, ROWC(b1r, p % NBY), ROWC(c0r, p % NBY));
                 vf G = splat_G(power);
                 vf al = splat_alpha(G, o);
                 /* kf < last: the forward composited lane l at entry k iff it passes the alpha
@@ -123,17 +123,19 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
             }
             /* the sums in a third pass, apart from the state updates (in named
              * locals, which stay in registers; an indexed array of them was kept in
-             * memory, at the same measured speed). A column block's lanes share dx, and
-             * a vector's lanes share dy: per block, per lane, the sums of q, q dy and q dy^2
-             * over its rows; the moments in dx are taken from them once per block. */
+             * memory, at the same measured speed). The vectors of a column block have the
+             * same dx lane by lane, and those of a row block the same dy (one value for a
+             * row vector, four rows for a 4 x 4 block): per column block, per lane, the sums
+             * of q, q dy and q dy^2 over its vectors; the moments in dx are taken from them
+             * once per column block. */
             vf a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0}, a4 = {0}, a5 = {0}, a6 = {0}, a7 = {0}, a8 = {0}, a9 = {0};
-            for (int qb = 0; qb < NVR; qb++) {
-                uint64_t sb = span >> (qb * TILE) & ((1ull << TILE) - 1);
+            for (int qb = 0; qb < NBX; qb++) {
+                uint64_t sb = span >> (qb * NBY) & ((1ull << NBY) - 1);
                 if (!sb) continue;
                 vf s0 = {0}, s1 = {0}, s2 = {0};
                 for (; sb; sb &= sb - 1) {
-                    int r = __builtin_ctzll(sb), p = qb * TILE + r;
-                    real dy = dyr[r];
+                    int r = __builtin_ctzll(sb), p = qb * NBY + r;
+                    rowc dy = ROWC(dyr, r);
                     vf w = Gv[p], q = alv[p], qdy = q * dy;
                     s0 += q;
                     s1 += qdy;

@@ -9,14 +9,14 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
     uint64_t pairs = 0;
     {
         int ox = (t % c->bins.tw) * TILE, oy = (t / c->bins.tw) * TILE;
-        vf T[NVT], C0[NVT], C1[NVT], C2[NVT], D[NVT], last[NVT], px[NVR];
+        vf T[NVT], C0[NVT], C1[NVT], C2[NVT], D[NVT], last[NVT], px[NBX];
         uint32_t s0 = c->bins.tile_start[t], s1 = c->bins.tile_start[t + 1], kend = 0;
         vi act[NVT];
         int nact = 0;
         uint64_t live = 0;   /* bit v: a lane of vector v still composites */
         for (int v = 0; v < NVT; v++) {
             for (int l = 0; l < VW; l++) {
-                int x = ox + PIX_X(v, l), y = oy + PIX_Y(v), in = x < W && y < H;
+                int x = ox + PIX_X(v, l), y = oy + PIX_Y(v, l), in = x < W && y < H;
                 act[v][l] = in ? -1 : 0;
                 nact += in;
                 live |= (uint64_t)in << v;
@@ -24,8 +24,8 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
             T[v] = (vf){0} + 1; C0[v] = C1[v] = C2[v] = D[v] = (vf){0};
             last[v] = (vf){0} + (real)(s1 - s0);
         }
-        for (int v = 0; v < NVR; v++)
-            for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * VW + l);
+        for (int v = 0; v < NBX; v++)
+            for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * BW + l % BW);
         memset(c->saved.pvec + s0, 0, (s1 - s0) * sizeof *c->saved.pvec);
         for (uint32_t k = s0; k < s1 && nact > 0; k++) {
             if (k + 8 < s1) __builtin_prefetch(&c->bins.psplat[k + 8], 0, 3);   /* the record's first load stalled */
@@ -50,8 +50,8 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                 vf alv[NVT], wsum = {0};
                 for (uint64_t sp = span; sp; sp &= sp - 1) {
                     int p = __builtin_ctzll(sp);
-                    vf dx = gx - px[p / TILE];
-                    vf power = splat_power(dx, A, b1r[PIX_Y(p)], c0r[PIX_Y(p)]);
+                    vf dx = gx - px[p / NBY];
+                    vf power = splat_power(dx, A, ROWC(b1r, p % NBY), ROWC(c0r, p % NBY));
                     vf al = splat_alpha(splat_G(power), o);
                     vi ok = (al >= (real)(1.0 / 255.0)) & act[p];   /* power > 0: al < 1/255 (splat_G) */
                     alv[p] = vand(ok, al);
@@ -83,20 +83,20 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
         }
         c->saved.tile_kend[t] = kend;
         const int full = ox + TILE <= W && oy + TILE <= H;
-        for (int v = 0; v < NVT && full; v++) {   /* whole rows of lanes: vector stores */
-            size_t i = (size_t)(oy + PIX_Y(v)) * W + ox + PIX_X(v, 0);
+        for (int v = 0; v < NVT && full; v++) {   /* whole rows of a block's lanes: vector stores */
+            size_t i = (size_t)(oy + PIX_Y(v, 0)) * W + ox + PIX_X(v, 0);
             vf r0 = C0[v] + T[v] * bg[0], r1 = C1[v] + T[v] * bg[1], r2 = C2[v] + T[v] * bg[2];
-            memcpy(c->saved.T_final + i, &T[v], sizeof(vf));
-            memcpy(out->rgb + i, &r0, sizeof(vf));
-            memcpy(out->rgb + (size_t)W * H + i, &r1, sizeof(vf));
-            memcpy(out->rgb + 2 * (size_t)W * H + i, &r2, sizeof(vf));
-            for (int l = 0; l < VW; l++) c->saved.n_contrib[i + l] = (uint32_t)last[v][l];
-            if (want_depth) memcpy(out->depth + i, &D[v], sizeof(vf));
-            if (out->alpha) { vf a = 1 - T[v]; memcpy(out->alpha + i, &a, sizeof(vf)); }
+            vstore_block(c->saved.T_final, i, W, T[v]);
+            vstore_block(out->rgb, i, W, r0);
+            vstore_block(out->rgb + (size_t)W * H, i, W, r1);
+            vstore_block(out->rgb + 2 * (size_t)W * H, i, W, r2);
+            for (int l = 0; l < VW; l++) c->saved.n_contrib[i + LANE_OFF(l, W)] = (uint32_t)last[v][l];
+            if (want_depth) vstore_block(out->depth, i, W, D[v]);
+            if (out->alpha) vstore_block(out->alpha, i, W, 1 - T[v]);
         }
         for (int v = 0; v < NVT && !full; v++)
         for (int l = 0; l < VW; l++) {
-            int x = ox + PIX_X(v, l), y = oy + PIX_Y(v);
+            int x = ox + PIX_X(v, l), y = oy + PIX_Y(v, l);
             if (x >= W || y >= H) continue;
             size_t i = (size_t)y * W + x;
             real Tp = T[v][l];
