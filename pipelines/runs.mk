@@ -182,8 +182,8 @@ IMPORT_nexusgs-d$(1)-p$(2) ?= $$(IMPORT_nexusgs)
 TRAIN_nexusgs-d$(1)-p$(2) ?= $$(TRAIN_nexusgs) $$(subst 0.995,0.$(1),$$(DECAY_FLAGS)) --dropout 0.$(2) --dropout-steps $$(ITERS_NEXUS)
 endef
 $(foreach d,$(DECAY_GRID),$(foreach p,$(DROPOUT_GRID),$(eval $(call decay_dropout_row,$(d),$(p)))))
-# the best row at a lower SH degree (train --sh-degree D): three views pin down little of a
-# colour's view dependence, and degree 1 keeps 12 of the 48 colour values per Gaussian
+# the best row at a lower SH degree (train --sh-degree D; degree 1 keeps 12 of the 48
+# colour values per Gaussian): on fern's validation frames degree 1 costs 0.59 dB
 ITERS_nexusgs-decay-dropout-sh1 ?= $(ITERS_NEXUS)
 IMPORT_nexusgs-decay-dropout-sh1 ?= $(IMPORT_nexusgs)
 TRAIN_nexusgs-decay-dropout-sh1 ?= $(TRAIN_nexusgs-decay-dropout) --sh-degree 1
