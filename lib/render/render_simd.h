@@ -15,7 +15,6 @@
 #define VB 32
 #endif
 #define VW (VB / (int)sizeof(real))
-#define NVR (TILE / VW)          /* vectors per tile row */
 #define NVT (NPIX / VW)          /* vectors per tile */
 typedef real vf __attribute__((vector_size(VB), aligned(VB)));
 #ifdef TG_DOUBLE
