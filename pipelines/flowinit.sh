@@ -7,7 +7,8 @@
 #       the known poses (colmap-import --init colmap --views 0), projected into each training
 #       view: the share of reference points whose pixel has a depth (coverage) and the median
 #       and p90 relative depth error there;
-#   (c) the trained PSNR, where pipelines/quality.mk has a row for the variant (QUALITY_ROWS).
+#   (c) the trained PSNR, from the run records of the quality.mk rows whose import is the
+#       variant (flowinit_table.py: ROWS and BEST_ROWS).
 # Each variant's scene and records are in OUT/<scene>/<variant>/, made once (delete a folder to
 # redo it); results/flowinit/table.md is written from them. VARIANTS="nexus mv1" picks some.
 set -euo pipefail
@@ -57,4 +58,4 @@ for scene in $SCENES; do
         echo "flowinit: $scene $name: $(tail -1 "$d/log.txt" | cut -c1-160)" >&2
     done
 done
-/usr/bin/python3 pipelines/flowinit_table.py "$RES" "$OUT" "${QUALITY:-${RUNS:-runs}/quality-10k}" "$SCENES" "${variants[@]%%=*}"
+/usr/bin/python3 pipelines/flowinit_table.py "$RES" "$OUT" "${QUALITY:-results/quality/runs}" "$SCENES" "${variants[@]%%=*}"
