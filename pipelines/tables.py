@@ -21,6 +21,28 @@ PAPER = {"table2": {("3dgs", 3): (19.22, None), ("3dgs", 9): (25.44, None), ("ne
 SCENES = {"table2": "8 LLFF scenes", "ablation": "8 LLFF scenes", "table3": "the Mip-NeRF 360 scenes",
           "quality": "8 LLFF scenes"}[target]
 recs = [json.load(open(r)) for r in runs]
+# rows that are another row's flags under a grid name (runs.mk: best is nexusgs-d995-p20): a
+# run of the grid row counts as a seed of the named row where that row has no run of the seed
+# and its train flags are the named row's (checked against the named row's own records)
+SAME = {"nexusgs-d995-p20": "best"}
+def train_flags(r):
+    cmd = next((c for c in r.get("commands", []) if "/train " in c), "")
+    t = cmd.split()
+    keep, skip = [], {"--scene", "--out", "--seed", "--threads", "--resume", "--events", "--save-every"}
+    i = 0
+    while i < len(t):
+        if t[i] in skip: i += 2; continue
+        if t[i].startswith("--"): keep.append(t[i])
+        elif keep: keep[-1] += "=" + str(float(t[i])) if t[i].replace(".", "", 1).isdigit() else "=" + t[i]
+        i += 1
+    return sorted(keep)
+have = {(r["method"], r["views"], r["iters"], r["scene"], r["seed"]) for r in recs}
+for r in list(recs):
+    m = SAME.get(r["method"])
+    if not m or (m, r["views"], r["iters"], r["scene"], r["seed"]) in have: continue
+    own = [o for o in recs if o["method"] == m and o["iters"] == r["iters"]]
+    if own and all(train_flags(o) == train_flags(r) for o in own):
+        recs.append(dict(r, method=m, alias_of=f"{r['scene']}_{r['views']}v_{r['method']}_s{r['seed']}"))
 by = collections.defaultdict(list)
 for r in recs:
     by[(r["method"], r["views"], r["iters"], r["scene"])].append(r)
@@ -93,6 +115,10 @@ if pair_lines:
     out += ["", "Paired differences over the (scene, seed) pairs both rows ran (test PSNR; val: the validation frames):", "",
             "| pair (iterations) | views | pairs | which | mean test delta | std | mean val delta | against the seed spread |",
             "|---|---|---|---|---|---|---|---|"] + pair_lines
+alias = sorted(r["alias_of"] for r in recs if "alias_of" in r)
+if alias:
+    out += ["", "Counted as seeds of the row their flags are (train's flags compared with that row's own runs): " +
+            ", ".join(f"{a} as {SAME[a.split('_')[2]]}" for a in alias) + "."]
 out += ["", "LPIPS is n/a where eval-metrics ran without a weights file (see README); 'n/a' paper cells",
         "are numbers not quoted in this project's issues."]
 if target == "ablation":
