@@ -235,15 +235,15 @@ typedef struct {
     uint32_t *cursor;           /* [threads][tiles] bin: each thread's tile counts, then fill cursors */
     size_t *hist;               /* [threads][256] bin: radix histograms, then [threads][2] share sizes */
     size_t hcap, nvis;          /* nvis: Gaussians listed in some tile */
-    /* the backward's gradient records, one per list entry, laid out Gaussian-major: Gaussian
-     * i's entries, in tile order, are records goff[i] .. goff[i+1]-1; list entry q writes
-     * record rpos[q] (bin fills both) */
+    /* the backward's gradient records, one per list entry in list order (the blend writes
+     * them in sequence); Gaussian i's entries, in tile order, are the entries lpos[r] for
+     * r = goff[i] .. goff[i+1]-1, which the per-Gaussian sums read (bin fills both) */
     uint32_t *goff;             /* [n+1] */
-    uint32_t *rpos;             /* [npairs] */
+    uint32_t *lpos;             /* [npairs] */
     real *drec;                 /* [npairs][9] dL/dsplat of each entry: x y ca cb cc o r g b (36 bytes a
                                  * Gaussian-tile pair: 10.6 MB for fern's 295k pairs at 100k Gaussians) */
-    real *zrec;                 /* [npairs] dL/dz of each entry at its record (a backward with a depth term) */
-    size_t npairs, pcap, kcap, ccap, pscap, gocap, rpcap, drcap, zrcap;
+    real *zrec;                 /* [npairs] dL/dz of each entry (a backward with a depth term) */
+    size_t npairs, pcap, kcap, ccap, pscap, gocap, lpcap, drcap, zrcap;
     uint64_t *sort_tmp;         /* scratch for sorting */
     size_t sort_cap;
 } RenderBins;
@@ -258,8 +258,8 @@ typedef struct {
     uint32_t *tile_kend;        /* [tiles] 1 + the position of the tile's last entry that coloured a pixel (0: none) */
     uint64_t *pvec;             /* [npairs] the lane vectors (bits, as blend's span) in which the entry
                                  * coloured a pixel or stopped one; the backward evaluates only these (0: skips it) */
-    real *esig;                 /* [npairs] the forward's weight sum of each list entry, at its record
-                                 * (rpos), when RenderOut.sig is asked for */
+    real *esig;                 /* [npairs] the forward's weight sum of each list entry, when
+                                 * RenderOut.sig is asked for */
     size_t pucap, tkcap, escap;
 } RenderSaved;
 

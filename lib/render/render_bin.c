@@ -30,7 +30,7 @@ void render_ctx_free(RenderCtx *c) {
     tg_free(c->proj.splat); tg_free(c->proj.radius); tg_free(c->proj.rect); tg_free(c->proj.brect); tg_free(c->proj.clamped);
     tg_free(c->bins.tile_start); tg_free(c->bins.list); tg_free(c->saved.T_final); tg_free(c->saved.n_contrib);
     tg_free(c->proj.dsplat); tg_free(c->bins.sort_tmp); tg_free(c->bins.keys); tg_free(c->bins.cursor); tg_free(c->bins.psplat); tg_free(c->saved.pvec); tg_free(c->saved.tile_kend); tg_free(c->bins.hist); tg_free(c->proj.dkey);
-    tg_free(c->bins.goff); tg_free(c->bins.rpos); tg_free(c->bins.drec); tg_free(c->proj.bcount); tg_free(c->saved.esig);
+    tg_free(c->bins.goff); tg_free(c->bins.lpos); tg_free(c->bins.drec); tg_free(c->proj.bcount); tg_free(c->saved.esig);
     tg_free(c->bins.zrec); tg_free(c->proj.dz);
     memset(c, 0, sizeof *c);
 }
@@ -124,10 +124,10 @@ static uint64_t *sort_keys_team(uint64_t *a, uint64_t *tmp, size_t n, size_t *hi
 
 /* bin's fill: Gaussian i's next entry in the tile whose cursor is cur, and its record (the
  * Gaussian's records in tile order) */
-static inline void bin_put(uint32_t *restrict list, uint32_t *restrict rpos, uint32_t *cur, uint32_t i, uint32_t *rec) {
+static inline void bin_put(uint32_t *restrict list, uint32_t *restrict lpos, uint32_t *cur, uint32_t i, uint32_t *rec) {
     uint32_t q = (*cur)++;
     list[q] = i;
-    rpos[q] = (*rec)++;
+    lpos[(*rec)++] = q;
 }
 /* The tile lists: every visible Gaussian is sorted once by (depth, index), then appended in
  * that order to the list of each tile its rect covers, so each list comes out in (depth,
@@ -173,7 +173,7 @@ int bin_tiles(RenderCtx *c, int n) {
                      render_grow((void **)&c->bins.keys, &c->bins.kcap, nvis + 1, sizeof(uint64_t)) < 0 ||
                      render_grow((void **)&c->bins.psplat, &c->bins.pscap, total + 1, sizeof(Splat)) < 0 ||
                      render_grow((void **)&c->saved.pvec, &c->saved.pucap, total + 1, sizeof(uint64_t)) < 0 ||
-                     render_grow((void **)&c->bins.rpos, &c->bins.rpcap, total + 1, sizeof(uint32_t)) < 0 ||
+                     render_grow((void **)&c->bins.lpos, &c->bins.lpcap, total + 1, sizeof(uint32_t)) < 0 ||
                      render_grow((void **)&c->bins.drec, &c->bins.drcap, 9 * (total + 1), sizeof(real)) < 0 ||
                      render_grow((void **)&c->bins.sort_tmp, &c->bins.sort_cap, nvis + 1, sizeof(uint64_t)) < 0)
                 fail = -1;
@@ -231,7 +231,7 @@ int bin_tiles(RenderCtx *c, int n) {
                 }
                 start[ntiles] = s;
             }
-            uint32_t *restrict list = c->bins.list, *restrict rpos = c->bins.rpos, *restrict tcnt = cnt;
+            uint32_t *restrict list = c->bins.list, *restrict lpos = c->bins.lpos, *restrict tcnt = cnt;
             const uint32_t *goff = c->bins.goff;
             for (size_t j = j0; j < j1; j++) {
                 if (j + 16 < j1) __builtin_prefetch(goff + (uint32_t)keys[j + 16], 0, 3);
@@ -244,11 +244,11 @@ int bin_tiles(RenderCtx *c, int n) {
                     for (int ty = b[1]; ty < b[3]; ty++) {
                         int c0, c1;
                         splat_bin_cols(&br, b, ty, &c0, &c1);
-                        for (int tx = c0; tx < c1; tx++) bin_put(list, rpos, tcnt + ty * tw + tx, i, &rec);
+                        for (int tx = c0; tx < c1; tx++) bin_put(list, lpos, tcnt + ty * tw + tx, i, &rec);
                     }
                 } else
                     for (int ty = r[1]; ty < r[3]; ty++)
-                        for (int tx = r[0]; tx < r[2]; tx++) bin_put(list, rpos, tcnt + ty * tw + tx, i, &rec);
+                        for (int tx = r[0]; tx < r[2]; tx++) bin_put(list, lpos, tcnt + ty * tw + tx, i, &rec);
             }
             /* the splats in tile order (written in order: the blend then streams them) */
 #pragma omp barrier

@@ -6,9 +6,12 @@
 #ifndef BWD_PREFETCH
 #define BWD_PREFETCH 4
 #endif
+#ifndef RED_PREFETCH
+#define RED_PREFETCH 8
+#endif
 
-/* one tile of the backward: each entry that coloured a pixel writes its record (drec at
- * rpos, and with a depth term its dL/dz to zrec); has_bg and has_z are constants at each
+/* one tile of the backward: each entry that coloured a pixel writes its record (drec, and
+ * with a depth term its dL/dz to zrec, at the entry's list position); has_bg and has_z are constants at each
  * call (a black background, the training default, adds nothing to dL/dalpha; the depth
  * term is a fourth channel, render.h's DepthTerm) */
 static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *c, int t, const real bg[3], const real *d_rgb,
@@ -64,13 +67,8 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
         for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * BW + l % BW);
     uint32_t s0 = c->bins.tile_start[t];
     for (int64_t k = (int64_t)c->saved.tile_kend[t] - 1; k >= 0; k--) {
-        /* the gradient records are scattered (Gaussian-major), and the splats are read
-         * back to front: fetch a few entries ahead */
-        if (k >= BWD_PREFETCH) {
-            const real *dn = c->bins.drec + 9 * (size_t)c->bins.rpos[s0 + k - BWD_PREFETCH];
-            __builtin_prefetch(dn, 1, 3); __builtin_prefetch(dn + 8, 1, 3);
-            __builtin_prefetch(&c->bins.psplat[s0 + k - BWD_PREFETCH], 0, 3);
-        }
+        /* the splats are read back to front: fetch a few entries ahead */
+        if (k >= BWD_PREFETCH) __builtin_prefetch(&c->bins.psplat[s0 + k - BWD_PREFETCH], 0, 3);
         /* only the lane vectors where the entry coloured a pixel in the forward have
          * gradients (the lanes the backward takes, kf < last and the alpha test, are
          * those the forward composited): the others are skipped, exactly */
@@ -155,10 +153,10 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
             }
             acc[0] = a0; acc[1] = a1; acc[2] = a2; acc[3] = a3; acc[4] = a4;
             acc[5] = a5; acc[6] = a6; acc[7] = a7; acc[8] = a8;
-            if (has_z) c->bins.zrec[c->bins.rpos[s0 + k]] = hsum(a9);
+            if (has_z) c->bins.zrec[s0 + k] = hsum(a9);
         }
         /* dalpha/dx = o G (-A dx - B dy), dalpha/dA = -0.5 o G dx^2, ..., dalpha/do = G */
-        real sm[8] = {0}, *d = c->bins.drec + 9 * (size_t)c->bins.rpos[s0 + k];
+        real sm[8] = {0}, *d = c->bins.drec + 9 * (size_t)(s0 + k);
         hsum8_add(acc, sm);
         d[0] = -(o * (A * sm[0] + B * sm[1]));
         d[1] = -(o * (Cc * sm[1] + B * sm[0]));
@@ -196,25 +194,32 @@ int BLEND_API(blend_backward)(RenderCtx *c, int n, const real bg[3], const real 
         for (int t = 0; t < ntiles; t++)
             bpairs += dz ? (has_bg ? blend_tile_bwd(c, t, bg, d_rgb, dz, 1, 1) : blend_tile_bwd(c, t, bg, d_rgb, dz, 0, 1))
                          : has_bg ? blend_tile_bwd(c, t, bg, d_rgb, dz, 1, 0) : blend_tile_bwd(c, t, bg, d_rgb, dz, 0, 0);
-        /* fields 0-7 in one 8-lane vector, field 8 alone */
+        /* fields 0-7 in one 8-lane vector, field 8 alone. The records are read scattered
+         * (through lpos, fetched a few ahead), where the blend would write them scattered
+         * otherwise: results/bench measured the blend's scattered writes at 12-15% of it. */
         typedef real v8r __attribute__((vector_size(8 * sizeof(real))));
         const real *drec = c->bins.drec;
-        const uint32_t *goff = c->bins.goff;
+        const uint32_t *goff = c->bins.goff, *lpos = c->bins.lpos;
 #pragma omp for schedule(static)
         for (int i = 0; i < n; i++) {
             v8r a = {0};
             real a8 = 0;
-            for (const real *r = drec + 9 * (size_t)goff[i], *e = drec + 9 * (size_t)goff[i + 1]; r < e; r += 9) {
+            for (uint32_t r = goff[i], e = goff[i + 1]; r < e; r++) {
+                if (r + RED_PREFETCH < e) {
+                    const real *f = drec + 9 * (size_t)lpos[r + RED_PREFETCH];
+                    __builtin_prefetch(f, 0, 0); __builtin_prefetch(f + 8, 0, 0);
+                }
+                const real *rec = drec + 9 * (size_t)lpos[r];
                 v8r v;
-                memcpy(&v, r, sizeof v);
+                memcpy(&v, rec, sizeof v);
                 a += v;
-                a8 += r[8];
+                a8 += rec[8];
             }
             memcpy(c->proj.dsplat + 9 * (size_t)i, &a, sizeof a);
             c->proj.dsplat[9 * (size_t)i + 8] = a8;
             if (dz) {
                 real az = 0;
-                for (uint32_t r = goff[i]; r < goff[i + 1]; r++) az += c->bins.zrec[r];
+                for (uint32_t r = goff[i]; r < goff[i + 1]; r++) az += c->bins.zrec[lpos[r]];
                 c->proj.dz[i] = az;
             }
         }

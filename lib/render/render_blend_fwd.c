@@ -1,6 +1,10 @@
 /* render_blend_fwd.c - the blend forward: front-to-back compositing per tile (render_blend.h). */
 #include "render_blend.h"
 
+#ifndef SPAN_CHUNK
+#define SPAN_CHUNK 32   /* entries whose spans are computed ahead of their compositing */
+#endif
+
 /* ---- blend forward: one tile; want_depth and want_sig are constants at each call (training
  * renders neither, which saves an accumulator per lane vector and a sum per entry) */
 static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, int t, const real bg[3], RenderOut *out, const int want_depth,
@@ -27,12 +31,20 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
         for (int v = 0; v < NBX; v++)
             for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * BW + l % BW);
         memset(c->saved.pvec + s0, 0, (s1 - s0) * sizeof *c->saved.pvec);
+        uint64_t spans[SPAN_CHUNK];
         for (uint32_t k = s0; k < s1 && nact > 0; k++) {
+            if ((k - s0) % SPAN_CHUNK == 0) {
+                /* the spans of the next entries first, in a loop without data-dependent
+                 * branches: the compositing's loops branch on them, and a mispredicted
+                 * branch then waits for a value already computed, not for the chords */
+                uint32_t m = s1 - k < SPAN_CHUNK ? s1 - k : SPAN_CHUNK;
+                for (uint32_t j = 0; j < m; j++) spans[j] = splat_span(&c->bins.psplat[k + j], ox, oy);
+            }
             if (k + 8 < s1) __builtin_prefetch(&c->bins.psplat[k + 8], 0, 3);   /* the record's first load stalled */
             const Splat *s = &c->bins.psplat[k];
             /* vectors whose lanes have all stopped (or are outside the image) are left
              * out: their alpha would be masked to 0, which composites nothing */
-            uint64_t span = splat_span(s, ox, oy) & live;
+            uint64_t span = spans[(k - s0) % SPAN_CHUNK] & live;
             if (!span) continue;
             real b1r[TILE], c0r[TILE];
             splat_rows(s, oy, b1r, c0r, NULL);
@@ -76,7 +88,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                         if (!vmask(act[p])) live &= ~(1ull << p);
                     }
                 }
-                if (want_sig) c->saved.esig[c->bins.rpos[k]] = hsum(wsum);
+                if (want_sig) c->saved.esig[k] = hsum(wsum);
             }
             c->saved.pvec[k] = used;
             kend = used ? k - s0 + 1 : kend;
@@ -125,11 +137,11 @@ int BLEND_API(blend_forward)(RenderCtx *c, int n, const real bg[3], RenderOut *o
     c->pairs_blended = pairs;
     if (out->sig) {   /* each Gaussian's entries summed in tile order: the same bits at any thread count */
         const real *e = c->saved.esig;
-        const uint32_t *goff = c->bins.goff;
+        const uint32_t *goff = c->bins.goff, *lpos = c->bins.lpos;
 #pragma omp parallel for schedule(static) num_threads(c->threads)
         for (int i = 0; i < n; i++) {
             real a = 0;
-            for (uint32_t r = goff[i]; r < goff[i + 1]; r++) a += e[r];
+            for (uint32_t r = goff[i]; r < goff[i + 1]; r++) a += e[lpos[r]];
             out->sig[i] += a;
         }
     }
