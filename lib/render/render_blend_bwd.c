@@ -66,6 +66,12 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
     for (int v = 0; v < NBX; v++)
         for (int l = 0; l < VW; l++) px[v][l] = (real)(ox + v * BW + l % BW);
     uint32_t s0 = c->bins.tile_start[t];
+    {   /* the entries after the last that coloured a pixel: zero records (so are those
+         * that coloured none, below) */
+        uint32_t ke = c->saved.tile_kend[t], n1 = c->bins.tile_start[t + 1] - s0;
+        memset(c->bins.drec + 9 * (size_t)(s0 + ke), 0, 9 * (size_t)(n1 - ke) * sizeof(real));
+        if (has_z) memset(c->bins.zrec + s0 + ke, 0, (size_t)(n1 - ke) * sizeof(real));
+    }
     for (int64_t k = (int64_t)c->saved.tile_kend[t] - 1; k >= 0; k--) {
         /* the splats are read back to front: fetch a few entries ahead */
         if (k >= BWD_PREFETCH) __builtin_prefetch(&c->bins.psplat[s0 + k - BWD_PREFETCH], 0, 3);
@@ -73,7 +79,11 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
          * gradients (the lanes the backward takes, kf < last and the alpha test, are
          * those the forward composited): the others are skipped, exactly */
         uint64_t span = c->saved.pvec[s0 + k];
-        if (!span) continue;
+        if (!span) {   /* zero records */
+            memset(c->bins.drec + 9 * (size_t)(s0 + k), 0, 9 * sizeof(real));
+            if (has_z) c->bins.zrec[s0 + k] = 0;
+            continue;
+        }
         const Splat *s = &c->bins.psplat[s0 + k];
         const real gx = s->x, A = s->ca, B = s->cb, Cc = s->cc, o = s->o;
         const real cr = s->r, cg = s->g, cb = s->b, kf = (real)k, z = s->depth;
@@ -173,23 +183,19 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
 /* The tiles go to the threads dynamically: each entry's record has a slot of its own, so
  * no thread waits on another's share. Then each Gaussian's dL/dsplat is the sum of its
  * records in tile order (from 0; x - y and x + (-y) round alike): the same bits for every
- * thread count and schedule. Entries that coloured nothing keep zero records. */
+ * thread count and schedule. Each tile writes every record of its list: entries that
+ * coloured nothing get zeros (written there in list order, not cleared beforehand). */
 int BLEND_API(blend_backward)(RenderCtx *c, int n, const real bg[3], const real *d_rgb, const DepthTerm *dz) {
     int ntiles = c->bins.tw * c->bins.th, nth = c->threads;
     uint64_t bpairs = 0;
     const int has_bg = bg[0] != 0 || bg[1] != 0 || bg[2] != 0;
-    const size_t nrec = 9 * (size_t)c->bins.npairs;
     c->proj.dz_on = 0;
-    if (dz) {   /* the depth term's records (entries that colour nothing keep 0) and sums */
+    if (dz) {   /* the depth term's records and sums */
         if (render_grow((void **)&c->bins.zrec, &c->bins.zrcap, c->bins.npairs + 1, sizeof(real)) < 0 ||
             render_grow((void **)&c->proj.dz, &c->proj.dzcap, (size_t)n + 1, sizeof(real)) < 0) return -1;
-        memset(c->bins.zrec, 0, c->bins.npairs * sizeof(real));
     }
 #pragma omp parallel num_threads(nth) reduction(+ : bpairs)
     {
-        int tid = omp_get_thread_num(), g = omp_get_num_threads();
-        memset(c->bins.drec + nrec * tid / g, 0, (nrec * (tid + 1) / g - nrec * tid / g) * sizeof(real));
-#pragma omp barrier
 #pragma omp for schedule(dynamic, 1)
         for (int t = 0; t < ntiles; t++)
             bpairs += dz ? (has_bg ? blend_tile_bwd(c, t, bg, d_rgb, dz, 1, 1) : blend_tile_bwd(c, t, bg, d_rgb, dz, 0, 1))
