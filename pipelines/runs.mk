@@ -182,15 +182,20 @@ IMPORT_nexusgs-d$(1)-p$(2) ?= $$(IMPORT_nexusgs)
 TRAIN_nexusgs-d$(1)-p$(2) ?= $$(TRAIN_nexusgs) $$(subst 0.995,0.$(1),$$(DECAY_FLAGS)) --dropout 0.$(2) --dropout-steps $$(ITERS_NEXUS)
 endef
 $(foreach d,$(DECAY_GRID),$(foreach p,$(DROPOUT_GRID),$(eval $(call decay_dropout_row,$(d),$(p)))))
-# the best row on another dense flow for its init (colmap-import --flow-method M; the
-# untrained inits are compared in results/flowinit): best-<M> for M of BEST_FLOWS
-BEST_FLOWS ?= rlof deepflow sgbm
-define best_flow_row
+# the best row on another init (the variants of pipelines/flowinit.sh, by the same names;
+# results/flowinit compares them untrained): best-<V> for V of BEST_INITS
+BEST_INITS ?= rlof deepflow sgbm sgbm-nospeckle sweep-mv1
+INIT_rlof ?= --flow-method rlof
+INIT_deepflow ?= --flow-method deepflow
+INIT_sgbm ?= --flow-method sgbm
+INIT_sgbm-nospeckle ?= --flow-method sgbm --stereo-speckle off
+INIT_sweep-mv1 ?= --flow-method sweep --flow-consist 1
+define best_init_row
 ITERS_best-$(1) ?= $$(ITERS_best)
-IMPORT_best-$(1) ?= $$(IMPORT_best) --flow-method $(1)
+IMPORT_best-$(1) ?= $$(IMPORT_best) $$(INIT_$(1))
 TRAIN_best-$(1) ?= $$(TRAIN_best)
 endef
-$(foreach m,$(BEST_FLOWS),$(eval $(call best_flow_row,$(m))))
+$(foreach v,$(BEST_INITS),$(eval $(call best_init_row,$(v))))
 # the best row at a lower SH degree (train --sh-degree D; degree 1 keeps 12 of the 48
 # colour values per Gaussian): on fern's validation frames degree 1 costs 0.59 dB
 ITERS_nexusgs-decay-dropout-sh1 ?= $(ITERS_NEXUS)
