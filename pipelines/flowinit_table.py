@@ -15,14 +15,14 @@ BEST_ROWS = {"nexus": ["best", "nexusgs-d995-p20"], **{v: [f"best-{v}"] for v in
 
 
 def trained(scene, rows):
-    """val / test PSNR of the first of rows with a seed-0 record, or '-'"""
+    """val / test PSNR of the first of rows with a seed-0 record, or which is not run"""
     for row in rows:
         try:
             rj = json.load(open(os.path.join(quality, f"{scene}_3v_{row}_s0.json")))
             return f"{rj['val_psnr']:.2f} / {rj['psnr']:.2f}"
         except (OSError, KeyError, ValueError):
             pass
-    return f"({rows[0]}: not run)" if rows else "-"
+    return f"({rows[0]}: not run)"
 
 
 res, out, quality, scenes = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4].split()

@@ -115,10 +115,10 @@ if pair_lines:
     out += ["", "Paired differences over the (scene, seed) pairs both rows ran (test PSNR; val: the validation frames):", "",
             "| pair (iterations) | views | pairs | which | mean test delta | std | mean val delta | against the seed spread |",
             "|---|---|---|---|---|---|---|---|"] + pair_lines
-alias = sorted(r["alias_of"] for r in recs if "alias_of" in r)
+alias = sorted(f"{r['alias_of']} as {r['method']}" for r in recs if "alias_of" in r)
 if alias:
     out += ["", "Counted as seeds of the row their flags are (train's flags compared with that row's own runs): " +
-            ", ".join(f"{a} as {SAME[a.split('_')[2]]}" for a in alias) + "."]
+            ", ".join(alias) + "."]
 out += ["", "LPIPS is n/a where eval-metrics ran without a weights file (see README); 'n/a' paper cells",
         "are numbers not quoted in this project's issues."]
 if target == "ablation":
