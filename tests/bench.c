@@ -104,7 +104,7 @@ int main(int argc, char **argv) {
         double i = tg_now();
         /* train's plain step: Adam fused into project backward (optim.h), on the same dsplat */
         AdamSink as;
-        adam_fuse_begin(&as, &t->gs, &lr);
+        adam_fuse_begin(&as, &t->gs, &lr, 0);
         gg.sink = &as.sink;
         project_backward(&t->rc, &gin, &cam, &gg);
         double j = tg_now();

@@ -184,11 +184,11 @@ static void v_warp(const double *x, const double *u, double *dx, void *c) {
     warp_l1_forward_backward(LW, LH, x, x + 3 * LW * LH, x + 4 * LW * LH, GT, 3.0, 0.9, dx, dx + 3 * LW * LH, dx + 4 * LW * LH);
     for (int q = 0; q < 5 * LW * LH; q++) dx[q] *= u[0];
 }
-static void f_ent(const double *x, double *y, void *c) { y[0] = opacity_entropy(*(int *)c, x, 0.7, NULL); }
+static void f_ent(const double *x, double *y, void *c) { y[0] = opacity_entropy(*(int *)c, x, 0.7, NULL, 1); }
 static void v_ent(const double *x, const double *u, double *dx, void *c) {
     int n = *(int *)c;
     memset(dx, 0, sizeof(double) * n);
-    opacity_entropy(n, x, 0.7 * u[0], dx);
+    opacity_entropy(n, x, 0.7 * u[0], dx, 1);
 }
 
 int main(void) {
@@ -272,8 +272,8 @@ int main(void) {
             direct += -(o * log(o) + (1 - o) * log(1 - o));
         }
         check("opacity entropy, random", 16, 1, f_ent, v_ent, xr, &n16);
-        double v = opacity_entropy(16, xr, 0.7, NULL), e = fabs(v - 0.7 * direct / 16) / (0.7 * direct / 16);
-        double big[2] = {-800, 800}, g[2] = {0, 0}, vb = opacity_entropy(2, big, 1, g);
+        double v = opacity_entropy(16, xr, 0.7, NULL, 1), e = fabs(v - 0.7 * direct / 16) / (0.7 * direct / 16);
+        double big[2] = {-800, 800}, g[2] = {0, 0}, vb = opacity_entropy(2, big, 1, g, 1);
         int ok = e < 1e-12 && isfinite(vb) && isfinite(g[0]) && isfinite(g[1]);
         printf("%-28s value = the direct formula (rel %.1e); finite at logit +-800 (%g, %g %g): %s\n",
                "opacity entropy value", e, vb, g[0], g[1], ok ? "ok" : "FAIL");

@@ -229,6 +229,12 @@ done
 cmp -s "$T/a.ckpt" "$T/b1.ckpt" && cmp -s "$T/a.ckpt" "$T/b3.ckpt" && ok "same seed, 1, $THREADS and 3 threads: bit-identical checkpoints" || bad "the thread count changes the checkpoint"
 TASGS_NOFUSE=1 $BIN/train --scene "$T/s.scene" --out "$T/nf.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
 cmp -s "$T/a.ckpt" "$T/nf.ckpt" && ok "Adam fused into the backward == render backward + adam_step (TASGS_NOFUSE): bit-identical checkpoint" || bad "the fused Adam step differs from the separate one"
+# with the opacity entropy the fused sink adds its gradient per row, as train adds it before adam_step
+ENT=(--scene "$T/s.scene" --iters 300 --threads "$THREADS" --seed 3 --densify-from 100 --lambda-opacity 0.05 --quiet)
+$BIN/train "${ENT[@]}" --out "$T/ent0.ckpt" > "$T/ent0.json"
+TASGS_NOFUSE=1 $BIN/train "${ENT[@]}" --out "$T/ent1.ckpt" > "$T/ent1.json"
+fs=$(grep -o '"adam_fused_steps": [0-9]*' "$T/ent0.json" | grep -o '[0-9]*$'); fn=$(grep -o '"adam_fused_steps": [0-9]*' "$T/ent1.json" | grep -o '[0-9]*$')
+cmp -s "$T/ent0.ckpt" "$T/ent1.ckpt" && [ "${fs:-0}" -gt 200 ] && [ "${fn:-1}" -eq 0 ] && ok "opacity entropy: the fused step ($fs of 300 fused) == the separate one: bit-identical checkpoint" || bad "opacity entropy: fused ($fs steps) and separate ($fn) differ"
 $BIN/train --scene "$T/s.scene" --out "$T/c.ckpt" --iters 250 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
 $BIN/train --scene "$T/s.scene" --out "$T/c.ckpt" --resume "$T/c.ckpt" --iters 600 --threads "$THREADS" --quiet > /dev/null
 cmp -s "$T/a.ckpt" "$T/c.ckpt" && ok "stop at 250 + --resume to 600 == 600 straight (bit-identical)" || bad "resume differs from an uninterrupted run"

@@ -366,18 +366,48 @@ double warp_l1_forward_backward(int w, int h, const real *V, const real *D, cons
     return k * sum;
 }
 
-static double softplus(double x) { return x > 0 ? x + log1p(exp(-x)) : log1p(exp(x)); }
+/* One Gaussian's entropy term: with e = exp(-|x|), o = sigmoid(x) and q = 1 - o are 1/(1+e)
+ * and e/(1+e) (which is which by the sign of x), and softplus(-x), softplus(x) are
+ * log1p(e) and |x| + log1p(e): one exp and one log1p, each term without cancellation. */
+static inline void entropy_oq(double x, double *o, double *q, double *e) {
+    *e = exp(x >= 0 ? -x : x);
+    double a = 1 / (1 + *e), b = *e / (1 + *e);
+    *o = x >= 0 ? a : b;
+    *q = x >= 0 ? b : a;
+}
 
-double opacity_entropy(int n, const real *logit, real lambda, real *d_logit) {
-    if (n <= 0) return 0;
-    double sum = 0, w = (double)lambda / n;
-#pragma omp parallel for reduction(+ : sum) schedule(static)
+void opacity_entropy_grad(int n, const real *logit, double w, real *d_logit) {
     for (int i = 0; i < n; i++) {
-        double x = logit[i];
-        double o = x >= 0 ? 1 / (1 + exp(-x)) : exp(x) / (1 + exp(x));
-        double q = x >= 0 ? exp(-x) / (1 + exp(-x)) : 1 / (1 + exp(x));   /* 1 - o, without cancellation */
-        sum += o * softplus(-x) + q * softplus(x);
-        if (d_logit) d_logit[i] += (real)(w * -x * o * q);
+        double x = logit[i], o, q, e;
+        entropy_oq(x, &o, &q, &e);
+        d_logit[i] += (real)(w * -x * o * q);
     }
+}
+
+/* in chunks of ENT_CHUNK Gaussians, each summed alone and then in chunk order: the same
+ * value for every thread count */
+#define ENT_CHUNK 4096
+double opacity_entropy(int n, const real *logit, real lambda, real *d_logit, int threads) {
+    if (n <= 0) return 0;
+    const double w = (double)lambda / n;
+    const int nc = (n + ENT_CHUNK - 1) / ENT_CHUNK;
+    double *part = tg_alloc(sizeof(double) * (size_t)nc);
+    if (!part) return NAN;
+#pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : 1)
+    for (int c = 0; c < nc; c++) {
+        int i0 = c * ENT_CHUNK, i1 = i0 + ENT_CHUNK < n ? i0 + ENT_CHUNK : n;
+        double sum = 0;
+        for (int i = i0; i < i1; i++) {
+            double x = logit[i], o, q, e;
+            entropy_oq(x, &o, &q, &e);
+            double l = log1p(e), ax = x >= 0 ? x : -x;   /* softplus(-|x|), and softplus(|x|) = |x| + l */
+            sum += x >= 0 ? o * l + q * (ax + l) : o * (ax + l) + q * l;
+        }
+        part[c] = sum;
+        if (d_logit) opacity_entropy_grad(i1 - i0, logit + i0, w, d_logit + i0);
+    }
+    double sum = 0;
+    for (int c = 0; c < nc; c++) sum += part[c];
+    tg_free(part);
     return w * sum;
 }

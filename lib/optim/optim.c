@@ -1,5 +1,6 @@
 /* optim.c - Adam, learning-rate schedule, densification, opacity reset (see optim.h). */
 #include "optim.h"
+#include "loss.h"
 #include <float.h>
 #include <omp.h>
 #include <stdlib.h>
@@ -99,6 +100,7 @@ void adam_step(Gaussians *gs, const AdamLr *lr, int threads) {
 static void adam_sink_fn(GradSink *s, int i0, int n, float *mean, float *scale, float *rot, float *opac, float *sh) {
     AdamSink *a = (AdamSink *)s;
     float *gr[P_GROUPS] = {mean, scale, rot, opac, sh};
+    if (a->ent_w > 0) opacity_entropy_grad(n, a->gs->p[P_OPAC] + i0, a->ent_w, opac);
     int any = 0;   /* the common case first: one pass (it vectorizes) finds none */
     for (int g = 0; g < P_GROUPS; g++)
         for (size_t k = 0; k < (size_t)n * gs_dim[g]; k++) any |= !isfinite(gr[g][k]);
@@ -119,8 +121,9 @@ static void adam_sink_fn(GradSink *s, int i0, int n, float *mean, float *scale, 
     adam_rows(&a->plan, a->gs, i0, n, gr);
 }
 
-void adam_fuse_begin(AdamSink *a, Gaussians *gs, const AdamLr *lr) {
+void adam_fuse_begin(AdamSink *a, Gaussians *gs, const AdamLr *lr, double ent_w) {
     a->sink.fn = adam_sink_fn;
+    a->ent_w = ent_w;
     a->gs = gs;
     a->nbad = 0;
     a->first_bad = -1;

@@ -68,9 +68,11 @@ void adam_rows(const AdamPlan *pl, Gaussians *gs, int i0, int n, float *const gr
  * its rows at once, so the gradients never reach gs->g and the parameters and moments are
  * read and written once. The arithmetic of adam_step on the same gradients (bit-identical).
  * A Gaussian with a non-finite gradient is stepped with a zero one and its grad2d zeroed
- * (train's rule for adam_step), counted in nbad (first_bad: the smallest such index). */
-typedef struct { GradSink sink; Gaussians *gs; AdamPlan plan; long nbad; int first_bad; } AdamSink;
-void adam_fuse_begin(AdamSink *a, Gaussians *gs, const AdamLr *lr);
+ * (train's rule for adam_step), counted in nbad (first_bad: the smallest such index).
+ * With ent_w > 0, the opacity entropy's gradient (loss.h, weight ent_w = lambda / n) is added
+ * to each row's opacity gradient first, as train adds it before adam_step. */
+typedef struct { GradSink sink; Gaussians *gs; AdamPlan plan; long nbad; int first_bad; double ent_w; } AdamSink;
+void adam_fuse_begin(AdamSink *a, Gaussians *gs, const AdamLr *lr, double ent_w);
 
 /* accumulate densification statistics of one view (reference add_densification_stats) */
 void densify_stats(Gaussians *gs, const int *radius, int w, int h);

@@ -150,6 +150,7 @@ static double warp_cam(const Trainer *t, int it, const Cam *cam, Cam *vc) {
 static int trainer_common(Trainer *t, const char *scene_path, int threads) {
     t->inject = INJECT_NONE;
     t->fuse_adam = 1;
+    t->report = 1;
     if (scene_read(scene_path, &t->scene) < 0) return -1;
     if (scene_id(scene_path, t->scene_id) < 0) return -1;
     t->threads = threads > 0 ? threads : omp_get_max_threads();
@@ -502,15 +503,28 @@ static void step_loss(Trainer *t, Step *s) {
     if (t->inject == INJECT_LOSS && t->inject_iter == s->it) s->loss = NAN;
 }
 
+/* whether x[0..n) are all finite (one pass that vectorizes) */
+static int all_finite(int n, const float *x, int threads) {
+    int bad = 0;
+#pragma omp parallel for schedule(static) num_threads(threads) reduction(| : bad)
+    for (int i = 0; i < n; i++) bad |= !isfinite(x[i]);
+    return !bad;
+}
+
 /* the render backward (+ the opacity entropy's gradient). Adam is fused into it (optim.h:
  * bit-identical, and the gradients never go through memory) in the plain steps: a finite
- * loss, no other gradient to add, and no densification or opacity reset, which come
- * between the backward and Adam */
+ * loss, no other gradient to add but the entropy's (the fused sink adds it per row), and
+ * no densification or opacity reset, which come between the backward and Adam. The
+ * entropy's value is taken before the backward, from the logits Adam then steps. */
 static int step_backward(Trainer *t, Step *s) {
     const TrainOpts *o = &t->o;
     int it = s->it;
     s->densify_now = it < o->opt.densify_until && it > o->opt.densify_from && o->opt.densify_interval > 0 && it % o->opt.densify_interval == 0;
-    s->fused = t->fuse_adam && isfinite(s->loss) && !(o->opt.lambda_opacity > 0) && !s->densify_now && !reset_due(o, it) && !s->warp;
+    const int ent = o->opt.lambda_opacity > 0;
+    const double ent_w = ent && t->gs.n > 0 ? (double)(real)o->opt.lambda_opacity / t->gs.n : 0;
+    if (ent) s->loss += t->report ? opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->opt.lambda_opacity, NULL, t->threads)
+                                  : all_finite(t->gs.n, t->gs.p[P_OPAC], t->threads) ? 0 : NAN;
+    s->fused = t->fuse_adam && isfinite(s->loss) && !s->densify_now && !reset_due(o, it) && !s->warp;
     s->lr = (AdamLr){{0}, 0, {0}};
     step_lr(t, it, &s->lr);
     s->is = (InjectSink){{inject_sink_fn}, &s->as, t->gs.n};
@@ -518,7 +532,7 @@ static int step_backward(Trainer *t, Step *s) {
     GaussGrad gg = gs_grad(&t->gs);
     if (s->fused) {
         t->fused_steps++;
-        adam_fuse_begin(&s->as, &t->gs, &s->lr);
+        adam_fuse_begin(&s->as, &t->gs, &s->lr, ent_w);
         gg.sink = t->inject == INJECT_GRAD && t->inject_iter == it && t->gs.n >= 4 ? &s->is.sink : &s->as.sink;
         if (gg.sink == &s->is.sink)
             tg_log(TG_LOG_WARN, "train: test: injected NaN/Inf into the gradients of 4 Gaussians at iteration %d\n", it);
@@ -533,7 +547,7 @@ static int step_backward(Trainer *t, Step *s) {
     DepthTerm dt = {t->zgD, t->zgA};
     if (render_backward(&t->rc, &s->gin, &s->cam, s->bg, t->d_render, s->zterm ? &dt : NULL, &gg) < 0) return -1;
     if (s->fused) t->gs.grad_zero = 1;   /* the sink left gs->g as it was: zero */
-    if (o->opt.lambda_opacity > 0) s->loss += opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->opt.lambda_opacity, gg.opac);
+    if (ent && !s->fused) opacity_entropy_grad(t->gs.n, t->gs.p[P_OPAC], ent_w, gg.opac);
     if (!s->fused) inject_fault(t, it, INJECT_GRAD);
     return 0;
 }
@@ -712,8 +726,7 @@ int trainer_step(Trainer *t) {
     double t5 = tg_now();
     t->t_forward += t1 - t0; t->t_loss += t2 - t1; t->t_backward += t3 - t2;
     t->t_densify += t4 - t3; t->t_adam += t5 - t4;
-    t->last_loss = s.loss;
-    t->last_psnr = step_psnr(t, &s);
+    if (t->report) { t->last_loss = s.loss; t->last_psnr = step_psnr(t, &s); }
     t->iter = s.it;
     return step_priors(t, s.it);
 }
@@ -794,9 +807,13 @@ int trainer_run(Trainer *t, const char *out, int save_every, volatile int *stop)
             if (out && trainer_save(t, out) < 0) return -1;
             return 1;
         }
-        if (trainer_step(t) < 0) return -1;
+        const int next = t->iter + 1, print = t->verbose && (tg_now() - last > 2 || next == t->o.opt.iters || next % 1000 == 0);
+        t->report = print || next == t->o.opt.iters || next % 100 == 0;
+        int rc = trainer_step(t);
+        t->report = 1;
+        if (rc < 0) return -1;
         double now = tg_now();
-        if (t->verbose && (now - last > 2 || t->iter == t->o.opt.iters || t->iter % 1000 == 0)) {
+        if (print) {
             double ips = (t->iter - first) / (now - start);
             double eta = (t->o.opt.iters - t->iter) / (ips > 0 ? ips : 1);
             tg_log(TG_LOG_INFO, "iter %6d/%d  loss %.4f  psnr %5.2f  n %7d  %.1f it/s  eta %dm%02ds\n", t->iter, t->o.opt.iters,

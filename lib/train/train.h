@@ -70,7 +70,12 @@ typedef struct {
     const char *snap_dir;       /* train --snapshots: a checkpoint per --save-every, and times.csv */
     int inject, inject_iter;    /* test hook (TrainHooks): a fault of this kind at this iteration */
     int fuse_adam;              /* Adam fused into the backward in plain steps (TrainHooks.no_fuse: 0) */
+    /* the loss and training-view PSNR of the last reported step: a step at a multiple of
+     * 100 iterations, the run's last, or one that prints a progress line. Only those steps
+     * take the opacity entropy's value and the PSNR (the others need neither: the entropy's
+     * value is NaN exactly when a logit is not finite, which they test instead). */
     double last_loss, last_psnr;
+    int report;                 /* the step about to run reports (trainer_run sets it; 1 by default) */
     int verbose;
     double srb_rare_share, srb_boundary_share;   /* of the training pixels (SRB loss on) */
     long score_kept;            /* transparent Gaussians kept by the survival score, this process */
