@@ -10,32 +10,20 @@
 #   (c) the trained PSNR, from the run records of the quality.mk rows whose import is the
 #       variant (flowinit_table.py: ROWS and BEST_ROWS).
 # Each variant's scene and records are in OUT/<scene>/<variant>/, made once (delete a folder to
-# redo it); results/flowinit/table.md is written from them. VARIANTS="nexus mv1" picks some.
+# redo it); results/flowinit/table.md is written from them. VARIANTS="nexus mv1" picks some;
+# LIST=1 prints them (name=flags) and stops.
 set -euo pipefail
 DATA=${DATA:-../shared/data} BIN=${BIN:-bin} THREADS=${THREADS:-1}
 OUT=${OUT:-${RUNS:-runs}/flowinit} RES=${RES:-results/flowinit} VIEWS=${VIEWS:-3}
 SCENES=${SCENES:-fern flower}
 base="--init flow --init-points 200000"
-all=("nexus=$base"
-     "fb1=$base --flow-fb 1"
-     "mv1=$base --flow-consist 1"
-     "mv1-loose=$base --flow-consist 1 --flow-consist-rel 0.02 --flow-consist-px 2"
-     "mv2=$base --flow-consist 2"
-     "deepflow=$base --flow-method deepflow"
-     "tvl1=$base --flow-method tvl1"
-     "rlof=$base --flow-method rlof"
-     "sgbm=$base --flow-method sgbm"
-     "sgbm-mv1=$base --flow-method sgbm --flow-consist 1"
-     "sgbm-nospeckle=$base --flow-method sgbm --stereo-speckle off"
-     "sweep=$base --flow-method sweep"
-     "sweep-ncc08=$base --flow-method sweep --sweep-ncc 0.8"
-     "sweep-mv1=$base --flow-method sweep --flow-consist 1"
-     "texture2=$base --flow-texture 2"
-     "sens02=$base --flow-sens-max 0.02"
-     "conf=$base --flow-thin confidence"
-     "voxel=$base --flow-thin voxel")
+all=()   # name=flags, from the list runs.mk's best-<name> rows read too
+while read -r name flags; do
+    [[ -z $name || $name == \#* ]] || all+=("$name=$base${flags:+ $flags}")
+done < "$(dirname "$0")/init_variants.txt"
 variants=()
 for v in "${all[@]}"; do [[ " ${VARIANTS:-${all[*]%%=*}} " == *" ${v%%=*} "* ]] && variants+=("$v"); done
+if [ -n "${LIST:-}" ]; then printf '%s\n' "${variants[@]}"; exit 0; fi   # LIST=1: the variants chosen, name=flags
 for scene in $SCENES; do
     if [ -f "$DATA/llff/$scene/poses_bounds.npy" ]; then src="--llff $DATA/llff/$scene --downsample 8"
     else src="--colmap $DATA/llff-colmap/$scene --downsample 2"; fi   # COLMAP layout, ~1000x750: 1/2

@@ -182,14 +182,11 @@ IMPORT_nexusgs-d$(1)-p$(2) ?= $$(IMPORT_nexusgs)
 TRAIN_nexusgs-d$(1)-p$(2) ?= $$(TRAIN_nexusgs) $$(subst 0.995,0.$(1),$$(DECAY_FLAGS)) --dropout 0.$(2) --dropout-steps $$(ITERS_NEXUS)
 endef
 $(foreach d,$(DECAY_GRID),$(foreach p,$(DROPOUT_GRID),$(eval $(call decay_dropout_row,$(d),$(p)))))
-# the best row on another init (the variants of pipelines/flowinit.sh, by the same names;
-# results/flowinit compares them untrained): best-<V> for V of BEST_INITS
+# the best row on another init: best-<V> for V of BEST_INITS, whose colmap-import options
+# INIT_<V> are pipelines/init_variants.txt's (the list pipelines/flowinit.sh compares untrained)
 BEST_INITS ?= rlof deepflow sgbm sgbm-nospeckle sweep-mv1
-INIT_rlof ?= --flow-method rlof
-INIT_deepflow ?= --flow-method deepflow
-INIT_sgbm ?= --flow-method sgbm
-INIT_sgbm-nospeckle ?= --flow-method sgbm --stereo-speckle off
-INIT_sweep-mv1 ?= --flow-method sweep --flow-consist 1
+INIT_VARIANTS := $(dir $(lastword $(MAKEFILE_LIST)))init_variants.txt
+$(foreach v,$(BEST_INITS),$(eval INIT_$(v) ?= $(shell sed -n 's/^$(v) //p' $(INIT_VARIANTS))))
 define best_init_row
 ITERS_best-$(1) ?= $$(ITERS_best)
 IMPORT_best-$(1) ?= $$(IMPORT_best) $$(INIT_$(1))

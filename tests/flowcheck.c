@@ -318,7 +318,7 @@ int main(void) {
 
     /* (1) exact flow: exact depth */
     true_flow(&im[1], &im[0], z[1], flow);
-    flow_pair_depth(&im[1], &im[0], flow, 1.0, d, sn, epi);
+    flow_pair_depth(&im[1], &im[0], flow, 1.0, d, sn, epi, 0);
     double worst = 0, worst_epi = 0; long kept = 0;
     for (size_t p = 0; p < np; p++) {
         if (epi[p] > worst_epi) worst_epi = epi[p];
@@ -352,7 +352,7 @@ int main(void) {
             f2[2 * p] = (float)(flow[2 * p] + off * nrm[2 * p]);
             f2[2 * p + 1] = (float)(flow[2 * p + 1] + off * nrm[2 * p + 1]);
         }
-        flow_pair_depth(&im[1], &im[0], f2, 1.0, d, sn, epi);
+        flow_pair_depth(&im[1], &im[0], f2, 1.0, d, sn, epi, 0);
         for (size_t p = 0; p < np; p++)
             if (d[p] > 0) {
                 if (pass == 0) kept2++;
@@ -462,7 +462,7 @@ int main(void) {
         double Rab[9], tab[3], ka[4], kb[4];
         pair_inputs(&im[1], rgb[1], &vb, vrgb, ga, gb, Rab, tab, ka, kb);
         int rc9 = cv_stereo_flow(ga, W, H, ka, gb, W, H, kb, Rab, tab, 80, 5, 100, flow);
-        flow_pair_depth(&im[1], &vb, flow, 1.0, d, sn, epi);
+        flow_pair_depth(&im[1], &vb, flow, 1.0, d, sn, epi, 0);
         float *one[1] = {d}, *zt[1] = {z[1]};
         double med9 = 1, p909 = 1;
         long m9 = rc9 == 0 ? depth_errors(one, zt, 1, np, rel, &med9, &p909) : 0;
@@ -489,11 +489,11 @@ int main(void) {
         pair_inputs(&im[1], rgb[1], &fw, frgb, ga, gb, Rab, tab, ka, kb);
         float *one[1] = {d}, *zt[1] = {z[1]};
         int rcw = cv_sweep_flow(ga, W, H, ka, gb, W, H, kb, Rab, tab, 80, 7, 0.5, flow);
-        flow_pair_depth(&im[1], &fw, flow, 1.0, d, sn, epi);
+        flow_pair_depth(&im[1], &fw, flow, 1.0, d, sn, epi, 0);
         double medw = 1, p90w = 1;
         long mw = rcw == 0 ? depth_errors(one, zt, 1, np, rel, &medw, &p90w) : 0;
         int rcs = cv_stereo_flow(ga, W, H, ka, gb, W, H, kb, Rab, tab, 80, 5, 100, flow);
-        flow_pair_depth(&im[1], &fw, flow, 1.0, d, sn, epi);
+        flow_pair_depth(&im[1], &fw, flow, 1.0, d, sn, epi, 0);
         double meds = 1, p90s = 1;
         long ms = rcs == 0 ? depth_errors(one, zt, 1, np, rel, &meds, &p90s) : 0;
         CHECK(rcw == 0 && mw > (long)(0.4 * np) && medw <= 0.02,

@@ -627,6 +627,16 @@ want=$(for sc in fern flower horns; do for v in 3 6 9; do for m in 3dgs nexusgs 
 got=$(grep -o -- "--out $T/t2n/[^ ]*/scene.bin" "$T/t2n.txt" | cut -d' ' -f2 | sort -u)
 [ "$want" = "$got" ] && ok "make -n table2 on a fake LLFF layout (3 scenes, one folder without poses_bounds.npy): exactly the 27 runs scene x {3,6,9} views x {3dgs, nexusgs, tasgs}" \
     || bad "make -n table2 lists other runs: $(echo "$got" | head -5)"
+# the best-<init> rows and flowinit.sh take their variants from one list (init_variants.txt)
+make -s -n -f pipelines/quality.mk DATA="$T/fake" RUNS="$T/qn" BIN=$BIN VIEWS=3 METHODS="best-sgbm-nospeckle best-sweep-mv1" SCENES=fern SEEDS=0 \
+    quality-runs > "$T/qn.txt" 2>&1
+vi_flags() { sed -n "s/^$1 //p" pipelines/init_variants.txt; }
+vi_names=$(grep -v '^#' pipelines/init_variants.txt | cut -d' ' -f1 | tr '\n' ' ')
+sh_names=$(LIST=1 bash pipelines/flowinit.sh | cut -d= -f1 | tr '\n' ' ')
+grep -q -- "--init-points 200000 $(vi_flags sgbm-nospeckle) --seed" "$T/qn.txt" && grep -q -- "--init-points 200000 $(vi_flags sweep-mv1) --seed" "$T/qn.txt" \
+    && [ "$vi_names" = "$sh_names" ] && [ "$(vi_flags sgbm-nospeckle)" = "--flow-method sgbm --stereo-speckle off" ] \
+    && ok "best-<init> rows import with init_variants.txt's flags, and flowinit.sh compares the same $(echo $vi_names | wc -w) variants" \
+    || bad "init variants: make -n gives $(grep -o -- '--init flow[^|]*--seed' "$T/qn.txt" | head -2 | tr '\n' ';'); flowinit.sh has '$sh_names'"
 make -s -n -f pipelines/ablation.mk DATA="$T/fake" OUT="$T/abn" BIN=$BIN SCHEDULE=short ablation > "$T/abn.txt" 2>&1
 want=$(for sc in fern flower horns; do for m in nexusgs opacity topo gnn tasgs; do echo "$T/abn/${sc}_3v_${m}_s0/scene.bin"; done; done | sort)
 got=$(grep -o -- "--out $T/abn/[^ ]*/scene.bin" "$T/abn.txt" | cut -d' ' -f2 | sort -u)

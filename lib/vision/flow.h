@@ -70,6 +70,7 @@ typedef struct {
     int target;                 /* > 0: keep this many points, chosen by thin */
     int thin;                   /* FLOW_THIN_*: which target points are kept */
     uint64_t seed;
+    int threads;                /* OpenMP threads of its loops (0: OpenMP's default) */
     const float *ref_xyz;       /* optional reference points (e.g. COLMAP's triangulation of every
                                  * non-test view): the kept depths are scored against them */
     long ref_n;
@@ -105,9 +106,10 @@ typedef struct FlowInitStats {
 /* The geometric core for one (source, target) pair, given the flow from src to dst:
  * depth[p] = z of pixel p in the source camera (0: rejected), sens[p] = |dz| for a
  * one-pixel move of the endpoint along the epipolar line (INFINITY when rejected),
- * epi[p] = distance of the raw flow endpoint to the epipolar line (pixels). */
+ * epi[p] = distance of the raw flow endpoint to the epipolar line (pixels). threads: as
+ * FlowInitOpts.threads. */
 void flow_pair_depth(const SceneImage *src, const SceneImage *dst, const float *flow,
-                     double epi_px, float *depth, float *sens, float *epi);
+                     double epi_px, float *depth, float *sens, float *epi, int threads);
 
 /* depth maps of every training view (depth[v] is NULL for non-training views; 0 = no depth);
  * sens (NULL or like depth): each kept depth's sensitivity, as flow_pair_depth's */

@@ -1,9 +1,13 @@
 /* flow_init.c - dense initial points from optical flow + epipolar geometry (see flow.h). */
 #include <math.h>
+#include <omp.h>
 #include <stdlib.h>
 #include <string.h>
 #include "flow.h"
 #include "image.h"
+
+/* a loop's thread count: FlowInitOpts.threads, or OpenMP's default for 0 */
+static int omp_threads(int threads) { return threads > 0 ? threads : omp_get_max_threads(); }
 
 typedef struct {
     double F[9];                /* fundamental matrix src -> dst (COLMAP pixel coordinates) */
@@ -53,11 +57,11 @@ static double depth_for(const double A[3], const double B[3], double u, double v
 }
 
 void flow_pair_depth(const SceneImage *src, const SceneImage *dst, const float *flow,
-                     double epi_px, float *depth, float *sens, float *epi) {
+                     double epi_px, float *depth, float *sens, float *epi, int threads) {
     PairGeom g;
     pair_geom(src, dst, &g);
     int W = src->w, H = src->h;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) num_threads(omp_threads(threads))
     for (int y = 0; y < H; y++)
         for (int x = 0; x < W; x++) {
             size_t p = (size_t)y * W + x;
@@ -173,9 +177,9 @@ static long fb_reject(const SceneImage *a, const SceneImage *b, const float *flo
 /* no depth where the grey levels of the 5x5 window (inside the image) have a standard
  * deviation below t: a textureless region, where the flow is its surroundings' guess;
  * returns how many depths it removed */
-static long texture_reject(const uint8_t *g, int w, int h, double t, float *depth) {
+static long texture_reject(const uint8_t *g, int w, int h, double t, float *depth, int threads) {
     long removed = 0;
-#pragma omp parallel for schedule(static) reduction(+:removed)
+#pragma omp parallel for schedule(static) reduction(+:removed) num_threads(omp_threads(threads))
     for (int y = 0; y < h; y++)
         for (int x = 0; x < w; x++) {
             if (!(depth[(size_t)y * w + x] > 0)) continue;
@@ -225,7 +229,7 @@ int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts 
             double t0 = tg_now();
             if (pair_flow(a, grey[v], b, grey[nb[k]], o, flow) < 0) { rc = tg_err("OpenCV flow failed on '%s' -> '%s'", a->name, b->name); break; }
             st->flow_s += tg_now() - t0;
-            flow_pair_depth(a, b, flow, o->epi_px, d, sn, NULL);
+            flow_pair_depth(a, b, flow, o->epi_px, d, sn, NULL, o->threads);
             if (o->fb_px > 0) {
                 t0 = tg_now();
                 if (pair_flow(b, grey[nb[k]], a, grey[v], o, back) < 0) { rc = tg_err("OpenCV flow failed on '%s' -> '%s'", b->name, a->name); break; }
@@ -242,7 +246,7 @@ int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts 
                 if (d[p] > 0 && (depth[v][p] == 0 || sn[p] < best[p])) { depth[v][p] = d[p]; best[p] = sn[p]; }
             }
         }
-        if (o->texture > 0) st->texture_rejected += texture_reject(grey[v], a->w, a->h, o->texture, depth[v]);
+        if (o->texture > 0) st->texture_rejected += texture_reject(grey[v], a->w, a->h, o->texture, depth[v], o->threads);
         for (size_t p = 0; p < np; p++) { st->pixels++; if (depth[v][p] > 0) st->kept++; }
         if (sens) memcpy(sens[v], best, np * sizeof(float));
         free(flow); free(d); free(sn); free(best); free(back);
@@ -282,7 +286,7 @@ int flow_consistency(const Scene *s, float *const *depth, const FlowInitOpts *o,
     for (int v = 0; v < n; v++) {
         const SceneImage *a = &s->img[v];
         if (a->split != SPLIT_TRAIN) continue;
-#pragma omp parallel for schedule(static) reduction(+ : checked, kept, points, agree_sum)
+#pragma omp parallel for schedule(static) reduction(+ : checked, kept, points, agree_sum) num_threads(omp_threads(o->threads))
         for (int y = 0; y < a->h; y++)
             for (int x = 0; x < a->w; x++) {
                 size_t p = (size_t)y * a->w + x;

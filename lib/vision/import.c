@@ -436,7 +436,7 @@ int import_scene(const ImportOpts *o, Scene *s) {
                                .texture = o->flow_texture, .sens_max = o->flow_sens_max, .consist_min = o->flow_consist,
                                .consist_rel = o->flow_consist_rel > 0 ? o->flow_consist_rel : 0.01,
                                .consist_px = o->flow_consist_px > 0 ? o->flow_consist_px : 1.0, .target = o->init_points,
-                               .thin = o->flow_thin, .seed = o->seed};
+                               .thin = o->flow_thin, .seed = o->seed, .threads = o->threads};
             FlowInitStats st;
             Scene ref = {0};
             if (o->depth_ref) {
