@@ -25,6 +25,9 @@ enum { FLOW_DIS = 0, FLOW_DEEPFLOW = 1, FLOW_TVL1 = 2, FLOW_RLOF = 3, FLOW_SGBM 
  * full resolution), FLOW_DEEPFLOW, FLOW_TVL1 (dual TV-L1), FLOW_RLOF (dense robust local
  * flow), each at OpenCV's defaults. 0, or -1 when OpenCV fails. */
 int cv_flow_dense(int method, const uint8_t *a, const uint8_t *b, int w, int h, int preset, float *flow);
+/* OpenCV's own worker threads (its pool, apart from OpenMP's): n > 0 sets their number for
+ * the process, 0 leaves OpenCV's default */
+void cv_threads(int n);
 /* FLOW_SGBM: semi-global stereo on the pair rectified with its known geometry (x_b = R x_a + t,
  * intrinsics k = fx fy cx cy in COLMAP's convention), with OpenCV's left-right check, as a
  * flow at a's pixels (wa x ha x 2) to the pixels of b they match; NaN where no disparity

@@ -13,6 +13,10 @@
 #include <vector>
 #include "flow.h"
 
+extern "C" void cv_threads(int n) {
+    if (n > 0) cv::setNumThreads(n);
+}
+
 extern "C" int cv_flow_dense(int method, const uint8_t *a, const uint8_t *b, int w, int h, int preset, float *flow) {
     try {
         cv::Mat A(h, w, CV_8UC1, const_cast<uint8_t *>(a)), B(h, w, CV_8UC1, const_cast<uint8_t *>(b)), F;

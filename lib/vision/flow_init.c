@@ -197,6 +197,7 @@ static long texture_reject(const uint8_t *g, int w, int h, double t, float *dept
 int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts *o,
                     float **depth, float **sens, FlowInitStats *st) {
     int n = s->n_images, rc = 0;
+    cv_threads(o->threads);
     uint8_t **grey = calloc((size_t)n, sizeof *grey);
     int *nb = malloc(sizeof(int) * (size_t)n + 1);
     if (!grey || !nb) { free(grey); free(nb); return tg_err("out of memory"); }
