@@ -5,13 +5,14 @@
 #   topo      + topology cycle
 #   gnn       + appearance GNN
 #   tasgs     + SRB loss = TAS-GS
-# The runs live in the same folder as Table 2's (OUT=runs/table2), so the NexusGS-base and
+# The runs live in the same folder as Table 2's (OUT=$(RUNS)/table2<schedule>), so the NexusGS-base and
 # TAS-GS runs of one are the other's, made once.
 #
 #   make ablation [DATA=..] [SCHEDULE=full|short] [SEEDS=0] [-j N] [LAUNCH=...]
 include pipelines/runs.mk
-OUT ?= runs/table2$(SCHED_SUFFIX)
-RES ?= results/ablation
+RUNS ?= runs
+OUT ?= $(RUNS)/table2$(SCHED_SUFFIX)
+RES ?= results/ablation$(if $(filter paper,$(SCHEDULE)),-paper)
 VIEWS ?= 3
 ROWS ?= nexusgs opacity topo gnn tasgs
 DOWNSAMPLE ?= 8

@@ -260,13 +260,15 @@ any_llff_downsample = $(if $(filter $(1),$(LLFF_COLMAP_SCENES)),$(DOWNSAMPLE_COL
 # of a table (scene x views x method x SEEDS, in OUT), their run.json files in RUNS_<name>
 table_runs = $(foreach s,$(2),$(foreach v,$(3),$(foreach m,$(4),$(foreach e,$(SEEDS),\
   $(eval $(call run_template,$(OUT),$(s),$(call $(5),$(s)),$(call $(6),$(s)),$(v),$(m),$(e),RUNS_$(1)))))))
-# table_targets(name): <name>-runs, and <name> (RES/table.md and table.csv by tables.py, and
-# each run's record, commands and stage times included, as RES/runs/<run folder>.json)
+# table_targets(name): <name>-runs, and <name>: each run's record (commands and stage times
+# included) as RES/runs/<run folder>.json, then RES/table.md and table.csv by tables.py over
+# every run record there (<run>_s<seed>.json), so a make of some of the runs keeps the rows
+# of the others
 define table_targets
 .PHONY: $(1) $(1)-runs
 $(1)-runs: $$(RUNS_$(1))
 $(1): $(1)-runs
 	@mkdir -p $$(RES)/runs
-	/usr/bin/python3 pipelines/tables.py $(1) $$(RES) $$(RUNS_$(1))
 	@for f in $$(RUNS_$(1)); do cp $$$$f $$(RES)/runs/$$$$(basename $$$$(dirname $$$$f)).json; done
+	/usr/bin/python3 pipelines/tables.py $(1) $$(RES) $$$$(ls $$(RES)/runs/*.json | grep '_s[0-9]*\.json$$$$')
 endef

@@ -10,7 +10,8 @@
 include pipelines/runs.mk
 RUNS ?= runs
 OUT ?= $(RUNS)/table2$(SCHED_SUFFIX)
-RES ?= results/table2
+# the paper schedule's records apart (results/table2-paper)
+RES ?= results/table2$(if $(filter paper,$(SCHEDULE)),-paper)
 VIEWS ?= 3 6 9
 METHODS ?= 3dgs nexusgs tasgs
 DOWNSAMPLE ?= 8

@@ -10,7 +10,8 @@
 include pipelines/runs.mk
 RUNS ?= runs
 OUT ?= $(RUNS)/table3$(SCHED_SUFFIX)
-RES ?= results/table3
+# the paper schedule's records apart (results/table3-paper)
+RES ?= results/table3$(if $(filter paper,$(SCHEDULE)),-paper)
 VIEWS ?= 12 24
 METHODS ?= 3dgs nexusgs tasgs
 # Mip-NeRF 360 at 1/8 of its original resolution (the sparse-view literature's protocol):

@@ -682,6 +682,11 @@ P2=(-f pipelines/table2.mk DATA="$T/pd" OUT="$T/t2" RES="$T/t2res" BIN=$BIN THRE
 if make -s "${P2[@]}" table2 > "$T/t2.txt" 2>&1 && [ -f "$T/t2res/table.md" ] && cmp -s "$T/t2res/runs/synth_3v_tasgs_s0.json" "$T/t2/synth_3v_tasgs_s0/run.json"; then
     r=$T/t2/synth_3v_tasgs_s0
     ok "make table2, tiny: 2 runs end to end (import, seg-labels, train with topology + GNN + SRB, eval, export), table: $(grep -c '^| [a-z]' "$T/t2res/table.md") rows; stages recorded: $(cut -d'"' -f4 "$r/stages.jsonl" | tr '\n' ' ')"
+    # a make of some of the runs keeps the other runs' rows in RES's table
+    rows=$(grep -c '| synth |' "$T/t2res/table.md")
+    make -s "${P2[@]}" METHODS=3dgs table2 > "$T/t2a.txt" 2>&1
+    [ "$rows" -ge 2 ] && [ "$(grep -c '| synth |' "$T/t2res/table.md")" = "$rows" ] && grep -q '^| TAS-GS | 3 | 60 | synth |' "$T/t2res/table.md" && ok "make table2 METHODS=3dgs after both rows: the table keeps the tasgs row (from RES/runs)" \
+        || bad "make table2 of one method: $rows rows before, $(grep -c '| synth |' "$T/t2res/table.md") after"
     n0=$(wc -l < "$r/stages.jsonl"); rm "$r/metrics.json"
     make -s "${P2[@]}" table2 > "$T/t2b.txt" 2>&1
     [ "$(tail -n +$((n0 + 1)) "$r/stages.jsonl" | cut -d'"' -f4 | tr '\n' ' ')" = "eval " ] && ok "after losing one run's metrics.json, make table2 redoes only that eval" \
