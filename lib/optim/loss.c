@@ -391,8 +391,7 @@ double opacity_entropy(int n, const real *logit, real lambda, real *d_logit, int
     if (n <= 0) return 0;
     const double w = (double)lambda / n;
     const int nc = (n + ENT_CHUNK - 1) / ENT_CHUNK;
-    double *part = tg_alloc(sizeof(double) * (size_t)nc);
-    if (!part) return NAN;
+    double part[nc];
 #pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : 1)
     for (int c = 0; c < nc; c++) {
         int i0 = c * ENT_CHUNK, i1 = i0 + ENT_CHUNK < n ? i0 + ENT_CHUNK : n;
@@ -408,6 +407,5 @@ double opacity_entropy(int n, const real *logit, real lambda, real *d_logit, int
     }
     double sum = 0;
     for (int c = 0; c < nc; c++) sum += part[c];
-    tg_free(part);
     return w * sum;
 }

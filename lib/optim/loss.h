@@ -70,8 +70,7 @@ double warp_l1_forward_backward(int w, int h, const real *V, const real *D, cons
  * log(1-o) = -softplus(x)), which is what clamping o away from 0 and 1 before the log
  * aims at, without a flat region: value and gradient dH/dx = -x o (1-o) are finite for
  * every finite x (and NaN for a logit of +-inf or NaN). If d_logit != NULL, ADDS
- * lambda * dmean/dlogit. Returns the loss: the same value at any thread count (NaN when out
- * of memory). */
+ * lambda * dmean/dlogit. Returns the loss: the same value at any thread count. */
 double opacity_entropy(int n, const real *logit, real lambda, real *d_logit, int threads);
 /* the gradient alone, of n Gaussians of a set whose mean has weight w = lambda / N: ADDS
  * w dH/dx to d_logit[0..n) (the train step's fused Adam sink calls it per run of rows; the
