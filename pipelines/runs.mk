@@ -45,6 +45,9 @@
 #                    (results/quality/README.md): nexusgs-d995-p20 (decay and a dropout
 #                    rate ramped to 0.2), 10k iterations at SCHEDULE=paper too (its
 #                    count was chosen there)
+#   best-dv          best with the decay taking only the Gaussians each step's view
+#                    projects (train --decay-visible 1): a Gaussian that one training view
+#                    of three sees decays a third as often, as often as that view trains it
 # Every run also scores its validation frames (neither test nor training views):
 # val_metrics.json; choices are made there, never on the test views.
 # Schedules: SCHEDULE=full (3DGS 10k iterations, the NexusGS family 5000, topology every
@@ -193,6 +196,9 @@ IMPORT_best-$(1) ?= $$(IMPORT_best) $$(INIT_$(1))
 TRAIN_best-$(1) ?= $$(TRAIN_best)
 endef
 $(foreach v,$(BEST_INITS),$(eval $(call best_init_row,$(v))))
+ITERS_best-dv ?= $(ITERS_best)
+IMPORT_best-dv ?= $(IMPORT_best)
+TRAIN_best-dv ?= $(TRAIN_best) --decay-visible 1
 # the best row at a lower SH degree (train --sh-degree D; degree 1 keeps 12 of the 48
 # colour values per Gaussian): on fern's validation frames degree 1 costs 0.59 dB
 ITERS_nexusgs-decay-dropout-sh1 ?= $(ITERS_NEXUS)

@@ -249,6 +249,31 @@ pd=$($BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/dr1.ckpt" --repeat 1 2> /
 cmp -s "$T/dr1.ckpt" "$T/dr3.ckpt" && cmp -s "$T/dr1.ckpt" "$T/drh.ckpt" && ! cmp -s "$T/dr1.ckpt" "$T/dr0.ckpt" && awk -v a="$pd" 'BEGIN { exit !(a > 15) }' \
     && ok "--dropout 0.2 --opacity-decay 0.995: 1 and 3 threads and a resume at 200 give one checkpoint, not the plain run's (test PSNR $pd dB)" \
     || bad "--dropout/--opacity-decay: thread count or resume changes the checkpoint, or PSNR $pd"
+# --decay-visible 1: one step of decay 0.5 leaves the Gaussians that the step's view does not
+# project as they were (no gradient, so Adam moves them by 0), where the plain decay halves
+# every opacity; and with dropout, 1 and 3 threads and a resume give one checkpoint
+$BIN/train --scene "$T/s.scene" --out "$T/dv0.ckpt" --iters 0 --quiet > /dev/null
+for v in 0 1; do $BIN/train --scene "$T/s.scene" --out "$T/dvs$v.ckpt" --iters 1 --seed 3 --opacity-decay 0.5 --decay-visible $v --quiet > /dev/null; done
+for c in dv0 dvs0 dvs1; do $BIN/export-ply "$T/$c.ckpt" "$T/$c.ply" > /dev/null; done
+dvn=$($PY - "$T/dv0.ply" "$T/dvs0.ply" "$T/dvs1.ply" <<'EOF'
+import sys
+import numpy as np
+def opac(p):
+    d = open(p, 'rb').read(); e = d.index(b'end_header\n') + 11
+    props = [l.split()[2] for l in d[:e].decode().split('\n') if l.startswith('property float')]
+    return np.frombuffer(d[e:], dtype=np.dtype([(q, '<f4') for q in props]))['opacity']
+o0, oa, ov = (opac(p) for p in sys.argv[1:4])
+print(len(o0), int((oa == o0).sum()), int((ov == o0).sum()))
+EOF
+)
+read -r dvt dva dvv <<< "${dvn:-0 -1 -1}"
+DV=(--seed 3 --densify-from 100 --dropout 0.2 --dropout-steps 300 --opacity-decay 0.995 --decay-visible 1 --quiet)
+for th in 1 3; do $BIN/train --scene "$T/s.scene" --out "$T/dv$th.ckpt" --iters 400 --threads $th "${DV[@]}" > /dev/null; done
+$BIN/train --scene "$T/s.scene" --out "$T/dvh.ckpt" --iters 200 --threads "$THREADS" "${DV[@]}" > /dev/null
+$BIN/train --scene "$T/s.scene" --out "$T/dvh.ckpt" --resume "$T/dvh.ckpt" --iters 400 --threads "$THREADS" --quiet > /dev/null
+[ "$dva" -eq 0 ] && [ "$dvv" -gt 0 ] && [ "$dvv" -lt "$dvt" ] && cmp -s "$T/dv1.ckpt" "$T/dv3.ckpt" && cmp -s "$T/dv1.ckpt" "$T/dvh.ckpt" && ! cmp -s "$T/dv1.ckpt" "$T/dr1.ckpt" \
+    && ok "--decay-visible 1: $dvv of $dvt Gaussians outside the step's view keep their opacity (plain decay: $dva); 1 and 3 threads and a resume give one checkpoint" \
+    || bad "--decay-visible: unchanged $dvv of $dvt (plain decay $dva), or thread count/resume changes the checkpoint"
 # --lambda-depth: the targets come from the scene's points (rebuilt on resume), the loss adds
 # no random draw: 1 and 3 threads and a resume give one checkpoint, not the plain run's
 DZ=(--seed 3 --densify-from 100 --lambda-depth 0.5 --quiet)

@@ -73,6 +73,7 @@ const OptDef train_optdefs[] = {
     {"dropout", 'd', O(opt.dropout), 0, 0, 0.9, "DropGaussian: each training render drops every Gaussian with rate dropout x min(1, it / dropout_steps), the others' opacity x 1/(1 - rate) (0: off)", 0},
     {"dropout_steps", 'i', O(opt.dropout_steps), 10000, 1, 1e8, "iterations over which the dropout rate ramps up to --dropout", 0},
     {"opacity_decay", 'd', O(opt.opacity_decay), 1, 0.5, 1, "Binocular3DGS: opacities x this after every step before densify_until (1: off)", 0},
+    {"decay_visible", 'i', O(opt.decay_visible), 0, 0, 1, "with --opacity-decay: 1 decays only the Gaussians the step's training view projects (a Gaussian seen by one of N views decays 1/N as often as one seen by all; 0: every Gaussian, Binocular3DGS)", 1},
     {"budget", 'i', O(opt.budget), 0, 0, 1e9, "Gaussian budget: densification grows the set to at most this many, and each significance step prunes the least significant down to budget x (1 - budget_free) (0: off)", 1},
     {"budget_every", 'i', O(opt.budget_every), 500, 1, 1e8, "with --budget: a significance step every N iterations from budget_from, up to densify_until", 1},
     {"budget_from", 'i', O(opt.budget_from), 0, 0, 1e8, "with --budget: the first significance step after this many iterations (0: before the first)", 1},

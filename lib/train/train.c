@@ -376,12 +376,14 @@ static int dropout_mask(Trainer *t, int it, GaussIn *gin) {
     return 0;
 }
 
-/* --opacity-decay: o <- decay o on every Gaussian, through its logit */
-static void opacity_decay(Trainer *t) {
+/* --opacity-decay: o <- decay o through its logit, on every Gaussian, or (vis, --decay-visible)
+ * on those whose radius in this step's render is not 0 */
+static void opacity_decay(Trainer *t, const int *vis) {
     const double d = t->o.opt.opacity_decay;
     float *x = t->gs.p[P_OPAC];
 #pragma omp parallel for schedule(static) num_threads(t->threads)
     for (int i = 0; i < t->gs.n; i++) {
+        if (vis && !vis[i]) continue;
         double o = d / (1 + exp(-(double)x[i]));
         x[i] = (float)log(o / (1 - o));
     }
@@ -719,10 +721,14 @@ int trainer_step(Trainer *t) {
     double t3 = tg_now();
     int g = step_guard(t, &s);
     if (g != 0) return g < 0 ? -1 : 0;   /* 1: the step was skipped */
+    const int decay = t->o.opt.opacity_decay < 1 && s.it < t->o.opt.densify_until;
+    /* the visible-only decay reads this render's radii, so it comes before densification
+     * renumbers the Gaussians (and so before an unfused Adam step) */
+    if (decay && t->o.opt.decay_visible) opacity_decay(t, t->rc.proj.radius);
     if (step_densify(t, &s) < 0) return -1;
     double t4 = tg_now();
     if (!s.fused) adam_step(&t->gs, &s.lr, t->threads);
-    if (t->o.opt.opacity_decay < 1 && s.it < t->o.opt.densify_until) opacity_decay(t);
+    if (decay && !t->o.opt.decay_visible) opacity_decay(t, NULL);
     double t5 = tg_now();
     t->t_forward += t1 - t0; t->t_loss += t2 - t1; t->t_backward += t3 - t2;
     t->t_densify += t4 - t3; t->t_adam += t5 - t4;
