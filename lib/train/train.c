@@ -505,11 +505,12 @@ static void step_loss(Trainer *t, Step *s) {
     if (t->inject == INJECT_LOSS && t->inject_iter == s->it) s->loss = NAN;
 }
 
+
 /* whether x[0..n) are all finite (one pass that vectorizes) */
-static int all_finite(int n, const float *x, int threads) {
+static int all_finite(size_t n, const float *x, int threads) {
     int bad = 0;
 #pragma omp parallel for schedule(static) num_threads(threads) reduction(| : bad)
-    for (int i = 0; i < n; i++) bad |= !isfinite(x[i]);
+    for (size_t i = 0; i < n; i++) bad |= !isfinite(x[i]);
     return !bad;
 }
 
@@ -525,7 +526,7 @@ static int step_backward(Trainer *t, Step *s) {
     const int ent = o->opt.lambda_opacity > 0;
     const double ent_w = ent && t->gs.n > 0 ? (double)(real)o->opt.lambda_opacity / t->gs.n : 0;
     if (ent) s->loss += t->report ? opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->opt.lambda_opacity, NULL, t->threads)
-                                  : all_finite(t->gs.n, t->gs.p[P_OPAC], t->threads) ? 0 : NAN;
+                                  : all_finite((size_t)t->gs.n, t->gs.p[P_OPAC], t->threads) ? 0 : NAN;
     s->fused = t->fuse_adam && isfinite(s->loss) && !s->densify_now && !reset_due(o, it) && !s->warp;
     s->lr = (AdamLr){{0}, 0, {0}};
     step_lr(t, it, &s->lr);
@@ -580,12 +581,8 @@ static int step_guard(Trainer *t, Step *s) {
         return drop_nonfinite(t, it) < 0 ? -1 : 1;
     }
     int nbad = 0, first = -1, any = 0;
-    for (int g = 0; g < P_GROUPS; g++) {   /* the common case first: one parallel pass finds none */
-        const float *gr = t->gs.g[g];
-        size_t len = (size_t)t->gs.n * gs_dim[g];
-#pragma omp parallel for schedule(static) num_threads(t->threads) reduction(| : any)
-        for (size_t k = 0; k < len; k++) any |= !isfinite(gr[k]);
-    }
+    for (int g = 0; g < P_GROUPS && !any; g++)   /* the common case first: one parallel pass finds none */
+        any = !all_finite((size_t)t->gs.n * gs_dim[g], t->gs.g[g], t->threads);
     for (int i = 0; any && i < t->gs.n; i++) {
         int bad = 0;
         for (int g = 0; g < P_GROUPS && !bad; g++)
