@@ -10,7 +10,7 @@ static void help(void) {
            "                     [--flow-near K] [--flow-epi PX] [--flow-preset P] [--flow-fb PX]\n"
            "                     [--flow-consist M] [--flow-consist-rel R] [--flow-consist-px PX]\n"
            "                     [--flow-thin random|confidence|voxel] [--depth-ref SCENE]\n"
-           "                     [--flow-texture T] [--flow-sens-max R]\n"
+           "                     [--flow-texture T] [--flow-sens-max R] [--flow-fill 0|1]\n"
            "                     [--flow-method dis|deepflow|tvl1|rlof|sgbm|sweep] [--stereo-max-disp D]\n"
            "                     [--stereo-speckle on|off] [--sweep-ncc T]\n"
            "LLFF: DIR/poses_bounds.npy + DIR/images_F/ (or DIR/images/, resized with OpenImageIO).\n"
@@ -60,6 +60,10 @@ static void help(void) {
            "--flow-thin: which --init-points N are kept: random (default, NexusGS), confidence (most\n"
            "agreeing views, then the depth least sensitive to a flow error), voxel (one point per\n"
            "cell of the coarsest grid with >= N occupied cells, the cell's most confident).\n"
+           "--flow-fill 1: the training pixels left without a depth (no match, or seen by one view)\n"
+           "get one by push-pull filling of their view's inverse depths, a smooth blend of the\n"
+           "depths around them; they are thinned at the matched points' rate, which keep their\n"
+           "--init-points density (default 0 = off; not in NexusGS).\n"
            "--depth-ref SCENE: score the depth maps against SCENE's points (e.g. --init colmap\n"
            "--views 0 of the same source: COLMAP's triangulation of every non-test view); the JSON\n"
            "gets \"flow\": coverage of the reference points and their relative depth error.\n"
@@ -124,6 +128,7 @@ int main(int argc, char **argv) {
             else if (!strcmp(t, "voxel")) o.flow_thin = FLOW_THIN_VOXEL;
             else cli_usage_fail("--flow-thin is random, confidence or voxel, not '%s'", t);
         }
+        else if (!strcmp(a, "--flow-fill")) o.flow_fill = (int)cli_int(argc, argv, &i, 0, 1);
         else if (!strcmp(a, "--depth-ref")) o.depth_ref = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--flow-method")) {
             const char *t = cli_arg(argc, argv, &i);
@@ -171,9 +176,9 @@ int main(int argc, char **argv) {
     if (!strcmp(o.init, "flow")) {
         printf(", \"flow\": {\"pixels\": %ld, \"with_depth\": %ld, \"pair_estimates\": %ld, \"pair_kept\": %ld, "
                "\"consist_checked\": %ld, \"consist_kept\": %ld, \"consist_points\": %ld, \"consist_mean_agree\": %.4f, "
-               "\"voxel\": %.6g, \"texture_rejected\": %ld, \"sens_rejected\": %ld, \"seconds\": %.2f", fst.pixels, fst.kept,
+               "\"voxel\": %.6g, \"texture_rejected\": %ld, \"sens_rejected\": %ld, \"filled\": %ld, \"seconds\": %.2f", fst.pixels, fst.kept,
                fst.pair_pixels, fst.pair_kept, fst.consist_checked, fst.consist_kept, fst.consist_points, fst.consist_agree,
-               fst.voxel, fst.texture_rejected, fst.pair_sens_rejected, fst.total_s);
+               fst.voxel, fst.texture_rejected, fst.pair_sens_rejected, fst.filled, fst.total_s);
         if (o.depth_ref)
             printf(", \"ref\": {\"samples\": %ld, \"covered\": %ld, \"coverage\": %.4f, \"median_rel_err\": %.5f, "
                    "\"p90_rel_err\": %.5f, \"within_1pct\": %.4f, \"within_5pct\": %.4f}", fst.ref_samples, fst.ref_covered,

@@ -70,7 +70,10 @@ typedef struct {
                                  * (flow_consistency), and fuse the agreeing estimates; 0 = off */
     double consist_rel;         /* consistency: relative depth tolerance (0: 0.01) */
     double consist_px;          /* consistency: reprojection tolerance, pixels (0: 1) */
-    int target;                 /* > 0: keep this many points, chosen by thin */
+    int fill;                   /* 1: pixels without a depth get one by push-pull filling of their
+                                 * view's inverse depths (fill_depth; not in NexusGS; 0 = off) */
+    int target;                 /* > 0: keep this many points, chosen by thin (with fill: this many
+                                 * of the matched ones, in expectation, and the fills at that rate) */
     int thin;                   /* FLOW_THIN_*: which target points are kept */
     uint64_t seed;
     int threads;                /* OpenMP threads of its loops (0: OpenMP's default) */
@@ -96,6 +99,7 @@ typedef struct FlowInitStats {
     long consist_checked, consist_kept; /* depths the consistency check saw and kept */
     long consist_points;        /* of the kept, those that carry their fused group's point */
     double consist_agree;       /* mean agreeing views of the kept depths */
+    long filled;                /* pixels that fill gave a depth */
     long points;                /* points in the cloud after thinning */
     double voxel;               /* FLOW_THIN_VOXEL: the grid's cell size (world units) */
     /* against ref_xyz, over the reference points seen by a training view (in front, inside):

@@ -257,6 +257,64 @@ int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts 
     return rc;
 }
 
+/* Push-pull hole filling of one view's depth map (Gortler et al. 1996), in inverse depth:
+ * push builds a pyramid whose cell holds the weighted mean of its 2x2 children and their
+ * summed weight capped at 1 (a valid pixel weighs 1, a hole 0); pull goes back down, each
+ * cell blended with the bilinear sample of the level above by 1 - its weight. Valid depths
+ * keep their values; a hole gets a smooth blend of the valid depths around it, reaching as
+ * far as it must (a view without a valid depth stays empty). filled[p] = 1 where a hole got
+ * a depth. Returns the pixels filled, or -1 (out of memory). */
+static long fill_depth(float *depth, int w, int h, uint8_t *filled) {
+    int L = 1, lw[32], lh[32];
+    lw[0] = w; lh[0] = h;
+    while ((lw[L - 1] > 1 || lh[L - 1] > 1) && L < 32) { lw[L] = (lw[L - 1] + 1) / 2; lh[L] = (lh[L - 1] + 1) / 2; L++; }
+    float *q[32] = {0}, *wt[32] = {0};
+    long nf = 0;
+    for (int l = 0; l < L; l++)
+        if (!(q[l] = malloc(sizeof(float) * (size_t)lw[l] * lh[l])) || !(wt[l] = malloc(sizeof(float) * (size_t)lw[l] * lh[l]))) nf = -1;
+    if (nf == 0) {
+        for (size_t p = 0; p < (size_t)w * h; p++) { int ok = depth[p] > 0; q[0][p] = ok ? 1 / depth[p] : 0; wt[0][p] = ok; }
+        for (int l = 1; l < L; l++)   /* push */
+            for (int y = 0; y < lh[l]; y++)
+                for (int x = 0; x < lw[l]; x++) {
+                    double W = 0, Q = 0;
+                    for (int j = 0; j < 2; j++)
+                        for (int i = 0; i < 2; i++) {
+                            int cx = 2 * x + i, cy = 2 * y + j;
+                            if (cx >= lw[l - 1] || cy >= lh[l - 1]) continue;
+                            size_t c = (size_t)cy * lw[l - 1] + cx;
+                            W += wt[l - 1][c]; Q += (double)wt[l - 1][c] * q[l - 1][c];
+                        }
+                    size_t k = (size_t)y * lw[l] + x;
+                    q[l][k] = W > 0 ? (float)(Q / W) : 0; wt[l][k] = W < 1 ? (float)W : 1;
+                }
+        if (wt[L - 1][0] > 0)
+            for (int l = L - 2; l >= 0; l--)   /* pull */
+                for (int y = 0; y < lh[l]; y++)
+                    for (int x = 0; x < lw[l]; x++) {
+                        size_t k = (size_t)y * lw[l] + x;
+                        if (wt[l][k] >= 1) continue;
+                        /* the level above at this cell's centre, bilinear, clamped to its cells */
+                        double u = (x + 0.5) / 2 - 0.5, v = (y + 0.5) / 2 - 0.5;
+                        u = u < 0 ? 0 : u > lw[l + 1] - 1 ? lw[l + 1] - 1 : u;
+                        v = v < 0 ? 0 : v > lh[l + 1] - 1 ? lh[l + 1] - 1 : v;
+                        int x0 = (int)u, y0 = (int)v, x1 = x0 + 1 < lw[l + 1] ? x0 + 1 : x0, y1 = y0 + 1 < lh[l + 1] ? y0 + 1 : y0;
+                        double fu = u - x0, fv = v - y0;
+                        const float *Q = q[l + 1];
+                        double qp = (1 - fv) * ((1 - fu) * Q[(size_t)y0 * lw[l + 1] + x0] + fu * Q[(size_t)y0 * lw[l + 1] + x1]) +
+                                    fv * ((1 - fu) * Q[(size_t)y1 * lw[l + 1] + x0] + fu * Q[(size_t)y1 * lw[l + 1] + x1]);
+                        q[l][k] = (float)(wt[l][k] * q[l][k] + (1 - wt[l][k]) * qp);
+                    }
+        for (size_t p = 0; p < (size_t)w * h; p++) {
+            filled[p] = 0;
+            if (depth[p] > 0 || !(q[0][p] > 0) || wt[L - 1][0] <= 0) continue;
+            depth[p] = 1 / q[0][p]; filled[p] = 1; nf++;
+        }
+    }
+    for (int l = 0; l < L; l++) { free(q[l]); free(wt[l]); }
+    return nf;
+}
+
 /* COLMAP camera: world point <-> pixel coordinates (pixel (x, y) at (x + 0.5, y + 0.5)) */
 static void backproject(const SceneImage *im, double px, double py, double z, double X[3]) {
     double c[3] = {(px - im->cx) / im->fx * z, (py - im->cy) / im->fy * z, z};
@@ -511,11 +569,37 @@ int flow_init(Scene *s, const FlowInitOpts *o, FlowInitStats *st) {
         if (s->img[v].split == SPLIT_TRAIN)
             for (size_t p = 0; p < (size_t)s->img[v].w * s->img[v].h; p++) total += depth[v][p] > 0 && !(agree[v][p] & FLOW_AGREE_DUP);
     if (rc == 0 && total == 0) rc = tg_err("--init flow: no pixel passed the %s", o->consist_min > 0 ? "epipolar and consistency filters" : "epipolar filter");
+    /* --flow-fill: the pixels left without a depth get one from their view's push-pull fill
+     * (after the reference score, which judges the matched depths), the least confident
+     * candidates (sensitivity infinite, no agreeing view) */
+    long nfill = 0;
+    for (int v = 0; v < n && rc == 0 && o->fill; v++) {
+        const SceneImage *im = &s->img[v];
+        if (im->split != SPLIT_TRAIN) continue;
+        size_t np = (size_t)im->w * im->h;
+        uint8_t *fl = malloc(np);
+        long k = fl ? fill_depth(depth[v], im->w, im->h, fl) : -1;
+        if (k < 0) { free(fl); rc = tg_err("out of memory"); break; }
+        for (size_t p = 0; p < np; p++) {
+            if (!fl[p]) continue;
+            double X[3];
+            backproject(im, p % im->w + 0.5, p / im->w + 0.5, depth[v][p], X);
+            for (int j = 0; j < 3; j++) pts[v][3 * p + j] = (float)X[j];
+            sens[v][p] = INFINITY; agree[v][p] = 0;
+        }
+        nfill += k;
+        free(fl);
+    }
+    st->filled = nfill;
     Cand *c = NULL;
     long *keep = NULL, m = 0;
     if (rc == 0) {
-        /* the valid pixels in view, row, column order; which of them to keep */
-        m = (o->target > 0 && o->target < total) ? o->target : total;
+        /* the valid pixels in view, row, column order; which of them to keep. With fills the
+         * target grows by their share, so the matched points keep the density they had */
+        long flow_total = total;
+        total += nfill;
+        long target = o->target > 0 && nfill > 0 ? (long)llround((double)o->target * total / flow_total) : o->target;
+        m = (target > 0 && target < total) ? target : total;
         c = malloc(sizeof *c * (size_t)total);
         keep = malloc(sizeof(long) * (size_t)total);
         float *xyz = malloc((size_t)12 * m);

@@ -436,7 +436,7 @@ int import_scene(const ImportOpts *o, Scene *s) {
                                .texture = o->flow_texture, .sens_max = o->flow_sens_max, .consist_min = o->flow_consist,
                                .consist_rel = o->flow_consist_rel > 0 ? o->flow_consist_rel : 0.01,
                                .consist_px = o->flow_consist_px > 0 ? o->flow_consist_px : 1.0, .target = o->init_points,
-                               .thin = o->flow_thin, .seed = o->seed, .threads = o->threads};
+                               .thin = o->flow_thin, .fill = o->flow_fill, .seed = o->seed, .threads = o->threads};
             FlowInitStats st;
             Scene ref = {0};
             if (o->depth_ref) {
@@ -478,6 +478,8 @@ int import_scene(const ImportOpts *o, Scene *s) {
                     snprintf(s->source + l, sizeof s->source - l, "; consistency %d views (%.3f, %.2f px) kept %ld, thin %s",
                              fo.consist_min, fo.consist_rel, fo.consist_px, st.consist_kept,
                              fo.thin == FLOW_THIN_VOXEL ? "voxel" : fo.thin == FLOW_THIN_CONFIDENCE ? "confidence" : "random");
+                l = strlen(s->source);
+                if (fo.fill) snprintf(s->source + l, sizeof s->source - l, "; %ld holes filled", st.filled);
                 if (o->flow_stats) *o->flow_stats = st;
             }
         } else if (!strcmp(o->init, "none")) {
