@@ -14,7 +14,8 @@
  * depths pass every geometric test; --flow-texture removes them), (11) a repeated pattern
  * (the consistency check removes most of the aliased depths, not all), (12) a tiny baseline
  * (the least sensitive estimate wins; alone, --flow-sens-max removes it), (13) pixels seen by
- * one view only (none gets a depth); (14) plane-sweep stereo over the known poses (FLOW_SWEEP)
+ * one view only (none gets a depth; with the push-pull fill, each gets one from the surface
+ * beside it, within a median 5%); (14) plane-sweep stereo over the known poses (FLOW_SWEEP)
  * recovers the lateral pairs' depths to a median 1% (measured 0.3%) and, where SGBM's
  * rectification fails (a mostly forward baseline: 7% of the pixels kept, at absurd depths),
  * keeps over 40% (measured 77%) at a median 2% (0.3%). Prints "ok"/"FAIL" lines. */
@@ -28,6 +29,8 @@ static int fails = 0;
 #define CHECK(cond, ...) do { if (cond) { printf("ok   "); } else { printf("FAIL "); fails++; } printf(__VA_ARGS__); printf("\n"); } while (0)
 
 enum { W = 320, H = 240 };
+/* the bound on the median relative error of the filled one-view pixels (measured 2.7%) */
+#define FILL_MED 0.05
 
 static double hash2(int i, int j, int k) {
     uint32_t h = (uint32_t)i * 374761393u + (uint32_t)j * 668265263u + (uint32_t)k * 2147483647u;
@@ -302,6 +305,18 @@ static void hard_cases(const SceneImage *im0, float *rel) {
     MaskStats orw = mask_stats(d[0], z[0], plane, rel);
     CHECK(rc == 0 && orw.n > 500 && orw.kept <= orw.n / 100 && orw.bad == 0,
           "hard case, pixels seen by one view only: %ld of %ld get a depth", orw.kept, orw.n);
+    /* with the fill (--flow-fill 1) every one of them gets a depth from the surfaces beside
+     * them, finite and positive, and the matched depths stay as they were */
+    memcpy(c[0], d[0], np * 4);
+    uint8_t *fl = malloc(np);
+    long nf = flow_fill_depth(d[0], W, H, fl), changed = 0;
+    for (size_t p = 0; p < np; p++) changed += c[0][p] > 0 && d[0][p] != c[0][p];
+    MaskStats orf = mask_stats(d[0], z[0], plane, rel), allf = mask_stats(d[0], z[0], all, rel);
+    CHECK(rc == 0 && nf > 0 && orf.kept == orf.n && orf.bad == 0 && allf.kept == allf.n && changed == 0 && orf.med <= FILL_MED,
+          "hard case, pixels seen by one view only, --flow-fill: %ld of %ld get a depth at a median %.1f%% (bound %.0f%%); "
+          "%ld holes filled in all, %ld matched depths changed",
+          orf.kept, orf.n, 100 * orf.med, 100 * FILL_MED, nf, changed);
+    free(fl);
     for (int v = 0; v < 3; v++) { free(rgb[v]); free(z[v]); free(d[v]); free(c[v]); }
     free(plane); free(shared); free(wall); free(front); free(all);
 }

@@ -203,6 +203,20 @@ if $BIN/colmap-import --colmap "$T/synth" --init flow --views 4 --flow-method sw
    [ "$(json_num "$T/fm.json" points)" -gt 200 ] && grep -q "flow method sweep (NCC >= 0.50)" "$T/fm.scene"; then
     ok "colmap-import --flow-method sweep, wide baselines: $(grep -o '[0-9]* of [0-9]* training-view pixels have a depth' "$T/e.txt")"
 else bad "colmap-import --flow-method sweep, wide baselines: $(cat "$T/fm.json" "$T/e.txt")"; fi
+# --flow-fill 1: every training pixel without a match gets a filled depth, thinned at the
+# matched points' rate: with --init-points at half the matched count, about half of each
+$BIN/colmap-import --colmap "$T/synth" --init flow --views 4 --out "$T/ff0.scene" > "$T/ff0.json" 2> /dev/null
+fk=$($PY -c "import json;print(json.load(open('$T/ff0.json'))['flow']['with_depth'] // 2)" 2>/dev/null || echo 0)
+if $BIN/colmap-import --colmap "$T/synth" --init flow --views 4 --init-points "$fk" --flow-fill 1 --out "$T/ff.scene" > "$T/ff.json" 2> "$T/e.txt" &&
+   $PY - "$T/ff.json" "$fk" <<'PY' && grep -q "holes filled" "$T/ff.scene"
+import json, sys
+d = json.load(open(sys.argv[1])); f = d["flow"]; k = int(sys.argv[2])
+assert f["filled"] > 0 and f["with_depth"] + f["filled"] == f["pixels"], f
+want = round(k * (f["with_depth"] + f["filled"]) / f["with_depth"])
+assert d["points"] == want, (d["points"], want)
+PY
+then ok "colmap-import --flow-fill 1: $(json_num "$T/ff.json" filled) holes filled, $(json_num "$T/ff.json" points) points kept for --init-points $fk"
+else bad "colmap-import --flow-fill 1: $(cat "$T/ff.json" "$T/e.txt")"; fi
 
 # make's resume path: the command line that made a checkpoint, plus --resume, continues it
 # (a --preset given on resume must give the stored options; another preset is refused)

@@ -138,6 +138,12 @@ enum { FLOW_AGREE_MAX = 0x7f, FLOW_AGREE_DUP = 0x80 };
 int flow_consistency(const Scene *s, float *const *depth, const FlowInitOpts *o, float **xyz,
                      uint8_t **agree, FlowInitStats *st);
 
+/* Push-pull hole filling of one view's depth map (Gortler et al. 1996) in inverse depth:
+ * valid depths (> 0) keep their values; a hole gets a smooth blend of the valid depths
+ * around it, reaching as far as it must (a map without a valid depth stays empty).
+ * filled[p] = 1 where a hole got a depth. The pixels filled, or -1 (out of memory). */
+long flow_fill_depth(float *depth, int w, int h, uint8_t *filled);
+
 /* the whole init: reads the training images, replaces s->xyz / s->rgb */
 int flow_init(Scene *s, const FlowInitOpts *o, FlowInitStats *st);
 #endif

@@ -257,14 +257,11 @@ int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts 
     return rc;
 }
 
-/* Push-pull hole filling of one view's depth map (Gortler et al. 1996), in inverse depth:
- * push builds a pyramid whose cell holds the weighted mean of its 2x2 children and their
- * summed weight capped at 1 (a valid pixel weighs 1, a hole 0); pull goes back down, each
- * cell blended with the bilinear sample of the level above by 1 - its weight. Valid depths
- * keep their values; a hole gets a smooth blend of the valid depths around it, reaching as
- * far as it must (a view without a valid depth stays empty). filled[p] = 1 where a hole got
- * a depth. Returns the pixels filled, or -1 (out of memory). */
-static long fill_depth(float *depth, int w, int h, uint8_t *filled) {
+/* push-pull in inverse depth (flow.h): push builds a pyramid whose cell holds the weighted
+ * mean of its 2x2 children and their summed weight capped at 1 (a valid pixel weighs 1, a
+ * hole 0); pull goes back down, each cell blended with the bilinear sample of the level above
+ * by 1 - its weight */
+long flow_fill_depth(float *depth, int w, int h, uint8_t *filled) {
     int L = 1, lw[32], lh[32];
     lw[0] = w; lh[0] = h;
     while ((lw[L - 1] > 1 || lh[L - 1] > 1) && L < 32) { lw[L] = (lw[L - 1] + 1) / 2; lh[L] = (lh[L - 1] + 1) / 2; L++; }
@@ -578,7 +575,7 @@ int flow_init(Scene *s, const FlowInitOpts *o, FlowInitStats *st) {
         if (im->split != SPLIT_TRAIN) continue;
         size_t np = (size_t)im->w * im->h;
         uint8_t *fl = malloc(np);
-        long k = fl ? fill_depth(depth[v], im->w, im->h, fl) : -1;
+        long k = fl ? flow_fill_depth(depth[v], im->w, im->h, fl) : -1;
         if (k < 0) { free(fl); rc = tg_err("out of memory"); break; }
         for (size_t p = 0; p < np; p++) {
             if (!fl[p]) continue;
