@@ -559,16 +559,14 @@ int flow_init(Scene *s, const FlowInitOpts *o, FlowInitStats *st) {
                     for (int k = 0; k < 3; k++) pts[v][3 * p + k] = (float)X[k];
                 }
         }
-    if (rc == 0 && o->ref_n > 0) rc = score_ref(s, depth, pts, o, st);
     /* the candidates: every pixel with a depth, but one per fused group of pixels */
     long total = 0;
     for (int v = 0; v < n && rc == 0; v++)
         if (s->img[v].split == SPLIT_TRAIN)
             for (size_t p = 0; p < (size_t)s->img[v].w * s->img[v].h; p++) total += depth[v][p] > 0 && !(agree[v][p] & FLOW_AGREE_DUP);
     if (rc == 0 && total == 0) rc = tg_err("--init flow: no pixel passed the %s", o->consist_min > 0 ? "epipolar and consistency filters" : "epipolar filter");
-    /* --flow-fill: the pixels left without a depth get one from their view's push-pull fill
-     * (after the reference score, which judges the matched depths), the least confident
-     * candidates (sensitivity infinite, no agreeing view) */
+    /* --flow-fill: the pixels left without a depth get one from their view's push-pull fill,
+     * the least confident candidates (sensitivity infinite, no agreeing view) */
     long nfill = 0;
     for (int v = 0; v < n && rc == 0 && o->fill; v++) {
         const SceneImage *im = &s->img[v];
@@ -588,6 +586,8 @@ int flow_init(Scene *s, const FlowInitOpts *o, FlowInitStats *st) {
         free(fl);
     }
     st->filled = nfill;
+    /* the reference judges the depths the cloud is made of: the matched ones and the fills */
+    if (rc == 0 && o->ref_n > 0) rc = score_ref(s, depth, pts, o, st);
     Cand *c = NULL;
     long *keep = NULL, m = 0;
     if (rc == 0) {
