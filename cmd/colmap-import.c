@@ -10,7 +10,7 @@ static void help(void) {
            "                     [--flow-near K] [--flow-epi PX] [--flow-preset P] [--flow-fb PX]\n"
            "                     [--flow-consist M] [--flow-consist-rel R] [--flow-consist-px PX]\n"
            "                     [--flow-thin random|confidence|voxel] [--depth-ref SCENE]\n"
-           "                     [--flow-texture T] [--flow-sens-max R] [--flow-fill 0|1]\n"
+           "                     [--flow-texture T] [--flow-sens-max R] [--flow-fill 0|1|2]\n"
            "                     [--flow-method dis|deepflow|tvl1|rlof|sgbm|sweep] [--stereo-max-disp D]\n"
            "                     [--stereo-speckle on|off] [--sweep-ncc T]\n"
            "LLFF: DIR/poses_bounds.npy + DIR/images_F/ (or DIR/images/, resized with OpenImageIO).\n"
@@ -62,8 +62,10 @@ static void help(void) {
            "cell of the coarsest grid with >= N occupied cells, the cell's most confident).\n"
            "--flow-fill 1: the training pixels left without a depth (no match, or seen by one view)\n"
            "get one by push-pull filling of their view's inverse depths, a smooth blend of the\n"
-           "depths around them; they are thinned at the matched points' rate, which keep their\n"
-           "--init-points density (default 0 = off; not in NexusGS).\n"
+           "depths around them; 2: of the farthest depths around them at each scale (a hole\n"
+           "beside an occluding edge takes the surface behind). The fills are thinned at the\n"
+           "matched points' rate, which keep their --init-points density (default 0 = off; not\n"
+           "in NexusGS).\n"
            "--depth-ref SCENE: score the depth maps against SCENE's points (e.g. --init colmap\n"
            "--views 0 of the same source: COLMAP's triangulation of every non-test view); the JSON\n"
            "gets \"flow\": coverage of the reference points and their relative depth error.\n"
@@ -128,7 +130,7 @@ int main(int argc, char **argv) {
             else if (!strcmp(t, "voxel")) o.flow_thin = FLOW_THIN_VOXEL;
             else cli_usage_fail("--flow-thin is random, confidence or voxel, not '%s'", t);
         }
-        else if (!strcmp(a, "--flow-fill")) o.flow_fill = (int)cli_int(argc, argv, &i, 0, 1);
+        else if (!strcmp(a, "--flow-fill")) o.flow_fill = (int)cli_int(argc, argv, &i, 0, 2);
         else if (!strcmp(a, "--depth-ref")) o.depth_ref = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--flow-method")) {
             const char *t = cli_arg(argc, argv, &i);

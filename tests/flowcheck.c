@@ -239,6 +239,27 @@ static int dis_maps(SceneImage *im, const FlowInitOpts *x, float **rgb, float **
     return rc;
 }
 
+/* the fill at an occluding edge: a front surface (depth 1) beside a back one (4) with a
+ * 10-pixel band of holes between, the pixels an occluder hides from the other views. The
+ * blend (--flow-fill 1) puts the band at depths between the two, floaters; the far-biased
+ * fill (2) puts every hole on the surface behind. */
+static void fill_edge(void) {
+    enum { FW = 64, FH = 48 };
+    static float d[FW * FH];
+    static uint8_t f[FW * FH];
+    long between[2] = {0}, behind[2] = {0}, n[2] = {0};
+    for (int far = 0; far < 2; far++) {
+        for (int y = 0; y < FH; y++)
+            for (int x = 0; x < FW; x++) d[y * FW + x] = x < 27 ? 1.0f : x >= 37 ? 4.0f : 0;
+        n[far] = flow_fill_depth(d, FW, FH, far, f);
+        for (int p = 0; p < FW * FH; p++)
+            if (f[p]) { between[far] += d[p] > 1.01f && d[p] < 3.99f; behind[far] += d[p] == 4.0f; }
+    }
+    CHECK(n[0] == 10 * FH && n[1] == n[0] && between[0] > n[0] / 2 && between[1] == 0 && behind[1] == n[1],
+          "fill at an occluding edge (a 10 px band of holes between depths 1 and 4): the blend puts %ld of %ld between "
+          "the surfaces, the far-biased fill %ld (%ld on the surface behind)", between[0], n[0], between[1], behind[1]);
+}
+
 /* (10)-(13) the init's hard cases, on one view of three: what is kept is finite and bounded
  * in error, what is recoverable stays covered, and where an option is needed it is named */
 static void hard_cases(const SceneImage *im0, float *rel) {
@@ -309,7 +330,7 @@ static void hard_cases(const SceneImage *im0, float *rel) {
      * them, finite and positive, and the matched depths stay as they were */
     memcpy(c[0], d[0], np * 4);
     uint8_t *fl = malloc(np);
-    long nf = flow_fill_depth(d[0], W, H, fl), changed = 0;
+    long nf = flow_fill_depth(d[0], W, H, 0, fl), changed = 0;
     for (size_t p = 0; p < np; p++) changed += c[0][p] > 0 && d[0][p] != c[0][p];
     MaskStats orf = mask_stats(d[0], z[0], plane, rel), allf = mask_stats(d[0], z[0], all, rel);
     CHECK(rc == 0 && nf > 0 && orf.kept == orf.n && orf.bad == 0 && allf.kept == allf.n && changed == 0 && orf.med <= FILL_MED,
@@ -517,6 +538,7 @@ int main(void) {
               100.0 * mw / np, medw, p90w, 100.0 * ms / np, meds, p90s);
         free(frgb); free(fz); free(ga); free(gb);
     }
+    fill_edge();
     hard_cases(im, rel);
     for (int v = 0; v < 3; v++) { free(pts[v]); free(agree[v]); free(raw[v]); free(fz[v]); }
     for (int v = 0; v < 3; v++) { free(rgb[v]); free(z[v]); free(depth[v]); }

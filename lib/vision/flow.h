@@ -71,7 +71,8 @@ typedef struct {
     double consist_rel;         /* consistency: relative depth tolerance (0: 0.01) */
     double consist_px;          /* consistency: reprojection tolerance, pixels (0: 1) */
     int fill;                   /* 1: pixels without a depth get one by push-pull filling of their
-                                 * view's inverse depths (fill_depth; not in NexusGS; 0 = off) */
+                                 * view's inverse depths (flow_fill_depth), 2: its far-biased
+                                 * form (not in NexusGS; 0 = off) */
     int target;                 /* > 0: keep this many points, chosen by thin (with fill: this many
                                  * of the matched ones, in expectation, and the fills at that rate) */
     int thin;                   /* FLOW_THIN_*: which target points are kept */
@@ -140,9 +141,11 @@ int flow_consistency(const Scene *s, float *const *depth, const FlowInitOpts *o,
 
 /* Push-pull hole filling of one view's depth map (Gortler et al. 1996) in inverse depth:
  * valid depths (> 0) keep their values; a hole gets a smooth blend of the valid depths
- * around it, reaching as far as it must (a map without a valid depth stays empty).
- * filled[p] = 1 where a hole got a depth. The pixels filled, or -1 (out of memory). */
-long flow_fill_depth(float *depth, int w, int h, uint8_t *filled);
+ * around it, reaching as far as it must (a map without a valid depth stays empty); far: of
+ * the farthest depths around it at each scale, so a hole beside an occluding edge takes the
+ * surface behind, not a depth between the two. filled[p] = 1 where a hole got a depth. The
+ * pixels filled, or -1 (out of memory). */
+long flow_fill_depth(float *depth, int w, int h, int far, uint8_t *filled);
 
 /* the whole init: reads the training images, replaces s->xyz / s->rgb */
 int flow_init(Scene *s, const FlowInitOpts *o, FlowInitStats *st);

@@ -258,10 +258,10 @@ int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts 
 }
 
 /* push-pull in inverse depth (flow.h): push builds a pyramid whose cell holds the weighted
- * mean of its 2x2 children and their summed weight capped at 1 (a valid pixel weighs 1, a
- * hole 0); pull goes back down, each cell blended with the bilinear sample of the level above
- * by 1 - its weight */
-long flow_fill_depth(float *depth, int w, int h, uint8_t *filled) {
+ * mean (far: the smallest) of its 2x2 children's and their summed weight capped at 1 (a valid
+ * pixel weighs 1, a hole 0); pull goes back down, each cell blended with the bilinear sample
+ * (far: the smallest of the four cells around it) of the level above by 1 - its weight */
+long flow_fill_depth(float *depth, int w, int h, int far, uint8_t *filled) {
     int L = 1, lw[32], lh[32];
     lw[0] = w; lh[0] = h;
     while ((lw[L - 1] > 1 || lh[L - 1] > 1) && L < 32) { lw[L] = (lw[L - 1] + 1) / 2; lh[L] = (lh[L - 1] + 1) / 2; L++; }
@@ -274,16 +274,17 @@ long flow_fill_depth(float *depth, int w, int h, uint8_t *filled) {
         for (int l = 1; l < L; l++)   /* push */
             for (int y = 0; y < lh[l]; y++)
                 for (int x = 0; x < lw[l]; x++) {
-                    double W = 0, Q = 0;
+                    double W = 0, Q = 0, Qmin = INFINITY;
                     for (int j = 0; j < 2; j++)
                         for (int i = 0; i < 2; i++) {
                             int cx = 2 * x + i, cy = 2 * y + j;
                             if (cx >= lw[l - 1] || cy >= lh[l - 1]) continue;
                             size_t c = (size_t)cy * lw[l - 1] + cx;
                             W += wt[l - 1][c]; Q += (double)wt[l - 1][c] * q[l - 1][c];
+                            if (wt[l - 1][c] > 0 && q[l - 1][c] < Qmin) Qmin = q[l - 1][c];
                         }
                     size_t k = (size_t)y * lw[l] + x;
-                    q[l][k] = W > 0 ? (float)(Q / W) : 0; wt[l][k] = W < 1 ? (float)W : 1;
+                    q[l][k] = W > 0 ? (float)(far ? Qmin : Q / W) : 0; wt[l][k] = W < 1 ? (float)W : 1;
                 }
         if (wt[L - 1][0] > 0)
             for (int l = L - 2; l >= 0; l--)   /* pull */
@@ -298,8 +299,10 @@ long flow_fill_depth(float *depth, int w, int h, uint8_t *filled) {
                         int x0 = (int)u, y0 = (int)v, x1 = x0 + 1 < lw[l + 1] ? x0 + 1 : x0, y1 = y0 + 1 < lh[l + 1] ? y0 + 1 : y0;
                         double fu = u - x0, fv = v - y0;
                         const float *Q = q[l + 1];
-                        double qp = (1 - fv) * ((1 - fu) * Q[(size_t)y0 * lw[l + 1] + x0] + fu * Q[(size_t)y0 * lw[l + 1] + x1]) +
-                                    fv * ((1 - fu) * Q[(size_t)y1 * lw[l + 1] + x0] + fu * Q[(size_t)y1 * lw[l + 1] + x1]);
+                        float q00 = Q[(size_t)y0 * lw[l + 1] + x0], q01 = Q[(size_t)y0 * lw[l + 1] + x1];
+                        float q10 = Q[(size_t)y1 * lw[l + 1] + x0], q11 = Q[(size_t)y1 * lw[l + 1] + x1];
+                        double qp = far ? fminf(fminf(q00, q01), fminf(q10, q11))
+                                        : (1 - fv) * ((1 - fu) * q00 + fu * q01) + fv * ((1 - fu) * q10 + fu * q11);
                         q[l][k] = (float)(wt[l][k] * q[l][k] + (1 - wt[l][k]) * qp);
                     }
         for (size_t p = 0; p < (size_t)w * h; p++) {
@@ -573,7 +576,7 @@ int flow_init(Scene *s, const FlowInitOpts *o, FlowInitStats *st) {
         if (im->split != SPLIT_TRAIN) continue;
         size_t np = (size_t)im->w * im->h;
         uint8_t *fl = malloc(np);
-        long k = fl ? flow_fill_depth(depth[v], im->w, im->h, fl) : -1;
+        long k = fl ? flow_fill_depth(depth[v], im->w, im->h, o->fill == 2, fl) : -1;
         if (k < 0) { free(fl); rc = tg_err("out of memory"); break; }
         for (size_t p = 0; p < np; p++) {
             if (!fl[p]) continue;

@@ -479,7 +479,7 @@ int import_scene(const ImportOpts *o, Scene *s) {
                              fo.consist_min, fo.consist_rel, fo.consist_px, st.consist_kept,
                              fo.thin == FLOW_THIN_VOXEL ? "voxel" : fo.thin == FLOW_THIN_CONFIDENCE ? "confidence" : "random");
                 l = strlen(s->source);
-                if (fo.fill) snprintf(s->source + l, sizeof s->source - l, "; %ld holes filled", st.filled);
+                if (fo.fill) snprintf(s->source + l, sizeof s->source - l, "; %ld holes filled%s", st.filled, fo.fill == 2 ? " (far)" : "");
                 if (o->flow_stats) *o->flow_stats = st;
             }
         } else if (!strcmp(o->init, "none")) {

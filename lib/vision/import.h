@@ -31,7 +31,7 @@ typedef struct {
     int flow_consist;           /* flow: agreeing views a depth needs (0: no multi-view check) */
     double flow_consist_rel, flow_consist_px; /* flow: its tolerances (0: 0.01, 1 px) */
     int flow_thin;              /* flow: FLOW_THIN_* */
-    int flow_fill;              /* flow: 1 fills the pixels without a depth (FlowInitOpts.fill) */
+    int flow_fill;              /* flow: 1, 2 fill the pixels without a depth (FlowInitOpts.fill) */
     const char *depth_ref;      /* flow: a scene whose points score the depth maps (or NULL) */
     FlowInitStats *flow_stats;       /* flow: filled when not NULL */
     uint64_t seed;
