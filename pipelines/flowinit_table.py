@@ -11,7 +11,7 @@ import json, os, sys
 # the quality.mk row whose import is the variant (pipelines/runs.mk)
 ROWS = {"nexus": "nexusgs", "mv1": "nexusgs-mv1"}
 # best is nexusgs-d995-p20 (the same flags, pipelines/runs.mk); best-<flow> its init variants
-BEST_ROWS = {"nexus": ["best", "nexusgs-d995-p20"], **{v: [f"best-{v}"] for v in ("rlof", "deepflow", "sgbm", "sgbm-nospeckle", "sweep-mv1")}}
+BEST_ROWS = {"nexus": ["best", "nexusgs-d995-p20"], **{v: [f"best-{v}"] for v in ("rlof", "deepflow", "sgbm", "sgbm-nospeckle", "sweep-mv1", "fill", "fillfar")}}
 
 
 def trained(scene, rows):
