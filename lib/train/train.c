@@ -505,7 +505,6 @@ static void step_loss(Trainer *t, Step *s) {
     if (t->inject == INJECT_LOSS && t->inject_iter == s->it) s->loss = NAN;
 }
 
-
 /* whether x[0..n) are all finite (one pass that vectorizes) */
 static int all_finite(size_t n, const float *x, int threads) {
     int bad = 0;
