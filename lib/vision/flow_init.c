@@ -322,6 +322,13 @@ static void backproject(const SceneImage *im, double px, double py, double z, do
     for (int k = 0; k < 3; k++) X[k] = im->R[k] * c[0] + im->R[3 + k] * c[1] + im->R[6 + k] * c[2];
 }
 
+/* the world point of pixel p of im at depth z, as floats */
+static void pixel_point(const SceneImage *im, size_t p, double z, float out[3]) {
+    double X[3];
+    backproject(im, p % im->w + 0.5, p / im->w + 0.5, z, X);
+    for (int k = 0; k < 3; k++) out[k] = (float)X[k];
+}
+
 static int project(const SceneImage *im, const double X[3], double *u, double *v, double *z) {
     double c[3];
     for (int i = 0; i < 3; i++) c[i] = im->R[3 * i] * X[0] + im->R[3 * i + 1] * X[1] + im->R[3 * i + 2] * X[2] + im->t[i];
@@ -554,13 +561,7 @@ int flow_init(Scene *s, const FlowInitOpts *o, FlowInitStats *st) {
         for (int v = 0; v < n; v++) {
             const SceneImage *im = &s->img[v];
             if (im->split != SPLIT_TRAIN) continue;
-            for (int y = 0; y < im->h; y++)
-                for (int x = 0; x < im->w; x++) {
-                    size_t p = (size_t)y * im->w + x;
-                    double X[3];
-                    backproject(im, x + 0.5, y + 0.5, depth[v][p], X);
-                    for (int k = 0; k < 3; k++) pts[v][3 * p + k] = (float)X[k];
-                }
+            for (size_t p = 0; p < (size_t)im->w * im->h; p++) pixel_point(im, p, depth[v][p], &pts[v][3 * p]);
         }
     /* the candidates: every pixel with a depth, but one per fused group of pixels */
     long total = 0;
@@ -580,9 +581,7 @@ int flow_init(Scene *s, const FlowInitOpts *o, FlowInitStats *st) {
         if (k < 0) { free(fl); rc = tg_err("out of memory"); break; }
         for (size_t p = 0; p < np; p++) {
             if (!fl[p]) continue;
-            double X[3];
-            backproject(im, p % im->w + 0.5, p / im->w + 0.5, depth[v][p], X);
-            for (int j = 0; j < 3; j++) pts[v][3 * p + j] = (float)X[j];
+            pixel_point(im, p, depth[v][p], &pts[v][3 * p]);
             sens[v][p] = INFINITY; agree[v][p] = 0;
         }
         nfill += k;
