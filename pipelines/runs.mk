@@ -199,6 +199,15 @@ $(foreach v,$(BEST_INITS),$(eval $(call best_init_row,$(v))))
 ITERS_best-dv ?= $(ITERS_best)
 IMPORT_best-dv ?= $(IMPORT_best)
 TRAIN_best-dv ?= $(TRAIN_best) --decay-visible 1
+# the best row's two changes to the base apart, on the base's opacity resets: nexusgs-noreset
+# is the base with its resets off and no decay (what best's decay replaces them with), and
+# nexusgs-p20 is the base with best's dropout (ramped to 0.2) and its resets kept
+ITERS_nexusgs-noreset ?= $(ITERS_NEXUS)
+IMPORT_nexusgs-noreset ?= $(IMPORT_nexusgs)
+TRAIN_nexusgs-noreset ?= $(TRAIN_nexusgs) --opacity-reset 100000000 --opacity-reset-first 100000000
+ITERS_nexusgs-p20 ?= $(ITERS_NEXUS)
+IMPORT_nexusgs-p20 ?= $(IMPORT_nexusgs)
+TRAIN_nexusgs-p20 ?= $(TRAIN_nexusgs) --dropout 0.2 --dropout-steps $(ITERS_NEXUS)
 # the best row at a lower SH degree (train --sh-degree D; degree 1 keeps 12 of the 48
 # colour values per Gaussian): on fern's validation frames degree 1 costs 0.59 dB
 ITERS_nexusgs-decay-dropout-sh1 ?= $(ITERS_NEXUS)
