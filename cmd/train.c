@@ -121,10 +121,11 @@ int main(int argc, char **argv) {
     const TrainOpts *to = &t->o;
     printf(", \"schedule\": {\"iters\": %d, \"densify_until\": %d, \"lr_pos_steps\": %d, \"topo_every\": %d, "
            "\"topo_from\": %d, \"topo_bridge_n\": %d, \"sem_lambda\": %g, \"sem_from\": %d, \"gnn_every\": %d, "
-           "\"gnn_from\": %d, \"gnn_steps\": %d, \"opacity_decay\": %g, \"dropout\": %g, \"budget\": %d}",
+           "\"gnn_from\": %d, \"gnn_steps\": %d, \"opacity_decay\": %g, \"dropout\": %g, \"budget\": %d, "
+           "\"coarse_until\": %d, \"coarse_factor\": %d}",
            to->opt.iters, to->opt.densify_until, to->opt.lr_pos_steps, to->topo.every, to->topo.from, to->topo.bridge_n,
            to->srb.lambda, sem_start(to), to->gnn.every, gnn_start(to), to->gnn.steps, to->opt.opacity_decay,
-           to->opt.dropout, to->opt.budget);
+           to->opt.dropout, to->opt.budget, to->opt.coarse_until, to->opt.coarse_factor);
     if (t->nonfinite_grads) printf(", \"nonfinite_gradient_zeroed\": %ld", t->nonfinite_grads);
     if (t->nonfinite_params) printf(", \"nonfinite_gaussians_removed\": %ld", t->nonfinite_params);
     if (t->skipped_steps) printf(", \"steps_skipped\": %ld", t->skipped_steps);

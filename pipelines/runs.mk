@@ -33,6 +33,10 @@
 #                    depth) and warps it back with the rendered depth (train --lambda-warp 1)
 #   nexusgs-decay-dropout-warp   decay, dropout and the warp loss
 #   <method>-b<N>k   <method> held to a budget of N thousand Gaussians (train --budget)
+#   <method>-c<K>k   <method> with its first K thousand iterations at half size (train
+#                    --coarse-until: coarse-to-fine, box-filtered targets)
+#   nexusgs-noreset  the base with its opacity resets off (best's decay replaces them)
+#   nexusgs-p20      the base with best's dropout (ramped to 0.2), its resets kept
 #   nexusgs-d<D>-p<P>  decay 0.<D> and dropout 0.<P>: the grid the best row's strengths come from
 #   nexusgs-decay-dropout-sh<D>  the best row with SH up to degree D (0 or 1) instead of 3
 # A row that makes an inert prior act (the paper-tables issue's diagnosis):
@@ -208,6 +212,18 @@ TRAIN_nexusgs-noreset ?= $(TRAIN_nexusgs) --opacity-reset 100000000 --opacity-re
 ITERS_nexusgs-p20 ?= $(ITERS_NEXUS)
 IMPORT_nexusgs-p20 ?= $(IMPORT_nexusgs)
 TRAIN_nexusgs-p20 ?= $(TRAIN_nexusgs) --dropout 0.2 --dropout-steps $(ITERS_NEXUS)
+# coarse-to-fine rows (the compact/fast issue): <method>-c<K>k is <method> with its first K
+# thousand iterations at half size (train --coarse-until K000), for every method of
+# COARSE_BASES and K of COARSE_UNTIL
+COARSE_BASES ?= best tasgs-decay-dropout nexusgs tasgs
+COARSE_UNTIL ?= 3 5 7 10 15 20
+define coarse_row
+ITERS_$(1)-c$(2)k ?= $$(ITERS_$(1))
+IMPORT_$(1)-c$(2)k ?= $$(IMPORT_$(1))
+TRAIN_$(1)-c$(2)k ?= $$(TRAIN_$(1)) --coarse-until $(2)000
+SEG_$(1)-c$(2)k ?= $$(SEG_$(1))
+endef
+$(foreach m,$(COARSE_BASES),$(foreach k,$(COARSE_UNTIL),$(eval $(call coarse_row,$(m),$(k)))))
 # the best row at a lower SH degree (train --sh-degree D; degree 1 keeps 12 of the 48
 # colour values per Gaussian): on fern's validation frames degree 1 costs 0.59 dB
 ITERS_nexusgs-decay-dropout-sh1 ?= $(ITERS_NEXUS)

@@ -14,6 +14,7 @@
 #include "core.h"
 #include "render.h"
 #include "graph.h"
+#include "train.h"   /* box_downsample */
 
 static int fails = 0;
 #define CHECK(c, ...) do { if (c) { printf("ok   "); } else { printf("FAIL "); fails++; } printf(__VA_ARGS__); printf("\n"); } while (0)
@@ -643,7 +644,62 @@ static void project_v8_check(void) {
 #endif
 }
 
+
+/* cam_scaled (train --coarse-until): a render with the half-size camera must be the full
+ * render box-filtered 2 x 2, up to the splats' own blur (the filter's and the +0.3
+ * dilation's, a fraction of a pixel). 400 smooth splats (screen sigma ~2-30 px) in a
+ * 320x240 view: the mean error must be smallest with the principal point where cam_scaled
+ * puts it, against the same camera with it 0.1 px either way, and well below the error of
+ * a quarter pixel off (what a wrong pixel-centre rule gives). */
+static void coarse_cam_check(void) {
+    Set s;
+    float *dimg;
+    Cam cam = random_splats(&s, 400, 11, 0, &dimg);
+    free(dimg);
+    for (int i = 0; i < s.n; i++) for (int k = 0; k < 3; k++) s.scale[3 * i + k] = logf(0.03f + 0.1f * (float)(i % 7) / 6);
+    GaussIn g = {s.n, 0, s.mean, s.scale, s.rot, s.opac, s.sh, NULL};
+    RenderCtx rc;
+    render_ctx_init(&rc, 2);
+    const float bg[3] = {0, 0, 0};
+    size_t np = (size_t)cam.w * cam.h;
+    float *full = malloc(np * 3 * 4), *half = malloc(np * 3 * 4);
+    RenderOut of = {full, NULL, NULL, NULL};
+    int ok = render_forward(&rc, &g, &cam, bg, &of) == 0;
+    float *box = box_downsample(full, cam.w, cam.h, 2);
+    const double off[4] = {0, -0.1, 0.1, 0.25};
+    double err[4];
+    Cam hc = cam_scaled(cam, 2);
+    for (int j = 0; j < 4; j++) {
+        Cam c = hc;
+        c.cx += off[j]; c.cy += off[j];
+        RenderOut oh = {half, NULL, NULL, NULL};
+        ok = ok && render_forward(&rc, &g, &c, bg, &oh) == 0;
+        double e = 0;
+        size_t nh = (size_t)3 * c.w * c.h;
+        for (size_t i = 0; i < nh; i++) e += fabs(half[i] - box[i]);
+        err[j] = e / nh;
+    }
+    CHECK(ok && hc.w == 160 && hc.h == 120 && err[0] < err[1] && err[0] < err[2] && err[0] < 0.4 * err[3] && err[0] < 2.5e-3,
+          "coarse camera: the half-size render is the full one box-filtered 2 x 2, mean error %.2e "
+          "(principal point off by -0.1 / +0.1 / +0.25 px: %.2e / %.2e / %.2e)", err[0], err[1], err[2], err[3]);
+    free(full); free(half); tg_free(box);
+    render_ctx_free(&rc);
+    set_free(&s);
+    /* odd sizes: a 5 x 3 image at f = 2 is 2 x 1, the last column and row dropped */
+    float im[45], want[6];
+    for (int i = 0; i < 45; i++) im[i] = (float)(i * i % 17);
+    for (int c = 0; c < 3; c++)
+        for (int x = 0; x < 2; x++)
+            want[c * 2 + x] = (im[c * 15 + 2 * x] + im[c * 15 + 2 * x + 1] + im[c * 15 + 5 + 2 * x] + im[c * 15 + 5 + 2 * x + 1]) / 4;
+    float *b = box_downsample(im, 5, 3, 2);
+    int same = b != NULL;
+    for (int i = 0; same && i < 6; i++) same = fabsf(b[i] - want[i]) < 1e-6f;
+    CHECK(same, "box_downsample: a 5 x 3 image at f = 2 is the 2 x 1 of its whole boxes, per channel");
+    tg_free(b);
+}
+
 int main(void) {
+    coarse_cam_check();
     project_v8_check();
     culling_check();
     bin_rows_check();

@@ -288,6 +288,21 @@ $BIN/train --scene "$T/s.scene" --out "$T/dvh.ckpt" --resume "$T/dvh.ckpt" --ite
 [ "$dva" -eq 0 ] && [ "$dvv" -gt 0 ] && [ "$dvv" -lt "$dvt" ] && cmp -s "$T/dv1.ckpt" "$T/dv3.ckpt" && cmp -s "$T/dv1.ckpt" "$T/dvh.ckpt" && ! cmp -s "$T/dv1.ckpt" "$T/dr1.ckpt" \
     && ok "--decay-visible 1: $dvv of $dvt Gaussians outside the step's view keep their opacity (plain decay: $dva); 1 and 3 threads and a resume give one checkpoint" \
     || bad "--decay-visible: unchanged $dvv of $dvt (plain decay $dva), or thread count/resume changes the checkpoint"
+# --coarse-until: the first 300 iterations fit the training views at half size (box-filtered
+# targets, cam_scaled); 1 and 3 threads and a resume inside the coarse iterations give one
+# checkpoint, not the plain run's, and the test views still reach the plain run's bound
+CZ=(--seed 3 --densify-from 100 --coarse-until 300 --quiet)
+for th in 1 3; do $BIN/train --scene "$T/s.scene" --out "$T/cz$th.ckpt" --iters 600 --threads $th "${CZ[@]}" > "$T/cz$th.json"; done
+$BIN/train --scene "$T/s.scene" --out "$T/czh.ckpt" --iters 200 --threads "$THREADS" "${CZ[@]}" > /dev/null
+$BIN/train --scene "$T/s.scene" --out "$T/czh.ckpt" --resume "$T/czh.ckpt" --iters 600 --threads "$THREADS" --quiet > /dev/null
+pc=$($BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/cz1.ckpt" 2> /dev/null | grep -o '"psnr": [0-9.]*' | head -1 | cut -d' ' -f2)
+cmp -s "$T/cz1.ckpt" "$T/cz3.ckpt" && cmp -s "$T/cz1.ckpt" "$T/czh.ckpt" && ! cmp -s "$T/cz1.ckpt" "$T/a.ckpt" && awk -v a="${pc:-0}" 'BEGIN { exit !(a > 17) }' \
+    && grep -q '"coarse_until": 300, "coarse_factor": 2' "$T/cz1.json" \
+    && ok "--coarse-until 300: 1 and 3 threads and a resume at 200 give one checkpoint, not the plain run's; test PSNR $pc dB (> 17)" \
+    || bad "--coarse-until: thread count or resume changes the checkpoint, the schedule is not reported, or PSNR $pc <= 17"
+$BIN/train --scene "$T/s.scene" --out "$T/czd.ckpt" --iters 10 --coarse-until 5 --lambda-depth 0.1 --quiet > "$T/czd.txt" 2>&1
+[ $? -ne 0 ] && grep -q "coarse-until: not with --lambda-depth" "$T/czd.txt" && [ ! -f "$T/czd.ckpt" ] \
+    && ok "--coarse-until with --lambda-depth is refused, named (its targets are full-size maps)" || bad "--coarse-until --lambda-depth: $(head -c 200 "$T/czd.txt")"
 # --lambda-depth: the targets come from the scene's points (rebuilt on resume), the loss adds
 # no random draw: 1 and 3 threads and a resume give one checkpoint, not the plain run's
 DZ=(--seed 3 --densify-from 100 --lambda-depth 0.5 --quiet)

@@ -130,10 +130,11 @@ void adam_fuse_begin(AdamSink *a, Gaussians *gs, const AdamLr *lr, double ent_w)
     adam_plan(&a->plan, gs, lr);
 }
 
-void densify_stats(Gaussians *gs, const int *radius, int w, int h) {
+void densify_stats(Gaussians *gs, const int *radius, int w, int h, int rscale) {
     for (int i = 0; i < gs->n; i++) {
         if (radius[i] <= 0) continue;
-        if ((float)radius[i] > gs->max_radii[i]) gs->max_radii[i] = (float)radius[i];
+        const float r = (float)radius[i] * (float)rscale;
+        if (r > gs->max_radii[i]) gs->max_radii[i] = r;
         float gx = gs->grad2d[2 * i] * 0.5f * w, gy = gs->grad2d[2 * i + 1] * 0.5f * h;
         gs->accum[i] += sqrtf(gx * gx + gy * gy);
         gs->denom[i] += 1;

@@ -38,6 +38,9 @@ typedef struct {
     double lambda_warp;         /* the binocular warp loss (loss.h, warp_l1_forward_backward; 0: off) */
     double warp_disp;           /* its virtual camera's shift: a disparity of up to this many pixels at the median target depth */
     int warp_until;             /* the warp loss in iterations <= this (0: every iteration) */
+    /* coarse-to-fine: iterations < coarse_until render and fit the training views at
+     * 1/coarse_factor of their size (box-filtered targets; 0: off) */
+    int coarse_until, coarse_factor;
     /* the Gaussian budget (budget.h); budget 0 = off */
     int budget, budget_every, budget_from;
     double budget_free;
@@ -76,8 +79,10 @@ void adam_rows(const AdamPlan *pl, Gaussians *gs, int i0, int n, float *const gr
 typedef struct { GradSink sink; Gaussians *gs; AdamPlan plan; long nbad; int first_bad; double ent_w; } AdamSink;
 void adam_fuse_begin(AdamSink *a, Gaussians *gs, const AdamLr *lr, double ent_w);
 
-/* accumulate densification statistics of one view (reference add_densification_stats) */
-void densify_stats(Gaussians *gs, const int *radius, int w, int h);
+/* accumulate densification statistics of one view (reference add_densification_stats) of
+ * w x h pixels; rscale: full-size pixels per pixel of that render (the screen radii are
+ * kept in full-size pixels; the gradient, in NDC units, is the same at any size) */
+void densify_stats(Gaussians *gs, const int *radius, int w, int h, int rscale);
 
 typedef struct {
     int cloned, split, pruned, capped;

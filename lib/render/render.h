@@ -32,6 +32,9 @@ typedef struct {
     real campos[3];             /* camera centre in world = -R^T t */
 } Cam;
 void cam_finish(Cam *c);        /* fills campos from R, t */
+/* the same view at 1/f of the size (w / f x h / f): pixel centres at integer coordinates, so
+ * each f x f box of c's pixels is one pixel of the camera with fx, fy, cx, cy / f */
+Cam cam_scaled(Cam c, int f);
 
 /* Gaussian parameters as the optimizer stores them (activations applied inside). */
 typedef struct {

@@ -13,6 +13,12 @@ void cam_finish(Cam *c) {
     for (int i = 0; i < 3; i++) c->campos[i] = -(R[0 + i] * t[0] + R[3 + i] * t[1] + R[6 + i] * t[2]);
 }
 
+Cam cam_scaled(Cam c, int f) {
+    c.w /= f; c.h /= f;
+    c.fx /= f; c.fy /= f; c.cx /= f; c.cy /= f;
+    return c;
+}
+
 /* ---- quaternion -> rotation matrix (q = (w,x,y,z), normalized here) */
 void quat_to_rotmat(const real q[4], real R[9]) {
     real n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);

@@ -4,7 +4,8 @@
  * backward, densification statistics, densify/prune and opacity reset on their schedule,
  * Adam. As in the reference, the Adam step of a densification iteration is skipped (the
  * optimizer's tensors were replaced and hold no gradient), and so is the opacity step of
- * a reset iteration. */
+ * a reset iteration. With --coarse-until, the iterations before it fit the training views at
+ * 1/coarse_factor of their size (box-filtered targets, cam_scaled). */
 #include "train.h"
 #include "image.h"
 #include "seg.h"
@@ -30,6 +31,22 @@ float *load_planar(const char *path, int w, int h) {
     for (size_t i = 0; i < n; i++)
         for (int c = 0; c < 3; c++) out[c * n + i] = px[3 * i + c];
     free(px);
+    return out;
+}
+
+float *box_downsample(const float *src, int w, int h, int f) {
+    int cw = w / f, ch = h / f;
+    float *out = tg_alloc((size_t)3 * (cw > 0 ? cw : 1) * (ch > 0 ? ch : 1) * sizeof(float));
+    if (!out) return NULL;
+    const double inv = 1.0 / ((double)f * f);
+    for (int c = 0; c < 3; c++)
+        for (int y = 0; y < ch; y++)
+            for (int x = 0; x < cw; x++) {
+                double a = 0;
+                for (int dy = 0; dy < f; dy++)
+                    for (int dx = 0; dx < f; dx++) a += src[((size_t)c * h + (size_t)y * f + dy) * w + (size_t)x * f + dx];
+                out[((size_t)c * ch + y) * cw + x] = (float)(a * inv);
+            }
     return out;
 }
 
@@ -147,6 +164,30 @@ static double warp_cam(const Trainer *t, int it, const Cam *cam, Cam *vc) {
     return cam->fx * b;
 }
 
+/* --coarse-until: each training view box-filtered to 1/coarse_factor of its size, with its
+ * SSIM statistics. The losses that read per-pixel maps of the full size (the depth and warp
+ * losses, SRB's labels) are not defined on the coarse views, so they may not overlap them. */
+static int coarse_setup(Trainer *t) {
+    const OptimOpts *o = &t->o.opt;
+    const int f = o->coarse_factor;
+    if (o->lambda_depth > 0 || o->lambda_warp > 0) return tg_err("--coarse-until: not with --lambda-depth or --lambda-warp");
+    if (t->o.srb.lambda > 0 && sem_start(&t->o) + 1 < o->coarse_until)
+        return tg_err("--coarse-until %d: the SRB loss starts after iteration %d, inside the coarse iterations", o->coarse_until, sem_start(&t->o));
+    if (!(t->coarse = calloc(t->n_train, sizeof(TrainImage)))) return tg_err("out of memory");
+    for (int k = 0; k < t->n_train; k++) {
+        const TrainImage *ti = &t->img[k];
+        TrainImage *ci = &t->coarse[k];
+        ci->w = ti->w / f; ci->h = ti->h / f;
+        if (ci->w < 1 || ci->h < 1) return tg_err("--coarse-factor %d: a %dx%d training view has no coarse pixel", f, ti->w, ti->h);
+        size_t n = (size_t)3 * ci->w * ci->h * sizeof(float);
+        if (!(ci->rgb = box_downsample(ti->rgb, ti->w, ti->h, f)) || !(ci->mu = tg_alloc(n)) || !(ci->e2 = tg_alloc(n)))
+            return tg_err("out of memory");
+        t->lc.w = ci->w; t->lc.h = ci->h;
+        ssim_target_stats(&t->lc, ci->rgb, ci->mu, ci->e2);
+    }
+    return 0;
+}
+
 static int trainer_common(Trainer *t, const char *scene_path, int threads) {
     t->inject = INJECT_NONE;
     t->fuse_adam = 1;
@@ -182,6 +223,7 @@ static int trainer_common(Trainer *t, const char *scene_path, int threads) {
         ssim_target_stats(&t->lc, ti->rgb, ti->mu, ti->e2);
     }
     if (t->o.srb.lambda > 0 && srb_setup(t) < 0) return -1;
+    if (t->o.opt.coarse_until > 0 && coarse_setup(t) < 0) return -1;
     size_t n = (size_t)3 * maxw * maxh * sizeof(float);
     if (!(t->render = tg_alloc(n)) || !(t->d_render = tg_alloc(n))) return -1;
     if ((t->o.opt.lambda_depth > 0 || t->o.opt.lambda_warp > 0) && depth_setup(t, maxw, maxh) < 0) return -1;
@@ -424,6 +466,7 @@ typedef struct {
     Cam vcam;                   /* the warp loss's virtual camera */
     double fxb;                 /* its fx b */
     int densify_now, fused;     /* fused: Adam runs inside the backward (optim.h) */
+    int rscale;                 /* full-size pixels per pixel of this step's render (coarse: coarse_factor) */
     AdamLr lr;
     AdamSink as;
     InjectSink is;
@@ -441,6 +484,12 @@ static void step_view(Trainer *t, Step *s) {
     s->m = &t->scene.img[t->train_idx[view]];
     s->ti = &t->img[view];
     s->cam = scene_cam(s->m);
+    s->rscale = 1;
+    if (s->it < o->opt.coarse_until) {
+        s->ti = &t->coarse[view];
+        s->cam = cam_scaled(s->cam, o->opt.coarse_factor);
+        s->rscale = o->opt.coarse_factor;
+    }
     s->bg[0] = s->bg[1] = s->bg[2] = o->opt.white_bg ? 1 : 0;
 }
 
@@ -474,7 +523,7 @@ static int step_forward(Trainer *t, Step *s) {
  * into d_vrender) */
 static void step_loss(Trainer *t, Step *s) {
     const TrainOpts *o = &t->o;
-    const SceneImage *m = s->m;
+    const TrainImage *m = s->ti;
     t->lc.w = m->w; t->lc.h = m->h;
     double l1, ssim;
     s->loss = photometric_loss(&t->lc, t->render, s->ti->rgb, s->ti->mu, s->ti->e2, (real)o->opt.lambda_dssim, t->d_render, &l1, &ssim);
@@ -569,7 +618,7 @@ static int step_guard(Trainer *t, Step *s) {
             tg_log(TG_LOG_WARN, "train: warning: iteration %d: %ld Gaussian(s) with non-finite gradients (first %d) zeroed for this step\n",
                     it, s->as.nbad, s->as.first_bad);
         }
-        if (it < o->opt.densify_until) densify_stats(&t->gs, t->rc.proj.radius, s->m->w, s->m->h);
+        if (it < o->opt.densify_until) densify_stats(&t->gs, t->rc.proj.radius, s->ti->w, s->ti->h, s->rscale);
         return 0;
     }
     if (!isfinite(s->loss)) {
@@ -608,7 +657,7 @@ static int step_densify(Trainer *t, Step *s) {
     int it = s->it;
     if (s->fused) return 0;
     if (it < o->opt.densify_until) {
-        densify_stats(&t->gs, t->rc.proj.radius, s->m->w, s->m->h);
+        densify_stats(&t->gs, t->rc.proj.radius, s->ti->w, s->ti->h, s->rscale);
         if (s->densify_now) {
             int first_reset = o->opt.opacity_reset_first > 0 ? o->opt.opacity_reset_first : o->opt.opacity_reset;
             double size_thr = (o->opt.opacity_reset > 0 && it > first_reset) ? o->opt.prune_screen : 0;
@@ -634,7 +683,7 @@ static int step_densify(Trainer *t, Step *s) {
 /* the train PSNR in 64 fixed chunks summed in order: the same bits at any thread count */
 static double step_psnr(const Trainer *t, const Step *s) {
     double part[64], mse = 0;
-    size_t n = (size_t)3 * s->m->w * s->m->h;
+    size_t n = (size_t)3 * s->ti->w * s->ti->h;
     const float *gt = s->ti->rgb;
 #pragma omp parallel for schedule(static) num_threads(t->threads)
     for (int c = 0; c < 64; c++) {
@@ -834,6 +883,8 @@ void trainer_free(Trainer *t) {
     for (int k = 0; t->img && k < t->n_train; k++) {
         tg_free(t->img[k].rgb); tg_free(t->img[k].mu); tg_free(t->img[k].e2); free(t->img[k].lab); tg_free(t->img[k].ztgt);
     }
+    for (int k = 0; t->coarse && k < t->n_train; k++) { tg_free(t->coarse[k].rgb); tg_free(t->coarse[k].mu); tg_free(t->coarse[k].e2); }
+    free(t->coarse);
     free(t->img); free(t->train_idx);
     free(t->srb);
     tg_free(t->render); tg_free(t->d_render); tg_free(t->opac_mul); tg_free(t->zD); tg_free(t->zA); tg_free(t->zgD); tg_free(t->zgA);

@@ -30,6 +30,7 @@ typedef struct {
     int n_train;
     int *train_idx;             /* scene image index of each training view */
     TrainImage *img;            /* [n_train] */
+    TrainImage *coarse;         /* [n_train] the coarse iterations' targets (--coarse-until), else NULL */
     float *render, *d_render;   /* [3,h,w] at the largest training size */
     float *zD, *zA;             /* [h,w] the rendered depth and alpha (the depth or warp loss on) */
     float *zgD, *zgA;           /* [h,w] their gradients */
@@ -120,6 +121,9 @@ int stage_open(const char *scene_path, const char *ckpt, const char *override, S
 /* frees what stage_open loaded (the GNN in meta, the Gaussians, the scene; not meta itself) */
 void stage_close(Scene *s, Gaussians *gs, CkptMeta *meta);
 
+/* the f x f box filter of a planar [3,h,w] image: [3,h/f,w/f] (rows and columns past the
+ * last whole box dropped), or NULL when out of memory */
+float *box_downsample(const float *src, int w, int h, int f);
 /* load an image file as planar [3,h,w] floats; checks its size */
 float *load_planar(const char *path, int w, int h);
 #endif
