@@ -149,6 +149,9 @@ int main(int argc, char **argv) {
     if (t->o.opt.lambda_warp > 0)
         printf(", \"warp\": {\"lambda\": %g, \"disp\": %g, \"until\": %d, \"median_depth\": %.5g, \"steps\": %ld, \"seconds\": %.3f}",
                t->o.opt.lambda_warp, t->o.opt.warp_disp, t->o.opt.warp_until, t->zmed, t->warp_steps, t->t_warp);
+    if (t->o.opt.coarse_until > 0)
+        printf(", \"coarse\": {\"until\": %d, \"factor\": %d, \"steps\": %ld, \"seconds\": %.3f}",
+               t->o.opt.coarse_until, t->o.opt.coarse_factor, t->coarse_steps, t->t_coarse);
     if (t->score_kept) printf(", \"kept_by_score\": %ld", t->score_kept);
     OpacityStats os = trainer_opacity_stats(t);
     printf(", \"opacity\": {\"n\": %d, \"near0\": %.5f, \"near1\": %.5f}", os.n, os.near0, os.near1);

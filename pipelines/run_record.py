@@ -35,7 +35,7 @@ for e in rec["stages"].values(): e.pop("_done", None)
 rec["train_loop_seconds"] = t["train_seconds"]
 # the schedule trained (train's options in force: a resumed run's are its checkpoint's) and each
 # prior's mechanism: train.json's summaries, and events.jsonl (train --events) per cycle/refinement
-for k in ("schedule", "opacity", "kept_by_score", "nonfinite_gaussians_removed"):
+for k in ("schedule", "opacity", "kept_by_score", "nonfinite_gaussians_removed", "coarse"):
     if k in t: rec[k] = t[k]
 if "sem" in t:
     rec["srb"] = {k: t["sem"][k] for k in ("from", "steps", "classes_present", "rare", "rare_share", "boundary_share") if k in t["sem"]}

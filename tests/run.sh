@@ -297,7 +297,7 @@ $BIN/train --scene "$T/s.scene" --out "$T/czh.ckpt" --iters 200 --threads "$THRE
 $BIN/train --scene "$T/s.scene" --out "$T/czh.ckpt" --resume "$T/czh.ckpt" --iters 600 --threads "$THREADS" --quiet > /dev/null
 pc=$($BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/cz1.ckpt" 2> /dev/null | grep -o '"psnr": [0-9.]*' | head -1 | cut -d' ' -f2)
 cmp -s "$T/cz1.ckpt" "$T/cz3.ckpt" && cmp -s "$T/cz1.ckpt" "$T/czh.ckpt" && ! cmp -s "$T/cz1.ckpt" "$T/a.ckpt" && awk -v a="${pc:-0}" 'BEGIN { exit !(a > 17) }' \
-    && grep -q '"coarse_until": 300, "coarse_factor": 2' "$T/cz1.json" \
+    && grep -q '"coarse_until": 300, "coarse_factor": 2' "$T/cz1.json" && grep -q '"coarse": {"until": 300, "factor": 2, "steps": 299,' "$T/cz1.json" \
     && ok "--coarse-until 300: 1 and 3 threads and a resume at 200 give one checkpoint, not the plain run's; test PSNR $pc dB (> 17)" \
     || bad "--coarse-until: thread count or resume changes the checkpoint, the schedule is not reported, or PSNR $pc <= 17"
 $BIN/train --scene "$T/s.scene" --out "$T/czd.ckpt" --iters 10 --coarse-until 5 --lambda-depth 0.1 --quiet > "$T/czd.txt" 2>&1

@@ -777,6 +777,7 @@ int trainer_step(Trainer *t) {
     double t5 = tg_now();
     t->t_forward += t1 - t0; t->t_loss += t2 - t1; t->t_backward += t3 - t2;
     t->t_densify += t4 - t3; t->t_adam += t5 - t4;
+    if (s.rscale > 1) { t->t_coarse += t5 - t0; t->coarse_steps++; }
     if (t->report) { t->last_loss = s.loss; t->last_psnr = step_psnr(t, &s); }
     t->iter = s.it;
     return step_priors(t, s.it);

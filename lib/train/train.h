@@ -52,6 +52,8 @@ typedef struct {
     double t_forward, t_loss, t_backward, t_adam, t_densify, t_topo;
     double t_srb;               /* the SRB loss's share of t_loss */
     long srb_steps;
+    double t_coarse;            /* the coarse iterations' share of the steps (--coarse-until) */
+    long coarse_steps;
     long fused_steps;           /* steps whose Adam ran inside the backward (its time in t_backward) */
     TopoReport topo;            /* topology cycles of this process, summed */
     int topo_cycles;
