@@ -168,8 +168,8 @@ speed-error: all
 
 # the same at the paper's schedule, from the fern run records of the tables (PSNR against
 # core-hours and Gaussians; SPEED_RECORDS to choose them) -> results/speed-error/paper_*
-SPEED_RECORDS ?= $(wildcard results/table2-paper/runs/fern_3v_*_s[0-9].json results/speed-error/runs/fern_3v_*threads.json \
-  results/quality/runs/fern_3v_nexusgs-d995-p20_s0.json results/quality/runs/fern_3v_best-c5k_s0.json)
+SPEED_RECORDS ?= $(filter-out %.train.json,$(wildcard results/table2-paper/runs/fern_3v_*_s[0-9].json results/speed-error/runs/fern_3v_*.json \
+  results/quality/runs/fern_3v_nexusgs-d995-p20_s0.json results/quality/runs/fern_3v_best-c5k_s0.json))
 speed-error-paper:
 	@dpkg -s gnuplot-nox >/dev/null 2>&1 || DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends gnuplot-nox
 	/usr/bin/python3 pipelines/speed_error_paper.py results/speed-error $(SPEED_RECORDS)
