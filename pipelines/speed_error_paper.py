@@ -23,20 +23,20 @@ for p in paths:
     tag = os.path.basename(p)[:-len(".json")]
     rows.append(dict(tag=tag, method=r["method"], iters=sched.get("iters", r.get("iters")), psnr=r["psnr"],
                      val=r.get("val_psnr"), n=r["n_gaussians"], secs=secs, threads=th, resumed=resumed,
-                     coarse=sched.get("coarse_until", 0), ch=secs * th / 3600 if secs else None))
-rows.sort(key=lambda x: (x["resumed"] or x["ch"] is None, x["ch"] or 0))
+                     coarse=sched.get("coarse_until", 0), ch=secs * th / 3600 if secs and not resumed else None))
+rows.sort(key=lambda x: (x["ch"] is None, x["ch"] or 0))
 os.makedirs(out, exist_ok=True)
 with open(os.path.join(out, "paper_runs.md"), "w") as f:
     f.write("| record | method | iterations | coarse until | test PSNR | val PSNR | Gaussians | train s | threads | core-hours |\n")
     f.write("|---|---|---|---|---|---|---|---|---|---|\n")
     for x in rows:
         secs = f"{x['secs']:.0f}" + (" (resumed: this process only)" if x["resumed"] else "")
-        ch = "n/a" if x["resumed"] or x["ch"] is None else f"{x['ch']:.2f}"
+        ch = "n/a" if x["ch"] is None else f"{x['ch']:.2f}"
         val = f"{x['val']:.2f}" if x["val"] is not None else "n/a"
         f.write(f"| {x['tag']} | {x['method']} | {x['iters']} | {x['coarse'] or '-'} | {x['psnr']:.2f} | {val} | {x['n']} | {secs} | {x['threads']} | {ch} |\n")
 for png, key, label in (("paper_psnr_vs_core_hours.png", "ch", "training core-hours (AMD EPYC Zen 5)"),
                         ("paper_psnr_vs_gaussians.png", "n", "Gaussians at the end")):
-    pts = [x for x in rows if x[key] is not None and not (key == "ch" and x["resumed"])]
+    pts = [x for x in rows if x[key] is not None]
     clauses = ", ".join(f'"-" using 1:2 with points pt {5 + i % 9} ps 1.6 title "{x["method"]} ({x["iters"]})"' for i, x in enumerate(pts))
     data = "".join(f"{x[key]} {x['psnr']}\ne\n" for x in pts)
     gp = f"""set terminal pngcairo size 900,500 noenhanced

@@ -164,6 +164,15 @@ static double warp_cam(const Trainer *t, int it, const Cam *cam, Cam *vc) {
     return cam->fx * b;
 }
 
+/* a training target's SSIM statistics (ti->rgb at ti->w x ti->h) */
+static int target_stats(Trainer *t, TrainImage *ti) {
+    size_t n = (size_t)3 * ti->w * ti->h * sizeof(float);
+    if (!(ti->mu = tg_alloc(n)) || !(ti->e2 = tg_alloc(n))) return -1;
+    t->lc.w = ti->w; t->lc.h = ti->h;
+    ssim_target_stats(&t->lc, ti->rgb, ti->mu, ti->e2);
+    return 0;
+}
+
 /* --coarse-until: each training view box-filtered to 1/coarse_factor of its size, with its
  * SSIM statistics. The losses that read per-pixel maps of the full size (the depth and warp
  * losses, SRB's labels) are not defined on the coarse views, so they may not overlap them. */
@@ -179,11 +188,7 @@ static int coarse_setup(Trainer *t) {
         TrainImage *ci = &t->coarse[k];
         ci->w = ti->w / f; ci->h = ti->h / f;
         if (ci->w < 1 || ci->h < 1) return tg_err("--coarse-factor %d: a %dx%d training view has no coarse pixel", f, ti->w, ti->h);
-        size_t n = (size_t)3 * ci->w * ci->h * sizeof(float);
-        if (!(ci->rgb = box_downsample(ti->rgb, ti->w, ti->h, f)) || !(ci->mu = tg_alloc(n)) || !(ci->e2 = tg_alloc(n)))
-            return tg_err("out of memory");
-        t->lc.w = ci->w; t->lc.h = ci->h;
-        ssim_target_stats(&t->lc, ci->rgb, ci->mu, ci->e2);
+        if (!(ci->rgb = box_downsample(ti->rgb, ti->w, ti->h, f)) || target_stats(t, ci) < 0) return -1;
     }
     return 0;
 }
@@ -216,11 +221,7 @@ static int trainer_common(Trainer *t, const char *scene_path, int threads) {
         const SceneImage *m = &t->scene.img[t->train_idx[k]];
         TrainImage *ti = &t->img[k];
         ti->w = m->w; ti->h = m->h;
-        if (!(ti->rgb = load_planar(m->path, m->w, m->h))) return -1;
-        size_t n = (size_t)3 * m->w * m->h * sizeof(float);
-        if (!(ti->mu = tg_alloc(n)) || !(ti->e2 = tg_alloc(n))) return -1;
-        t->lc.w = m->w; t->lc.h = m->h;
-        ssim_target_stats(&t->lc, ti->rgb, ti->mu, ti->e2);
+        if (!(ti->rgb = load_planar(m->path, m->w, m->h)) || target_stats(t, ti) < 0) return -1;
     }
     if (t->o.srb.lambda > 0 && srb_setup(t) < 0) return -1;
     if (t->o.opt.coarse_until > 0 && coarse_setup(t) < 0) return -1;
