@@ -52,6 +52,9 @@
 #   best-dv          best with the decay taking only the Gaussians each step's view
 #                    projects (train --decay-visible 1): a Gaussian that one training view
 #                    of three sees decays a third as often, as often as that view trains it
+#   best-du<K>k      best with the decay only in its first K thousand iterations (train
+#                    --decay-until; densification goes on to the end): whether what the
+#                    decay pruned grows back
 # Every run also scores its validation frames (neither test nor training views):
 # val_metrics.json; choices are made there, never on the test views.
 # Schedules: SCHEDULE=full (3DGS 10k iterations, the NexusGS family 5000, topology every
@@ -203,6 +206,13 @@ $(foreach v,$(BEST_INITS),$(eval $(call best_init_row,$(v))))
 ITERS_best-dv ?= $(ITERS_best)
 IMPORT_best-dv ?= $(IMPORT_best)
 TRAIN_best-dv ?= $(TRAIN_best) --decay-visible 1
+DECAY_UNTIL ?= 2 5
+define decay_until_row
+ITERS_best-du$(1)k ?= $$(ITERS_best)
+IMPORT_best-du$(1)k ?= $$(IMPORT_best)
+TRAIN_best-du$(1)k ?= $$(TRAIN_best) --decay-until $(1)000
+endef
+$(foreach k,$(DECAY_UNTIL),$(eval $(call decay_until_row,$(k))))
 # the best row's two changes to the base apart, on the base's opacity resets: nexusgs-noreset
 # is the base with its resets off and no decay (what best's decay replaces them with), and
 # nexusgs-p20 is the base with best's dropout (ramped to 0.2) and its resets kept

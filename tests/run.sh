@@ -288,6 +288,16 @@ $BIN/train --scene "$T/s.scene" --out "$T/dvh.ckpt" --resume "$T/dvh.ckpt" --ite
 [ "$dva" -eq 0 ] && [ "$dvv" -gt 0 ] && [ "$dvv" -lt "$dvt" ] && cmp -s "$T/dv1.ckpt" "$T/dv3.ckpt" && cmp -s "$T/dv1.ckpt" "$T/dvh.ckpt" && ! cmp -s "$T/dv1.ckpt" "$T/dr1.ckpt" \
     && ok "--decay-visible 1: $dvv of $dvt Gaussians outside the step's view keep their opacity (plain decay: $dva); 1 and 3 threads and a resume give one checkpoint" \
     || bad "--decay-visible: unchanged $dvv of $dvt (plain decay $dva), or thread count/resume changes the checkpoint"
+# --decay-until 200: the decay acts in iterations 1-199 only, so the run's Gaussians are those
+# of a decaying run stopped at 199 and resumed to 400 without the decay (the PLYs compared:
+# the checkpoints' option texts differ), and not those of the run that decays throughout
+$BIN/train --scene "$T/s.scene" --out "$T/du.ckpt" --iters 400 --threads "$THREADS" "${DR[@]}" --decay-until 200 > /dev/null
+$BIN/train --scene "$T/s.scene" --out "$T/duh.ckpt" --iters 199 --threads "$THREADS" "${DR[@]}" > /dev/null
+$BIN/train --scene "$T/s.scene" --out "$T/duh.ckpt" --resume "$T/duh.ckpt" --iters 400 --threads "$THREADS" --opacity-decay 1 --quiet > /dev/null
+for c in du duh dr1; do $BIN/export-ply "$T/$c.ckpt" "$T/$c.ply" > /dev/null; done
+cmp -s "$T/du.ply" "$T/duh.ply" && ! cmp -s "$T/du.ply" "$T/dr1.ply" \
+    && ok "--decay-until 200: the decay stops after iteration 199 (== a decaying run to 199 resumed without it; != decay throughout)" \
+    || bad "--decay-until: the run is not a decaying run to 199 resumed without the decay, or equals the run that decays throughout"
 # --coarse-until: the first 300 iterations fit the training views at half size (box-filtered
 # targets, cam_scaled); 1 and 3 threads and a resume inside the coarse iterations give one
 # checkpoint, not the plain run's, and the test views still reach the plain run's bound

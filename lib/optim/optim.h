@@ -33,6 +33,7 @@ typedef struct {
     double opacity_decay;       /* Binocular3DGS: opacities x this after every step while densifying (1: off) */
     int decay_visible;          /* 1: the decay takes only the Gaussians the step's training view projects
                                  * (radius > 0), so each decays at the rate the views that see it train it */
+    int decay_until;            /* the decay before this iteration (0: before densify_until) */
     double lambda_depth;        /* depth loss against the init's points (loss.h, depth_l1_forward_backward; 0: off) */
     int depth_until;            /* the depth loss in iterations <= this (0: every iteration) */
     double lambda_warp;         /* the binocular warp loss (loss.h, warp_l1_forward_backward; 0: off) */

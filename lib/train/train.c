@@ -767,7 +767,8 @@ int trainer_step(Trainer *t) {
     double t3 = tg_now();
     int g = step_guard(t, &s);
     if (g != 0) return g < 0 ? -1 : 0;   /* 1: the step was skipped */
-    const int decay = t->o.opt.opacity_decay < 1 && s.it < t->o.opt.densify_until;
+    const int decay = t->o.opt.opacity_decay < 1
+        && s.it < (t->o.opt.decay_until > 0 ? t->o.opt.decay_until : t->o.opt.densify_until);
     /* the visible-only decay reads this render's radii, so it comes before densification
      * renumbers the Gaussians (and so before an unfused Adam step) */
     if (decay && t->o.opt.decay_visible) opacity_decay(t, t->rc.proj.radius);
