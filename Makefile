@@ -48,7 +48,7 @@ FUZZ_TARGETS := colmap_bin colmap_txt npy ply scene ckpt
 TEST_BIN := $(BUILD)/tests/hardcases $(BUILD)/tests/imgcmp $(BUILD)/tests/gradcheck $(BUILD)/tests/gnnprop $(BUILD)/tests/semcheck $(BUILD)/tests/gnncheck $(BUILD)/tests/gnn_dump $(BUILD)/tests/flowcheck $(BUILD)/tests/topocheck $(BUILD)/tests/unit $(BUILD)/tests/raster_dump $(BUILD)/tests/lpips_dump $(BUILD)/tests/bench $(BUILD)/tests/bench_topo $(BUILD)/tests/bench_gnn \
   $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz_%)
 
-.PHONY: all deps photos quality table2 table3 ablation flowinit gnn-control speed-error speed-error-paper test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench bench-ab bench-ir clean
+.PHONY: all deps photos quality table2 table3 ablation flowinit gnn-control speed-error speed-error-paper paper-status test test-slurm test-bins test-asan test-valgrind test-viewer viewer-deps view figures demo bench bench-ab bench-ir clean
 all: $(TOOL_BIN)
 
 # rebuild everything when the flags change (NATIVE=1 vs the portable default)
@@ -169,10 +169,14 @@ speed-error: all
 # the same at the paper's schedule, from the fern run records of the tables (PSNR against
 # core-hours and Gaussians; SPEED_RECORDS to choose them) -> results/speed-error/paper_*
 SPEED_RECORDS ?= $(filter-out %.train.json,$(wildcard results/table2-paper/runs/fern_3v_*_s[0-9].json results/speed-error/runs/fern_3v_*.json \
-  results/quality/runs/fern_3v_nexusgs-d995-p20_s0.json results/quality/runs/fern_3v_best-c5k_s0.json))
+  results/quality/runs/fern_3v_best-c5k_s0.json))
 speed-error-paper:
 	@dpkg -s gnuplot-nox >/dev/null 2>&1 || DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends gnuplot-nox
 	/usr/bin/python3 pipelines/speed_error_paper.py results/speed-error $(SPEED_RECORDS)
+
+# the paper-tables issue's runs that have a record, per table, scene and seed (a report)
+paper-status:
+	/usr/bin/python3 pipelines/paper_status.py results
 
 # Table 2 (LLFF 3/6/9 views x 3DGS, NexusGS base, TAS-GS) as one make target per run:
 # pipelines/table2.mk (VIEWS, METHODS, SEEDS, LAUNCH=... are passed through)
