@@ -30,7 +30,7 @@ typedef struct {
     double dropout;             /* DropGaussian: training renders drop each Gaussian with rate
                                  * r = dropout x min(1, it / dropout_steps) */
     int dropout_steps;
-    double opacity_decay;       /* Binocular3DGS: opacities x this after every step while densifying (1: off) */
+    double opacity_decay;       /* Binocular3DGS: opacities x this after every step while densifying, or before decay_until (1: off) */
     int decay_visible;          /* 1: the decay takes only the Gaussians the step's training view projects
                                  * (radius > 0), so each decays at the rate the views that see it train it */
     int decay_until;            /* the decay before this iteration (0: before densify_until) */

@@ -72,7 +72,7 @@ const OptDef train_optdefs[] = {
     {"white_bg", 'i', O(opt.white_bg), 0, 0, 1, "1: white background", 0},
     {"dropout", 'd', O(opt.dropout), 0, 0, 0.9, "DropGaussian: each training render drops every Gaussian with rate dropout x min(1, it / dropout_steps), the others' opacity x 1/(1 - rate) (0: off)", 0},
     {"dropout_steps", 'i', O(opt.dropout_steps), 10000, 1, 1e8, "iterations over which the dropout rate ramps up to --dropout", 0},
-    {"opacity_decay", 'd', O(opt.opacity_decay), 1, 0.5, 1, "Binocular3DGS: opacities x this after every step before densify_until (1: off)", 0},
+    {"opacity_decay", 'd', O(opt.opacity_decay), 1, 0.5, 1, "Binocular3DGS: opacities x this after every step before densify_until (or --decay-until; 1: off)", 0},
     {"decay_visible", 'i', O(opt.decay_visible), 0, 0, 1, "with --opacity-decay: 1 decays only the Gaussians the step's training view projects (a Gaussian seen by one of N views decays 1/N as often as one seen by all; 0: every Gaussian, Binocular3DGS)", 1},
     {"decay_until", 'i', O(opt.decay_until), 0, 0, 1e8, "with --opacity-decay: the decay in iterations before this (0: before densify_until)", 1},
     {"budget", 'i', O(opt.budget), 0, 0, 1e9, "Gaussian budget: densification grows the set to at most this many, and each significance step prunes the least significant down to budget x (1 - budget_free) (0: off)", 1},
