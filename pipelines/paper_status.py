@@ -24,8 +24,7 @@ WANT = [
     ("ablation-paper", ["fern", "flower"], [3], ["nexusgs", "opacity", "topo", "gnn", "tasgs"], [0]),
     ("table3-paper", ["bonsai"], [12, 24], ["3dgs", "nexusgs", "tasgs"], [0]),
 ]
-# rows whose runs are another row's flags under a grid name (pipelines/tables.py's SAME)
-SAME = {"nexusgs-d995-p20": "best"}
+from row_aliases import SAME   # rows whose runs are another row's flags under a grid name
 # the ablation's runs live in Table 2's folder (pipelines/ablation.mk): both are read for both
 SHARED = {"ablation-paper": ["ablation-paper", "table2-paper"], "table2-paper": ["table2-paper", "ablation-paper"]}
 

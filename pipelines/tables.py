@@ -21,10 +21,10 @@ PAPER = {"table2": {("3dgs", 3): (19.22, None), ("3dgs", 9): (25.44, None), ("ne
 SCENES = {"table2": "8 LLFF scenes", "ablation": "8 LLFF scenes", "table3": "the Mip-NeRF 360 scenes",
           "quality": "8 LLFF scenes"}[target]
 recs = [json.load(open(r)) for r in runs]
-# rows that are another row's flags under a grid name (runs.mk: best is nexusgs-d995-p20): a
-# run of the grid row counts as a seed of the named row where that row has no run of the seed
-# and its train flags are the named row's (checked against the named row's own records)
-SAME = {"nexusgs-d995-p20": "best"}
+# rows that are another row's flags under a grid name (row_aliases.py): a run of the grid row
+# counts as a seed of the named row where that row has no run of the seed and its train flags
+# are the named row's (checked against the named row's own records)
+from row_aliases import SAME
 def train_flags(r):
     cmd = next((c for c in r.get("commands", []) if "/train " in c), "")
     t = cmd.split()
