@@ -146,6 +146,9 @@ int main(int argc, char **argv) {
     if (t->o.opt.lambda_depth > 0)
         printf(", \"depth\": {\"lambda\": %g, \"until\": %d, \"coverage\": %.5f, \"steps\": %ld, \"seconds\": %.3f}",
                t->o.opt.lambda_depth, t->o.opt.depth_until, t->depth_coverage, t->depth_steps, t->t_depth);
+    if (t->o.opt.lambda_mv > 0)
+        printf(", \"mv\": {\"lambda\": %g, \"tau\": %g, \"steps\": %ld, \"seconds\": %.3f}", t->o.opt.lambda_mv, t->o.opt.mv_tau,
+               t->mv_steps, t->t_mv);
     if (t->o.opt.lambda_warp > 0)
         printf(", \"warp\": {\"lambda\": %g, \"disp\": %g, \"until\": %d, \"median_depth\": %.5g, \"steps\": %ld, \"seconds\": %.3f}",
                t->o.opt.lambda_warp, t->o.opt.warp_disp, t->o.opt.warp_until, t->zmed, t->warp_steps, t->t_warp);

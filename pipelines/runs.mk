@@ -55,6 +55,14 @@
 #   best-du<K>k      best with the decay only in its first K thousand iterations (train
 #                    --decay-until; densification goes on to the end): whether what the
 #                    decay pruned grows back
+#   best-dh<K>k      best with densification only in its first K thousand iterations
+#                    (train --densify-until; the decay and dropout go on to the end): the
+#                    last ones refine what is there instead of adding Gaussians that do
+#                    not converge
+#   best-i<N>k       best from an init of N thousand flow points instead of 200k
+#   best-mv<W>       best with the multi-view photometric loss at weight 0.<W> (train
+#                    --lambda-mv: each training pixel at its rendered depth against the
+#                    colour the other training views see there)
 # Every run also scores its validation frames (neither test nor training views):
 # val_metrics.json; choices are made there, never on the test views.
 # Schedules: SCHEDULE=full (3DGS 10k iterations, the NexusGS family 5000, topology every
@@ -213,6 +221,27 @@ IMPORT_best-du$(1)k ?= $$(IMPORT_best)
 TRAIN_best-du$(1)k ?= $$(TRAIN_best) --decay-until $(1)000
 endef
 $(foreach k,$(DECAY_UNTIL),$(eval $(call decay_until_row,$(k))))
+DENSIFY_HALT ?= 5
+define densify_halt_row
+ITERS_best-dh$(1)k ?= $$(ITERS_best)
+IMPORT_best-dh$(1)k ?= $$(IMPORT_best)
+TRAIN_best-dh$(1)k ?= $$(TRAIN_best) --densify-until $(1)000 --decay-until $$(ITERS_best)
+endef
+$(foreach k,$(DENSIFY_HALT),$(eval $(call densify_halt_row,$(k))))
+INIT_POINTS ?= 300
+define init_points_row
+ITERS_best-i$(1)k ?= $$(ITERS_best)
+IMPORT_best-i$(1)k ?= --init flow --init-points $(1)000
+TRAIN_best-i$(1)k ?= $$(TRAIN_best)
+endef
+$(foreach n,$(INIT_POINTS),$(eval $(call init_points_row,$(n))))
+MV_GRID ?= 05 20 50
+define mv_row
+ITERS_best-mv$(1) ?= $$(ITERS_best)
+IMPORT_best-mv$(1) ?= $$(IMPORT_best)
+TRAIN_best-mv$(1) ?= $$(TRAIN_best) --lambda-mv 0.$(1)
+endef
+$(foreach w,$(MV_GRID),$(eval $(call mv_row,$(w))))
 # the best row's two changes to the base apart, on the base's opacity resets: nexusgs-noreset
 # is the base with its resets off and no decay (what best's decay replaces them with), and
 # nexusgs-p20 is the base with best's dropout (ramped to 0.2) and its resets kept

@@ -184,6 +184,16 @@ static void v_warp(const double *x, const double *u, double *dx, void *c) {
     warp_l1_forward_backward(LW, LH, x, x + 3 * LW * LH, x + 4 * LW * LH, GT, 3.0, 0.9, dx, dx + 3 * LW * LH, dx + 4 * LW * LH);
     for (int q = 0; q < 5 * LW * LH; q++) dx[q] *= u[0];
 }
+static MvView MVV[2];
+static double MVI[2][3 * LW * LH];
+static void f_mv(const double *x, double *y, void *c) {
+    y[0] = mv_l1_forward_backward(LW, LH, x, x + LW * LH, GT, 18, 17, LW / 2.0 + 0.3, LH / 2.0 - 0.2, MVV, 2, 0.3, 0.8, NULL, NULL, 2);
+}
+static void v_mv(const double *x, const double *u, double *dx, void *c) {
+    memset(dx, 0, 2 * LW * LH * sizeof(double));
+    mv_l1_forward_backward(LW, LH, x, x + LW * LH, GT, 18, 17, LW / 2.0 + 0.3, LH / 2.0 - 0.2, MVV, 2, 0.3, 0.8, dx, dx + LW * LH, 2);
+    for (int q = 0; q < 2 * LW * LH; q++) dx[q] *= u[0];
+}
 static void f_ent(const double *x, double *y, void *c) { y[0] = opacity_entropy(*(int *)c, x, 0.7, NULL, 1); }
 static void v_ent(const double *x, const double *u, double *dx, void *c) {
     int n = *(int *)c;
@@ -305,6 +315,26 @@ int main(void) {
         for (int q = 0; q < 3 * LW * LH; q++) xw[q] = GT[q] + U(0.05, 0.3) * (U(0, 1) < 0.5 ? -1 : 1);
         for (int q = 0; q < LW * LH; q++) { double a = U(0.3, 1); xw[4 * LW * LH + q] = a; xw[3 * LW * LH + q] = a * U(2, 4); }
         check("warp L1 (V, D, A)", 5 * LW * LH, 1, f_warp, v_warp, xw, NULL);
+        /* the multi-view loss in (D, A): two views, each a small rotation and a shift of the
+         * render's camera, their images near gt seen from there (smooth, so that its
+         * bilinear slopes matter), depths 2-4, A from 0.3; tau = 0.3 truncates some pixels */
+        for (int k = 0; k < 2; k++) {
+            double qv[4] = {1, 0.02 * (k ? -1 : 1), 0.04 * (k ? 1 : -1), 0.01}, Rv[9];
+            quat_to_rotmat(qv, Rv);
+            MvView *o = &MVV[k];
+            o->rgb = MVI[k]; o->w = LW; o->h = LH;
+            memcpy(o->M, Rv, sizeof Rv);
+            o->c[0] = k ? 0.25 : -0.3; o->c[1] = 0.05; o->c[2] = k ? 0.1 : -0.05;
+            o->fx = 19; o->fy = 18; o->cx = LW / 2.0 - 0.4; o->cy = LH / 2.0 + 0.1;
+            for (int c = 0; c < 3; c++)
+                for (int q = 0; q < LW * LH; q++) {
+                    int x = q % LW, y = q / LW;
+                    MVI[k][c * LW * LH + q] = 0.5 + 0.3 * sin(0.7 * x + 1.3 * c + k) * cos(0.5 * y - c) + U(-0.1, 0.1);
+                }
+        }
+        static double xm[2 * LW * LH];
+        for (int q = 0; q < LW * LH; q++) { double a = U(0.3, 1); xm[LW * LH + q] = a; xm[q] = a * U(2, 4); }
+        check("multi-view L1 (D, A)", 2 * LW * LH, 1, f_mv, v_mv, xm, NULL);
     }
     free(p);
     render_ctx_free(&RC);

@@ -366,6 +366,83 @@ double warp_l1_forward_backward(int w, int h, const real *V, const real *D, cons
     return k * sum;
 }
 
+/* view o's colour at (u, v) inside its pixel centres, and its derivatives in u and v */
+static void mv_sample(const MvView *o, double u, double v, double col[3], double du[3], double dv[3]) {
+    int x0 = (int)u, y0 = (int)v, x1 = x0 + 1 < o->w ? x0 + 1 : x0, y1 = y0 + 1 < o->h ? y0 + 1 : y0;
+    double fx = u - x0, fy = v - y0;
+    const size_t np = (size_t)o->w * o->h, q00 = (size_t)y0 * o->w + x0, q01 = (size_t)y0 * o->w + x1,
+                 q10 = (size_t)y1 * o->w + x0, q11 = (size_t)y1 * o->w + x1;
+    for (int c = 0; c < 3; c++) {
+        const real *I = o->rgb + c * np;
+        double a = I[q00], b = I[q01], e = I[q10], f = I[q11];
+        double top = a + fx * (b - a), bot = e + fx * (f - e);
+        col[c] = top + fy * (bot - top);
+        du[c] = (1 - fy) * (b - a) + fy * (f - e);
+        dv[c] = bot - top;
+    }
+}
+
+/* pixel p = (x, y) at depth z in view o: its colour residual r_o and dr_o/dz; 0 if o does
+ * not see it */
+static int mv_residual(const MvView *o, const double ray[3], double z, const real *gt, size_t np, size_t p,
+                       double *r, double *drdz) {
+    double a[3], X[3];
+    for (int k = 0; k < 3; k++) {
+        a[k] = o->M[3 * k] * ray[0] + o->M[3 * k + 1] * ray[1] + o->M[3 * k + 2] * ray[2];
+        X[k] = z * a[k] + o->c[k];
+    }
+    if (!(X[2] > 0.2)) return 0;
+    double u = o->fx * X[0] / X[2] + o->cx - 0.5, v = o->fy * X[1] / X[2] + o->cy - 0.5;
+    if (!(u >= 0 && u <= o->w - 1 && v >= 0 && v <= o->h - 1)) return 0;
+    double col[3], du[3], dv[3];
+    mv_sample(o, u, v, col, du, dv);
+    /* du/dz = fx (a_x X_z - X_x a_z) / X_z^2, the same for v */
+    double dudz = o->fx * (a[0] * X[2] - X[0] * a[2]) / (X[2] * X[2]);
+    double dvdz = o->fy * (a[1] * X[2] - X[1] * a[2]) / (X[2] * X[2]);
+    double s = 0, ds = 0;
+    for (int c = 0; c < 3; c++) {
+        double d = col[c] - gt[c * np + p], sg = d > 0 ? 1 : d < 0 ? -1 : 0;
+        s += fabs(d);
+        ds += sg * (du[c] * dudz + dv[c] * dvdz);
+    }
+    *r = s / 3;
+    *drdz = ds / 3;
+    return 1;
+}
+
+double mv_l1_forward_backward(int w, int h, const real *D, const real *A, const real *gt, double fx, double fy,
+                              double cx, double cy, const MvView *v, int nv, real tau, real lambda, real *dD, real *dA,
+                              int threads) {
+    if (w <= 0 || h <= 0) return 0;
+    const size_t np = (size_t)w * h;
+    const double k = (double)lambda / (double)np;
+    double rowsum[h];
+#pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : 1)
+    for (int y = 0; y < h; y++) {
+        double sum = 0;
+        for (int x = 0; x < w; x++) {
+            size_t p = (size_t)y * w + x;
+            double z = A[p] >= (real)0.5 ? (double)D[p] / A[p] : 0;
+            if (!(z > 0)) continue;
+            double ray[3] = {(x + 0.5 - cx) / fx, (y + 0.5 - cy) / fy, 1}, best = INFINITY, bestd = 0, r, dr;
+            for (int j = 0; j < nv; j++)
+                if (mv_residual(&v[j], ray, z, gt, np, p, &r, &dr) && r < best) { best = r; bestd = dr; }
+            if (best == INFINITY) continue;
+            if (!(best < tau)) { sum += tau; continue; }
+            sum += best;
+            if (dD) {   /* z = D / A */
+                double dz = k * bestd;
+                dD[p] += (real)(dz / A[p]);
+                dA[p] -= (real)(dz * z / A[p]);
+            }
+        }
+        rowsum[y] = sum;
+    }
+    double sum = 0;
+    for (int y = 0; y < h; y++) sum += rowsum[y];
+    return k * sum;
+}
+
 /* One Gaussian's entropy term: with e = exp(-|x|), o = sigmoid(x) and q = 1 - o are 1/(1+e)
  * and e/(1+e) (which is which by the sign of x), and softplus(-x), softplus(x) are
  * log1p(e) and |x| + log1p(e): one exp and one log1p, each term without cancellation. */

@@ -65,6 +65,28 @@ double depth_l1_forward_backward(size_t npix, const real *D, const real *A, cons
 double warp_l1_forward_backward(int w, int h, const real *V, const real *D, const real *A, const real *gt, double fxb,
                                 real lambda, real *dV, real *dD, real *dA);
 
+/* The multi-view photometric loss: another training view o of the scene, as the render's
+ * camera sees it. A point z r of the render's camera space (r = ((x + 0.5 - cx) / fx,
+ * (y + 0.5 - cy) / fy, 1) at pixel (x, y), z its depth) is M z r + c in o's camera space. */
+typedef struct {
+    const real *rgb;            /* [3,h,w] o's image */
+    int w, h;
+    double M[9], c[3];          /* row-major: R_o R^T, t_o - R_o R^T t */
+    double fx, fy, cx, cy;      /* o's intrinsics */
+} MvView;
+/* Pixel p of the render (expected depth z = D / A, counted where A >= 0.5 and z > 0) lands in
+ * view o at z_o = (M z r + c)_z > 0.2 and (u, v) = (fx X / z_o + cx - 0.5, fy Y / z_o + cy - 0.5),
+ * pixel centres at integers; inside o's pixel centres its colour there is bilinear. r_o(p) =
+ * (1/3) sum_c |o(u, v)_c - gt_c(p)|, and the per-pixel minimum over the views that see p
+ * (the occlusion rule of self-supervised depth: a pixel hidden in one view is matched in
+ * another), truncated at tau (an occluded or unmatched pixel stops pulling): L = lambda /
+ * (w h) sum_p min(tau, min_o r_o(p)) over the pixels some view sees (a mean over the render's
+ * pixels, those no view sees adding 0). With dD, dA [h,w] not NULL, ADDS dL/dD and dL/dA
+ * (the chain through z = D / A and (u, v)). The same value at every thread count. */
+double mv_l1_forward_backward(int w, int h, const real *D, const real *A, const real *gt, double fx, double fy,
+                              double cx, double cy, const MvView *v, int nv, real tau, real lambda, real *dD, real *dA,
+                              int threads);
+
 /* Opacity entropy (paper Eq. 16): lambda * mean_i H(o_i), H(o) = -[o log o + (1-o) log(1-o)],
  * o = sigmoid(logit). The logs are log-sigmoids of the logit (log o = -softplus(-x),
  * log(1-o) = -softplus(x)), which is what clamping o away from 0 and 1 before the log

@@ -144,10 +144,11 @@ static int depth_setup(Trainer *t, int maxw, int maxh) {
     return 0;
 }
 
-/* is the depth loss, the warp loss on at iteration it */
+/* is the depth loss, the multi-view loss, the warp loss on at iteration it */
 static int depth_due(const TrainOpts *o, int it) {
     return o->opt.lambda_depth > 0 && (o->opt.depth_until == 0 || it <= o->opt.depth_until);
 }
+static int mv_due(const TrainOpts *o) { return o->opt.lambda_mv > 0; }
 static int warp_due(const TrainOpts *o, int it) {
     return o->opt.lambda_warp > 0 && (o->opt.warp_until == 0 || it <= o->opt.warp_until);
 }
@@ -179,7 +180,7 @@ static int target_stats(Trainer *t, TrainImage *ti) {
 static int coarse_setup(Trainer *t) {
     const OptimOpts *o = &t->o.opt;
     const int f = o->coarse_factor;
-    if (o->lambda_depth > 0 || o->lambda_warp > 0) return tg_err("--coarse-until: not with --lambda-depth or --lambda-warp");
+    if (o->lambda_depth > 0 || o->lambda_warp > 0 || o->lambda_mv > 0) return tg_err("--coarse-until: not with --lambda-depth, --lambda-mv or --lambda-warp");
     if (t->o.srb.lambda > 0 && sem_start(&t->o) + 1 < o->coarse_until)
         return tg_err("--coarse-until %d: the SRB loss starts after iteration %d, inside the coarse iterations", o->coarse_until, sem_start(&t->o));
     if (!(t->coarse = calloc(t->n_train, sizeof(TrainImage)))) return tg_err("out of memory");
@@ -227,7 +228,7 @@ static int trainer_common(Trainer *t, const char *scene_path, int threads) {
     if (t->o.opt.coarse_until > 0 && coarse_setup(t) < 0) return -1;
     size_t n = (size_t)3 * maxw * maxh * sizeof(float);
     if (!(t->render = tg_alloc(n)) || !(t->d_render = tg_alloc(n))) return -1;
-    if ((t->o.opt.lambda_depth > 0 || t->o.opt.lambda_warp > 0) && depth_setup(t, maxw, maxh) < 0) return -1;
+    if ((t->o.opt.lambda_depth > 0 || t->o.opt.lambda_warp > 0 || t->o.opt.lambda_mv > 0) && depth_setup(t, maxw, maxh) < 0) return -1;
     render_ctx_init(&t->rc, t->threads);
     return 0;
 }
@@ -506,7 +507,7 @@ static int step_forward(Trainer *t, Step *s) {
     if (o->opt.dropout > 0 && dropout_mask(t, s->it, &s->gin) < 0) return -1;
     RenderOut out = {t->render, NULL, NULL, NULL};
     s->warp = warp_due(o, s->it);
-    s->zterm = s->warp || depth_due(o, s->it);
+    s->zterm = s->warp || depth_due(o, s->it) || mv_due(o);
     if (s->zterm) { out.depth = t->zD; out.alpha = t->zA; }
     if (render_forward(&t->rc, &s->gin, &s->cam, s->bg, &out) < 0) return -1;
     if (s->warp) {
@@ -544,6 +545,28 @@ static void step_loss(Trainer *t, Step *s) {
         s->loss += depth_l1_forward_backward((size_t)m->w * m->h, t->zD, t->zA, s->ti->ztgt, (real)o->opt.lambda_depth, t->zgD, t->zgA);
         t->t_depth += tg_now() - ts;
         t->depth_steps++;
+    }
+    if (mv_due(o) && t->n_train > 1) {
+        double ts = tg_now();
+        int b = (int)(s->ti - t->img), nv = 0;
+        MvView v[t->n_train];
+        for (int k = 0; k < t->n_train; k++) {
+            if (k == b) continue;
+            Cam co = scene_cam(&t->scene.img[t->train_idx[k]]);
+            MvView *mv = &v[nv++];
+            *mv = (MvView){t->img[k].rgb, t->img[k].w, t->img[k].h, {0}, {0}, co.fx, co.fy, co.cx, co.cy};
+            for (int i = 0; i < 3; i++) {   /* M = R_o R^T, c = t_o - M t */
+                for (int j = 0; j < 3; j++)
+                    for (int q = 0; q < 3; q++) mv->M[3 * i + j] += (double)co.R[3 * i + q] * s->cam.R[3 * j + q];
+                mv->c[i] = co.t[i];
+            }
+            for (int i = 0; i < 3; i++)
+                for (int j = 0; j < 3; j++) mv->c[i] -= mv->M[3 * i + j] * s->cam.t[j];
+        }
+        s->loss += mv_l1_forward_backward(m->w, m->h, t->zD, t->zA, s->ti->rgb, s->cam.fx, s->cam.fy, s->cam.cx, s->cam.cy,
+                                          v, nv, (real)o->opt.mv_tau, (real)o->opt.lambda_mv, t->zgD, t->zgA, t->threads);
+        t->t_mv += tg_now() - ts;
+        t->mv_steps++;
     }
     if (s->warp) {
         double ts = tg_now();
