@@ -325,6 +325,18 @@ cmp -s "$T/dz1.ckpt" "$T/dz3.ckpt" && cmp -s "$T/dz1.ckpt" "$T/dzh.ckpt" && ! cm
     && awk -v a="$pz" -v c="$cz" 'BEGIN { exit !(a > 15 && c > 0.001) }' \
     && ok "--lambda-depth 0.5: 1 and 3 threads and a resume at 200 give one checkpoint, not the plain run's (test PSNR $pz dB, targets at $cz of the training pixels)" \
     || bad "--lambda-depth: thread count or resume changes the checkpoint, PSNR $pz, coverage $cz"
+# --lambda-mv: each pixel's minimum over the other views is taken in one pass by rows, summed
+# in row order: 1 and 3 threads and a resume give one checkpoint, not the plain run's
+MZ=(--seed 3 --densify-from 100 --lambda-mv 0.5 --quiet)
+for th in 1 3; do $BIN/train --scene "$T/s.scene" --out "$T/mz$th.ckpt" --iters 300 --threads $th "${MZ[@]}" > "$T/mz$th.json"; done
+$BIN/train --scene "$T/s.scene" --out "$T/mzh.ckpt" --iters 150 --threads "$THREADS" "${MZ[@]}" > /dev/null
+$BIN/train --scene "$T/s.scene" --out "$T/mzh.ckpt" --resume "$T/mzh.ckpt" --iters 300 --threads "$THREADS" --quiet > "$T/mzh.json"
+$BIN/train --scene "$T/s.scene" --out "$T/mz0.ckpt" --iters 300 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
+pm=$($BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/mz1.ckpt" --repeat 1 2> /dev/null | grep -o '"psnr": [0-9.]*' | head -1 | cut -d' ' -f2)
+cmp -s "$T/mz1.ckpt" "$T/mz3.ckpt" && cmp -s "$T/mz1.ckpt" "$T/mzh.ckpt" && ! cmp -s "$T/mz1.ckpt" "$T/mz0.ckpt" && grep -q '"mv": {[^}]*"steps": 150' "$T/mzh.json" \
+    && awk -v a="$pm" 'BEGIN { exit !(a > 15) }' \
+    && ok "--lambda-mv 0.5: 1 and 3 threads and a resume at 150 give one checkpoint, not the plain run's (test PSNR $pm dB; $(grep -o '"mv": {[^}]*}' "$T/mz1.json"))" \
+    || bad "--lambda-mv: thread count or resume changes the checkpoint, PSNR $pm: $(grep -o '"mv": {[^}]*}' "$T/mzh.json")"
 # --lambda-warp: the virtual camera's shift is a hash of (seed, iteration), the two backwards
 # add in one order: 1 and 3 threads and a resume give one checkpoint, not the plain run's
 WZ=(--seed 3 --densify-from 100 --lambda-warp 1 --warp-disp 3 --quiet)
