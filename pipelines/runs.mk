@@ -60,6 +60,8 @@
 #                    last ones refine what is there instead of adding Gaussians that do
 #                    not converge
 #   best-i<N>k       best from an init of N thousand flow points instead of 200k
+#   best-iall        best from every flow point (no seeded thinning: the same init for
+#                    every seed)
 #   best-mv<W>       best with the multi-view photometric loss at weight 0.<W> (train
 #                    --lambda-mv: each training pixel at its rendered depth against the
 #                    colour the other training views see there)
@@ -235,6 +237,9 @@ IMPORT_best-i$(1)k ?= --init flow --init-points $(1)000
 TRAIN_best-i$(1)k ?= $$(TRAIN_best)
 endef
 $(foreach n,$(INIT_POINTS),$(eval $(call init_points_row,$(n))))
+ITERS_best-iall ?= $(ITERS_best)
+IMPORT_best-iall ?= --init flow
+TRAIN_best-iall ?= $(TRAIN_best)
 MV_GRID ?= 05 20 50
 define mv_row
 ITERS_best-mv$(1) ?= $$(ITERS_best)
