@@ -60,6 +60,8 @@
 #                    last ones refine what is there instead of adding Gaussians that do
 #                    not converge
 #   best-i<N>k       best from an init of N thousand flow points instead of 200k
+#   best-nd<W>       best with the needle regularizer at weight W (train --lambda-needle:
+#                    a Gaussian's longest axis over 10 times its middle one pays)
 #   best-iall        best from every flow point (no seeded thinning: the same init for
 #                    every seed)
 #   best-mv<W>       best with the multi-view photometric loss at weight 0.<W> (train
@@ -237,6 +239,13 @@ IMPORT_best-i$(1)k ?= --init flow --init-points $(1)000
 TRAIN_best-i$(1)k ?= $$(TRAIN_best)
 endef
 $(foreach n,$(INIT_POINTS),$(eval $(call init_points_row,$(n))))
+NEEDLE_GRID ?= 1 10
+define needle_row
+ITERS_best-nd$(1) ?= $$(ITERS_best)
+IMPORT_best-nd$(1) ?= $$(IMPORT_best)
+TRAIN_best-nd$(1) ?= $$(TRAIN_best) --lambda-needle $(1)
+endef
+$(foreach w,$(NEEDLE_GRID),$(eval $(call needle_row,$(w))))
 ITERS_best-iall ?= $(ITERS_best)
 IMPORT_best-iall ?= --init flow
 TRAIN_best-iall ?= $(TRAIN_best)

@@ -194,6 +194,12 @@ static void v_mv(const double *x, const double *u, double *dx, void *c) {
     mv_l1_forward_backward(LW, LH, x, x + LW * LH, GT, 18, 17, LW / 2.0 + 0.3, LH / 2.0 - 0.2, MVV, 2, 0.3, 0.8, dx, dx + LW * LH, 2);
     for (int q = 0; q < 2 * LW * LH; q++) dx[q] *= u[0];
 }
+static void f_needle(const double *x, double *y, void *c) { y[0] = needle_reg(*(int *)c, x, 0.7, log(3.0), NULL, NULL, 2); }
+static void v_needle(const double *x, const double *u, double *dx, void *c) {
+    int n = *(int *)c;
+    memset(dx, 0, sizeof(double) * 3 * n);
+    needle_reg(n, x, 0.7 * u[0], log(3.0), dx, NULL, 2);
+}
 static void f_ent(const double *x, double *y, void *c) { y[0] = opacity_entropy(*(int *)c, x, 0.7, NULL, 1); }
 static void v_ent(const double *x, const double *u, double *dx, void *c) {
     int n = *(int *)c;
@@ -335,6 +341,24 @@ int main(void) {
         static double xm[2 * LW * LH];
         for (int q = 0; q < LW * LH; q++) { double a = U(0.3, 1); xm[LW * LH + q] = a; xm[q] = a * U(2, 4); }
         check("multi-view L1 (D, A)", 2 * LW * LH, 1, f_mv, v_mv, xm, NULL);
+        /* the needle regularizer (r = 3): needles (the longest axis 1.3-4 log units above the
+         * middle one, on any axis), discs, round Gaussians and ratios under r (no term); no
+         * two axes within 0.05 of a tie or of the hinge */
+        static double ls[3 * 40];
+        int ne = 40;
+        for (int i = 0; i < ne; i++) {
+            double b = U(-3, 1), k = i % 4, g[3];
+            g[0] = b + (k == 0 ? U(1.3, 4) : k == 1 ? U(0.3, 0.9) : k == 2 ? U(0.1, 0.3) : U(1.5, 3));
+            g[1] = b;
+            g[2] = b - (k == 2 ? 0.05 + U(0, 0.05) : U(0.1, 2));
+            for (int a = 0; a < 3; a++) ls[3 * i + (a + i) % 3] = g[a];   /* the long axis on axis i mod 3 */
+        }
+        check("needle regularizer", 3 * ne, 1, f_needle, v_needle, ls, &ne);
+        long cnt = 0;
+        needle_reg(ne, ls, 1, log(3.0), NULL, &cnt, 1);
+        int okc = cnt == 20;   /* k = 0 and k = 3: log 3 = 1.10 under their 1.3 and 1.5 */
+        printf("needle regularizer: %ld of %d pay (20 by construction): %s\n", cnt, ne, okc ? "ok" : "FAIL");
+        if (!okc) failures++;
     }
     free(p);
     render_ctx_free(&RC);

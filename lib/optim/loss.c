@@ -443,6 +443,43 @@ double mv_l1_forward_backward(int w, int h, const real *D, const real *A, const 
     return k * sum;
 }
 
+/* summed in chunks of NEEDLE_CHUNK Gaussians, then in chunk order (as opacity_entropy) */
+#define NEEDLE_CHUNK 4096
+double needle_reg(int n, const real *logscale, real lambda, double log_r, real *d_logscale, long *count, int threads) {
+    if (count) *count = 0;
+    if (n <= 0) return 0;
+    const double w = (double)lambda / n;
+    const int nc = (n + NEEDLE_CHUNK - 1) / NEEDLE_CHUNK;
+    double part[nc];
+    long cnt[nc];
+#pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : 1)
+    for (int c = 0; c < nc; c++) {
+        int i0 = c * NEEDLE_CHUNK, i1 = i0 + NEEDLE_CHUNK < n ? i0 + NEEDLE_CHUNK : n;
+        double sum = 0;
+        long k = 0;
+        for (int i = i0; i < i1; i++) {
+            const real *l = logscale + 3 * (size_t)i;
+            int a = 0;   /* the longest axis, then the middle one */
+            if (l[1] > l[a]) a = 1;
+            if (l[2] > l[a]) a = 2;
+            int b = a == 0 ? 1 : 0;
+            for (int j = 0; j < 3; j++) if (j != a && l[j] > l[b]) b = j;
+            double e = (double)l[a] - l[b] - log_r;
+            if (!(e > 0)) continue;
+            sum += e;
+            k++;
+            if (d_logscale) { d_logscale[3 * (size_t)i + a] += (real)w; d_logscale[3 * (size_t)i + b] -= (real)w; }
+        }
+        part[c] = sum;
+        cnt[c] = k;
+    }
+    double sum = 0;
+    long k = 0;
+    for (int c = 0; c < nc; c++) { sum += part[c]; k += cnt[c]; }
+    if (count) *count = k;
+    return w * sum;
+}
+
 /* One Gaussian's entropy term: with e = exp(-|x|), o = sigmoid(x) and q = 1 - o are 1/(1+e)
  * and e/(1+e) (which is which by the sign of x), and softplus(-x), softplus(x) are
  * log1p(e) and |x| + log1p(e): one exp and one log1p, each term without cancellation. */

@@ -87,6 +87,15 @@ double mv_l1_forward_backward(int w, int h, const real *D, const real *A, const 
                               double cx, double cy, const MvView *v, int nv, real tau, real lambda, real *dD, real *dA,
                               int threads);
 
+/* The needle regularizer: per Gaussian with log-scales sorted l1 >= l2 >= l3 (ties by axis
+ * order), L = lambda / n sum_i max(0, l1 - l2 - log r). A Gaussian whose longest axis is more
+ * than r times its middle one pays for the excess in log units: needles do (in a training
+ * view a needle along the ray draws a dot, and a smear in any other view), flat discs and
+ * round Gaussians do not. The constant slope pulls an extreme needle as much as a mild
+ * one. If d_logscale != NULL, ADDS dL/dl [n,3] (+lambda / n on l1, -lambda / n on l2). Also
+ * *count (if not NULL): how many pay. The same value at every thread count. */
+double needle_reg(int n, const real *logscale, real lambda, double log_r, real *d_logscale, long *count, int threads);
+
 /* Opacity entropy (paper Eq. 16): lambda * mean_i H(o_i), H(o) = -[o log o + (1-o) log(1-o)],
  * o = sigmoid(logit). The logs are log-sigmoids of the logit (log o = -softplus(-x),
  * log(1-o) = -softplus(x)), which is what clamping o away from 0 and 1 before the log

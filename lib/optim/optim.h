@@ -39,6 +39,8 @@ typedef struct {
     double lambda_warp;         /* the binocular warp loss (loss.h, warp_l1_forward_backward; 0: off) */
     double warp_disp;           /* its virtual camera's shift: a disparity of up to this many pixels at the median target depth */
     int warp_until;             /* the warp loss in iterations <= this (0: every iteration) */
+    double lambda_needle;       /* the needle regularizer (loss.h, needle_reg; 0: off) */
+    double needle_ratio;        /* its free ratio of the longest to the middle axis */
     double lambda_mv;           /* the multi-view photometric loss (loss.h, mv_l1_forward_backward; 0: off) */
     double mv_tau;              /* its per-pixel truncation */
     /* coarse-to-fine: iterations < coarse_until render and fit the training views at

@@ -84,6 +84,8 @@ const OptDef train_optdefs[] = {
     {"lambda_warp", 'd', O(opt.lambda_warp), 0, 0, 1000, "binocular warp loss weight (Binocular3DGS): a camera shifted along the training camera's x axis is rendered and warped back with the training render's depth; L1 against the training image (0: off)", 1},
     {"warp_disp", 'd', O(opt.warp_disp), 5, 0.1, 1000, "with --lambda-warp: the shift's disparity at the median target depth, uniform in [-this, this] pixels per iteration", 1},
     {"warp_until", 'i', O(opt.warp_until), 0, 0, 1e8, "with --lambda-warp: the warp loss in iterations up to this (0: all)", 1},
+    {"lambda_needle", 'd', O(opt.lambda_needle), 0, 0, 1000, "needle regularizer weight: lambda x the mean over Gaussians of max(0, log(longest / middle axis) - log needle_ratio) (0: off)", 1},
+    {"needle_ratio", 'd', O(opt.needle_ratio), 10, 1, 1e6, "with --lambda-needle: the ratio of the longest to the middle axis that is free", 1},
     {"lambda_mv", 'd', O(opt.lambda_mv), 0, 0, 1000, "multi-view photometric loss weight: each pixel of the training render, at its expected depth, against the colour the other training views see there (the minimum over the views, truncated at mv_tau; 0: off)", 1},
     {"mv_tau", 'd', O(opt.mv_tau), 0.2, 0.001, 3, "with --lambda-mv: the truncation of a pixel's residual (mean absolute colour difference)", 1},
     {"coarse_until", 'i', O(opt.coarse_until), 0, 0, 1e8, "coarse-to-fine: iterations before this render and fit the training views at 1/coarse_factor of their size, against box-filtered targets (0: off)", 1},

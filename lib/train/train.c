@@ -599,7 +599,7 @@ static int step_backward(Trainer *t, Step *s) {
     const double ent_w = ent && t->gs.n > 0 ? (double)(real)o->opt.lambda_opacity / t->gs.n : 0;
     if (ent) s->loss += t->report ? opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->opt.lambda_opacity, NULL, t->threads)
                                   : all_finite((size_t)t->gs.n, t->gs.p[P_OPAC], t->threads) ? 0 : NAN;
-    s->fused = t->fuse_adam && isfinite(s->loss) && !s->densify_now && !reset_due(o, it) && !s->warp;
+    s->fused = t->fuse_adam && isfinite(s->loss) && !s->densify_now && !reset_due(o, it) && !s->warp && !(o->opt.lambda_needle > 0);
     s->lr = (AdamLr){{0}, 0, {0}};
     step_lr(t, it, &s->lr);
     s->is = (InjectSink){{inject_sink_fn}, &s->as, t->gs.n};
@@ -623,6 +623,9 @@ static int step_backward(Trainer *t, Step *s) {
     if (render_backward(&t->rc, &s->gin, &s->cam, s->bg, t->d_render, s->zterm ? &dt : NULL, &gg) < 0) return -1;
     if (s->fused) t->gs.grad_zero = 1;   /* the sink left gs->g as it was: zero */
     if (ent && !s->fused) opacity_entropy_grad(t->gs.n, t->gs.p[P_OPAC], ent_w, gg.opac);
+    if (o->opt.lambda_needle > 0)   /* not fused (above): its gradient goes to the scales' buffer */
+        s->loss += needle_reg(t->gs.n, t->gs.p[P_SCALE], (real)o->opt.lambda_needle, log(o->opt.needle_ratio), gg.scale,
+                              &t->needle_paying, t->threads);
     if (!s->fused) inject_fault(t, it, INJECT_GRAD);
     return 0;
 }

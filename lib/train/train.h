@@ -38,6 +38,7 @@ typedef struct {
     float *vrender, *d_vrender; /* [3,h,w] its render and dL/d(render) */
     double t_warp;              /* the warp loss's share of forward, loss and backward */
     long warp_steps;
+    long needle_paying;         /* the needle regularizer's paying Gaussians at the last step */
     double t_mv;                /* the multi-view loss's share of t_loss */
     long mv_steps;
     double t_depth;             /* the depth loss's share of t_loss */
