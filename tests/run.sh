@@ -337,6 +337,18 @@ cmp -s "$T/mz1.ckpt" "$T/mz3.ckpt" && cmp -s "$T/mz1.ckpt" "$T/mzh.ckpt" && ! cm
     && awk -v a="$pm" 'BEGIN { exit !(a > 15) }' \
     && ok "--lambda-mv 0.5: 1 and 3 threads and a resume at 150 give one checkpoint, not the plain run's (test PSNR $pm dB; $(grep -o '"mv": {[^}]*}' "$T/mz1.json"))" \
     || bad "--lambda-mv: thread count or resume changes the checkpoint, PSNR $pm: $(grep -o '"mv": {[^}]*}' "$T/mzh.json")"
+# --lambda-needle: one checkpoint at 1 and 3 threads and across a resume; at weight 10 fewer
+# Gaussians end over the free ratio than with the regularizer at a weight that does nothing
+NZ=(--seed 3 --densify-from 100 --needle-ratio 3 --quiet)
+for th in 1 3; do $BIN/train --scene "$T/s.scene" --out "$T/nz$th.ckpt" --iters 300 --threads $th "${NZ[@]}" --lambda-needle 10 > "$T/nz$th.json"; done
+$BIN/train --scene "$T/s.scene" --out "$T/nzh.ckpt" --iters 150 --threads "$THREADS" "${NZ[@]}" --lambda-needle 10 > /dev/null
+$BIN/train --scene "$T/s.scene" --out "$T/nzh.ckpt" --resume "$T/nzh.ckpt" --iters 300 --threads "$THREADS" --quiet > "$T/nzh.json"
+$BIN/train --scene "$T/s.scene" --out "$T/nz0.ckpt" --iters 300 --threads "$THREADS" "${NZ[@]}" --lambda-needle 1e-12 > "$T/nz0.json"
+n10=$(grep -o '"paying_at_end": [0-9]*' "$T/nz1.json" | cut -d' ' -f2); n0=$(grep -o '"paying_at_end": [0-9]*' "$T/nz0.json" | cut -d' ' -f2)
+cmp -s "$T/nz1.ckpt" "$T/nz3.ckpt" && cmp -s "$T/nz1.ckpt" "$T/nzh.ckpt" && ! cmp -s "$T/nz1.ckpt" "$T/nz0.ckpt" \
+    && awk -v a="${n10:-x}" -v b="${n0:-0}" 'BEGIN { exit !(a + 0 == a && b > 10 && a < b / 2) }' \
+    && ok "--lambda-needle 10: 1 and 3 threads and a resume at 150 give one checkpoint; $n10 Gaussians end over ratio 3 against $n0 without its pull" \
+    || bad "--lambda-needle: thread count or resume changes the checkpoint, or needles $n10 (weight 10) against $n0 (no pull)"
 # --lambda-warp: the virtual camera's shift is a hash of (seed, iteration), the two backwards
 # add in one order: 1 and 3 threads and a resume give one checkpoint, not the plain run's
 WZ=(--seed 3 --densify-from 100 --lambda-warp 1 --warp-disp 3 --quiet)
