@@ -327,11 +327,16 @@ cmp -s "$T/dz1.ckpt" "$T/dz3.ckpt" && cmp -s "$T/dz1.ckpt" "$T/dzh.ckpt" && ! cm
     || bad "--lambda-depth: thread count or resume changes the checkpoint, PSNR $pz, coverage $cz"
 # --lambda-mv: each pixel's minimum over the other views is taken in one pass by rows, summed
 # in row order: 1 and 3 threads and a resume give one checkpoint, not the plain run's
-MZ=(--seed 3 --densify-from 100 --lambda-mv 0.5 --quiet)
-for th in 1 3; do $BIN/train --scene "$T/s.scene" --out "$T/mz$th.ckpt" --iters 300 --threads $th "${MZ[@]}" > "$T/mz$th.json"; done
-$BIN/train --scene "$T/s.scene" --out "$T/mzh.ckpt" --iters 150 --threads "$THREADS" "${MZ[@]}" > /dev/null
-$BIN/train --scene "$T/s.scene" --out "$T/mzh.ckpt" --resume "$T/mzh.ckpt" --iters 300 --threads "$THREADS" --quiet > "$T/mzh.json"
-$BIN/train --scene "$T/s.scene" --out "$T/mz0.ckpt" --iters 300 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
+# option_runs TAG FLAGS...: 300 iterations with FLAGS at 1 and 3 threads (TAG1, TAG3), 150 with
+# them resumed to 300 without (TAGh), and the plain run (TAG0); each run's JSON beside it
+option_runs() {
+    local tag=$1; shift
+    for th in 1 3; do $BIN/train --scene "$T/s.scene" --out "$T/$tag$th.ckpt" --iters 300 --threads $th "$@" > "$T/$tag$th.json"; done
+    $BIN/train --scene "$T/s.scene" --out "$T/${tag}h.ckpt" --iters 150 --threads "$THREADS" "$@" > /dev/null
+    $BIN/train --scene "$T/s.scene" --out "$T/${tag}h.ckpt" --resume "$T/${tag}h.ckpt" --iters 300 --threads "$THREADS" --quiet > "$T/${tag}h.json"
+    $BIN/train --scene "$T/s.scene" --out "$T/${tag}0.ckpt" --iters 300 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
+}
+option_runs mz --seed 3 --densify-from 100 --lambda-mv 0.5 --quiet
 pm=$($BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/mz1.ckpt" --repeat 1 2> /dev/null | grep -o '"psnr": [0-9.]*' | head -1 | cut -d' ' -f2)
 cmp -s "$T/mz1.ckpt" "$T/mz3.ckpt" && cmp -s "$T/mz1.ckpt" "$T/mzh.ckpt" && ! cmp -s "$T/mz1.ckpt" "$T/mz0.ckpt" && grep -q '"mv": {[^}]*"steps": 150' "$T/mzh.json" \
     && awk -v a="$pm" 'BEGIN { exit !(a > 15) }' \
@@ -340,9 +345,7 @@ cmp -s "$T/mz1.ckpt" "$T/mz3.ckpt" && cmp -s "$T/mz1.ckpt" "$T/mzh.ckpt" && ! cm
 # --lambda-needle: one checkpoint at 1 and 3 threads and across a resume; at weight 10 fewer
 # Gaussians end over the free ratio than with the regularizer at a weight that does nothing
 NZ=(--seed 3 --densify-from 100 --needle-ratio 3 --quiet)
-for th in 1 3; do $BIN/train --scene "$T/s.scene" --out "$T/nz$th.ckpt" --iters 300 --threads $th "${NZ[@]}" --lambda-needle 10 > "$T/nz$th.json"; done
-$BIN/train --scene "$T/s.scene" --out "$T/nzh.ckpt" --iters 150 --threads "$THREADS" "${NZ[@]}" --lambda-needle 10 > /dev/null
-$BIN/train --scene "$T/s.scene" --out "$T/nzh.ckpt" --resume "$T/nzh.ckpt" --iters 300 --threads "$THREADS" --quiet > "$T/nzh.json"
+option_runs nz "${NZ[@]}" --lambda-needle 10
 $BIN/train --scene "$T/s.scene" --out "$T/nz0.ckpt" --iters 300 --threads "$THREADS" "${NZ[@]}" --lambda-needle 1e-12 > "$T/nz0.json"
 n10=$(grep -o '"paying_at_end": [0-9]*' "$T/nz1.json" | cut -d' ' -f2); n0=$(grep -o '"paying_at_end": [0-9]*' "$T/nz0.json" | cut -d' ' -f2)
 cmp -s "$T/nz1.ckpt" "$T/nz3.ckpt" && cmp -s "$T/nz1.ckpt" "$T/nzh.ckpt" && ! cmp -s "$T/nz1.ckpt" "$T/nz0.ckpt" \
@@ -351,11 +354,7 @@ cmp -s "$T/nz1.ckpt" "$T/nz3.ckpt" && cmp -s "$T/nz1.ckpt" "$T/nzh.ckpt" && ! cm
     || bad "--lambda-needle: thread count or resume changes the checkpoint, or needles $n10 (weight 10) against $n0 (no pull)"
 # --lambda-warp: the virtual camera's shift is a hash of (seed, iteration), the two backwards
 # add in one order: 1 and 3 threads and a resume give one checkpoint, not the plain run's
-WZ=(--seed 3 --densify-from 100 --lambda-warp 1 --warp-disp 3 --quiet)
-for th in 1 3; do $BIN/train --scene "$T/s.scene" --out "$T/wz$th.ckpt" --iters 300 --threads $th "${WZ[@]}" > "$T/wz$th.json"; done
-$BIN/train --scene "$T/s.scene" --out "$T/wzh.ckpt" --iters 150 --threads "$THREADS" "${WZ[@]}" > /dev/null
-$BIN/train --scene "$T/s.scene" --out "$T/wzh.ckpt" --resume "$T/wzh.ckpt" --iters 300 --threads "$THREADS" --quiet > "$T/wzh.json"
-$BIN/train --scene "$T/s.scene" --out "$T/wz0.ckpt" --iters 300 --threads "$THREADS" --seed 3 --densify-from 100 --quiet > /dev/null
+option_runs wz --seed 3 --densify-from 100 --lambda-warp 1 --warp-disp 3 --quiet
 pw=$($BIN/eval-metrics --scene "$T/s.scene" --ckpt "$T/wz1.ckpt" --repeat 1 2> /dev/null | grep -o '"psnr": [0-9.]*' | head -1 | cut -d' ' -f2)
 cmp -s "$T/wz1.ckpt" "$T/wz3.ckpt" && cmp -s "$T/wz1.ckpt" "$T/wzh.ckpt" && ! cmp -s "$T/wz1.ckpt" "$T/wz0.ckpt" && grep -q '"warp": {[^}]*"steps": 150' "$T/wzh.json" \
     && awk -v a="$pw" 'BEGIN { exit !(a > 15) }' \
