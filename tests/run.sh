@@ -805,6 +805,11 @@ if make -s "${P2[@]}" table2 > "$T/t2.txt" 2>&1 && [ -f "$T/t2res/table.md" ] &&
     for i in $(seq 1 600); do [ -s "$rs/events.jsonl" ] && break; sleep 0.05; done
     kill -TERM $mp; wait $mp; mrc=$?
     stopped=$(grep -o '"interrupted": true' "$rs/train.json" 2>/dev/null)
+    # pipelines/progress.sh reads the saved iteration out of the partial checkpoint
+    sit=$(grep -o '"iter": [0-9]*' "$rs/train.json" | head -1 | cut -d' ' -f2)
+    prog=$(bash pipelines/progress.sh "$T" | grep "t2s/synth_3v_tasgs_s0:")
+    [ -n "$sit" ] && echo "$prog" | grep -q "iteration $sit of 400," && ok "pipelines/progress.sh: the stopped run's saved iteration ($prog)" \
+        || bad "pipelines/progress.sh: '$prog', train.json's iteration '$sit'"
     make -s "${P3[@]}" "$rs/model.ckpt" > "$T/t2s2.txt" 2>&1
     if [ $mrc -ne 0 ] && [ -n "$stopped" ] && tail -1 "$rs/commands.txt" | grep -q -- "--resume" && cmp -s "$T/t2s_straight.ckpt" "$rs/model.ckpt"; then
         ok "make stopped with SIGTERM during a TAS-GS train (at iteration $(grep -o '"iter": [0-9]*' "$rs/train.attempts.jsonl" | sed -n 2p | cut -d' ' -f2) of 400), then run again: it resumes, and the checkpoint is the unstopped run's (bit-identical)"
