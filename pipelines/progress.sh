@@ -12,7 +12,7 @@ for f in "$RUNS"/*/*/model.ckpt.partial; do
   d=$(dirname "$f"); name=$(basename "$(dirname "$d")")/$(basename "$d")
   if [ "$(head -c 8 "$f")" != TGSCKPT1 ]; then echo "$name: not a checkpoint"; continue; fi
   n=$(od -An -tu4 -j20 -N4 "$f" | tr -d ' '); it=$(od -An -tu4 -j32 -N4 "$f" | tr -d ' ')
-  of=$(grep -o -- '--iters [0-9]*' "$d/commands.txt" 2>/dev/null | tail -1 | cut -d' ' -f2)
+  of=$(grep -o -- '--iters [0-9]*' "$d/commands.txt" 2>/dev/null | tail -1 | cut -d' ' -f2 || true)
   echo "$name: iteration $it${of:+ of $of}, $n Gaussians, saved $(date -r "$f" '+%F %T')"
 done
 [ $found = 1 ] || echo "no unfinished run under $RUNS"
