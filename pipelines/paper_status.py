@@ -7,6 +7,10 @@ whose record is there. A record counts when it trained the row's own schedule fr
 30000 iterations with densification to 30000 for the NexusGS family, and the iterations the
 row's own schedule has for `3dgs` (10k, FSGS's setting), `3dgs-30k` (graphdeco's defaults)
 and `best` (10k, chosen on the validation frames). Prints markdown; exits 0 either way (it is a report, not a test).
+The last lines estimate what the missing runs cost: per run, the median core-hours of the
+records of the same row and scene (any views, any seed), else of the same row; runs whose
+row has no record yet are counted apart. Core-hours of runs that shared their cores are
+what they took there, so the sum is a planning figure, not a benchmark.
 """
 import collections
 import glob
@@ -39,6 +43,8 @@ def counts(r):
 
 
 have = collections.defaultdict(set)
+cost = collections.defaultdict(list)   # (row, scene) and (row, None): core-hours of its records
+seen = set()
 for table in {w[0] for w in WANT}:
     for folder in SHARED.get(table, [table]):
         for f in glob.glob(os.path.join(res, folder, "runs", "*_s*.json")):
@@ -48,9 +54,20 @@ for table in {w[0] for w in WANT}:
                 continue
             if not all(k in r for k in ("method", "scene", "views", "seed")) or not counts(r):
                 continue
-            have[(table, SAME.get(r["method"], r["method"]), r["scene"], r["views"])].add(r["seed"])
+            m = SAME.get(r["method"], r["method"])
+            have[(table, m, r["scene"], r["views"])].add(r["seed"])
+            key = (m, r["scene"], r["views"], r["seed"])   # a record copied into both folders counts once
+            if (r.get("core_hours") or 0) > 0 and key not in seen:
+                seen.add(key)
+                cost[(m, r["scene"])].append(r["core_hours"]); cost[(m, None)].append(r["core_hours"])
+
+def median(xs):
+    xs = sorted(xs)
+    return (xs[(len(xs) - 1) // 2] + xs[len(xs) // 2]) / 2
+
 
 total = done = 0
+est, est_n, unknown = 0.0, 0, []
 out = []
 for table, scenes, views, methods, seeds in WANT:
     out.append(f"\n{table} (seeds {', '.join(map(str, seeds))}):\n")
@@ -63,7 +80,17 @@ for table, scenes, views, methods, seeds in WANT:
                 got = have[(table, m, sc, v)]
                 n = sum(s in got for s in seeds)
                 total += len(seeds); done += n
+                for s in seeds:
+                    if s in got:
+                        continue
+                    c = cost.get((m, sc)) or cost.get((m, None))
+                    if c:
+                        est += median(c); est_n += 1
+                    else:
+                        unknown.append(f"{m} {sc} {v}v s{s}")
                 cells.append(f"{n}/{len(seeds)}" + ("" if n == len(seeds) else " (missing " + ",".join(f"s{s}" for s in seeds if s not in got) + ")"))
             out.append(f"| {m} | {v} | " + " | ".join(cells) + " |")
 print(f"# The paper-tables issue's runs with a record: {done} of {total}")
 print("\n".join(out))
+print(f"\nMissing: {total - done} runs. {est_n} of them, estimated from their row's records (any views; the same scene "
+      f"where there is one): about {est:.1f} core-hours." + (f" No record of their row yet: {', '.join(unknown)}." if unknown else ""))
