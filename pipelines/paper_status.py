@@ -61,6 +61,7 @@ for table in {w[0] for w in WANT}:
                 seen.add(key)
                 cost[(m, r["scene"])].append(r["core_hours"]); cost[(m, None)].append(r["core_hours"])
 
+
 def median(xs):
     xs = sorted(xs)
     return (xs[(len(xs) - 1) // 2] + xs[len(xs) // 2]) / 2
@@ -68,6 +69,7 @@ def median(xs):
 
 total = done = 0
 est, est_n, unknown = 0.0, 0, []
+missing = set()   # a run two tables share (the ablation's base and TAS-GS rows) is estimated once
 out = []
 for table, scenes, views, methods, seeds in WANT:
     out.append(f"\n{table} (seeds {', '.join(map(str, seeds))}):\n")
@@ -81,8 +83,9 @@ for table, scenes, views, methods, seeds in WANT:
                 n = sum(s in got for s in seeds)
                 total += len(seeds); done += n
                 for s in seeds:
-                    if s in got:
+                    if s in got or (m, sc, v, s) in missing:
                         continue
+                    missing.add((m, sc, v, s))
                     c = cost.get((m, sc)) or cost.get((m, None))
                     if c:
                         est += median(c); est_n += 1
@@ -92,5 +95,5 @@ for table, scenes, views, methods, seeds in WANT:
             out.append(f"| {m} | {v} | " + " | ".join(cells) + " |")
 print(f"# The paper-tables issue's runs with a record: {done} of {total}")
 print("\n".join(out))
-print(f"\nMissing: {total - done} runs. {est_n} of them, estimated from their row's records (any views; the same scene "
+print(f"\nMissing: {total - done} runs ({len(missing)} different ones). {est_n} of them, estimated from their row's records (any views; the same scene "
       f"where there is one): about {est:.1f} core-hours." + (f" No record of their row yet: {', '.join(unknown)}." if unknown else ""))
