@@ -16,6 +16,7 @@ import collections
 import glob
 import json
 import os
+import statistics
 import sys
 
 res = sys.argv[1] if len(sys.argv) > 1 else "results"
@@ -43,8 +44,7 @@ def counts(r):
 
 
 have = collections.defaultdict(set)
-cost = collections.defaultdict(list)   # (row, scene) and (row, None): core-hours of its records
-seen = set()
+hours = {}   # (row, scene, views, seed): core-hours; a record copied into both folders is one key
 for table in {w[0] for w in WANT}:
     for folder in SHARED.get(table, [table]):
         for f in glob.glob(os.path.join(res, folder, "runs", "*_s*.json")):
@@ -56,16 +56,8 @@ for table in {w[0] for w in WANT}:
                 continue
             m = SAME.get(r["method"], r["method"])
             have[(table, m, r["scene"], r["views"])].add(r["seed"])
-            key = (m, r["scene"], r["views"], r["seed"])   # a record copied into both folders counts once
-            if (r.get("core_hours") or 0) > 0 and key not in seen:
-                seen.add(key)
-                cost[(m, r["scene"])].append(r["core_hours"]); cost[(m, None)].append(r["core_hours"])
-
-
-def median(xs):
-    xs = sorted(xs)
-    return (xs[(len(xs) - 1) // 2] + xs[len(xs) // 2]) / 2
-
+            if (r.get("core_hours") or 0) > 0:
+                hours[(m, r["scene"], r["views"], r["seed"])] = r["core_hours"]
 
 total = done = 0
 est, est_n, unknown = 0.0, 0, []
@@ -86,9 +78,9 @@ for table, scenes, views, methods, seeds in WANT:
                     if s in got or (m, sc, v, s) in missing:
                         continue
                     missing.add((m, sc, v, s))
-                    c = cost.get((m, sc)) or cost.get((m, None))
+                    c = [h for k, h in hours.items() if k[:2] == (m, sc)] or [h for k, h in hours.items() if k[0] == m]
                     if c:
-                        est += median(c); est_n += 1
+                        est += statistics.median(c); est_n += 1
                     else:
                         unknown.append(f"{m} {sc} {v}v s{s}")
                 cells.append(f"{n}/{len(seeds)}" + ("" if n == len(seeds) else " (missing " + ",".join(f"s{s}" for s in seeds if s not in got) + ")"))
