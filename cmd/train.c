@@ -149,6 +149,9 @@ int main(int argc, char **argv) {
     if (t->o.opt.lambda_needle > 0)
         printf(", \"needle\": {\"lambda\": %g, \"ratio\": %g, \"paying_at_end\": %ld}", t->o.opt.lambda_needle, t->o.opt.needle_ratio,
                t->needle_paying);
+    if (t->o.opt.lambda_ray > 0)
+        printf(", \"ray\": {\"lambda\": %g, \"ratio\": %g, \"paying_at_end\": %ld}", t->o.opt.lambda_ray, t->o.opt.ray_ratio,
+               t->ray_paying);
     if (t->o.opt.lambda_mv > 0)
         printf(", \"mv\": {\"lambda\": %g, \"tau\": %g, \"steps\": %ld, \"seconds\": %.3f}", t->o.opt.lambda_mv, t->o.opt.mv_tau,
                t->mv_steps, t->t_mv);

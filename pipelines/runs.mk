@@ -62,6 +62,9 @@
 #   best-i<N>k       best from an init of N thousand flow points instead of 200k
 #   best-nd<W>       best with the needle regularizer at weight W (train --lambda-needle:
 #                    a Gaussian's longest axis over 10 times its middle one pays)
+#   best-ry<W>       best with the ray-extent regularizer at weight W (train --lambda-ray:
+#                    a Gaussian in the step's view whose extent along the ray is over twice
+#                    its mean extent across it pays)
 #   best-iall        best from every flow point (no seeded thinning: the same init for
 #                    every seed)
 #   best-mv<W>       best with the multi-view photometric loss at weight 0.<W> (train
@@ -245,6 +248,8 @@ DENSIFY_HALT ?= 5
 $(foreach k,$(DENSIFY_HALT),$(eval $(call best_row,best-dh$(k)k,--densify-until $(k)000 --decay-until $(ITERS_best))))
 NEEDLE_GRID ?= 1 10
 $(foreach w,$(NEEDLE_GRID),$(eval $(call best_row,best-nd$(w),--lambda-needle $(w))))
+RAY_GRID ?= 1 10
+$(foreach w,$(RAY_GRID),$(eval $(call best_row,best-ry$(w),--lambda-ray $(w))))
 MV_GRID ?= 05 20 50
 $(foreach w,$(MV_GRID),$(eval $(call best_row,best-mv$(w),--lambda-mv 0.$(w))))
 SPREAD_GRID ?= 5 20 100

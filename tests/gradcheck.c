@@ -211,6 +211,17 @@ static void v_needle(const double *x, const double *u, double *dx, void *c) {
     memset(dx, 0, sizeof(double) * 3 * n);
     needle_reg(n, x, 0.7 * u[0], log(3.0), dx, NULL, 2);
 }
+/* the ray-extent regularizer: x = the log-scales; the centres, rotations and radii fixed */
+typedef struct { int n; const double *mean, *rot; const int *radius; double cam[3]; } RayCase;
+static void f_ray(const double *x, double *y, void *c) {
+    const RayCase *k = c;
+    y[0] = ray_reg(k->n, k->mean, x, k->rot, k->radius, k->cam, 0.7, log(2.0), NULL, NULL, 2);
+}
+static void v_ray(const double *x, const double *u, double *dx, void *c) {
+    const RayCase *k = c;
+    memset(dx, 0, sizeof(double) * 3 * k->n);
+    ray_reg(k->n, k->mean, x, k->rot, k->radius, k->cam, 0.7 * u[0], log(2.0), dx, NULL, 2);
+}
 static void f_ent(const double *x, double *y, void *c) { y[0] = opacity_entropy(*(int *)c, x, 0.7, NULL, 1); }
 static void v_ent(const double *x, const double *u, double *dx, void *c) {
     int n = *(int *)c;
@@ -379,6 +390,43 @@ int main(void) {
         needle_reg(ne, ls, 1, log(3.0), NULL, &cnt, 1);
         int okc = cnt == 20;   /* k = 0 and k = 3: log 3 = 1.10 under their 1.3 and 1.5 */
         printf("needle regularizer: %ld of %d pay (20 by construction): %s\n", cnt, ne, okc ? "ok" : "FAIL");
+        if (!okc) failures++;
+        /* the ray-extent regularizer (rho = 2), camera at C: each Gaussian sits 2-4 units
+         * from C on one of its own axes j, off it by up to 0.03 rad; four kinds by i mod 4:
+         * 0 long along the ray (pays), 1 short along it (a disc facing C), 2 about round,
+         * 3 long along the ray but not projected (radius 0); none within 0.05 of the hinge */
+        enum { NR = 40 };
+        static double rm[3 * NR], rq[4 * NR], rl[3 * NR];
+        static int rr[NR];
+        RayCase rc = {NR, rm, rq, rr, {0.1, -0.2, -3}};
+        for (int i = 0; i < NR; i++) {
+            int kind = i % 4, j = (i / 4) % 3;
+            for (;;) {
+                double q[4], Rm[9], qn = 0;
+                for (int a = 0; a < 4; a++) { q[a] = U(-1, 1); qn += q[a] * q[a]; }
+                if (qn < 0.1) continue;
+                quat_to_rotmat(q, Rm);
+                double dist = U(2, 4), off[3] = {U(-1, 1), U(-1, 1), U(-1, 1)};
+                for (int a = 0; a < 3; a++) rm[3 * i + a] = rc.cam[a] + dist * (Rm[3 * a + j] + 0.017 * off[a]);
+                memcpy(rq + 4 * i, q, sizeof q);
+                double b = U(-3, 0), ls[3];
+                ls[j] = b + (kind == 0 || kind == 3 ? U(1.5, 4) : kind == 1 ? -U(0.5, 2) : U(-0.3, 0.3));
+                ls[(j + 1) % 3] = b;
+                ls[(j + 2) % 3] = b - (kind == 2 ? U(0, 0.3) : U(0.1, 2));
+                memcpy(rl + 3 * i, ls, sizeof ls);
+                rr[i] = kind == 3 ? 0 : 1 + i % 5;
+                RayCase one = {1, rm + 3 * i, rq + 4 * i, NULL, {rc.cam[0], rc.cam[1], rc.cam[2]}};
+                double e1, e2;   /* the hinge's distance from both sides: rho = 2 e^-0.05 and 2 e^0.05 */
+                e1 = ray_reg(1, one.mean, ls, one.rot, NULL, one.cam, 1, log(2.0) - 0.05, NULL, NULL, 1);
+                e2 = ray_reg(1, one.mean, ls, one.rot, NULL, one.cam, 1, log(2.0) + 0.05, NULL, NULL, 1);
+                if ((e1 > 0) == (e2 > 0)) break;
+            }
+        }
+        check("ray-extent regularizer", 3 * NR, 1, f_ray, v_ray, rl, &rc);
+        cnt = 0;
+        ray_reg(NR, rm, rl, rq, rr, rc.cam, 1, log(2.0), NULL, &cnt, 1);
+        okc = cnt == NR / 4;   /* kind 0 only */
+        printf("ray-extent regularizer: %ld of %d pay (%d by construction): %s\n", cnt, NR, NR / 4, okc ? "ok" : "FAIL");
         if (!okc) failures++;
     }
     free(p);

@@ -352,6 +352,16 @@ cmp -s "$T/nz1.ckpt" "$T/nz3.ckpt" && cmp -s "$T/nz1.ckpt" "$T/nzh.ckpt" && ! cm
     && awk -v a="${n10:-x}" -v b="${n0:-0}" 'BEGIN { exit !(a + 0 == a && b > 10 && a < b / 2) }' \
     && ok "--lambda-needle 10: 1 and 3 threads and a resume at 150 give one checkpoint; $n10 Gaussians end over ratio 3 against $n0 without its pull" \
     || bad "--lambda-needle: thread count or resume changes the checkpoint, or needles $n10 (weight 10) against $n0 (no pull)"
+# --lambda-ray: one checkpoint at 1 and 3 threads and across a resume; at weight 10 fewer
+# Gaussians of the last step's view end over the free ratio than at a weight that does nothing
+RZ=(--seed 3 --densify-from 100 --ray-ratio 1.3 --quiet)
+option_runs rz "${RZ[@]}" --lambda-ray 10
+$BIN/train --scene "$T/s.scene" --out "$T/rz0.ckpt" --iters 300 --threads "$THREADS" "${RZ[@]}" --lambda-ray 1e-12 > "$T/rz0.json"
+r10=$(grep -o '"ray": {[^}]*"paying_at_end": [0-9]*' "$T/rz1.json" | grep -o '[0-9]*$'); r0=$(grep -o '"ray": {[^}]*"paying_at_end": [0-9]*' "$T/rz0.json" | grep -o '[0-9]*$')
+cmp -s "$T/rz1.ckpt" "$T/rz3.ckpt" && cmp -s "$T/rz1.ckpt" "$T/rzh.ckpt" && ! cmp -s "$T/rz1.ckpt" "$T/rz0.ckpt" \
+    && awk -v a="${r10:-x}" -v b="${r0:-0}" 'BEGIN { exit !(a + 0 == a && b > 10 && a < b / 2) }' \
+    && ok "--lambda-ray 10: 1 and 3 threads and a resume at 150 give one checkpoint; $r10 Gaussians of the last view end over ratio 1.3 along its rays against $r0 without its pull" \
+    || bad "--lambda-ray: thread count or resume changes the checkpoint, or $r10 over the ratio (weight 10) against $r0 (no pull)"
 # --lambda-spread: one checkpoint at 1 and 3 threads and across a resume; at weight 3 the
 # depths blended along the training renders' rays end less spread (the mean of A cv^2 over the
 # last 100 steps) than with the regularizer at a weight that does nothing

@@ -5,6 +5,7 @@
  * dmean(s)/dx = [G*a + 2x G*(ds/ds11) + y G*(ds/ds12)] / N, G self-adjoint (symmetric window,
  * zero padding). */
 #include "loss.h"
+#include "render.h"
 #include <math.h>
 #include <omp.h>
 #include <string.h>
@@ -486,6 +487,60 @@ double needle_reg(int n, const real *logscale, real lambda, double log_r, real *
             sum += e;
             k++;
             if (d_logscale) { d_logscale[3 * (size_t)i + a] += (real)w; d_logscale[3 * (size_t)i + b] -= (real)w; }
+        }
+        part[c] = sum;
+        cnt[c] = k;
+    }
+    double sum = 0;
+    long k = 0;
+    for (int c = 0; c < nc; c++) { sum += part[c]; k += cnt[c]; }
+    if (count) *count = k;
+    return w * sum;
+}
+
+/* summed in chunks of NEEDLE_CHUNK Gaussians, then in chunk order (as needle_reg) */
+double ray_reg(int n, const real *mean, const real *logscale, const real *rot, const int *radius, const real campos[3],
+               real lambda, double log_rho, real *d_logscale, long *count, int threads) {
+    if (count) *count = 0;
+    if (n <= 0) return 0;
+    const double w = (double)lambda / n;
+    const int nc = (n + NEEDLE_CHUNK - 1) / NEEDLE_CHUNK;
+    double part[nc];
+    long cnt[nc];
+#pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : 1)
+    for (int c = 0; c < nc; c++) {
+        int i0 = c * NEEDLE_CHUNK, i1 = i0 + NEEDLE_CHUNK < n ? i0 + NEEDLE_CHUNK : n;
+        double sum = 0;
+        long k = 0;
+        for (int i = i0; i < i1; i++) {
+            if (radius && radius[i] <= 0) continue;
+            double d[3], dn = 0;
+            for (int j = 0; j < 3; j++) { d[j] = (double)mean[3 * (size_t)i + j] - campos[j]; dn += d[j] * d[j]; }
+            if (!(dn > 0)) continue;
+            dn = 1 / sqrt(dn);
+            for (int j = 0; j < 3; j++) d[j] *= dn;
+            real R[9];
+            quat_to_rotmat(rot + 4 * (size_t)i, R);
+            /* per axis (column j of R): v = s^2, p^2 = (r.d)^2 along the ray, q^2 = |r x d|^2
+             * across it (not 1 - p^2: no cancellation for an axis along the ray) */
+            double v[3], p2[3], q2[3], a = 0, b = 0;
+            for (int j = 0; j < 3; j++) {
+                double r0 = R[j], r1 = R[3 + j], r2 = R[6 + j];
+                double pd = r0 * d[0] + r1 * d[1] + r2 * d[2];
+                double x0 = r1 * d[2] - r2 * d[1], x1 = r2 * d[0] - r0 * d[2], x2 = r0 * d[1] - r1 * d[0];
+                v[j] = exp(2 * (double)logscale[3 * (size_t)i + j]);
+                p2[j] = pd * pd;
+                q2[j] = x0 * x0 + x1 * x1 + x2 * x2;
+                a += v[j] * p2[j];
+                b += v[j] * q2[j];
+            }
+            if (!(a > 0) || !(b > 0)) continue;
+            double e = 0.5 * (log(a) - log(b / 2)) - log_rho;
+            if (!(e > 0)) continue;
+            sum += e;
+            k++;
+            if (d_logscale)
+                for (int j = 0; j < 3; j++) d_logscale[3 * (size_t)i + j] += (real)(w * v[j] * (p2[j] / a - q2[j] / b));
         }
         part[c] = sum;
         cnt[c] = k;

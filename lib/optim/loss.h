@@ -107,6 +107,19 @@ double mv_l1_forward_backward(int w, int h, const real *D, const real *A, const 
  * *count (if not NULL): how many pay. The same value at every thread count. */
 double needle_reg(int n, const real *logscale, real lambda, double log_r, real *d_logscale, long *count, int threads);
 
+/* The ray-extent regularizer: per Gaussian i that the camera at campos projects (radius[i] > 0;
+ * radius NULL: all), with d the unit ray from campos to its centre, a = d^T Sigma d its
+ * variance along the ray and b = sum_j s_j^2 |r_j x d|^2 its variance across it (two
+ * directions), L = lambda / n sum_i max(0, 0.5 log(a / (b / 2)) - log rho): a Gaussian whose
+ * standard deviation along the ray is more than rho times its mean one across pays for the
+ * excess in log units. From the camera it draws a dot or a short stroke, from the side a
+ * streak. Depends on the log-scales only: d and the rotation are held (the term reshapes a
+ * Gaussian along its own axes, it does not turn or move it); the constant slope pulls an
+ * extreme one as much as a mild one. If d_logscale != NULL, ADDS dL/dl [n,3]. Also *count
+ * (if not NULL): how many pay. The same value at every thread count. */
+double ray_reg(int n, const real *mean, const real *logscale, const real *rot, const int *radius, const real campos[3],
+               real lambda, double log_rho, real *d_logscale, long *count, int threads);
+
 /* Opacity entropy (paper Eq. 16): lambda * mean_i H(o_i), H(o) = -[o log o + (1-o) log(1-o)],
  * o = sigmoid(logit). The logs are log-sigmoids of the logit (log o = -softplus(-x),
  * log(1-o) = -softplus(x)), which is what clamping o away from 0 and 1 before the log

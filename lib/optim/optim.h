@@ -41,6 +41,8 @@ typedef struct {
     int warp_until;             /* the warp loss in iterations <= this (0: every iteration) */
     double lambda_needle;       /* the needle regularizer (loss.h, needle_reg; 0: off) */
     double needle_ratio;        /* its free ratio of the longest to the middle axis */
+    double lambda_ray;          /* the ray-extent regularizer (loss.h, ray_reg; 0: off) */
+    double ray_ratio;           /* its free ratio of the std along the ray to the mean across */
     double lambda_mv;           /* the multi-view photometric loss (loss.h, mv_l1_forward_backward; 0: off) */
     double mv_tau;              /* its per-pixel truncation */
     double lambda_spread;       /* the depth spread regularizer (loss.h, spread_forward_backward; 0: off) */

@@ -635,7 +635,7 @@ static int step_backward(Trainer *t, Step *s) {
     const double ent_w = ent && t->gs.n > 0 ? (double)(real)o->opt.lambda_opacity / t->gs.n : 0;
     if (ent) s->loss += t->report ? opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->opt.lambda_opacity, NULL, t->threads)
                                   : all_finite((size_t)t->gs.n, t->gs.p[P_OPAC], t->threads) ? 0 : NAN;
-    s->fused = t->fuse_adam && isfinite(s->loss) && !s->densify_now && !reset_due(o, it) && !s->warp && !(o->opt.lambda_needle > 0);
+    s->fused = t->fuse_adam && isfinite(s->loss) && !s->densify_now && !reset_due(o, it) && !s->warp && !(o->opt.lambda_needle > 0) && !(o->opt.lambda_ray > 0);
     s->lr = (AdamLr){{0}, 0, {0}};
     step_lr(t, it, &s->lr);
     s->is = (InjectSink){{inject_sink_fn}, &s->as, t->gs.n};
@@ -662,6 +662,9 @@ static int step_backward(Trainer *t, Step *s) {
     if (o->opt.lambda_needle > 0)   /* not fused (above): its gradient goes to the scales' buffer */
         s->loss += needle_reg(t->gs.n, t->gs.p[P_SCALE], (real)o->opt.lambda_needle, log(o->opt.needle_ratio), gg.scale,
                               &t->needle_paying, t->threads);
+    if (o->opt.lambda_ray > 0)   /* not fused either; the step's camera, the Gaussians its projection kept */
+        s->loss += ray_reg(t->gs.n, t->gs.p[P_MEAN], t->gs.p[P_SCALE], t->gs.p[P_ROT], t->rc.proj.radius, s->cam.campos,
+                           (real)o->opt.lambda_ray, log(o->opt.ray_ratio), gg.scale, &t->ray_paying, t->threads);
     if (!s->fused) inject_fault(t, it, INJECT_GRAD);
     return 0;
 }

@@ -40,6 +40,7 @@ typedef struct {
     double t_warp;              /* the warp loss's share of forward, loss and backward */
     long warp_steps;
     long needle_paying;         /* the needle regularizer's paying Gaussians at the last step */
+    long ray_paying;            /* the ray-extent regularizer's paying Gaussians at the last step */
     MvView *mv;                 /* [n_train (n_train - 1)] the multi-view loss's other views of each view (mv_setup) */
     double t_mv;                /* the multi-view loss's share of t_loss */
     long mv_steps;
