@@ -461,32 +461,29 @@ double mv_l1_forward_backward(int w, int h, const real *D, const real *A, const 
     return k * sum;
 }
 
-/* summed in chunks of NEEDLE_CHUNK Gaussians, then in chunk order (as opacity_entropy) */
-#define NEEDLE_CHUNK 4096
-double needle_reg(int n, const real *logscale, real lambda, double log_r, real *d_logscale, long *count, int threads) {
+/* A per-Gaussian hinge regularizer: term(i) is Gaussian i's excess (paying only if > 0),
+ * and ADDS w x its gradient to d_logscale when that is not NULL. The sum over the Gaussians is
+ * taken in chunks of HINGE_CHUNK, each alone and then in chunk order (as opacity_entropy): the
+ * same value at every thread count. Returns w x the sum of the excesses, *count the payers. */
+typedef double (*HingeTerm)(int i, const void *ctx, double w, real *d_logscale);
+#define HINGE_CHUNK 4096
+static double hinge_sum(int n, HingeTerm term, const void *ctx, real lambda, real *d_logscale, long *count, int threads) {
     if (count) *count = 0;
     if (n <= 0) return 0;
     const double w = (double)lambda / n;
-    const int nc = (n + NEEDLE_CHUNK - 1) / NEEDLE_CHUNK;
+    const int nc = (n + HINGE_CHUNK - 1) / HINGE_CHUNK;
     double part[nc];
     long cnt[nc];
 #pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : 1)
     for (int c = 0; c < nc; c++) {
-        int i0 = c * NEEDLE_CHUNK, i1 = i0 + NEEDLE_CHUNK < n ? i0 + NEEDLE_CHUNK : n;
+        int i0 = c * HINGE_CHUNK, i1 = i0 + HINGE_CHUNK < n ? i0 + HINGE_CHUNK : n;
         double sum = 0;
         long k = 0;
         for (int i = i0; i < i1; i++) {
-            const real *l = logscale + 3 * (size_t)i;
-            int a = 0;   /* the longest axis, then the middle one */
-            if (l[1] > l[a]) a = 1;
-            if (l[2] > l[a]) a = 2;
-            int b = a == 0 ? 1 : 0;
-            for (int j = 0; j < 3; j++) if (j != a && l[j] > l[b]) b = j;
-            double e = (double)l[a] - l[b] - log_r;
+            double e = term(i, ctx, w, d_logscale);
             if (!(e > 0)) continue;
             sum += e;
             k++;
-            if (d_logscale) { d_logscale[3 * (size_t)i + a] += (real)w; d_logscale[3 * (size_t)i + b] -= (real)w; }
         }
         part[c] = sum;
         cnt[c] = k;
@@ -498,58 +495,58 @@ double needle_reg(int n, const real *logscale, real lambda, double log_r, real *
     return w * sum;
 }
 
-/* summed in chunks of NEEDLE_CHUNK Gaussians, then in chunk order (as needle_reg) */
+typedef struct { const real *logscale; double log_r; } NeedleCtx;
+static double needle_term(int i, const void *ctx, double w, real *d_logscale) {
+    const NeedleCtx *c = ctx;
+    const real *l = c->logscale + 3 * (size_t)i;
+    int a = 0;   /* the longest axis, then the middle one */
+    if (l[1] > l[a]) a = 1;
+    if (l[2] > l[a]) a = 2;
+    int b = a == 0 ? 1 : 0;
+    for (int j = 0; j < 3; j++) if (j != a && l[j] > l[b]) b = j;
+    double e = (double)l[a] - l[b] - c->log_r;
+    if (e > 0 && d_logscale) { d_logscale[3 * (size_t)i + a] += (real)w; d_logscale[3 * (size_t)i + b] -= (real)w; }
+    return e;
+}
+double needle_reg(int n, const real *logscale, real lambda, double log_r, real *d_logscale, long *count, int threads) {
+    NeedleCtx c = {logscale, log_r};
+    return hinge_sum(n, needle_term, &c, lambda, d_logscale, count, threads);
+}
+
+typedef struct { const real *mean, *logscale, *rot; const int *radius; const real *campos; double log_rho; } RayCtx;
+static double ray_term(int i, const void *ctx, double w, real *d_logscale) {
+    const RayCtx *c = ctx;
+    if (c->radius && c->radius[i] <= 0) return 0;
+    double d[3], dn = 0;
+    for (int j = 0; j < 3; j++) { d[j] = (double)c->mean[3 * (size_t)i + j] - c->campos[j]; dn += d[j] * d[j]; }
+    if (!(dn > 0)) return 0;
+    dn = 1 / sqrt(dn);
+    for (int j = 0; j < 3; j++) d[j] *= dn;
+    real R[9];
+    quat_to_rotmat(c->rot + 4 * (size_t)i, R);
+    /* per axis (column j of R): v = s^2, p^2 = (r.d)^2 along the ray, q^2 = |r x d|^2 across
+     * it (not 1 - p^2: no cancellation for an axis along the ray) */
+    double v[3], p2[3], q2[3], a = 0, b = 0;
+    for (int j = 0; j < 3; j++) {
+        double r0 = R[j], r1 = R[3 + j], r2 = R[6 + j];
+        double pd = r0 * d[0] + r1 * d[1] + r2 * d[2];
+        double x0 = r1 * d[2] - r2 * d[1], x1 = r2 * d[0] - r0 * d[2], x2 = r0 * d[1] - r1 * d[0];
+        v[j] = exp(2 * (double)c->logscale[3 * (size_t)i + j]);
+        p2[j] = pd * pd;
+        q2[j] = x0 * x0 + x1 * x1 + x2 * x2;
+        a += v[j] * p2[j];
+        b += v[j] * q2[j];
+    }
+    if (!(a > 0) || !(b > 0)) return 0;
+    double e = 0.5 * (log(a) - log(b / 2)) - c->log_rho;
+    if (e > 0 && d_logscale)
+        for (int j = 0; j < 3; j++) d_logscale[3 * (size_t)i + j] += (real)(w * v[j] * (p2[j] / a - q2[j] / b));
+    return e;
+}
 double ray_reg(int n, const real *mean, const real *logscale, const real *rot, const int *radius, const real campos[3],
                real lambda, double log_rho, real *d_logscale, long *count, int threads) {
-    if (count) *count = 0;
-    if (n <= 0) return 0;
-    const double w = (double)lambda / n;
-    const int nc = (n + NEEDLE_CHUNK - 1) / NEEDLE_CHUNK;
-    double part[nc];
-    long cnt[nc];
-#pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : 1)
-    for (int c = 0; c < nc; c++) {
-        int i0 = c * NEEDLE_CHUNK, i1 = i0 + NEEDLE_CHUNK < n ? i0 + NEEDLE_CHUNK : n;
-        double sum = 0;
-        long k = 0;
-        for (int i = i0; i < i1; i++) {
-            if (radius && radius[i] <= 0) continue;
-            double d[3], dn = 0;
-            for (int j = 0; j < 3; j++) { d[j] = (double)mean[3 * (size_t)i + j] - campos[j]; dn += d[j] * d[j]; }
-            if (!(dn > 0)) continue;
-            dn = 1 / sqrt(dn);
-            for (int j = 0; j < 3; j++) d[j] *= dn;
-            real R[9];
-            quat_to_rotmat(rot + 4 * (size_t)i, R);
-            /* per axis (column j of R): v = s^2, p^2 = (r.d)^2 along the ray, q^2 = |r x d|^2
-             * across it (not 1 - p^2: no cancellation for an axis along the ray) */
-            double v[3], p2[3], q2[3], a = 0, b = 0;
-            for (int j = 0; j < 3; j++) {
-                double r0 = R[j], r1 = R[3 + j], r2 = R[6 + j];
-                double pd = r0 * d[0] + r1 * d[1] + r2 * d[2];
-                double x0 = r1 * d[2] - r2 * d[1], x1 = r2 * d[0] - r0 * d[2], x2 = r0 * d[1] - r1 * d[0];
-                v[j] = exp(2 * (double)logscale[3 * (size_t)i + j]);
-                p2[j] = pd * pd;
-                q2[j] = x0 * x0 + x1 * x1 + x2 * x2;
-                a += v[j] * p2[j];
-                b += v[j] * q2[j];
-            }
-            if (!(a > 0) || !(b > 0)) continue;
-            double e = 0.5 * (log(a) - log(b / 2)) - log_rho;
-            if (!(e > 0)) continue;
-            sum += e;
-            k++;
-            if (d_logscale)
-                for (int j = 0; j < 3; j++) d_logscale[3 * (size_t)i + j] += (real)(w * v[j] * (p2[j] / a - q2[j] / b));
-        }
-        part[c] = sum;
-        cnt[c] = k;
-    }
-    double sum = 0;
-    long k = 0;
-    for (int c = 0; c < nc; c++) { sum += part[c]; k += cnt[c]; }
-    if (count) *count = k;
-    return w * sum;
+    RayCtx c = {mean, logscale, rot, radius, campos, log_rho};
+    return hinge_sum(n, ray_term, &c, lambda, d_logscale, count, threads);
 }
 
 /* One Gaussian's entropy term: with e = exp(-|x|), o = sigmoid(x) and q = 1 - o are 1/(1+e)
