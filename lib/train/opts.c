@@ -86,7 +86,7 @@ const OptDef train_optdefs[] = {
     {"warp_until", 'i', O(opt.warp_until), 0, 0, 1e8, "with --lambda-warp: the warp loss in iterations up to this (0: all)", 1},
     {"lambda_needle", 'd', O(opt.lambda_needle), 0, 0, 1000, "needle regularizer weight: lambda x the mean over Gaussians of max(0, log(longest / middle axis) - log needle_ratio) (0: off)", 1},
     {"needle_ratio", 'd', O(opt.needle_ratio), 10, 1, 1e6, "with --lambda-needle: the ratio of the longest to the middle axis that is free", 1},
-    {"lambda_ray", 'd', O(opt.lambda_ray), 0, 0, 1000, "ray-extent regularizer weight: lambda x the sum over the Gaussians the step's training view projects, over all Gaussians, of max(0, log(std along the ray / mean std across it) - log ray_ratio) (0: off)", 1},
+    {"lambda_ray", 'd', O(opt.lambda_ray), 0, 0, 1000, "ray-extent regularizer weight: lambda / (all Gaussians) x the sum over those the step's training view projects of max(0, log(std along its ray / mean std across it) - log ray_ratio) (0: off)", 1},
     {"ray_ratio", 'd', O(opt.ray_ratio), 2, 1, 1e6, "with --lambda-ray: the ratio of the standard deviation along the training ray to the mean one across it that is free", 1},
     {"lambda_mv", 'd', O(opt.lambda_mv), 0, 0, 1000, "multi-view photometric loss weight: each pixel of the training render, at its expected depth, against the colour the other training views see there (the minimum over the views, truncated at mv_tau; 0: off)", 1},
     {"mv_tau", 'd', O(opt.mv_tau), 0.2, 0.001, 3, "with --lambda-mv: the truncation of a pixel's residual (mean absolute colour difference)", 1},
