@@ -415,10 +415,9 @@ int main(void) {
                 ls[(j + 2) % 3] = b - (kind == 2 ? U(0, 0.3) : U(0.1, 2));
                 memcpy(rl + 3 * i, ls, sizeof ls);
                 rr[i] = kind == 3 ? 0 : 1 + i % 5;
-                RayCase one = {1, rm + 3 * i, rq + 4 * i, NULL, {rc.cam[0], rc.cam[1], rc.cam[2]}};
-                double e1, e2;   /* the hinge's distance from both sides: rho = 2 e^-0.05 and 2 e^0.05 */
-                e1 = ray_reg(1, one.mean, ls, one.rot, NULL, one.cam, 1, log(2.0) - 0.05, NULL, NULL, 1);
-                e2 = ray_reg(1, one.mean, ls, one.rot, NULL, one.cam, 1, log(2.0) + 0.05, NULL, NULL, 1);
+                /* the hinge's distance from both sides: rho = 2 e^-0.05 and 2 e^0.05 */
+                double e1 = ray_reg(1, rm + 3 * i, ls, rq + 4 * i, NULL, rc.cam, 1, log(2.0) - 0.05, NULL, NULL, 1);
+                double e2 = ray_reg(1, rm + 3 * i, ls, rq + 4 * i, NULL, rc.cam, 1, log(2.0) + 0.05, NULL, NULL, 1);
                 if ((e1 > 0) == (e2 > 0)) break;
             }
         }
