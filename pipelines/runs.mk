@@ -67,6 +67,9 @@
 #                    its mean extent across it pays)
 #   best-iall        best from every flow point (no seeded thinning: the same init for
 #                    every seed)
+#   best-sfm         best from 3dgs's init (COLMAP's points triangulated from the training
+#                    views) instead of the flow init: what the flow init is worth under
+#                    best's decay and dropout
 #   best-mv<W>       best with the multi-view photometric loss at weight 0.<W> (train
 #                    --lambda-mv: each training pixel at its rendered depth against the
 #                    colour the other training views see there)
@@ -283,6 +286,9 @@ $(foreach n,$(INIT_POINTS),$(eval $(call init_points_row,$(n))))
 ITERS_best-iall ?= $(ITERS_best)
 IMPORT_best-iall ?= --init flow
 TRAIN_best-iall ?= $(TRAIN_best)
+ITERS_best-sfm ?= $(ITERS_best)
+IMPORT_best-sfm ?= $(IMPORT_3dgs)
+TRAIN_best-sfm ?= $(TRAIN_best)
 # the best row's two changes to the base apart, on the base's opacity resets: nexusgs-noreset
 # is the base with its resets off and no decay (what best's decay replaces them with), and
 # nexusgs-p20 is the base with best's dropout (ramped to 0.2) and its resets kept
