@@ -7,8 +7,8 @@ static void help(void) {
     printf("usage: colmap-import (--llff DIR | --colmap DIR | --sfm DIR) --out SCENE [--work DIR]\n"
            "                     [--views N] [--downsample F] [--init colmap|random|sparse|flow|none]\n"
            "                     [--init-points N] [--seed S] [--threads T] [--colmap-exe PATH]\n"
-           "                     [--flow-near K] [--flow-epi PX] [--flow-preset P] [--flow-fb PX]\n"
-           "                     [--flow-consist M] [--flow-consist-rel R] [--flow-consist-px PX]\n"
+           "                     [--flow-near K] [--flow-pick sens|near] [--flow-epi PX] [--flow-preset P]\n"
+           "                     [--flow-fb PX] [--flow-consist M] [--flow-consist-rel R] [--flow-consist-px PX]\n"
            "                     [--flow-thin random|confidence|voxel] [--depth-ref SCENE]\n"
            "                     [--flow-texture T] [--flow-sens-max R] [--flow-fill 0|1|2]\n"
            "                     [--flow-method dis|deepflow|tvl1|rlof|sgbm|sweep] [--stereo-max-disp D]\n"
@@ -35,6 +35,9 @@ static void help(void) {
            "model's points3D; flow: NexusGS-style dense points from DIS optical flow between each\n"
            "training view and its K nearest (default 2), endpoints snapped onto the epipolar line\n"
            "and kept within PX pixels of it (default 1), back-projected with their colours;\n"
+           "where several neighbours give a pixel a depth, --flow-pick sens (default, NexusGS)\n"
+           "keeps the one a flow error moves least (most often the widest baseline's), near the\n"
+           "nearest neighbour's;\n"
            "--init-points N keeps a seeded random N of them (default: random 10000, flow all).\n"
            "--flow-method: the dense flow: dis (default), or OpenCV contrib's deepflow, tvl1 (dual\n"
            "TV-L1) or rlof (dense robust local flow), each at OpenCV's defaults; or sgbm: semi-global\n"
@@ -108,6 +111,11 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--seed")) o.seed = (uint64_t)cli_int(argc, argv, &i, 0, 2147483647);
         else if (!strcmp(a, "--threads")) o.threads = (int)cli_int(argc, argv, &i, 1, CLI_MAX_THREADS);
         else if (!strcmp(a, "--flow-near")) o.flow_near = (int)cli_int(argc, argv, &i, 1, 64);
+        else if (!strcmp(a, "--flow-pick")) {
+            const char *t = cli_arg(argc, argv, &i);
+            if (strcmp(t, "sens") && strcmp(t, "near")) cli_usage_fail("--flow-pick is sens or near, not '%s'", t);
+            o.flow_pick_near = !strcmp(t, "near");
+        }
         else if (!strcmp(a, "--flow-epi")) o.flow_epi_px = cli_num(argc, argv, &i, 0, 1e4);
         else if (!strcmp(a, "--flow-preset")) o.flow_preset = (int)cli_int(argc, argv, &i, 0, 3);
         else if (!strcmp(a, "--stereo-max-disp")) o.stereo_max_disp = (int)cli_int(argc, argv, &i, 16, 1024);

@@ -229,7 +229,7 @@ endef
 $(foreach d,$(DECAY_GRID),$(foreach p,$(DROPOUT_GRID),$(eval $(call decay_dropout_row,$(d),$(p)))))
 # the best row on another init: best-<V> for V of BEST_INITS, whose colmap-import options
 # INIT_<V> are pipelines/init_variants.txt's (the list pipelines/flowinit.sh compares untrained)
-BEST_INITS ?= rlof deepflow sgbm sgbm-nospeckle sweep-mv1 fill fillfar near1
+BEST_INITS ?= rlof deepflow sgbm sgbm-nospeckle sweep-mv1 fill fillfar near1 pnear
 INIT_VARIANTS := $(dir $(lastword $(MAKEFILE_LIST)))init_variants.txt
 $(foreach v,$(BEST_INITS),$(eval INIT_$(v) ?= $(shell sed -n 's/^$(v) //p' $(INIT_VARIANTS))))
 define best_init_row

@@ -13,7 +13,8 @@
  * depths are within 0.2%); the init's hard cases: (10) a textureless wall (its flow-made
  * depths pass every geometric test; --flow-texture removes them), (11) a repeated pattern
  * (the consistency check removes most of the aliased depths, not all), (12) a tiny baseline
- * (the least sensitive estimate wins; alone, --flow-sens-max removes it), (13) pixels seen by
+ * (the least sensitive estimate wins, --flow-pick near takes the tiny pair's; alone,
+ * --flow-sens-max removes it), (13) pixels seen by
  * one view only (none gets a depth; with the push-pull fill, each gets one from the surface
  * beside it, within a median 5%); (14) plane-sweep stereo over the known poses (FLOW_SWEEP)
  * recovers the lateral pairs' depths to a median 1% (measured 0.3%) and, where SGBM's
@@ -221,12 +222,13 @@ static long method_maps(const Scene *s, float *const *rgb, float *const *z, floa
 }
 
 /* the DIS depth maps of views im[0..2] (the scene as tex_mode draws it; views not SPLIT_TRAIN
- * get none) with the extra options of x (texture, sens_max), raw into depth and, with the
+ * get none) with the extra options of x (texture, sens_max, pick_near), raw into depth and, with the
  * consistency check (1 view, 1%, 1 px), into cdepth; true depths into z */
 static int dis_maps(SceneImage *im, const FlowInitOpts *x, float **rgb, float **z, float **depth, float **cdepth) {
     Scene s = {.n_images = 3, .img = im};
     for (int v = 0; v < 3; v++) { render(&im[v], rgb[v], z[v]); memset(depth[v], 0, (size_t)W * H * 4); }
-    FlowInitOpts o = {.near_n = 2, .epi_px = 1.0, .preset = 2, .texture = x->texture, .sens_max = x->sens_max};
+    FlowInitOpts o = {.near_n = 2, .epi_px = 1.0, .preset = 2, .texture = x->texture, .sens_max = x->sens_max,
+                      .pick_near = x->pick_near};
     FlowInitStats st = {0};
     if (flow_depth_maps(&s, (const float *const *)rgb, &o, depth, NULL, &st) < 0) return -1;
     float *pts[3];
@@ -269,7 +271,7 @@ static void hard_cases(const SceneImage *im0, float *rel) {
     uint8_t *plane = malloc(np), *shared = malloc(np), *wall = malloc(np), *front = malloc(np), *all = malloc(np);
     SceneImage im[3];
     memcpy(im, im0, sizeof im);
-    const FlowInitOpts none = {0}, tex = {.texture = 1}, sens = {.sens_max = 0.02};
+    const FlowInitOpts none = {0}, tex = {.texture = 1}, sens = {.sens_max = 0.02}, pnear = {.pick_near = 1};
     for (size_t p = 0; p < np; p++) all[p] = 1;
     surface(&im[1], im, 1, plane, shared);
     for (size_t p = 0; p < np; p++) { wall[p] = plane[p] == 0; front[p] = plane[p] == 1; }
@@ -301,13 +303,19 @@ static void hard_cases(const SceneImage *im0, float *rel) {
 
     /* (12) a tiny baseline: view 1's other views 5 mm away and 0.25 away: the least
      * sensitive estimate is the wide pair's; with the 5 mm one alone the depths are noise,
-     * and --flow-sens-max 0.02 removes them */
+     * and --flow-sens-max 0.02 removes them; --flow-pick near takes the 5 mm pair's where
+     * both give one (so its depths are that pair's noise, at the same coverage) */
     tex_mode = TEX_NOISE;
     SceneImage tb[3];
     memcpy(tb, im, sizeof tb);
     make_cam(&tb[0], 0.005, 0.04, 0.0, "a.png");
     rc = dis_maps(tb, &none, rgb, z, d, c);
     MaskStats tw = mask_stats(d[1], z[1], all, rel);
+    rc |= dis_maps(tb, &pnear, rgb, z, d, c);
+    MaskStats tn = mask_stats(d[1], z[1], all, rel);
+    CHECK(rc == 0 && tn.bad == 0 && tn.kept == tw.kept && tn.med > 0.02,
+          "--flow-pick near: beside the 0.25 baseline the 5 mm pair's estimates are kept (%ld pixels, as many as the "
+          "default keeps, at a median %.3f against the default's %.4f)", tn.kept, tn.med, tw.med);
     tb[2].split = SPLIT_UNUSED;
     rc |= dis_maps(tb, &none, rgb, z, d, c);
     MaskStats tt = mask_stats(d[1], z[1], all, rel);

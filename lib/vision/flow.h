@@ -53,6 +53,9 @@ int cv_sweep_flow(const uint8_t *a, int wa, int ha, const double ka[4], const ui
 
 typedef struct {
     int near_n;                 /* neighbour views per view (NexusGS: 2) */
+    int pick_near;              /* a pixel with estimates from several neighbours keeps the nearest
+                                 * neighbour's (1), or the one least sensitive to a flow error (0,
+                                 * NexusGS: most often the widest baseline's) */
     double epi_px;              /* epipolar distance threshold, pixels (NexusGS: 1) */
     int method;                 /* FLOW_*: the dense flow (NexusGS: a learned one; DIS by default) */
     int preset;                 /* DIS preset, see cv_flow_dense */

@@ -243,8 +243,9 @@ int flow_depth_maps(const Scene *s, const float *const *rgb, const FlowInitOpts 
                  * sens_max of itself says little (a tiny baseline): none */
                 if (o->sens_max > 0 && d[p] > 0 && !(sn[p] <= o->sens_max * d[p])) { d[p] = 0; st->pair_sens_rejected++; }
                 if (d[p] > 0) st->pair_kept++;
-                /* the estimate least sensitive to flow error wins; a valid one beats none */
-                if (d[p] > 0 && (depth[v][p] == 0 || sn[p] < best[p])) { depth[v][p] = d[p]; best[p] = sn[p]; }
+                /* the estimate least sensitive to flow error wins (pick_near: the nearest
+                 * neighbour's, the first valid one: nb is in distance order); a valid one beats none */
+                if (d[p] > 0 && (depth[v][p] == 0 || (!o->pick_near && sn[p] < best[p]))) { depth[v][p] = d[p]; best[p] = sn[p]; }
             }
         }
         if (o->texture > 0) st->texture_rejected += texture_reject(grey[v], a->w, a->h, o->texture, depth[v], o->threads);

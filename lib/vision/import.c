@@ -431,7 +431,7 @@ int import_scene(const ImportOpts *o, Scene *s) {
         } else if (!strcmp(o->init, "sparse")) {
             if (s->n_points == 0) rc = tg_err("--init sparse: the input has no sparse points (LLFF has none; use colmap or random)");
         } else if (!strcmp(o->init, "flow")) {
-            FlowInitOpts fo = {.near_n = o->flow_near > 0 ? o->flow_near : 2, .epi_px = o->flow_epi_px > 0 ? o->flow_epi_px : 1.0,
+            FlowInitOpts fo = {.near_n = o->flow_near > 0 ? o->flow_near : 2, .pick_near = o->flow_pick_near, .epi_px = o->flow_epi_px > 0 ? o->flow_epi_px : 1.0,
                                .method = o->flow_method, .preset = o->flow_preset, .max_disp = o->stereo_max_disp, .sweep_ncc = o->sweep_ncc, .speckle_off = o->stereo_speckle_off, .fb_px = o->flow_fb_px,
                                .texture = o->flow_texture, .sens_max = o->flow_sens_max, .consist_min = o->flow_consist,
                                .consist_rel = o->flow_consist_rel > 0 ? o->flow_consist_rel : 0.01,

@@ -19,6 +19,7 @@ typedef struct {
     const char *init;           /* "colmap", "random", "sparse", "flow", "none" */
     int init_points;            /* random: number of points; flow: keep at most this many (0 = all) */
     int flow_near;              /* flow: neighbour views per view */
+    int flow_pick_near;         /* flow: 1: a pixel keeps its nearest neighbour's estimate (0: the least sensitive) */
     double flow_epi_px;         /* flow: epipolar distance threshold, pixels */
     int flow_method;            /* flow: FLOW_* (flow.h) */
     int flow_preset;            /* flow: DIS preset 0..3 */
