@@ -4,9 +4,7 @@
 #   usage: /usr/bin/python3 coverage_probe.py scene.bin model.ply renders_dir gt_dir
 import sys, numpy as np
 from PIL import Image
-import os
-# the scene and PLY readers of ray_probe.py, beside this file
-exec(open(os.path.join(os.path.dirname(os.path.abspath(__file__)), 'ray_probe.py')).read().split("cams = [c for c")[0])
+from probe_io import scene, ply
 cs = scene(sys.argv[1]); hdr, A = ply(sys.argv[2]); mu = A[:, :3].astype(np.float64)
 op = 1 / (1 + np.exp(-A[:, -8].astype(np.float64)))
 tr = [c for c in cs if c['split'] == 0]; va = [c for c in cs if c['split'] == 2]
