@@ -47,6 +47,29 @@ static inline double cli_num(int argc, char **argv, int *i, double lo, double hi
     if (e == v || *e || !(x >= lo && x <= hi)) cli_range_fail(name, lo, hi, v, "a number");
     return x;
 }
+/* the value of an option that names one of a few words (choices: "a|b|c"): the index of the
+ * word given; any other word is a usage error listing them ("--x is a, b or c, not 'd'") */
+static inline int cli_choice(int argc, char **argv, int *i, const char *choices) {
+    const char *name = argv[*i], *v = cli_arg(argc, argv, i);
+    int k = 0, n = 1;
+    for (const char *c = choices;; k++) {
+        size_t len = strcspn(c, "|");
+        if (strlen(v) == len && !strncmp(c, v, len)) return k;
+        if (!c[len]) break;
+        c += len + 1;
+    }
+    for (const char *c = choices; *c; c++) n += *c == '|';
+    fprintf(stderr, "%s: %s is ", cli_tool, name);
+    k = 0;
+    for (const char *c = choices;; k++) {
+        size_t len = strcspn(c, "|");
+        fprintf(stderr, "%s%.*s", k == 0 ? "" : k == n - 1 ? " or " : ", ", (int)len, c);
+        if (!c[len]) break;
+        c += len + 1;
+    }
+    fprintf(stderr, ", not '%s'\n(try '%s --help')\n", v, cli_tool);
+    exit(2);
+}
 /* help lines for train's options named prefix... (every one for ""), except the names in skip
  * (NULL-terminated, may be NULL); flags are the names with '_' -> '-' */
 static inline void cli_opts_help(const char *prefix, const char *const *skip, int width) {

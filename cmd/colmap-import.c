@@ -99,7 +99,10 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--camera-model")) so.camera_model = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--camera-per-image")) so.single_camera = 0;
         else if (!strcmp(a, "--max-image-size")) so.max_image_size = (int)cli_int(argc, argv, &i, 16, 16384);
-        else if (!strcmp(a, "--matcher")) so.matcher = cli_arg(argc, argv, &i);
+        else if (!strcmp(a, "--matcher")) {
+            cli_choice(argc, argv, &i, "auto|exhaustive|sequential");
+            so.matcher = argv[i];
+        }
         else if (!strcmp(a, "--overlap")) so.overlap = (int)cli_int(argc, argv, &i, 1, 1000);
         else if (!strcmp(a, "--min-registered")) so.min_registered = cli_num(argc, argv, &i, 0, 1);
         else if (!strcmp(a, "--out")) out = cli_arg(argc, argv, &i);
@@ -111,52 +114,29 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--seed")) o.seed = (uint64_t)cli_int(argc, argv, &i, 0, 2147483647);
         else if (!strcmp(a, "--threads")) o.threads = (int)cli_int(argc, argv, &i, 1, CLI_MAX_THREADS);
         else if (!strcmp(a, "--flow-near")) o.flow_near = (int)cli_int(argc, argv, &i, 1, 64);
-        else if (!strcmp(a, "--flow-pick")) {
-            const char *t = cli_arg(argc, argv, &i);
-            if (strcmp(t, "sens") && strcmp(t, "near")) cli_usage_fail("--flow-pick is sens or near, not '%s'", t);
-            o.flow_pick_near = !strcmp(t, "near");
-        }
+        else if (!strcmp(a, "--flow-pick")) o.flow_pick_near = cli_choice(argc, argv, &i, "sens|near");
         else if (!strcmp(a, "--flow-epi")) o.flow_epi_px = cli_num(argc, argv, &i, 0, 1e4);
         else if (!strcmp(a, "--flow-preset")) o.flow_preset = (int)cli_int(argc, argv, &i, 0, 3);
         else if (!strcmp(a, "--stereo-max-disp")) o.stereo_max_disp = (int)cli_int(argc, argv, &i, 16, 1024);
         else if (!strcmp(a, "--sweep-ncc")) o.sweep_ncc = cli_num(argc, argv, &i, 0.01, 1);
-        else if (!strcmp(a, "--stereo-speckle")) {
-            const char *t = cli_arg(argc, argv, &i);
-            if (strcmp(t, "on") && strcmp(t, "off")) cli_usage_fail("--stereo-speckle is on or off, not '%s'", t);
-            o.stereo_speckle_off = !strcmp(t, "off");
-        }
+        else if (!strcmp(a, "--stereo-speckle")) o.stereo_speckle_off = cli_choice(argc, argv, &i, "on|off");
         else if (!strcmp(a, "--flow-fb")) o.flow_fb_px = cli_num(argc, argv, &i, 0, 1e4);
         else if (!strcmp(a, "--flow-texture")) o.flow_texture = cli_num(argc, argv, &i, 0, 255);
         else if (!strcmp(a, "--flow-sens-max")) o.flow_sens_max = cli_num(argc, argv, &i, 0, 1e6);
         else if (!strcmp(a, "--flow-consist")) o.flow_consist = (int)cli_int(argc, argv, &i, 0, 255);
         else if (!strcmp(a, "--flow-consist-rel")) o.flow_consist_rel = cli_num(argc, argv, &i, 1e-6, 1);
         else if (!strcmp(a, "--flow-consist-px")) o.flow_consist_px = cli_num(argc, argv, &i, 1e-3, 1e3);
-        else if (!strcmp(a, "--flow-thin")) {
-            const char *t = cli_arg(argc, argv, &i);
-            if (!strcmp(t, "random")) o.flow_thin = FLOW_THIN_RANDOM;
-            else if (!strcmp(t, "confidence")) o.flow_thin = FLOW_THIN_CONFIDENCE;
-            else if (!strcmp(t, "voxel")) o.flow_thin = FLOW_THIN_VOXEL;
-            else cli_usage_fail("--flow-thin is random, confidence or voxel, not '%s'", t);
-        }
+        else if (!strcmp(a, "--flow-thin"))   /* the words in FLOW_THIN_*'s order (flow.h) */
+            o.flow_thin = cli_choice(argc, argv, &i, "random|confidence|voxel");
         else if (!strcmp(a, "--flow-fill")) o.flow_fill = (int)cli_int(argc, argv, &i, 0, 2);
         else if (!strcmp(a, "--depth-ref")) o.depth_ref = cli_arg(argc, argv, &i);
-        else if (!strcmp(a, "--flow-method")) {
-            const char *t = cli_arg(argc, argv, &i);
-            if (!strcmp(t, "dis")) o.flow_method = FLOW_DIS;
-            else if (!strcmp(t, "deepflow")) o.flow_method = FLOW_DEEPFLOW;
-            else if (!strcmp(t, "tvl1")) o.flow_method = FLOW_TVL1;
-            else if (!strcmp(t, "rlof")) o.flow_method = FLOW_RLOF;
-            else if (!strcmp(t, "sgbm")) o.flow_method = FLOW_SGBM;
-            else if (!strcmp(t, "sweep")) o.flow_method = FLOW_SWEEP;
-            else cli_usage_fail("--flow-method is dis, deepflow, tvl1, rlof, sgbm or sweep, not '%s'", t);
-        }
+        else if (!strcmp(a, "--flow-method"))   /* the words in FLOW_DIS..FLOW_SWEEP's order (flow.h) */
+            o.flow_method = cli_choice(argc, argv, &i, "dis|deepflow|tvl1|rlof|sgbm|sweep");
         else if (!strcmp(a, "--colmap-exe")) o.colmap_exe = cli_arg(argc, argv, &i);
         else cli_usage_fail("unexpected argument '%s'", a);
     }
     if (!out) cli_usage_fail("%s", "--out is required");
     if (!!o.llff + !!o.colmap + !!sfm_dir != 1) cli_usage_fail("%s", "give one of --llff DIR, --colmap DIR or --sfm DIR");
-    if (strcmp(so.matcher, "auto") && strcmp(so.matcher, "exhaustive") && strcmp(so.matcher, "sequential"))
-        cli_usage_fail("--matcher is auto, exhaustive or sequential, not '%s'", so.matcher);
     if (colmap_model_from_name(so.camera_model) < 0 && strcmp(so.camera_model, "SIMPLE_RADIAL_FISHEYE") &&
         strcmp(so.camera_model, "RADIAL_FISHEYE") && strcmp(so.camera_model, "OPENCV_FISHEYE") &&
         strcmp(so.camera_model, "FULL_OPENCV"))

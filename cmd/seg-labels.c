@@ -85,11 +85,8 @@ int main(int argc, char **argv) {
             if (sscanf(v, "%lf,%lf,%lf%c", &no.mean[0], &no.mean[1], &no.mean[2], &end) != 3 ||
                 !(fabs(no.mean[0]) <= 255 && fabs(no.mean[1]) <= 255 && fabs(no.mean[2]) <= 255))
                 cli_usage_fail("--mean wants R,G,B, each in [-255, 255], got '%s'", v);
-        } else if (!strcmp(a, "--channel-order")) {
-            const char *v = cli_arg(argc, argv, &i);
-            if (strcmp(v, "rgb") && strcmp(v, "bgr")) cli_usage_fail("--channel-order is rgb or bgr, not '%s'", v);
-            no.bgr = !strcmp(v, "bgr");
-        } else if (!strcmp(a, "--background")) background = (int)cli_int(argc, argv, &i, -1, 65534);
+        } else if (!strcmp(a, "--channel-order")) no.bgr = cli_choice(argc, argv, &i, "rgb|bgr");
+        else if (!strcmp(a, "--background")) background = (int)cli_int(argc, argv, &i, -1, 65534);
         else if (!strcmp(a, "--class-names")) names = cli_arg(argc, argv, &i);
         else if (!strcmp(a, "--classes")) go.n_classes = (int)cli_int(argc, argv, &i, 1, 65535);
         else if (!strcmp(a, "--sigma")) go.sigma = cli_num(argc, argv, &i, 0, 1e3);
