@@ -155,6 +155,8 @@ int main(int argc, char **argv) {
     if (t->o.opt.lambda_mv > 0)
         printf(", \"mv\": {\"lambda\": %g, \"tau\": %g, \"steps\": %ld, \"seconds\": %.3f}", t->o.opt.lambda_mv, t->o.opt.mv_tau,
                t->mv_steps, t->t_mv);
+    printf(", \"background\": {\"random\": %d, \"transmittance_last100\": %.6g}", t->o.opt.random_bg,
+           t->trans_tail_n ? t->trans_tail / t->trans_tail_n : 0);
     if (t->o.opt.lambda_spread > 0)
         printf(", \"spread\": {\"lambda\": %g, \"steps\": %ld, \"seconds\": %.3f, \"last100_mean\": %.6g}", t->o.opt.lambda_spread,
                t->spread_steps, t->t_spread, t->spread_tail_n ? t->spread_tail / t->spread_tail_n : 0);

@@ -251,6 +251,8 @@ DENSIFY_HALT ?= 5
 $(foreach k,$(DENSIFY_HALT),$(eval $(call best_row,best-dh$(k)k,--densify-until $(k)000 --decay-until $(ITERS_best))))
 NEEDLE_GRID ?= 1 10
 $(foreach w,$(NEEDLE_GRID),$(eval $(call best_row,best-nd$(w),--lambda-needle $(w))))
+# best-rbg: best with the background drawn per step (train --random-bg 1)
+$(eval $(call best_row,best-rbg,--random-bg 1))
 RAY_GRID ?= 1 10
 $(foreach w,$(RAY_GRID),$(eval $(call best_row,best-ry$(w),--lambda-ray $(w))))
 MV_GRID ?= 05 20 50

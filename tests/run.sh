@@ -362,6 +362,17 @@ cmp -s "$T/rz1.ckpt" "$T/rz3.ckpt" && cmp -s "$T/rz1.ckpt" "$T/rzh.ckpt" && ! cm
     && awk -v a="${r10:-x}" -v b="${r0:-0}" 'BEGIN { exit !(a + 0 == a && b > 10 && a < b / 2) }' \
     && ok "--lambda-ray 10: 1 and 3 threads and a resume at 150 give one checkpoint; $r10 Gaussians of the last view end over ratio 1.3 along its rays against $r0 without its pull" \
     || bad "--lambda-ray: thread count or resume changes the checkpoint, or $r10 over the ratio (weight 10) against $r0 (no pull)"
+# --random-bg: one checkpoint at 1 and 3 threads and across a resume; the synthetic scene's
+# sky is black, which a black background fits with no Gaussian, so the renders end less
+# transparent with the background drawn per step
+BZ=(--seed 3 --densify-from 100 --quiet)
+option_runs bz "${BZ[@]}" --random-bg 1
+$BIN/train --scene "$T/s.scene" --out "$T/bz0.ckpt" --iters 300 --threads "$THREADS" "${BZ[@]}" > "$T/bz0.json"
+b1=$(grep -o '"transmittance_last100": [0-9.e-]*' "$T/bz1.json" | cut -d' ' -f2); b0=$(grep -o '"transmittance_last100": [0-9.e-]*' "$T/bz0.json" | cut -d' ' -f2)
+cmp -s "$T/bz1.ckpt" "$T/bz3.ckpt" && cmp -s "$T/bz1.ckpt" "$T/bzh.ckpt" && ! cmp -s "$T/bz1.ckpt" "$T/bz0.ckpt" \
+    && awk -v a="${b1:-x}" -v b="${b0:-0}" 'BEGIN { exit !(a + 0 == a && b > 0.05 && a < b / 2) }' \
+    && ok "--random-bg 1: 1 and 3 threads and a resume at 150 give one checkpoint; the renders' mean transmittance ends at $b1 against $b0 on black" \
+    || bad "--random-bg: thread count or resume changes the checkpoint, or transmittance $b1 (random) against $b0 (black)"
 # --lambda-spread: one checkpoint at 1 and 3 threads and across a resume; at weight 3 the
 # depths blended along the training renders' rays end less spread (the mean of A cv^2 over the
 # last 100 steps) than with the regularizer at a weight that does nothing

@@ -26,6 +26,7 @@ typedef struct {
     double opacity_reset_value; /* reset opacities to min(o, this) */
     double lambda_opacity;      /* opacity entropy loss weight (paper Eq. 16) */
     int white_bg;
+    int random_bg;              /* 1: each training render on a background colour drawn per (seed, iteration) */
     /* prior-free regularizers of the sparse-view literature; off in the paper-recipe rows */
     double dropout;             /* DropGaussian: training renders drop each Gaussian with rate
                                  * r = dropout x min(1, it / dropout_steps) */

@@ -70,6 +70,7 @@ const OptDef train_optdefs[] = {
     {"gnn_lambda_inv", 'd', O(gnn.lambda_inv), 1.0, 0, 1000000, "mode 0: weight of L_inv (mode 1: of the masked-node loss)", 0},
     {"gnn_lambda_score", 'd', O(gnn.lambda_score), 0.1, 0, 1000000, "weight of the survival-score loss (BCE against visibility)", 0},
     {"white_bg", 'i', O(opt.white_bg), 0, 0, 1, "1: white background", 0},
+    {"random_bg", 'i', O(opt.random_bg), 0, 0, 1, "1: each training render composites over a background colour drawn uniformly per channel for each (seed, iteration), so no pixel can be fitted by leaving it transparent (evaluation keeps --white-bg's); 0: off", 1},
     {"dropout", 'd', O(opt.dropout), 0, 0, 0.9, "DropGaussian: each training render drops every Gaussian with rate dropout x min(1, it / dropout_steps), the others' opacity x 1/(1 - rate) (0: off)", 0},
     {"dropout_steps", 'i', O(opt.dropout_steps), 10000, 1, 1e8, "iterations over which the dropout rate ramps up to --dropout", 0},
     {"opacity_decay", 'd', O(opt.opacity_decay), 1, 0.5, 1, "Binocular3DGS: opacities x this after every step before densify_until (or --decay-until; 1: off)", 0},

@@ -90,7 +90,7 @@ static int srb_setup(Trainer *t) {
     return 0;
 }
 
-/* the splitmix64 finalizer: the per-(seed, iteration) draws of --dropout and --lambda-warp */
+/* the splitmix64 finalizer: the per-(seed, iteration) draws of --dropout, --lambda-warp and --random-bg */
 static inline uint64_t mix64(uint64_t z) {
     z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
     z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
@@ -532,6 +532,10 @@ static void step_view(Trainer *t, Step *s) {
         s->rscale = o->opt.coarse_factor;
     }
     s->bg[0] = s->bg[1] = s->bg[2] = o->opt.white_bg ? 1 : 0;
+    if (o->opt.random_bg) {   /* a draw of its own per (seed, iteration): resume gives the same colours */
+        const uint64_t base = ((uint64_t)o->opt.seed << 32 ^ (uint64_t)s->it) * 0xD6E8FEB86659FD93ULL;
+        for (int c = 0; c < 3; c++) s->bg[c] = (float)(mix64(base + (uint64_t)c * 0xBF58476D1CE4E5B9ULL) >> 40) * 0x1p-24f;
+    }
 }
 
 /* before the render: non-finite Gaussians out, the budget's significance step, the
@@ -569,6 +573,14 @@ static void step_loss(Trainer *t, Step *s) {
     t->lc.w = m->w; t->lc.h = m->h;
     double l1, ssim;
     s->loss = photometric_loss(&t->lc, t->render, s->ti->rgb, s->ti->mu, s->ti->e2, (real)o->opt.lambda_dssim, t->d_render, &l1, &ssim);
+    if (s->it > o->opt.iters - 100) {   /* how much background the renders show (--random-bg's effect) */
+        const real *T = t->rc.saved.T_final;
+        size_t np = (size_t)m->w * m->h;
+        double a = 0;
+        for (size_t i = 0; i < np; i++) a += T[i];
+        t->trans_tail += a / (double)np;
+        t->trans_tail_n++;
+    }
     if (t->srb && s->it > sem_start(o)) {
         double ts = tg_now();
         s->loss += o->srb.lambda * srb_l1_forward_backward(t->srb, s->ti->lab, m->w, m->h, t->render, s->ti->rgb, t->d_render,

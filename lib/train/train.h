@@ -48,6 +48,8 @@ typedef struct {
     long spread_steps;
     double spread_tail;         /* the sum of its value over lambda (the mean of A cv^2) in the last 100 iterations */
     long spread_tail_n;
+    double trans_tail;          /* the sum of the training renders' mean final transmittance T in the last 100 iterations */
+    long trans_tail_n;
     double t_depth;             /* the depth loss's share of t_loss */
     long depth_steps;
     double depth_coverage;      /* the fraction of training pixels with a depth target */
