@@ -195,6 +195,13 @@ ITERS_tasgs-decay-dropout ?= $(ITERS_NEXUS)
 IMPORT_tasgs-decay-dropout ?= $(IMPORT_nexusgs)
 TRAIN_tasgs-decay-dropout ?= $(TRAIN_tasgs) $(DECAY_DROPOUT_FLAGS)
 SEG_tasgs-decay-dropout ?= $(SEG_tasgs)
+# tasgs-best: TAS-GS's priors on best's decay and dropout, trained best's 10k iterations at
+# every SCHEDULE with the priors' timings of the 10k schedule (topology every 1000 from 2000;
+# SRB and the GNN at train's defaults, which follow the iteration count)
+ITERS_tasgs-best ?= $(ITERS_best)
+IMPORT_tasgs-best ?= $(IMPORT_best)
+TRAIN_tasgs-best ?= $(TRAIN_best) --lambda-opacity 0.01 --topo-every 1000 --topo-from 2000 --gnn-every 100 --gnn-steps 25 --lambda-sem 1
+SEG_tasgs-best ?= $(SEG_tasgs)
 ITERS_tasgs-graphlab ?= $(ITERS_NEXUS)
 IMPORT_tasgs-graphlab ?= $(IMPORT_nexusgs)
 TRAIN_tasgs-graphlab ?= $(TRAIN_tasgs)
