@@ -732,7 +732,7 @@ oor "topo-repair --topo-eta 2" "'--topo-eta' needs a number in [0, 1], not '2'" 
 oor "gnn-refine --threads 0" "'--threads' needs an integer in [1, 1024]" "$T/x.ckpt" $BIN/gnn-refine --scene "$T/s.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt" --threads 0
 oor "gnn-refine --gnn-ratio 0" "'--gnn-ratio' needs a number in [1e-06, 1]" "$T/x.ckpt" $BIN/gnn-refine --scene "$T/s.scene" --ckpt "$T/a.ckpt" --out "$T/x.ckpt" --gnn-ratio 0
 oor "seg-labels --classes 0" "'--classes' needs an integer in [1, 65535]" "$T/xl/labels.json" $BIN/seg-labels --scene "$T/s.scene" --out "$T/xl" --method graph --classes 0
-# the word-choice options (cli_choice): a two-word choice, the last word of a list, the one checked before any import
+# the word-choice options (cli_choice): a two-word choice, a prefix of a list's last word (a word matches whole), seg-labels' choice
 oor "colmap-import --flow-pick far" "--flow-pick is sens or near, not 'far'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init flow --flow-pick far --out "$T/x.scene"
 oor "colmap-import --matcher sequentia" "--matcher is auto, exhaustive or sequential, not 'sequentia'" "$T/x.scene" $BIN/colmap-import --colmap "$T/synth" --init none --matcher sequentia --out "$T/x.scene"
 oor "seg-labels --channel-order rgbx" "--channel-order is rgb or bgr, not 'rgbx'" "$T/xl/labels.json" $BIN/seg-labels --scene "$T/s.scene" --out "$T/xl" --method graph --channel-order rgbx
