@@ -96,6 +96,9 @@ static inline uint64_t mix64(uint64_t z) {
     z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
     return z ^ (z >> 31);
 }
+/* the key of the per-(seed, iteration) draws: each draw multiplies it by a constant of its
+ * own, so the draws of one iteration are apart from each other */
+static inline uint64_t seed_it_key(const TrainOpts *o, int it) { return (uint64_t)o->opt.seed << 32 ^ (uint64_t)it; }
 
 static int cmp_float(const void *a, const void *b) { float x = *(const float *)a, y = *(const float *)b; return (x > y) - (x < y); }
 
@@ -193,7 +196,7 @@ static int warp_due(const TrainOpts *o, int it) {
  * disparity fx b / zmed uniform in [-warp_disp, warp_disp] from a hash of (seed, it) (so a
  * resume draws the same); returns fx b */
 static double warp_cam(const Trainer *t, int it, const Cam *cam, Cam *vc) {
-    uint64_t z = mix64(((uint64_t)t->o.opt.seed << 32 ^ (uint64_t)it) * 0xD1B54A32D192ED03ULL + 0x8CB92BA72F3D8DD7ULL);
+    uint64_t z = mix64(seed_it_key(&t->o, it) * 0xD1B54A32D192ED03ULL + 0x8CB92BA72F3D8DD7ULL);
     double u = 2 * ((double)(z >> 11) / 9007199254740992.0) - 1;
     double b = u * t->o.opt.warp_disp * t->zmed / cam->fx;
     *vc = *cam;
@@ -449,7 +452,7 @@ static int dropout_mask(Trainer *t, int it, GaussIn *gin) {
     }
     const uint64_t thr = (uint64_t)(r * 18446744073709551616.0);
     const float keep = (float)(1 / (1 - r));
-    const uint64_t base = ((uint64_t)o->opt.seed << 32 ^ (uint64_t)it) * 0x9E3779B97F4A7C15ULL;
+    const uint64_t base = seed_it_key(o, it) * 0x9E3779B97F4A7C15ULL;
 #pragma omp parallel for schedule(static) num_threads(t->threads)
     for (int i = 0; i < n; i++) {
         uint64_t z = mix64(base + (uint64_t)i * 0xBF58476D1CE4E5B9ULL);
@@ -533,7 +536,7 @@ static void step_view(Trainer *t, Step *s) {
     }
     s->bg[0] = s->bg[1] = s->bg[2] = o->opt.white_bg ? 1 : 0;
     if (o->opt.random_bg) {   /* a draw of its own per (seed, iteration): resume gives the same colours */
-        const uint64_t base = ((uint64_t)o->opt.seed << 32 ^ (uint64_t)s->it) * 0xD6E8FEB86659FD93ULL;
+        const uint64_t base = seed_it_key(o, s->it) * 0xD6E8FEB86659FD93ULL;
         for (int c = 0; c < 3; c++) s->bg[c] = (float)(mix64(base + (uint64_t)c * 0xBF58476D1CE4E5B9ULL) >> 40) * 0x1p-24f;
     }
 }
