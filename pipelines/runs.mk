@@ -45,6 +45,9 @@
 #   tasgs-decay-dropout  TAS-GS's priors (opacity entropy, topology, GNN, SRB) on top of the
 #                    prior-free pair (opacity decay, DropGaussian): whether the priors add
 #                    to the best row, and a TAS-GS whose Gaussian count the decay decides
+#   dd-opacity, dd-topo, dd-gnn  the ablation's middle rows (+ L_opacity, + topology,
+#                    + GNN) on the same decay and dropout: which prior carries what
+#                    tasgs-decay-dropout adds
 #   best             the best configuration chosen so far on the validation frames
 #                    (results/quality/README.md): nexusgs-d995-p20 (decay and a dropout
 #                    rate ramped to 0.2), 10k iterations at SCHEDULE=paper too (its
@@ -195,6 +198,14 @@ ITERS_tasgs-decay-dropout ?= $(ITERS_NEXUS)
 IMPORT_tasgs-decay-dropout ?= $(IMPORT_nexusgs)
 TRAIN_tasgs-decay-dropout ?= $(TRAIN_tasgs) $(DECAY_DROPOUT_FLAGS)
 SEG_tasgs-decay-dropout ?= $(SEG_tasgs)
+# the ablation's middle rows on the same decay and dropout: dd-opacity (+ the opacity
+# entropy), dd-topo (+ topology), dd-gnn (+ the GNN); tasgs-decay-dropout adds SRB
+define dd_row
+ITERS_dd-$(1) ?= $$(ITERS_NEXUS)
+IMPORT_dd-$(1) ?= $$(IMPORT_nexusgs)
+TRAIN_dd-$(1) ?= $$(TRAIN_$(1)) $$(DECAY_DROPOUT_FLAGS)
+endef
+$(foreach m,opacity topo gnn,$(eval $(call dd_row,$(m))))
 # tasgs-best: TAS-GS's priors on best's decay and dropout, trained best's 10k iterations at
 # every SCHEDULE with the priors' timings of the 10k schedule (topology every 1000 from 2000;
 # SRB and the GNN at train's defaults, which follow the iteration count)
