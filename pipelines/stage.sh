@@ -7,7 +7,10 @@
 # leaves no OUTPUT and make redoes it. A stage
 # stopped by SIGTERM/SIGINT (train then saves its checkpoint) is recorded too, with its
 # exit status, so the wall time of every attempt is in stages.jsonl (run_record.py sums
-# them).
+# them). An attempt that could not record itself (its machine or session stopped: SIGKILL
+# to everything) is recorded by the next attempt of the stage, from the heartbeat it left
+# in RUNDIR/.alive.NAME (its wall time every STAGE_HEARTBEAT seconds, 30 by default):
+# rc 137, "lost": true, its time up to its last heartbeat.
 set -uo pipefail
 rundir=$1 name=$2 output=$3; shift 3
 [ "$1" = "--" ] && shift
@@ -17,8 +20,15 @@ mkdir -p "$rundir"
 # so a tool that outlives a killed stage.sh still keeps it).
 exec 8>> "$rundir/.lock.$name"
 flock -n 8 || { echo "stage $name of $rundir is already running (another make?)" >&2; exit 1; }
-printf '%q ' "$@" >> "$rundir/commands.txt"; echo >> "$rundir/commands.txt"
 rev=$(git describe --always --dirty 2>/dev/null || echo unknown)
+alive="$rundir/.alive.$name"
+if [ -s "$alive" ]; then   # the lock is ours, so the attempt that left this has ended
+    read -r lsecs lrev lhost < "$alive"
+    printf '{"stage": "%s", "seconds": %s, "peak_rss_kb": 0, "rc": 137, "git": "%s", "host": "%s", "slurm_job": "", "lost": true}\n' \
+        "$name" "${lsecs:-0}" "${lrev:-unknown}" "${lhost:-unknown}" >> "$rundir/stages.jsonl"
+fi
+rm -f "$alive"
+printf '%q ' "$@" >> "$rundir/commands.txt"; echo >> "$rundir/commands.txt"
 # The tool runs under GNU time (peak memory) in a session of its own, so a SIGTERM/SIGINT
 # to make's process group reaches only this script, which passes it on to the tool and
 # waits for its shutdown (train saves a checkpoint): time then still reports.
@@ -27,11 +37,21 @@ rev=$(git describe --always --dirty 2>/dev/null || echo unknown)
 stopped=0 pid=
 trap 'stopped=1; [ -n "$pid" ] && pkill -TERM -P "$pid"' TERM INT HUP
 t0=$(date +%s.%N)
+elapsed() { awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN { printf "%.2f", b - a }'; }
+(   # the heartbeat: while this script lives, its wall time so far, written atomically
+    exec 8>&-
+    while kill -0 $$ 2>/dev/null; do
+        echo "$(elapsed) $rev $(hostname)" > "$alive.tmp" && mv -f "$alive.tmp" "$alive"
+        sleep "${STAGE_HEARTBEAT:-30}"
+    done
+) > /dev/null 2>&1 &
+hb=$!
 setsid /usr/bin/time -f '%e %M' -o "$rundir/.time.$name" "$@" > "$rundir/$name.json" 2>> "$rundir/log.txt" &
 pid=$!
 while kill -0 "$pid" 2>/dev/null; do wait "$pid"; done   # wait again after a trapped signal
 wait "$pid"; rc=$?                                        # the exit status, kept by bash
-secs=$(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN { printf "%.2f", b - a }')
+secs=$(elapsed)
+kill "$hb" 2>/dev/null; wait "$hb" 2>/dev/null; rm -f "$alive" "$alive.tmp"
 read -r _ rss < <(tail -1 "$rundir/.time.$name" 2>/dev/null || echo "0 0")
 rm -f "$rundir/.time.$name"
 # NAME.json is the last attempt's report; every attempt's is kept, in order, in NAME.attempts.jsonl

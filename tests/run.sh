@@ -798,6 +798,18 @@ rec=$(tail -1 "$T/st/stages.jsonl" 2>/dev/null)
 bash pipelines/stage.sh "$T/st" train "$T/st/out" -- bash -c 'echo "{\"attempt\": \"again\"}"' > /dev/null 2>&1
 [ "$(cut -d'"' -f4 "$T/st/train.attempts.jsonl" 2>/dev/null | tr '\n' ' ')" = "stopped again " ] && ok "stage.sh keeps every attempt's report (train.attempts.jsonl: stopped, again)" \
   || bad "stage.sh attempts: $(cat "$T/st/train.attempts.jsonl" 2>/dev/null)"
+# a stage whose machine stopped (SIGKILL to the stage, the tool and all) is recorded by the
+# next attempt from its heartbeat: rc 137, "lost", its wall time up to its last heartbeat
+printf 'exec -a "%s" sleep 60\n' "$T/lost_tool.sleep" > "$T/lost_tool.sh"
+STAGE_HEARTBEAT=0.2 setsid bash pipelines/stage.sh "$T/sl" train "$T/sl/out" -- bash "$T/lost_tool.sh" > /dev/null 2>&1 &
+slpid=$!
+sleep 1.5; { kill -9 "$slpid"; wait "$slpid"; } 2> /dev/null; pkill -9 -f "$T/lost_tool"; sleep 0.3
+bash pipelines/stage.sh "$T/sl" train "$T/sl/out" -- bash -c "touch $T/sl/out" > /dev/null 2>&1; slrc=$?
+lost=$(head -1 "$T/sl/stages.jsonl" 2>/dev/null); lsecs=$(echo "$lost" | grep -o '"seconds": [0-9.]*' | cut -d' ' -f2)
+[ $slrc -eq 0 ] && [ "$(wc -l < "$T/sl/stages.jsonl")" = 2 ] && echo "$lost" | grep -q '"rc": 137.*"lost": true' && \
+  awk -v s="${lsecs:-0}" 'BEGIN { exit !(s >= 0.5 && s <= 2.0) }' && [ ! -e "$T/sl/.alive.train" ] && \
+  ok "stage.sh: an attempt killed with its tool (SIGKILL, as when the machine stops) is recorded by the next one ($lost)" \
+  || bad "stage.sh lost attempt: rc $slrc, stages $(cat "$T/sl/stages.jsonl" 2>/dev/null | tr '\n' ' ')"
 mkdir -p "$T/pd/llff" && cp -r "$T/llff" "$T/pd/llff/synth"
 P2=(-f pipelines/table2.mk DATA="$T/pd" OUT="$T/t2" RES="$T/t2res" BIN=$BIN THREADS="$THREADS" VIEWS=3 METHODS="3dgs tasgs" DOWNSAMPLE=1
     MODELS="$T/nomodels" IMPORT_3dgs="--init flow --init-points 3000" IMPORT_nexusgs="--init flow --init-points 3000"
