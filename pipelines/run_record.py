@@ -33,6 +33,17 @@ for st in stages:
     if st["rc"] == 0: e["_done"] = True
 for e in rec["stages"].values(): e.pop("_done", None)
 rec["train_loop_seconds"] = t["train_seconds"]
+# the iterations that the recorded train attempts trained (each report's train_seconds over its
+# ms_per_iter; the attempts that made the checkpoint: the last uninterrupted one and the
+# interrupted ones before it). Fewer than iters where an attempt was killed before stage.sh
+# recorded such attempts (rc 137, "lost"): then train_seconds misses that attempt's time.
+if os.path.exists(f"{rundir}/train.attempts.jsonl"):
+    group = []
+    for a in (json.loads(l) for l in open(f"{rundir}/train.attempts.jsonl") if l.strip()):
+        if group and not group[-1].get("interrupted", False): group = []
+        group.append(a)
+    rec["train_iters_timed"] = sum(round(a["train_seconds"] * 1e3 / a["ms_per_iter"]) for a in group if a.get("ms_per_iter"))
+    rec["train_attempts_lost"] = sum(1 for st in stages if st["stage"] == "train" and st.get("lost"))
 # the schedule trained (train's options in force: a resumed run's are its checkpoint's) and each
 # prior's mechanism: train.json's summaries, and events.jsonl (train --events) per cycle/refinement
 for k in ("schedule", "opacity", "kept_by_score", "nonfinite_gaussians_removed", "coarse"):

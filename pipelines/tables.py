@@ -57,13 +57,17 @@ def f(m, s, d):
 name = lambda m: NAME.get(m, m)
 rows, out = [], ["| method | views | iters | scene | seeds | PSNR | SSIM | LPIPS | val PSNR | boundary PSNR | worst test view | Gaussians | model MB | train s | core-h |",
                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+part = False
 for (meth, v, it, sc), g in sorted(by.items(), key=lambda kv: key(kv[0])):
     p, s, l = ms([x["psnr"] for x in g]), ms([x["ssim"] for x in g]), ms([x["lpips"] for x in g])
     vp, w = ms([x.get("val_psnr") for x in g]), ms([min(pv["psnr"] for pv in x["per_view"]) for x in g])
     n, b, t = ms([x["n_gaussians"] for x in g]), ms([x["model_bytes"] for x in g]), ms([x["train_seconds"] for x in g])
     bp, ch = ms([x.get("boundary_psnr") for x in g]), ms([x.get("core_hours") for x in g])
+    # >= where a record's seconds cover only part of its training (run_record.py's train_iters_timed)
+    ge = ">= " if any(x.get("train_iters_timed", x["iters"]) < x["iters"] for x in g) else ""
+    part |= bool(ge)
     out.append(f"| {name(meth)} | {v} | {it} | {sc} | {len(g)} | {f(*p, 2)} | {f(*s, 3)} | {f(*l, 3)} | {f(*vp, 2)} | {f(*bp, 2)} | {f(*w, 2)} | "
-               f"{n[0]:.0f} | {b[0] / 1e6:.1f} | {t[0]:.0f} | {f(ch[0], 0, 2)} |")
+               f"{n[0]:.0f} | {b[0] / 1e6:.1f} | {ge}{t[0]:.0f} | {ge}{f(ch[0], 0, 2)} |")
     rows.append([meth, v, it, sc, len(g), p[0], p[1], s[0], s[1], l[0], n[0], b[0], t[0], vp[0]])
 out += ["", f"Mean over the scenes present (the paper: {SCENES}):", "",
         "| method | views | iters | scenes | PSNR | SSIM | " + ("delta PSNR | " if target == "ablation" else "") + "paper PSNR | paper SSIM |",
@@ -119,6 +123,9 @@ alias = sorted(f"{r['alias_of']} as {r['method']}" for r in recs if "alias_of" i
 if alias:
     out += ["", "Counted as seeds of the row their flags are (train's flags compared with that row's own runs): " +
             ", ".join(alias) + "."]
+if part:
+    out += ["", "'>=' train seconds and core-hours: a record of the row counts only part of its training (an",
+            "attempt killed with its machine before stage.sh recorded such attempts; train_iters_timed < iters)."]
 out += ["", "LPIPS is n/a where eval-metrics ran without a weights file (see README); 'n/a' paper cells",
         "are numbers not quoted in this project's issues."]
 if target == "ablation":
