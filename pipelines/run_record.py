@@ -35,8 +35,9 @@ for e in rec["stages"].values(): e.pop("_done", None)
 rec["train_loop_seconds"] = t["train_seconds"]
 # the iterations that the recorded train attempts trained (each report's train_seconds over its
 # ms_per_iter; the attempts that made the checkpoint: the last uninterrupted one and the
-# interrupted ones before it). Fewer than iters where an attempt was killed before stage.sh
-# recorded such attempts (rc 137, "lost"): then train_seconds misses that attempt's time.
+# interrupted ones before it). Fewer than iters where an attempt was killed without a report:
+# its time is in train_seconds if stage.sh recorded it (train_attempts_lost, rc 137 "lost"),
+# and missing from it if the attempt predates those records (train_attempts_lost 0).
 if os.path.exists(f"{rundir}/train.attempts.jsonl"):
     group = []
     for a in (json.loads(l) for l in open(f"{rundir}/train.attempts.jsonl") if l.strip()):

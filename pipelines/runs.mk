@@ -104,6 +104,8 @@ MODELS ?= $(if $(wildcard ../shared/models),../shared/models,models)
 BIN ?= bin
 SEEDS ?= 0
 THREADS ?= 2
+# a train saves its partial checkpoint every SAVE_EVERY iterations (what a killed run loses at most)
+SAVE_EVERY ?= 500
 LAUNCH ?=
 SCHEDULE ?= full
 ifeq ($(SCHEDULE),short)
@@ -365,7 +367,7 @@ $$(R)/model.ckpt: $$(R)/scene.bin $(if $(SEG_$(6)),$$(R)/labels/labels.json)
 	  echo "$$(@D): $(BIN)/train is not the binary this run started with: it starts again" >&2; rm -f $$@.partial; fi; \
 	echo $$$$h > $$(@D)/train.binary
 	$$(STAGE) $$(@D) train $$@.partial -- $(BIN)/train --scene $$< --out $$@.partial --iters $(ITERS_$(6)) --seed $(7) \
-	  --threads $(THREADS) --save-every 500 $$$$([ -f $$@.partial ] && echo --resume $$@.partial) \
+	  --threads $(THREADS) --save-every $(SAVE_EVERY) $$$$([ -f $$@.partial ] && echo --resume $$@.partial) \
 	  $$$$($(BIN)/train --help | grep -q -- --events && echo --events $$(@D)/events.jsonl) \
 	  $(TRAIN_$(6)) $(if $(SEG_$(6)),--labels $$(@D)/labels) --quiet
 	mv $$@.partial $$@

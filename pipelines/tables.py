@@ -63,8 +63,9 @@ for (meth, v, it, sc), g in sorted(by.items(), key=lambda kv: key(kv[0])):
     vp, w = ms([x.get("val_psnr") for x in g]), ms([min(pv["psnr"] for pv in x["per_view"]) for x in g])
     n, b, t = ms([x["n_gaussians"] for x in g]), ms([x["model_bytes"] for x in g]), ms([x["train_seconds"] for x in g])
     bp, ch = ms([x.get("boundary_psnr") for x in g]), ms([x.get("core_hours") for x in g])
-    # >= where a record's seconds cover only part of its training (run_record.py's train_iters_timed)
-    ge = ">= " if any(x.get("train_iters_timed", x["iters"]) < x["iters"] for x in g) else ""
+    # >= where a record's seconds cover only part of its training: fewer iterations timed than
+    # trained (run_record.py's train_iters_timed) and no lost attempt recorded for the rest
+    ge = ">= " if any(x.get("train_iters_timed", x["iters"]) < x["iters"] and not x.get("train_attempts_lost") for x in g) else ""
     part |= bool(ge)
     out.append(f"| {name(meth)} | {v} | {it} | {sc} | {len(g)} | {f(*p, 2)} | {f(*s, 3)} | {f(*l, 3)} | {f(*vp, 2)} | {f(*bp, 2)} | {f(*w, 2)} | "
                f"{n[0]:.0f} | {b[0] / 1e6:.1f} | {ge}{t[0]:.0f} | {ge}{f(ch[0], 0, 2)} |")

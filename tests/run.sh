@@ -851,6 +851,26 @@ if make -s "${P2[@]}" table2 > "$T/t2.txt" 2>&1 && [ -f "$T/t2res/table.md" ] &&
     if [ $mrc -ne 0 ] && [ -n "$stopped" ] && tail -1 "$rs/commands.txt" | grep -q -- "--resume" && cmp -s "$T/t2s_straight.ckpt" "$rs/model.ckpt"; then
         ok "make stopped with SIGTERM during a TAS-GS train (at iteration $(grep -o '"iter": [0-9]*' "$rs/train.attempts.jsonl" | sed -n 2p | cut -d' ' -f2) of 400), then run again: it resumes, and the checkpoint is the unstopped run's (bit-identical)"
     else bad "make SIGTERM + resume: make rc $mrc, train report '$stopped', last command $(tail -1 "$rs/commands.txt" | head -c 200), $(cat "$T/t2s2.txt" | tail -3)"; fi
+    # a make killed with all its processes (SIGKILL, as when the machine stops) during a
+    # train, then run again: it resumes from the last save and ends on the unstopped run's
+    # checkpoint; the record counts the killed attempt (rc 137, lost) in the train's seconds
+    # and says how many iterations the attempts' reports cover
+    # (from the import on: the run's scene and labels differ from the first run's only in
+    # the seconds their notes record, and the checkpoint records the scene's checksum, so
+    # the Gaussians are compared, as PLY)
+    P4=("${P3[@]}" SAVE_EVERY=50)
+    rk=$rs && rm -rf "$rk"
+    STAGE_HEARTBEAT=0.2 setsid make -s "${P4[@]}" "$rk/run.json" > /dev/null 2>&1 &
+    kp=$!
+    for i in $(seq 1 1200); do [ -f "$rk/model.ckpt.partial" ] && break; sleep 0.05; done
+    { kill -9 -- -$kp; wait $kp; } 2> /dev/null; pkill -9 -f -- "$rk/"; sleep 0.3
+    make -s "${P4[@]}" "$rk/run.json" > "$T/t2k.txt" 2>&1
+    read -r ki kt kl ka < <(/usr/bin/python3 -c 'import json, sys; r = json.load(open(sys.argv[1]))
+print(r["iters"], r["train_iters_timed"], r["train_attempts_lost"], r["stages"]["train"]["attempts"])' "$rk/run.json" 2> /dev/null)
+    if [ "$ki" = 400 ] && [ "${kt:-400}" -lt 400 ] && [ "$kl" = 1 ] && [ "$ka" = 2 ] && grep -- "/train " "$rk/commands.txt" | tail -1 | grep -q -- "--resume" \
+        && $BIN/export-ply "$T/t2s_straight.ckpt" "$T/t2s_straight.ply" > /dev/null && cmp -s "$T/t2s_straight.ply" "$rk/model.ply"; then
+        ok "make killed with SIGKILL during a TAS-GS train, then run again: it resumes from its last save (the reports cover $kt of 400 iterations), the killed attempt is in the record (train attempts $ka, lost $kl), and its Gaussians are the unstopped run's (model.ply byte-identical)"
+    else bad "make SIGKILL + resume: iters '$ki', timed '$kt', lost '$kl', attempts '$ka'; $(tail -3 "$T/t2k.txt"); $(cat "$rk/stages.jsonl" 2> /dev/null | cut -c1-80 | tr '\n' ' ')"; fi
 else bad "make table2 (tiny): $(tail -5 "$T/t2.txt")"; fi
 
 }
