@@ -853,11 +853,11 @@ if make -s "${P2[@]}" table2 > "$T/t2.txt" 2>&1 && [ -f "$T/t2res/table.md" ] &&
     else bad "make SIGTERM + resume: make rc $mrc, train report '$stopped', last command $(tail -1 "$rs/commands.txt" | head -c 200), $(cat "$T/t2s2.txt" | tail -3)"; fi
     # a make killed with all its processes (SIGKILL, as when the machine stops) during a
     # train, then run again: it resumes from the last save and ends on the unstopped run's
-    # checkpoint; the record counts the killed attempt (rc 137, lost) in the train's seconds
-    # and says how many iterations the attempts' reports cover
-    # (from the import on: the run's scene and labels differ from the first run's only in
-    # the seconds their notes record, and the checkpoint records the scene's checksum, so
-    # the Gaussians are compared, as PLY)
+    # Gaussians; the record counts the killed attempt (rc 137, lost) in the train's seconds
+    # and says how many iterations the attempts' reports cover. The run starts again from
+    # the import, whose scene and labels differ from the first run's only in the seconds
+    # their notes record, and a checkpoint holds its scene file's CRC: so the Gaussians are
+    # compared, as PLY.
     P4=("${P3[@]}" SAVE_EVERY=50)
     rk=$rs && rm -rf "$rk"
     STAGE_HEARTBEAT=0.2 setsid make -s "${P4[@]}" "$rk/run.json" > /dev/null 2>&1 &
