@@ -38,11 +38,16 @@ stopped=0 pid=
 trap 'stopped=1; [ -n "$pid" ] && pkill -TERM -P "$pid"' TERM INT HUP
 t0=$(date +%s.%N)
 elapsed() { awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN { printf "%.2f", b - a }'; }
-(   # the heartbeat: while this script lives, its wall time so far, written atomically
+(   # the heartbeat: while this script lives, its wall time so far, written atomically; a
+    # SIGTERM ends it between writes (bash runs the trap after the write's mv), so no write
+    # lands after the script has removed the file
     exec 8>&-
+    s=
+    trap '[ -n "$s" ] && kill "$s" 2>/dev/null; exit 0' TERM
     while kill -0 $$ 2>/dev/null; do
         echo "$(elapsed) $rev $(hostname)" > "$alive.tmp" && mv -f "$alive.tmp" "$alive"
-        sleep "${STAGE_HEARTBEAT:-30}"
+        sleep "${STAGE_HEARTBEAT:-30}" & s=$!
+        wait "$s"
     done
 ) > /dev/null 2>&1 &
 hb=$!
