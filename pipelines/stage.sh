@@ -21,11 +21,15 @@ mkdir -p "$rundir"
 exec 8>> "$rundir/.lock.$name"
 flock -n 8 || { echo "stage $name of $rundir is already running (another make?)" >&2; exit 1; }
 rev=$(git describe --always --dirty 2>/dev/null || echo unknown)
+# record SECONDS PEAK_RSS_KB RC GIT HOST SLURM_JOB [EXTRA]: one attempt's line in stages.jsonl
+record() {
+    printf '{"stage": "%s", "seconds": %s, "peak_rss_kb": %s, "rc": %d, "git": "%s", "host": "%s", "slurm_job": "%s"%s}\n' \
+        "$name" "$1" "$2" "$3" "$4" "$5" "$6" "${7:-}" >> "$rundir/stages.jsonl"
+}
 alive="$rundir/.alive.$name"
 if [ -s "$alive" ]; then   # the lock is ours, so the attempt that left this has ended
     read -r lsecs lrev lhost < "$alive"
-    printf '{"stage": "%s", "seconds": %s, "peak_rss_kb": 0, "rc": 137, "git": "%s", "host": "%s", "slurm_job": "", "lost": true}\n' \
-        "$name" "${lsecs:-0}" "${lrev:-unknown}" "${lhost:-unknown}" >> "$rundir/stages.jsonl"
+    record "${lsecs:-0}" 0 137 "${lrev:-unknown}" "${lhost:-unknown}" "" ', "lost": true'
 fi
 rm -f "$alive"
 printf '%q ' "$@" >> "$rundir/commands.txt"; echo >> "$rundir/commands.txt"
@@ -61,7 +65,6 @@ read -r _ rss < <(tail -1 "$rundir/.time.$name" 2>/dev/null || echo "0 0")
 rm -f "$rundir/.time.$name"
 # NAME.json is the last attempt's report; every attempt's is kept, in order, in NAME.attempts.jsonl
 [ -s "$rundir/$name.json" ] && cat "$rundir/$name.json" >> "$rundir/$name.attempts.jsonl"
-printf '{"stage": "%s", "seconds": %s, "peak_rss_kb": %s, "rc": %d, "git": "%s", "host": "%s", "slurm_job": "%s"}\n' \
-    "$name" "$secs" "${rss:-0}" "$rc" "$rev" "$(hostname)" "${SLURM_JOB_ID:-}" >> "$rundir/stages.jsonl"
+record "$secs" "${rss:-0}" "$rc" "$rev" "$(hostname)" "${SLURM_JOB_ID:-}"
 [ $stopped -eq 1 ] && exit 143
 [ $rc -eq 0 ] && [ -e "$output" ] || { echo "stage $name of $rundir failed (rc $rc); see $rundir/log.txt" >&2; exit 1; }
