@@ -18,31 +18,33 @@ rec = {"method": method, "scene": scene, "views": int(views), "seed": int(seed),
 if os.path.exists(f"{rundir}/val_metrics.json"):
     v = load("val_metrics.json")
     rec.update({"val_psnr": v["psnr"], "val_ssim": v["ssim"], "val_views": v["views"], "val_per_view": v["per_view"]})
+def last_output(attempts, done):
+    """the attempts that made a stage's current output: those after the last completed one
+    before the end (an attempt redone after a completion starts again)"""
+    group = []
+    for a in attempts:
+        if group and done(group[-1]): group = []
+        group.append(a)
+    return group
 # a stage's wall time is that of the attempts that made its current output: the last
 # successful attempt and the interrupted ones just before it (a train and its resumes),
-# summed; a stage redone after success starts again. train_seconds is the train stage's so
-# summed wall time (loading and checkpoint saves included); train_loop_seconds is train's
-# own loop time of its last attempt.
-for st in stages:
-    e = rec["stages"].get(st["stage"])
-    if e is None or e.pop("_done", False):
-        e = rec["stages"][st["stage"]] = {"seconds": 0.0, "peak_rss_mb": 0.0, "attempts": 0}
-    e["seconds"] = round(e["seconds"] + st["seconds"], 2)
-    e["peak_rss_mb"] = max(e["peak_rss_mb"], round(st["peak_rss_kb"] / 1024, 1))
-    e["attempts"] += 1
-    if st["rc"] == 0: e["_done"] = True
-for e in rec["stages"].values(): e.pop("_done", None)
+# summed. train_seconds is the train stage's so summed wall time (loading and checkpoint
+# saves included); train_loop_seconds is train's own loop time of its last attempt.
+for name in dict.fromkeys(st["stage"] for st in stages):
+    e = rec["stages"][name] = {"seconds": 0.0, "peak_rss_mb": 0.0, "attempts": 0}
+    for st in last_output([st for st in stages if st["stage"] == name], lambda st: st["rc"] == 0):
+        e["seconds"] = round(e["seconds"] + st["seconds"], 2)
+        e["peak_rss_mb"] = max(e["peak_rss_mb"], round(st["peak_rss_kb"] / 1024, 1))
+        e["attempts"] += 1
 rec["train_loop_seconds"] = t["train_seconds"]
 # the iterations that the recorded train attempts trained (each report's train_seconds over its
-# ms_per_iter; the attempts that made the checkpoint: the last uninterrupted one and the
-# interrupted ones before it). Fewer than iters where an attempt was killed without a report:
-# its time is in train_seconds if stage.sh recorded it (train_attempts_lost, rc 137 "lost"),
-# and missing from it if the attempt predates those records (train_attempts_lost 0).
+# ms_per_iter, over the reports of the attempts that made the checkpoint). Fewer than iters
+# where an attempt was killed without a report: its time is in train_seconds if stage.sh
+# recorded it (train_attempts_lost, rc 137 "lost"), and missing from it if the attempt
+# predates those records (train_attempts_lost 0).
 if os.path.exists(f"{rundir}/train.attempts.jsonl"):
-    group = []
-    for a in (json.loads(l) for l in open(f"{rundir}/train.attempts.jsonl") if l.strip()):
-        if group and not group[-1].get("interrupted", False): group = []
-        group.append(a)
+    reports = [json.loads(l) for l in open(f"{rundir}/train.attempts.jsonl") if l.strip()]
+    group = last_output(reports, lambda a: not a.get("interrupted", False))
     rec["train_iters_timed"] = sum(round(a["train_seconds"] * 1e3 / a["ms_per_iter"]) for a in group if a.get("ms_per_iter"))
     rec["train_attempts_lost"] = sum(1 for st in stages if st["stage"] == "train" and st.get("lost"))
 # the schedule trained (train's options in force: a resumed run's are its checkpoint's) and each
