@@ -3,37 +3,17 @@
 validation frames run A gains over run B, against each frame's distance to the nearest
 training camera.
 
-SPARSE is a COLMAP binary model folder (images.bin; camera centres C = -R^T t). The
+SPARSE is a COLMAP model folder (images.bin or images.txt; camera centres C = -R^T t). The
 split is the project's: names sorted, test = index % 8 == 0, VIEWS training views =
 rint(linspace(0, len(rest) - 1, VIEWS)) over the rest. A and B are run records
 (val_per_view). For each pair it prints the mean validation gain, its correlation with
 the distance and with the angle to the nearest training camera, and the mean gain over
 the nearest and the farthest quarter of the frames (with B's PSNR there)."""
-import json, struct, sys
+import json, sys
 
 import numpy as np
 
-
-def read_images_bin(path):
-    """{name: (centre, viewing direction)} of a COLMAP images.bin"""
-    out = {}
-    with open(path, "rb") as f:
-        n, = struct.unpack("<Q", f.read(8))
-        for _ in range(n):
-            f.read(4)                                        # image_id
-            w, x, y, z = struct.unpack("<4d", f.read(32))
-            t = np.array(struct.unpack("<3d", f.read(24)))
-            f.read(4)                                        # camera_id
-            name = bytearray()
-            while (c := f.read(1)) != b"\0":
-                name += c
-            npt, = struct.unpack("<Q", f.read(8))
-            f.seek(24 * npt, 1)                              # the 2-D points
-            R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                          [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                          [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-            out[name.decode()] = (-R.T @ t, R[2])
-    return out
+from colmap_model import read_images
 
 
 def val_psnr(path):
@@ -43,7 +23,7 @@ def val_psnr(path):
 def main(argv):
     if len(argv) < 5 or len(argv) % 2 == 0:
         sys.exit(__doc__)
-    cams = read_images_bin(argv[1] + "/images.bin")
+    cams = {k: (-R.T @ t, R[2]) for k, (R, t) in read_images(argv[1]).items()}   # centre, viewing direction
     names = sorted(cams)
     rest = [m for i, m in enumerate(names) if i % 8]
     train = [rest[int(i)] for i in np.rint(np.linspace(0, len(rest) - 1, int(argv[2])))]
