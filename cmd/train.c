@@ -91,6 +91,11 @@ int main(int argc, char **argv) {
         free(t);
         return 2;
     }
+    if (t->o.opt.lambda_co > 0) {   /* the co-regularization's partner model (OUT.co) */
+        Trainer *p = calloc(1, sizeof *p);
+        if (!p || trainer_co_open(t, p, scene, resume, override, threads) < 0) { free(p); cli_fail(); }
+        p->rc.blend_lanes = p->rcp.blend_lanes = t->rcp.blend_lanes = lanes;
+    }
     t->verbose = !quiet;
     t->rc.blend_lanes = lanes;
     if (snaps) {
@@ -166,6 +171,17 @@ int main(int argc, char **argv) {
     if (t->o.opt.coarse_until > 0)
         printf(", \"coarse\": {\"until\": %d, \"factor\": %d, \"steps\": %ld, \"seconds\": %.3f}",
                t->o.opt.coarse_until, t->o.opt.coarse_factor, t->coarse_steps, t->t_coarse);
+    if (t->partner) {
+        char pp[4096];
+        co_partner_path(out, pp);
+        const Trainer *p = t->partner;
+        printf(", \"co\": {\"lambda\": %g, \"from\": %d, \"factor\": %d, \"steps\": %ld, \"skipped\": %ld, \"seconds\": %.3f, "
+               "\"last100_mean\": %.6g, \"partner\": {\"checkpoint\": \"%s\", \"seed\": %d, \"n_gaussians\": %d, \"steps\": %ld, \"skipped\": %ld, "
+               "\"seconds\": %.3f, \"seconds_steps\": %.3f, \"last100_mean\": %.6g}}",
+               t->o.opt.lambda_co, t->o.opt.co_from, t->o.opt.co_factor, t->co_steps, t->co_skipped, t->t_co,
+               t->co_tail_n ? t->co_tail / t->co_tail_n : 0, pp, p->o.opt.seed, p->gs.n, p->co_steps, p->co_skipped, p->t_co,
+               p->t_forward + p->t_loss + p->t_backward + p->t_densify + p->t_adam, p->co_tail_n ? p->co_tail / p->co_tail_n : 0);
+    }
     if (t->score_kept) printf(", \"kept_by_score\": %ld", t->score_kept);
     OpacityStats os = trainer_opacity_stats(t);
     printf(", \"opacity\": {\"n\": %d, \"near0\": %.5f, \"near1\": %.5f}", os.n, os.near0, os.near1);

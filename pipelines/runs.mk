@@ -68,6 +68,9 @@
 #   best-ry<W>       best with the ray-extent regularizer at weight W (train --lambda-ray:
 #                    a Gaussian in the step's view whose extent along the ray is over twice
 #                    its mean extent across it pays)
+#   best-co          best with a second model trained beside it (train --lambda-co: each
+#                    step, both render a camera between two training views, and each fits
+#                    the other's render; CoR-GS's pseudo-view co-regularization, prior-free)
 #   best-iall        best from every flow point (no seeded thinning: the same init for
 #                    every seed)
 #   best-sfm         best from 3dgs's init (COLMAP's points triangulated from the training
@@ -273,6 +276,9 @@ NEEDLE_GRID ?= 1 10
 $(foreach w,$(NEEDLE_GRID),$(eval $(call best_row,best-nd$(w),--lambda-needle $(w))))
 # best-rbg: best with the background drawn per step (train --random-bg 1)
 $(eval $(call best_row,best-rbg,--random-bg 1))
+# best-co: best trained beside a second model (train --lambda-co 1: CoR-GS's pseudo-view
+# co-regularization, the pseudo views at half size from iteration 500)
+$(eval $(call best_row,best-co,--lambda-co 1))
 RAY_GRID ?= 1 10
 $(foreach w,$(RAY_GRID),$(eval $(call best_row,best-ry$(w),--lambda-ray $(w))))
 MV_GRID ?= 05 20 50

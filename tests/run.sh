@@ -956,11 +956,43 @@ if [ -d "$DATA/colmap/beer" ] && command -v colmap > /dev/null; then
 else skip "COLMAP beer undistortion import (needs ../shared/data/colmap/beer and colmap)"; fi
 
 }
+SEC_TITLES[24]="pseudo-view co-regularization (train --lambda-co): the pair's checkpoints, kill -9 and resume, its effect"
+sec_24() {
+section "pseudo-view co-regularization (train --lambda-co): the pair's checkpoints, kill -9 and resume, its effect"
+rm -f "$T"/co*.ckpt*
+co_train() { $BIN/train --scene "$T/s.scene" --iters 200 --threads "$THREADS" --seed 3 --densify-from 100 --co-from 50 "$@"; }
+if co_train --out "$T/co.ckpt" --lambda-co 1 --quiet > "$T/co.json" 2> "$T/e.txt" && [ -f "$T/co.ckpt" ] && [ -f "$T/co.ckpt.co" ] && \
+   ! cmp -s "$T/co.ckpt" "$T/co.ckpt.co" && grep -q '"seed": 1073741827' "$T/co.json" && \
+   [ "$($PY -c "import json; c = json.load(open('$T/co.json'))['co']; print(c['steps'] + c['skipped'], c['partner']['steps'] + c['partner']['skipped'])")" = "150 150" ]; then
+    ok "a run writes its model and its partner's (OUT.co, seed 3 xor 2^30), a pseudo term in each of the 150 steps after --co-from 50 ($($PY -c "import json; print(json.load(open('$T/co.json'))['co']['steps'])") applied)"
+else bad "train --lambda-co: $(cat "$T/co.json" "$T/e.txt")"; fi
+co_train --out "$T/cok.ckpt" --lambda-co 1 --save-every 20 --quiet > /dev/null 2>&1 &
+kp=$!
+for i in $(seq 1 200); do [ -f "$T/cok.ckpt" ] && break; sleep 0.05; done
+sleep 0.$((RANDOM % 5 + 1)); kill -9 $kp 2> /dev/null; wait $kp 2> /dev/null
+rm -f "$T"/cok.ckpt*.tmp.*
+if co_train --out "$T/cok.ckpt" --resume "$T/cok.ckpt" --lambda-co 1 --save-every 20 > "$T/cok.json" 2> "$T/cok.err" && \
+   grep -q 'from iteration [1-9][0-9]* to 200' "$T/cok.err" && ! grep -q 'from iteration 200 ' "$T/cok.err" && \
+   cmp -s "$T/co.ckpt" "$T/cok.ckpt" && cmp -s "$T/co.ckpt.co" "$T/cok.ckpt.co"; then
+    ok "kill -9 at a random moment, --resume: both checkpoints == the straight run's (bit-identical; resumed $(grep -o 'from iteration [0-9]*' "$T/cok.err" | head -1))"
+else bad "the pair after kill -9 and --resume: $(cat "$T/cok.json" "$T/cok.err" | head -5)"; fi
+co_train --out "$T/co0.ckpt" --lambda-co 0.000001 --quiet > "$T/co0.json" 2>&1
+d1=$($PY -c "import json; print(json.load(open('$T/co.json'))['co']['last100_mean'])")
+d0=$($PY -c "import json; print(json.load(open('$T/co0.json'))['co']['last100_mean'])")
+$PY -c "import sys; sys.exit(not (float('$d1') < 0.8 * float('$d0')))" && \
+    ok "the pair's disagreement on the pseudo views (last 100 iterations): $d1 at weight 1, $d0 at 1e-6" || \
+    bad "the co-regularization does not lower the pair's disagreement ($d1 at weight 1, $d0 at 1e-6)"
+cp "$T/co.ckpt" "$T/coa.ckpt"
+rm -f "$T/coa.ckpt.co"
+co_train --out "$T/coa.ckpt" --resume "$T/coa.ckpt" --lambda-co 1 --iters 210 --quiet > "$T/coa.json" 2> "$T/e.txt" && bad "--resume without the partner checkpoint ran" || \
+    { grep -q 'partner checkpoint' "$T/e.txt" && ok "--resume without OUT.co fails and names it" || bad "--resume without OUT.co: $(cat "$T/e.txt")"; }
+
+}
 # The sections in order, or with a PATTERN (tests/run.sh PATTERN, make test T=PATTERN) those
 # whose title matches it (grep -iE), each after the sections whose files and state it
 # builds on (SEC_NEEDS: the synthetic scene and checkpoint of 9, the LLFF copy of 15, ...)
 SEC_NEEDS=([10]="9" [11]="9" [12]="9" [13]="9" [14]="9 13" [15]="9" [16]="15" [17]="9 10 15" [18]="9 15"
-           [19]="9 13 15" [20]="9" [21]="15" [22]="9 19")
+           [19]="9 13 15" [20]="9" [21]="15" [22]="9 19" [24]="9")
 PATTERN=${1:-}
 declare -A sec_done
 run_section() {

@@ -1,5 +1,6 @@
 /* scene.c - scene file, the sparse-view split, cameras and the scene extent. */
 #include "scene.h"
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -142,6 +143,33 @@ Cam scene_cam(const SceneImage *im) {
     for (int k = 0; k < 9; k++) c.R[k] = (real)im->R[k];
     for (int k = 0; k < 3; k++) c.t[k] = (real)im->t[k];
     cam_finish(&c);
+    return c;
+}
+
+SceneImage scene_cam_between(const SceneImage *a, const SceneImage *b, double t) {
+    SceneImage c = *a;
+    double qa[4], qb[4], q[4], R[9];
+    R_to_quat(a->R, qa);
+    R_to_quat(b->R, qb);
+    double dot = qa[0] * qb[0] + qa[1] * qb[1] + qa[2] * qb[2] + qa[3] * qb[3];
+    if (dot < 0) { for (int k = 0; k < 4; k++) qb[k] = -qb[k]; dot = -dot; }
+    double wa = 1 - t, wb = t;
+    if (dot < 0.9995) {
+        double th = acos(dot), s = sin(th);
+        wa = sin((1 - t) * th) / s; wb = sin(t * th) / s;
+    }
+    double nn = 0;
+    for (int k = 0; k < 4; k++) { q[k] = wa * qa[k] + wb * qb[k]; nn += q[k] * q[k]; }
+    for (int k = 0; k < 4; k++) q[k] /= sqrt(nn);
+    quat_to_R(q, R);
+    double ca[3], cb[3], C[3];
+    for (int k = 0; k < 3; k++) {
+        ca[k] = -(a->R[k] * a->t[0] + a->R[3 + k] * a->t[1] + a->R[6 + k] * a->t[2]);
+        cb[k] = -(b->R[k] * b->t[0] + b->R[3 + k] * b->t[1] + b->R[6 + k] * b->t[2]);
+        C[k] = (1 - t) * ca[k] + t * cb[k];
+    }
+    memcpy(c.R, R, sizeof R);
+    for (int i = 0; i < 3; i++) c.t[i] = -(R[3 * i] * C[0] + R[3 * i + 1] * C[1] + R[3 * i + 2] * C[2]);
     return c;
 }
 

@@ -40,6 +40,9 @@ int split_views(int n, int views, int *split);
 int scene_apply_split(Scene *s, int views);
 
 Cam scene_cam(const SceneImage *im);
+/* the camera between a and b at t in [0, 1] (a's intrinsics and size): slerp of the rotation,
+ * lerp of the centre */
+SceneImage scene_cam_between(const SceneImage *a, const SceneImage *b, double t);
 /* 1.1 x max distance of the training camera centres from their mean (reference extent) */
 double scene_extent(const Scene *s);
 int scene_count(const Scene *s, int split);

@@ -50,6 +50,12 @@ typedef struct {
     /* coarse-to-fine: iterations < coarse_until render and fit the training views at
      * 1/coarse_factor of their size (box-filtered targets; 0: off) */
     int coarse_until, coarse_factor;
+    /* pseudo-view co-regularization (CoR-GS): a second model trained beside this one, and
+     * from iteration co_from on, each step's loss + lambda_co x the photometric loss of each
+     * model's render of a camera between two training views against the other's, at
+     * 1/co_factor of the size (0: off; train.h, trainer_run) */
+    double lambda_co;
+    int co_from, co_factor;
     /* the Gaussian budget (budget.h); budget 0 = off */
     int budget, budget_every, budget_from;
     double budget_free;

@@ -6,34 +6,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* camera between training cameras a and b at t: slerp of the rotation, lerp of the centre */
-static SceneImage interp_cam(const SceneImage *a, const SceneImage *b, double t) {
-    SceneImage c = *a;
-    double qa[4], qb[4], q[4], R[9];
-    R_to_quat(a->R, qa);
-    R_to_quat(b->R, qb);
-    double dot = qa[0] * qb[0] + qa[1] * qb[1] + qa[2] * qb[2] + qa[3] * qb[3];
-    if (dot < 0) { for (int k = 0; k < 4; k++) qb[k] = -qb[k]; dot = -dot; }
-    double wa = 1 - t, wb = t;
-    if (dot < 0.9995) {
-        double th = acos(dot), s = sin(th);
-        wa = sin((1 - t) * th) / s; wb = sin(t * th) / s;
-    }
-    double nn = 0;
-    for (int k = 0; k < 4; k++) { q[k] = wa * qa[k] + wb * qb[k]; nn += q[k] * q[k]; }
-    for (int k = 0; k < 4; k++) q[k] /= sqrt(nn);
-    quat_to_R(q, R);
-    double ca[3], cb[3], C[3];
-    for (int k = 0; k < 3; k++) {
-        ca[k] = -(a->R[k] * a->t[0] + a->R[3 + k] * a->t[1] + a->R[6 + k] * a->t[2]);
-        cb[k] = -(b->R[k] * b->t[0] + b->R[3 + k] * b->t[1] + b->R[6 + k] * b->t[2]);
-        C[k] = (1 - t) * ca[k] + t * cb[k];
-    }
-    memcpy(c.R, R, sizeof R);
-    for (int i = 0; i < 3; i++) c.t[i] = -(R[3 * i] * C[0] + R[3 * i + 1] * C[1] + R[3 * i + 2] * C[2]);
-    return c;
-}
-
 /* the search for c*: the render scratch, and the best candidate so far */
 typedef struct {
     RenderCtx *rc;
@@ -49,10 +21,10 @@ typedef struct {
     real *best_alpha, *best_depth;
 } HoleSearch;
 
-/* renders the camera at t on training pair pr (interp_cam) and keeps it as c* when it has
+/* renders the camera at t on training pair pr (scene_cam_between) and keeps it as c* when it has
  * the most pixels of alpha < tau_alpha so far, and at most max_holes */
 static int hole_candidate(HoleSearch *h, int pr, double t, size_t max_holes, TopoReport *rep) {
-    SceneImage ci = interp_cam(&h->s->img[h->tr[pr]], &h->s->img[h->tr[pr + 1]], t);
+    SceneImage ci = scene_cam_between(&h->s->img[h->tr[pr]], &h->s->img[h->tr[pr + 1]], t);
     ci.w = h->i0->w; ci.h = h->i0->h; ci.fx = h->i0->fx; ci.fy = h->i0->fy; ci.cx = h->i0->cx; ci.cy = h->i0->cy;
     Cam cam = scene_cam(&ci);
     const real bg[3] = {0, 0, 0};

@@ -94,6 +94,9 @@ const OptDef train_optdefs[] = {
     {"lambda_spread", 'd', O(opt.lambda_spread), 0, 0, 1000, "depth spread regularizer weight: lambda x the mean over the training render's pixels of A cv^2, the squared coefficient of variation of the blended Gaussians' depths along each ray (their weighted variance over their mean squared) times the ray's alpha (0: off)", 1},
     {"coarse_until", 'i', O(opt.coarse_until), 0, 0, 1e8, "coarse-to-fine: iterations before this render and fit the training views at 1/coarse_factor of their size, against box-filtered targets (0: off)", 1},
     {"coarse_factor", 'i', O(opt.coarse_factor), 2, 2, 8, "with --coarse-until: the training views' size divisor in the coarse iterations", 1},
+    {"lambda_co", 'd', O(opt.lambda_co), 0, 0, 1000, "pseudo-view co-regularization weight (CoR-GS): a second model (seed xor 2^30, checkpoint OUT.co) trains beside this one, and each step adds lambda x the photometric loss of each model's render of a camera between two consecutive training views against the other model's render (0: off)", 1},
+    {"co_from", 'i', O(opt.co_from), 500, 0, 1e8, "with --lambda-co: the co-regularization in iterations after this", 1},
+    {"co_factor", 'i', O(opt.co_factor), 2, 1, 8, "with --lambda-co: the pseudo views render at 1/this of the training views' size", 1},
     {"topo_extrap", 'd', O(topo.extrap), 0, 0, 10, "hole cameras also beyond the first and the last training camera, up to this many times the end pair's spacing (0: between them only, the paper)", 1},
 };
 #undef O

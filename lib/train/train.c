@@ -272,6 +272,11 @@ static int trainer_common(Trainer *t, const char *scene_path, int threads) {
     if ((t->o.opt.lambda_depth > 0 || t->o.opt.lambda_warp > 0) && depth_targets(t) < 0) return -1;
     if (t->o.opt.lambda_mv > 0 && mv_setup(t) < 0) return -1;
     render_ctx_init(&t->rc, t->threads);
+    if (t->o.opt.lambda_co > 0) {
+        if (t->o.opt.coarse_until > 0) return tg_err("--lambda-co: not with --coarse-until");
+        if (!(t->co_render = tg_alloc(n)) || !(t->co_d = tg_alloc(n)) || !(t->co_mu = tg_alloc(n)) || !(t->co_e2 = tg_alloc(n))) return -1;
+        render_ctx_init(&t->rcp, t->threads);
+    }
     return 0;
 }
 
@@ -637,6 +642,9 @@ static int all_finite(size_t n, const float *x, int threads) {
     return !bad;
 }
 
+/* the pseudo views' background: the evaluation's (--white-bg), for both models */
+static real co_bg(const TrainOpts *o) { return o->opt.white_bg ? 1 : 0; }
+
 /* the render backward (+ the opacity entropy's gradient). Adam is fused into it (optim.h:
  * bit-identical, and the gradients never go through memory) in the plain steps: a finite
  * loss, no other gradient to add but the entropy's (the fused sink adds it per row), and
@@ -650,7 +658,8 @@ static int step_backward(Trainer *t, Step *s) {
     const double ent_w = ent && t->gs.n > 0 ? (double)(real)o->opt.lambda_opacity / t->gs.n : 0;
     if (ent) s->loss += t->report ? opacity_entropy(t->gs.n, t->gs.p[P_OPAC], (real)o->opt.lambda_opacity, NULL, t->threads)
                                   : all_finite((size_t)t->gs.n, t->gs.p[P_OPAC], t->threads) ? 0 : NAN;
-    s->fused = t->fuse_adam && isfinite(s->loss) && !s->densify_now && !reset_due(o, it) && !s->warp && !(o->opt.lambda_needle > 0) && !(o->opt.lambda_ray > 0);
+    s->fused = t->fuse_adam && isfinite(s->loss) && !s->densify_now && !reset_due(o, it) && !s->warp && !(o->opt.lambda_needle > 0) && !(o->opt.lambda_ray > 0)
+            && !t->co_on;
     s->lr = (AdamLr){{0}, 0, {0}};
     step_lr(t, it, &s->lr);
     s->is = (InjectSink){{inject_sink_fn}, &s->as, t->gs.n};
@@ -669,6 +678,21 @@ static int step_backward(Trainer *t, Step *s) {
         gv.mean2d = NULL;   /* densification counts the training views' screen gradients only */
         if (render_backward(&t->rcv, &s->gin, &s->vcam, s->bg, t->d_vrender, NULL, &gv) < 0) return -1;
         t->t_warp += tg_now() - tw;
+    }
+    if (t->co_on) {   /* the pseudo view's gradients, from the render co_pseudo made of this model */
+        double tc = tg_now();
+        t->co_on = 0;
+        if (t->gs.n == t->co_n && t->gs.sh_degree == t->co_deg) {
+            GaussGrad gv = gg;
+            gv.mean2d = NULL;
+            GaussIn gin = gs_view(&t->gs);
+            const real bg[3] = {co_bg(o), co_bg(o), co_bg(o)};
+            if (render_backward(&t->rcp, &gin, &t->co_cam, bg, t->co_d, NULL, &gv) < 0) return -1;
+            s->loss += t->co_loss;
+            t->co_steps++;
+        } else
+            t->co_skipped++;   /* the step removed Gaussians or raised the SH degree since the render */
+        t->t_co += tg_now() - tc;
     }
     DepthTerm dt = {t->zgD, t->zgA, t->zgS};   /* zgS: NULL without the spread regularizer */
     if (render_backward(&t->rc, &s->gin, &s->cam, s->bg, t->d_render, s->zterm ? &dt : NULL, &gg) < 0) return -1;
@@ -933,19 +957,117 @@ OpacityStats trainer_opacity_stats(const Trainer *t) {
     return s;
 }
 
+/* --lambda-co: the pseudo view of iteration it, the same for both models: a camera at u in
+ * [0, 1) between consecutive training views k and k + 1 (scene_cam_between), k and u drawn
+ * from (seed, it), at 1/co_factor of the size */
+static Cam co_camera(const Trainer *t, int it) {
+    const uint64_t z = mix64(seed_it_key(&t->o, it) * 0x94D049BB133111EBULL + 0xC0C0C0C0ULL);
+    const int k = (int)((z >> 32) % (uint64_t)(t->n_train - 1));
+    const double u = (double)(z & 0xFFFFFFFFULL) / 4294967296.0;
+    SceneImage m = scene_cam_between(&t->scene.img[t->train_idx[k]], &t->scene.img[t->train_idx[k + 1]], u);
+    return cam_scaled(scene_cam(&m), t->o.opt.co_factor);
+}
+
+/* before the step of iteration iter + 1 of both models: each renders the pseudo view (its
+ * render state kept in rcp for its backward), and each one's term is lambda_co x the
+ * photometric loss of its render against the other's (a constant target) */
+static int co_pseudo(Trainer *a) {
+    Trainer *m[2] = {a, a->partner};
+    const int it = a->iter + 1;
+    if (m[1]->iter != a->iter) return tg_err("--lambda-co: the partner is at iteration %d, this model at %d", m[1]->iter, a->iter);
+    if (it <= a->o.opt.co_from) return 0;
+    const double tc = tg_now();
+    const Cam cam = co_camera(a, it);
+    const real bg[3] = {co_bg(&a->o), co_bg(&a->o), co_bg(&a->o)};
+    for (int k = 0; k < 2; k++) {
+        GaussIn gin = gs_view(&m[k]->gs);
+        RenderOut out = {m[k]->co_render, NULL, NULL, NULL, NULL};
+        if (render_forward(&m[k]->rcp, &gin, &cam, bg, &out) < 0) return -1;
+    }
+    const size_t n = (size_t)3 * cam.w * cam.h;
+    for (int k = 0; k < 2; k++) {
+        Trainer *x = m[k];
+        const real w = (real)x->o.opt.lambda_co;
+        double l1, ssim;
+        x->lc.w = cam.w; x->lc.h = cam.h;
+        ssim_target_stats(&x->lc, m[1 - k]->co_render, x->co_mu, x->co_e2);
+        double l = photometric_loss(&x->lc, x->co_render, m[1 - k]->co_render, x->co_mu, x->co_e2, (real)x->o.opt.lambda_dssim,
+                                    x->co_d, &l1, &ssim);
+        for (size_t i = 0; i < n; i++) x->co_d[i] *= w;
+        x->co_loss = w * l;
+        if (it > x->o.opt.iters - 100) { x->co_tail += l; x->co_tail_n++; }
+        x->co_cam = cam;
+        x->co_n = x->gs.n;
+        x->co_deg = x->gs.sh_degree;
+        x->co_on = 1;
+    }
+    a->t_co += tg_now() - tc;
+    return 0;
+}
+
+int co_partner_seed(int seed) { return seed ^ 0x40000000; }
+
+void co_partner_path(const char *ckpt, char *out) { snprintf(out, 4096, "%s.co", ckpt); }
+
+int trainer_co_open(Trainer *t, Trainer *p, const char *scene_path, const char *resume, const char *override, int threads) {
+    if (!(t->o.opt.lambda_co > 0)) return tg_err("--lambda-co is 0: no partner");
+    int rc;
+    if (resume) {
+        char pp[4096], pn[4104];
+        co_partner_path(resume, pp);
+        snprintf(pn, sizeof pn, "%s.new", pp);
+        /* a partner written (.new) just before t's checkpoint, whose move the kill prevented */
+        rc = trainer_resume(p, scene_path, pn, override, threads);
+        if (rc == 0 && p->iter != t->iter) rc = -1;
+        if (rc < 0) trainer_free(p);
+        if (rc < 0) rc = trainer_resume(p, scene_path, pp, override, threads);
+        if (rc == 0 && p->iter != t->iter) {
+            trainer_free(p);
+            return tg_err("'%s' is at iteration %d, '%s' at %d: not a pair", pp, p->iter, resume, t->iter);
+        }
+        if (rc < 0) return tg_err("--lambda-co: the partner checkpoint '%s': %s", pp, tg_errmsg());
+    } else {
+        TrainOpts o = t->o;
+        o.opt.seed = co_partner_seed(t->o.opt.seed);
+        rc = trainer_init(p, scene_path, &o, threads);
+        if (rc < 0) return -1;
+    }
+    p->o.opt.seed = co_partner_seed(t->o.opt.seed);   /* whatever an override said */
+    p->fuse_adam = t->fuse_adam;
+    t->partner = p;
+    return 0;
+}
+
+/* the pair's checkpoints at one iteration (co_partner_path) */
+static int save_pair(Trainer *t, const char *out) {
+    if (!t->partner) return trainer_save(t, out);
+    char pp[4096], pn[4104];
+    co_partner_path(out, pp);
+    snprintf(pn, sizeof pn, "%s.new", pp);
+    if (trainer_save(t->partner, pn) < 0 || trainer_save(t, out) < 0) return -1;
+    return rename(pn, pp) == 0 ? 0 : tg_err("cannot move '%s' to '%s'", pn, pp);
+}
+
 int trainer_run(Trainer *t, const char *out, int save_every, volatile int *stop) {
     double start = tg_now(), last = start, saving = 0;
     int first = t->iter;
     while (t->iter < t->o.opt.iters) {
         if (stop && *stop) {
-            if (out && trainer_save(t, out) < 0) return -1;
+            if (out && save_pair(t, out) < 0) return -1;
             return 1;
         }
         const int next = t->iter + 1, print = t->verbose && (tg_now() - last > 2 || next == t->o.opt.iters || next % 1000 == 0);
         t->report = print || next == t->o.opt.iters || next % 100 == 0;
+        if (t->partner && co_pseudo(t) < 0) return -1;
         int rc = trainer_step(t);
         t->report = 1;
         if (rc < 0) return -1;
+        if (t->partner) {
+            t->partner->report = next == t->o.opt.iters || next % 100 == 0;
+            rc = trainer_step(t->partner);
+            t->partner->report = 1;
+            if (rc < 0) return -1;
+        }
         double now = tg_now();
         if (print) {
             double ips = (t->iter - first) / (now - start);
@@ -955,14 +1077,17 @@ int trainer_run(Trainer *t, const char *out, int save_every, volatile int *stop)
             last = now;
         }
         if (out && save_every > 0 && t->iter % save_every == 0 && t->iter < t->o.opt.iters)
-            if (trainer_save(t, out) < 0) return -1;
+            if (save_pair(t, out) < 0) return -1;
         if (t->snap_dir && save_every > 0 && t->iter % save_every == 0 && snapshot(t, tg_now() - start - saving) < 0) return -1;
         saving = t->snap_dir ? saving + (tg_now() - now) : saving;
     }
-    return out ? trainer_save(t, out) : 0;
+    return out ? save_pair(t, out) : 0;
 }
 
 void trainer_free(Trainer *t) {
+    if (t->partner) { trainer_free(t->partner); free(t->partner); }
+    tg_free(t->co_render); tg_free(t->co_d); tg_free(t->co_mu); tg_free(t->co_e2);
+    render_ctx_free(&t->rcp);
     for (int k = 0; t->img && k < t->n_train; k++) {
         tg_free(t->img[k].rgb); tg_free(t->img[k].mu); tg_free(t->img[k].e2); free(t->img[k].lab); tg_free(t->img[k].ztgt);
     }

@@ -18,7 +18,7 @@ typedef struct {
     float *ztgt;                /* [h,w] the depth loss's target (0: none) when it or the warp loss is on */
 } TrainImage;
 
-typedef struct {
+typedef struct Trainer {
     TrainOpts o;
     Scene scene;
     char scene_id[9];
@@ -95,6 +95,20 @@ typedef struct {
     double srb_rare_share, srb_boundary_share;   /* of the training pixels (SRB loss on) */
     long score_kept;            /* transparent Gaussians kept by the survival score, this process */
     FILE *events;               /* trainer_events_open, or NULL */
+    /* --lambda-co (trainer_co_open): the partner model, stepped by trainer_run after this one,
+     * and this step's pseudo view: both models render it before their steps (render
+     * state in rcp), and each one's backward adds the pseudo view's gradient */
+    struct Trainer *partner;
+    RenderCtx rcp;
+    float *co_render, *co_d;    /* [3,h,w] at the pseudo views' size: the render, dL/d(render) */
+    float *co_mu, *co_e2;       /* the partner's render as the target: its SSIM statistics */
+    Cam co_cam;
+    int co_on, co_n, co_deg;    /* a pseudo term this step; the Gaussian count and SH degree it rendered */
+    double co_loss;             /* its weighted loss */
+    long co_steps, co_skipped;  /* steps with the term; pseudo renders whose step changed the model first */
+    double t_co;                /* its forwards, losses and backwards */
+    double co_tail;             /* the sum of its unweighted loss in the last 100 iterations */
+    long co_tail_n;
 } Trainer;
 
 typedef struct { int n; double near0, near1; } OpacityStats;   /* fractions with opacity < 0.05, > 0.95 */
@@ -112,7 +126,17 @@ void trainer_set_hooks(Trainer *t, const TrainHooks *h);
 int trainer_init(Trainer *t, const char *scene_path, const TrainOpts *o, int threads);
 /* from a checkpoint (the options stored in it, then `override` lines applied) */
 int trainer_resume(Trainer *t, const char *scene_path, const char *ckpt, const char *override, int threads);
-/* run until o.iters; saves to `out` every save_every iterations and at the end */
+/* --lambda-co: the partner p of t, trained from the same scene with t's options and the seed
+ * co_partner_seed(seed); with `resume`, from the checkpoint co_partner_path(resume) written
+ * beside t's (it must be at t's iteration). t then owns p (trainer_free frees it). */
+int trainer_co_open(Trainer *t, Trainer *p, const char *scene_path, const char *resume, const char *override, int threads);
+int co_partner_seed(int seed);
+/* OUT.co: the partner's checkpoint beside t's (written first as OUT.co.new, then moved once
+ * t's is written, so a kill between the two leaves a pair at one iteration); out has room
+ * for 4096 bytes */
+void co_partner_path(const char *ckpt, char *out);
+/* run until o.iters (with a partner, both); saves to `out` every save_every iterations and
+ * at the end */
 int trainer_run(Trainer *t, const char *out, int save_every, volatile int *stop);
 int trainer_save(Trainer *t, const char *path);
 /* train --events FILE: one JSON line per prior event (a topology cycle, the end of a cycle's
