@@ -966,7 +966,8 @@ if co_train --out "$T/co.ckpt" --lambda-co 1 --quiet > "$T/co.json" 2> "$T/e.txt
    [ "$($PY -c "import json; c = json.load(open('$T/co.json'))['co']; print(c['steps'] + c['skipped'], c['partner']['steps'] + c['partner']['skipped'])")" = "150 150" ]; then
     ok "a run writes its model and its partner's (OUT.co, seed 3 xor 2^30), a pseudo term in each of the 150 steps after --co-from 50 ($($PY -c "import json; print(json.load(open('$T/co.json'))['co']['steps'])") applied)"
 else bad "train --lambda-co: $(cat "$T/co.json" "$T/e.txt")"; fi
-co_train --out "$T/cok.ckpt" --lambda-co 1 --save-every 20 --quiet > /dev/null 2>&1 &
+# the train process itself in the background (a function would put a subshell between: kill -9 would miss train)
+$BIN/train --scene "$T/s.scene" --iters 200 --threads "$THREADS" --seed 3 --densify-from 100 --co-from 50 --out "$T/cok.ckpt" --lambda-co 1 --save-every 20 --quiet > /dev/null 2>&1 &
 kp=$!
 for i in $(seq 1 200); do [ -f "$T/cok.ckpt" ] && break; sleep 0.05; done
 sleep 0.$((RANDOM % 5 + 1)); kill -9 $kp 2> /dev/null; wait $kp 2> /dev/null
@@ -976,11 +977,12 @@ if co_train --out "$T/cok.ckpt" --resume "$T/cok.ckpt" --lambda-co 1 --save-ever
    cmp -s "$T/co.ckpt" "$T/cok.ckpt" && cmp -s "$T/co.ckpt.co" "$T/cok.ckpt.co"; then
     ok "kill -9 at a random moment, --resume: both checkpoints == the straight run's (bit-identical; resumed $(grep -o 'from iteration [0-9]*' "$T/cok.err" | head -1))"
 else bad "the pair after kill -9 and --resume: $(cat "$T/cok.json" "$T/cok.err" | head -5)"; fi
-co_train --out "$T/co0.ckpt" --lambda-co 0.000001 --quiet > "$T/co0.json" 2>&1
-d1=$($PY -c "import json; print(json.load(open('$T/co.json'))['co']['last100_mean'])")
+co_train --out "$T/co1.ckpt" --lambda-co 1 --iters 300 --quiet > "$T/co1.json" 2>&1
+co_train --out "$T/co0.ckpt" --lambda-co 0.000001 --iters 300 --quiet > "$T/co0.json" 2>&1
+d1=$($PY -c "import json; print(json.load(open('$T/co1.json'))['co']['last100_mean'])")
 d0=$($PY -c "import json; print(json.load(open('$T/co0.json'))['co']['last100_mean'])")
 $PY -c "import sys; sys.exit(not (float('$d1') < 0.8 * float('$d0')))" && \
-    ok "the pair's disagreement on the pseudo views (last 100 iterations): $d1 at weight 1, $d0 at 1e-6" || \
+    ok "the pair's disagreement on the pseudo views (iterations 201-300): $d1 at weight 1, $d0 at 1e-6" || \
     bad "the co-regularization does not lower the pair's disagreement ($d1 at weight 1, $d0 at 1e-6)"
 cp "$T/co.ckpt" "$T/coa.ckpt"
 rm -f "$T/coa.ckpt.co"
