@@ -71,6 +71,8 @@
 #   best-co          best with a second model trained beside it (train --lambda-co: each
 #                    step, both render a camera between two training views, and each fits
 #                    the other's render; CoR-GS's pseudo-view co-regularization, prior-free)
+#   best-co-s<S>     best-co with the pseudo views at a training view moved in its image
+#                    plane by up to S/10 scene extents (train --co-spread), beyond the cameras
 #   best-iall        best from every flow point (no seeded thinning: the same init for
 #                    every seed)
 #   best-sfm         best from 3dgs's init (COLMAP's points triangulated from the training
@@ -279,6 +281,11 @@ $(eval $(call best_row,best-rbg,--random-bg 1))
 # best-co: best trained beside a second model (train --lambda-co 1: CoR-GS's pseudo-view
 # co-regularization, the pseudo views at half size from iteration 500)
 $(eval $(call best_row,best-co,--lambda-co 1))
+# best-co-s<S>: best-co with the pseudo views off the training views (train --co-spread S/10:
+# a training view moved in its image plane by up to S/10 scene extents), where fern's
+# validation frames lie, beyond the three training cameras
+CO_SPREAD ?= 25
+$(foreach n,$(CO_SPREAD),$(eval $(call best_row,best-co-s$(n),--lambda-co 1 --co-spread $(shell awk 'BEGIN { print $(n) / 10 }'))))
 RAY_GRID ?= 1 10
 $(foreach w,$(RAY_GRID),$(eval $(call best_row,best-ry$(w),--lambda-ray $(w))))
 MV_GRID ?= 05 20 50

@@ -56,6 +56,7 @@ typedef struct {
      * 1/co_factor of the size (0: off; train.h, trainer_run) */
     double lambda_co;
     int co_from, co_factor;
+    double co_spread;           /* > 0: pseudo views off the training views, in their image planes (train.c, co_camera) */
     /* the Gaussian budget (budget.h); budget 0 = off */
     int budget, budget_every, budget_from;
     double budget_free;

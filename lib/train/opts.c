@@ -97,6 +97,7 @@ const OptDef train_optdefs[] = {
     {"lambda_co", 'd', O(opt.lambda_co), 0, 0, 1000, "pseudo-view co-regularization weight (CoR-GS): a second model (seed xor 2^30, checkpoint OUT.co) trains beside this one, and each step adds lambda x the photometric loss of each model's render of a camera between two consecutive training views against the other model's render (0: off)", 1},
     {"co_from", 'i', O(opt.co_from), 500, 0, 1e8, "with --lambda-co: the co-regularization in iterations after this", 1},
     {"co_factor", 'i', O(opt.co_factor), 2, 1, 8, "with --lambda-co: the pseudo views render at 1/this of the training views' size", 1},
+    {"co_spread", 'd', O(opt.co_spread), 0, 0, 20, "with --lambda-co: 0 puts the pseudo views between consecutive training views; S > 0 at a training view's rotation with its centre moved in that view's image plane by up to S scene extents (uniform over the disc), so they reach the frames beyond the training cameras", 1},
     {"topo_extrap", 'd', O(topo.extrap), 0, 0, 10, "hole cameras also beyond the first and the last training camera, up to this many times the end pair's spacing (0: between them only, the paper)", 1},
 };
 #undef O
