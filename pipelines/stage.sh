@@ -57,6 +57,17 @@ elapsed() { awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN { printf "%.2f", b - a }
 hb=$!
 setsid /usr/bin/time -f '%e %M' -o "$rundir/.time.$name" "$@" > "$rundir/$name.json" 2>> "$rundir/log.txt" &
 pid=$!
+# setsid gives the tool a session, so (autogroup scheduling) a scheduling group, of its own:
+# it takes this script's group's nice, so that a lane lowered with `echo 19 > /proc/PID/autogroup`
+# stays lowered in its tools
+ag=$(cat /proc/$$/autogroup 2>/dev/null || true)
+if [ -n "$ag" ] && [ "${ag##* nice }" != 0 ]; then
+    for _ in $(seq 50); do   # once the tool's setsid has made its group (the fork races it)
+        g=$(cat "/proc/$pid/autogroup" 2>/dev/null) || break
+        [ "${g%% *}" != "${ag%% *}" ] && { echo "${ag##* nice }" > "/proc/$pid/autogroup" 2>/dev/null; break; }
+        sleep 0.02
+    done
+fi
 while kill -0 "$pid" 2>/dev/null; do wait "$pid"; done   # wait again after a trapped signal
 wait "$pid"; rc=$?                                        # the exit status, kept by bash
 secs=$(elapsed)

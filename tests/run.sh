@@ -810,6 +810,13 @@ lost=$(head -1 "$T/sl/stages.jsonl" 2>/dev/null); lsecs=$(echo "$lost" | grep -o
   awk -v s="${lsecs:-0}" 'BEGIN { exit !(s >= 0.5 && s <= 2.0) }' && [ ! -e "$T/sl/.alive.train" ] && \
   ok "stage.sh: an attempt killed with its tool (SIGKILL, as when the machine stops) is recorded by the next one ($lost)" \
   || bad "stage.sh lost attempt: rc $slrc, stages $(cat "$T/sl/stages.jsonl" 2>/dev/null | tr '\n' ' ')"
+# a lane lowered with its autogroup's nice keeps it in its tools (each runs in a session, so
+# an autogroup, of its own)
+mkdir -p "$T/ag"
+setsid bash -c 'echo 7 > /proc/$$/autogroup && bash pipelines/stage.sh "$1" probe "$1/out" -- bash -c "sleep 0.5; cat /proc/self/autogroup > $1/out"' _ "$T/ag" > /dev/null 2>&1
+if [ ! -e /proc/self/autogroup ]; then skip "stage.sh and autogroup nice (no /proc/self/autogroup here)"
+elif grep -q ' nice 7$' "$T/ag/out" 2>/dev/null; then ok "stage.sh: the tool's scheduling group takes the lane's autogroup nice ($(cat "$T/ag/out"))"
+else bad "stage.sh: a lane at autogroup nice 7 runs its tool at '$(cat "$T/ag/out" 2>/dev/null)'"; fi
 mkdir -p "$T/pd/llff" && cp -r "$T/llff" "$T/pd/llff/synth"
 P2=(-f pipelines/table2.mk DATA="$T/pd" OUT="$T/t2" RES="$T/t2res" BIN=$BIN THREADS="$THREADS" VIEWS=3 METHODS="3dgs tasgs" DOWNSAMPLE=1
     MODELS="$T/nomodels" IMPORT_3dgs="--init flow --init-points 3000" IMPORT_nexusgs="--init flow --init-points 3000"
@@ -862,7 +869,7 @@ if make -s "${P2[@]}" table2 > "$T/t2.txt" 2>&1 && [ -f "$T/t2res/table.md" ] &&
     rk=$rs && rm -rf "$rk"
     STAGE_HEARTBEAT=0.2 setsid make -s "${P4[@]}" "$rk/run.json" > /dev/null 2>&1 &
     kp=$!
-    for i in $(seq 1 1200); do [ -f "$rk/model.ckpt.partial" ] && break; sleep 0.05; done
+    for i in $(seq 1 6000); do [ -f "$rk/model.ckpt.partial" ] && break; sleep 0.05; done   # up to 5 minutes on a loaded machine
     { kill -9 -- -$kp; wait $kp; } 2> /dev/null; pkill -9 -f -- "$rk/"; sleep 0.3
     make -s "${P4[@]}" "$rk/run.json" > "$T/t2k.txt" 2>&1
     read -r ki kt kl ka < <(/usr/bin/python3 -c 'import json, sys; r = json.load(open(sys.argv[1]))
@@ -984,6 +991,10 @@ d0=$($PY -c "import json; print(json.load(open('$T/co0.json'))['co']['last100_me
 $PY -c "import sys; sys.exit(not (float('$d1') < 0.8 * float('$d0')))" && \
     ok "the pair's disagreement on the pseudo views (iterations 201-300): $d1 at weight 1, $d0 at 1e-6" || \
     bad "the co-regularization does not lower the pair's disagreement ($d1 at weight 1, $d0 at 1e-6)"
+if co_train --out "$T/cos.ckpt" --lambda-co 1 --co-spread 1 --quiet > "$T/cos.json" 2>&1 && ! cmp -s "$T/cos.ckpt" "$T/co.ckpt" && \
+   [ "$($PY -c "import json; print(json.load(open('$T/cos.json'))['co']['steps'])")" -gt 0 ]; then
+    ok "--co-spread 1 (pseudo views off the training views) trains the pair, to another model than the views between"
+else bad "--co-spread 1: $(cat "$T/cos.json")"; fi
 cp "$T/co.ckpt" "$T/coa.ckpt"
 rm -f "$T/coa.ckpt.co"
 co_train --out "$T/coa.ckpt" --resume "$T/coa.ckpt" --lambda-co 1 --iters 210 --quiet > "$T/coa.json" 2> "$T/e.txt" && bad "--resume without the partner checkpoint ran" || \
