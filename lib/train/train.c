@@ -1035,8 +1035,9 @@ int trainer_co_open(Trainer *t, Trainer *p, const char *scene_path, const char *
         if (rc < 0) trainer_free(p);
         if (rc < 0) rc = trainer_resume(p, scene_path, pp, override, threads);
         if (rc == 0 && p->iter != t->iter) {
+            const int pit = p->iter;
             trainer_free(p);
-            return tg_err("'%s' is at iteration %d, '%s' at %d: not a pair", pp, p->iter, resume, t->iter);
+            return tg_err("'%s' is at iteration %d, '%s' at %d: not a pair", pp, pit, resume, t->iter);
         }
         if (rc < 0) return tg_err("--lambda-co: the partner checkpoint '%s': %s", pp, tg_errmsg());
     } else {
