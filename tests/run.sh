@@ -866,11 +866,16 @@ if make -s "${P2[@]}" table2 > "$T/t2.txt" 2>&1 && [ -f "$T/t2res/table.md" ] &&
     # their notes record, and a checkpoint holds its scene file's CRC: so the Gaussians are
     # compared, as PLY.
     P4=("${P3[@]}" SAVE_EVERY=50)
-    rk=$rs && rm -rf "$rk"
-    STAGE_HEARTBEAT=0.2 setsid make -s "${P4[@]}" "$rk/run.json" > /dev/null 2>&1 &
-    kp=$!
-    for i in $(seq 1 6000); do [ -f "$rk/model.ckpt.partial" ] && break; sleep 0.05; done   # up to 5 minutes on a loaded machine
-    { kill -9 -- -$kp; wait $kp; } 2> /dev/null; pkill -9 -f -- "$rk/"; sleep 0.3
+    rk=$rs
+    for try in 1 2 3; do   # the kill must land inside the train (a fast machine may finish first): else again
+        rm -rf "$rk"
+        STAGE_HEARTBEAT=0.2 setsid make -s "${P4[@]}" "$rk/run.json" > /dev/null 2>&1 &
+        kp=$!
+        for i in $(seq 1 6000); do [ -f "$rk/model.ckpt.partial" ] && break; sleep 0.05; done   # up to 5 minutes on a loaded machine
+        { kill -9 -- -$kp; wait $kp; } 2> /dev/null; pkill -9 -f -- "$rk/"; sleep 0.3
+        [ -f "$rk/model.ckpt.partial" ] && [ ! -e "$rk/model.ckpt" ] && [ -e "$rk/.alive.train" ] && break
+        echo "     (try $try: the kill missed the train: partial $([ -f "$rk/model.ckpt.partial" ] && echo yes || echo no), model.ckpt $([ -e "$rk/model.ckpt" ] && echo yes || echo no), heartbeat $([ -e "$rk/.alive.train" ] && echo yes || echo no))"
+    done
     make -s "${P4[@]}" "$rk/run.json" > "$T/t2k.txt" 2>&1
     read -r ki kt kl ka < <(/usr/bin/python3 -c 'import json, sys; r = json.load(open(sys.argv[1]))
 print(r["iters"], r["train_iters_timed"], r["train_attempts_lost"], r["stages"]["train"]["attempts"])' "$rk/run.json" 2> /dev/null)
