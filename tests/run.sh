@@ -972,14 +972,15 @@ SEC_TITLES[24]="pseudo-view co-regularization (train --lambda-co): the pair's ch
 sec_24() {
 section "pseudo-view co-regularization (train --lambda-co): the pair's checkpoints, kill -9 and resume, its effect"
 rm -f "$T"/co*.ckpt*
-co_train() { $BIN/train --scene "$T/s.scene" --iters 200 --threads "$THREADS" --seed 3 --densify-from 100 --co-from 50 "$@"; }
+CO_ARGS=(--scene "$T/s.scene" --iters 200 --threads "$THREADS" --seed 3 --densify-from 100 --co-from 50)
+co_train() { $BIN/train "${CO_ARGS[@]}" "$@"; }
 if co_train --out "$T/co.ckpt" --lambda-co 1 --quiet > "$T/co.json" 2> "$T/e.txt" && [ -f "$T/co.ckpt" ] && [ -f "$T/co.ckpt.co" ] && \
    ! cmp -s "$T/co.ckpt" "$T/co.ckpt.co" && grep -q '"seed": 1073741827' "$T/co.json" && \
    [ "$($PY -c "import json; c = json.load(open('$T/co.json'))['co']; print(c['steps'] + c['skipped'], c['partner']['steps'] + c['partner']['skipped'])")" = "150 150" ]; then
     ok "a run writes its model and its partner's (OUT.co, seed 3 xor 2^30), a pseudo term in each of the 150 steps after --co-from 50 ($($PY -c "import json; print(json.load(open('$T/co.json'))['co']['steps'])") applied)"
 else bad "train --lambda-co: $(cat "$T/co.json" "$T/e.txt")"; fi
 # the train process itself in the background (a function would put a subshell between: kill -9 would miss train)
-$BIN/train --scene "$T/s.scene" --iters 200 --threads "$THREADS" --seed 3 --densify-from 100 --co-from 50 --out "$T/cok.ckpt" --lambda-co 1 --save-every 20 --quiet > /dev/null 2>&1 &
+$BIN/train "${CO_ARGS[@]}" --out "$T/cok.ckpt" --lambda-co 1 --save-every 20 --quiet > /dev/null 2>&1 &
 kp=$!
 for i in $(seq 1 200); do [ -f "$T/cok.ckpt" ] && break; sleep 0.05; done
 sleep 0.$((RANDOM % 5 + 1)); kill -9 $kp 2> /dev/null; wait $kp 2> /dev/null
