@@ -13,6 +13,24 @@ ok()   { echo "ok   $*"; pass=$((pass + 1)); }
 bad()  { echo "FAIL $*"; fail=$((fail + 1)); }
 skip() { echo "skip $*"; skip=$((skip + 1)); }
 json_num() { grep -o "\"$2\": [0-9]*" "$1" | grep -o '[0-9]*$' || echo 0; }   # json_num FILE KEY: an integer field
+# kill9_midrun FILE CMD...: runs CMD in the background and kills it with SIGKILL at a random
+# moment after FILE (its first save) appears; a fast machine may finish CMD first, so then
+# again (3 tries, the later ones without the random wait). Succeeds when the kill landed.
+kill9_midrun() {
+    local f=$1 try i kp rc; shift
+    for try in 1 2 3; do
+        rm -f "$f" "$f".* "$(dirname "$f")"/*.tmp.*
+        "$@" > /dev/null 2>&1 &
+        kp=$!
+        for i in $(seq 1 6000); do [ -f "$f" ] && break; sleep 0.01; done
+        [ $try = 1 ] && sleep 0.$((RANDOM % 3 + 1))
+        kill -9 $kp 2> /dev/null; wait $kp 2> /dev/null; rc=$?
+        rm -f "$(dirname "$f")"/*.tmp.*   # a write cut short leaves only its temporary file
+        [ $rc = 137 ] && return 0
+        echo "     (try $try: the run finished before the kill)"
+    done
+    return 1
+}
 run()  { local name=$1; shift; if "$@" > "$T/out.txt" 2>&1; then ok "$name"; else bad "$name"; sed 's/^/     /' "$T/out.txt" | tail -20; fi; }
 PY=/usr/bin/python3
 # section "TITLE": prints the previous section's wall time, then the title
@@ -433,13 +451,10 @@ p2=$($PY -c "import json;print(json.load(open('$T/m2.json'))['psnr'])" 2>/dev/nu
 SEC_TITLES[11]="crash safety: kill -9 during --save-every, SIGTERM"
 sec_11() {
 section "crash safety: kill -9 during --save-every, SIGTERM"
-rm -f "$T/k.ckpt" "$T/t.ckpt"
-$BIN/train --scene "$T/s.scene" --out "$T/k.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --save-every 25 --quiet > /dev/null 2>&1 &
-kp=$!
-for i in $(seq 1 100); do [ -f "$T/k.ckpt" ] && break; sleep 0.1; done
-sleep 0.$((RANDOM % 9 + 1)); kill -9 $kp 2> /dev/null; wait $kp 2> /dev/null
-ls "$T"/*.tmp.* > /dev/null 2>&1 && rm -f "$T"/*.tmp.*   # a write cut short leaves only its temporary file
-if $BIN/train --scene "$T/s.scene" --resume "$T/k.ckpt" --out "$T/k.ckpt" --iters 600 --threads "$THREADS" > "$T/k.json" 2> "$T/k.err"; then
+rm -f "$T/t.ckpt"
+if ! kill9_midrun "$T/k.ckpt" $BIN/train --scene "$T/s.scene" --out "$T/k.ckpt" --iters 600 --threads "$THREADS" --seed 3 --densify-from 100 --save-every 25 --quiet; then
+    bad "kill -9 during --save-every: the run finished before the kill in 3 tries"
+elif $BIN/train --scene "$T/s.scene" --resume "$T/k.ckpt" --out "$T/k.ckpt" --iters 600 --threads "$THREADS" > "$T/k.json" 2> "$T/k.err"; then
     cmp -s "$T/a.ckpt" "$T/k.ckpt" && ok "kill -9 at a random moment, --resume from the last checkpoint == uninterrupted run (bit-identical; resumed $(grep -o 'from iteration [0-9]*' "$T/k.err" | head -1))" || bad "resume after kill -9 differs"
 else bad "the checkpoint left by kill -9 does not resume: $(cat "$T/k.json")"; fi
 for sig in TERM INT; do
@@ -979,13 +994,9 @@ if co_train --out "$T/co.ckpt" --lambda-co 1 --quiet > "$T/co.json" 2> "$T/e.txt
    [ "$($PY -c "import json; c = json.load(open('$T/co.json'))['co']; print(c['steps'] + c['skipped'], c['partner']['steps'] + c['partner']['skipped'])")" = "150 150" ]; then
     ok "a run writes its model and its partner's (OUT.co, seed 3 xor 2^30), a pseudo term in each of the 150 steps after --co-from 50 ($($PY -c "import json; print(json.load(open('$T/co.json'))['co']['steps'])") applied)"
 else bad "train --lambda-co: $(cat "$T/co.json" "$T/e.txt")"; fi
-# the train process itself in the background (a function would put a subshell between: kill -9 would miss train)
-$BIN/train "${CO_ARGS[@]}" --out "$T/cok.ckpt" --lambda-co 1 --save-every 20 --quiet > /dev/null 2>&1 &
-kp=$!
-for i in $(seq 1 200); do [ -f "$T/cok.ckpt" ] && break; sleep 0.05; done
-sleep 0.$((RANDOM % 5 + 1)); kill -9 $kp 2> /dev/null; wait $kp 2> /dev/null
-rm -f "$T"/cok.ckpt*.tmp.*
-if co_train --out "$T/cok.ckpt" --resume "$T/cok.ckpt" --lambda-co 1 --save-every 20 > "$T/cok.json" 2> "$T/cok.err" && \
+if ! kill9_midrun "$T/cok.ckpt" $BIN/train "${CO_ARGS[@]}" --out "$T/cok.ckpt" --lambda-co 1 --save-every 20 --quiet; then
+    bad "the pair's kill -9: the run finished before the kill in 3 tries"
+elif co_train --out "$T/cok.ckpt" --resume "$T/cok.ckpt" --lambda-co 1 --save-every 20 > "$T/cok.json" 2> "$T/cok.err" && \
    grep -q 'from iteration [1-9][0-9]* to 200' "$T/cok.err" && ! grep -q 'from iteration 200 ' "$T/cok.err" && \
    cmp -s "$T/co.ckpt" "$T/cok.ckpt" && cmp -s "$T/co.ckpt.co" "$T/cok.ckpt.co"; then
     ok "kill -9 at a random moment, --resume: both checkpoints == the straight run's (bit-identical; resumed $(grep -o 'from iteration [0-9]*' "$T/cok.err" | head -1))"
