@@ -859,11 +859,16 @@ if make -s "${P2[@]}" table2 > "$T/t2.txt" 2>&1 && [ -f "$T/t2res/table.md" ] &&
     P3=("${P2[@]}" OUT="$T/t2s" ITERS_tasgs=400 TRAIN_tasgs="--lambda-opacity 0.01 --topo-every 50 --topo-from 50 --topo-smin 20 --gnn-every 100 --gnn-from 200 --gnn-steps 2 --lambda-sem 1 --sem-from 100")
     rs=$T/t2s/synth_3v_tasgs_s0
     make -s "${P3[@]}" "$rs/model.ckpt" > /dev/null 2>&1 && mv "$rs/model.ckpt" "$T/t2s_straight.ckpt" && rm -f "$rs/events.jsonl"
-    make -s "${P3[@]}" "$rs/model.ckpt" > "$T/t2s.txt" 2>&1 &
-    mp=$!
-    for i in $(seq 1 600); do [ -s "$rs/events.jsonl" ] && break; sleep 0.05; done
-    kill -TERM $mp; wait $mp; mrc=$?
-    stopped=$(grep -o '"interrupted": true' "$rs/train.json" 2>/dev/null)
+    for try in 1 2 3; do   # the signal must land inside the train (a fast machine may finish first): else again
+        make -s "${P3[@]}" "$rs/model.ckpt" > "$T/t2s.txt" 2>&1 &
+        mp=$!
+        for i in $(seq 1 600); do [ -s "$rs/events.jsonl" ] && break; sleep 0.05; done
+        kill -TERM $mp; wait $mp; mrc=$?
+        stopped=$(grep -o '"interrupted": true' "$rs/train.json" 2>/dev/null)
+        [ $mrc -ne 0 ] && [ -n "$stopped" ] && break
+        echo "     (try $try: the SIGTERM missed the train: make rc $mrc)"
+        rm -f "$rs"/model.ckpt* "$rs/events.jsonl" "$rs/train.json" "$rs/train.attempts.jsonl"
+    done
     # pipelines/progress.sh reads the saved iteration out of the partial checkpoint
     sit=$(grep -o '"iter": [0-9]*' "$rs/train.json" | head -1 | cut -d' ' -f2)
     prog=$(bash pipelines/progress.sh "$T" | grep "t2s/synth_3v_tasgs_s0:")
@@ -871,7 +876,7 @@ if make -s "${P2[@]}" table2 > "$T/t2.txt" 2>&1 && [ -f "$T/t2res/table.md" ] &&
         || bad "pipelines/progress.sh: '$prog', train.json's iteration '$sit'"
     make -s "${P3[@]}" "$rs/model.ckpt" > "$T/t2s2.txt" 2>&1
     if [ $mrc -ne 0 ] && [ -n "$stopped" ] && tail -1 "$rs/commands.txt" | grep -q -- "--resume" && cmp -s "$T/t2s_straight.ckpt" "$rs/model.ckpt"; then
-        ok "make stopped with SIGTERM during a TAS-GS train (at iteration $(grep -o '"iter": [0-9]*' "$rs/train.attempts.jsonl" | sed -n 2p | cut -d' ' -f2) of 400), then run again: it resumes, and the checkpoint is the unstopped run's (bit-identical)"
+        ok "make stopped with SIGTERM during a TAS-GS train (at iteration $sit of 400), then run again: it resumes, and the checkpoint is the unstopped run's (bit-identical)"
     else bad "make SIGTERM + resume: make rc $mrc, train report '$stopped', last command $(tail -1 "$rs/commands.txt" | head -c 200), $(cat "$T/t2s2.txt" | tail -3)"; fi
     # a make killed with all its processes (SIGKILL, as when the machine stops) during a
     # train, then run again: it resumes from the last save and ends on the unstopped run's
