@@ -71,7 +71,13 @@ fi
 while kill -0 "$pid" 2>/dev/null; do wait "$pid"; done   # wait again after a trapped signal
 wait "$pid"; rc=$?                                        # the exit status, kept by bash
 secs=$(elapsed)
-kill "$hb" 2>/dev/null; wait "$hb" 2>/dev/null; rm -f "$alive" "$alive.tmp"
+# the heartbeat ends at its next write boundary; a SIGTERM can be missed by a bash that is
+# forking at that moment (seen under load: the stage then waited forever), so again until it
+# has ended, and SIGKILL after 5 s; once it is reaped nothing writes the file any more
+hb_ended() { local st=; read -r _ _ st _ 2> /dev/null < "/proc/$hb/stat"; [ -z "$st" ] || [ "$st" = Z ]; }
+kill "$hb" 2>/dev/null
+for _ in $(seq 100); do hb_ended && break; sleep 0.05; kill "$hb" 2>/dev/null; done
+kill -9 "$hb" 2>/dev/null; wait "$hb" 2>/dev/null; rm -f "$alive" "$alive.tmp"
 read -r _ rss < <(tail -1 "$rundir/.time.$name" 2>/dev/null || echo "0 0")
 rm -f "$rundir/.time.$name"
 # NAME.json is the last attempt's report; every attempt's is kept, in order, in NAME.attempts.jsonl
