@@ -147,8 +147,8 @@ static int near_cutoff(const double *x) {
         double mid = 0.5 * (cov[0] + cov[2]), det = cov[0] * cov[2] - cov[1] * cov[1];
         double r = 3 * sqrt(mid + sqrt(fmax(0.1, mid * mid - det)));
         if (fabs(r - rint(r)) < m) return 1;
-        double edges[4] = {s->x - RC.proj.radius[i], s->x + RC.proj.radius[i] + TILE - 1, s->y - RC.proj.radius[i], s->y + RC.proj.radius[i] + TILE - 1};
-        for (int k = 0; k < 4; k++) if (fabs(edges[k] / TILE - rint(edges[k] / TILE)) < m) return 1;
+        double edges[4] = {s->x - RC.proj.radius[i], s->x + RC.proj.radius[i] + TILE_REF - 1, s->y - RC.proj.radius[i], s->y + RC.proj.radius[i] + TILE_REF - 1};
+        for (int k = 0; k < 4; k++) if (fabs(edges[k] / TILE_REF - rint(edges[k] / TILE_REF)) < m) return 1;
         for (int py = 0; py < IH; py++)
             for (int px = 0; px < IW; px++) {
                 double dx = s->x - px, dy = s->y - py;

@@ -148,7 +148,7 @@ static void culling_check(void) {
                 double pw = -0.5 * (sp->ca * dx * dx + sp->cc * dy * dy) - sp->cb * dx * dy;
                 double a = fmin(0.99, sp->o * exp(pw)), got = alp[(size_t)y * cam.w + x];
                 const int *rt = rc.proj.rect;                     /* the reference draws only in its 3-sigma tile rect */
-                int intile = x / TILE >= rt[0] && x / TILE < rt[2] && y / TILE >= rt[1] && y / TILE < rt[3];
+                int intile = x / TILE_REF >= rt[0] && x / TILE_REF < rt[2] && y / TILE_REF >= rt[1] && y / TILE_REF < rt[3];
                 if (!rc.proj.radius[0] || pw > 0 || !intile) a = 0;
                 if (fabs(a * 255 - 1) < 1e-4) { border++; continue; }
                 if (a < 1.0 / 255) a = 0;
@@ -275,12 +275,14 @@ static void significance_check(void) {
              render_forward(&rc3, &g, &cam, white, &withw) == 0 && render_forward(&rc, &g, &cam, bg, &with) == 0;
     /* the reference walk over rc's lists (the last forward: with) */
     for (int t = 0; ok && t < rc.bins.tw * rc.bins.th; t++) {
-        int ox = (t % rc.bins.tw) * TILE, oy = (t / rc.bins.tw) * TILE;
-        for (int y = oy; y < oy + TILE && y < cam.h; y++)
-            for (int x = ox; x < ox + TILE && x < cam.w; x++) {
+        int ox = (t % rc.bins.tw) * TILE_W, oy = (t / rc.bins.tw) * TILE_H;
+        for (int y = oy; y < oy + TILE_H && y < cam.h; y++)
+            for (int x = ox; x < ox + TILE_W && x < cam.w; x++) {
                 double T = 1;
                 for (uint32_t k = rc.bins.tile_start[t]; k < rc.bins.tile_start[t + 1]; k++) {
                     const Splat *p = &rc.bins.psplat[k];
+                    const int *rt = rc.proj.rect + 4 * (size_t)rc.bins.list[k];   /* its 3-sigma rect, reference tiles */
+                    if (x / TILE_REF < rt[0] || x / TILE_REF >= rt[2] || y / TILE_REF < rt[1] || y / TILE_REF >= rt[3]) continue;
                     double dx = (double)p->x - x, dy = (double)p->y - y;
                     double power = -0.5 * (p->ca * dx * dx + p->cc * dy * dy) - p->cb * dx * dy;
                     if (power > 0) continue;
@@ -551,7 +553,7 @@ static void project_v8_check(void) {
         int brect_off = 0, binned = 0;
         for (int i = 0; i < n; i++) {
             int b[4] = {0, 0, 0, 0};
-            if (rc.proj.radius[i]) splat_bin_rect(&rc.proj.splat[i], rc.proj.rect + 4 * (size_t)i, b);
+            if (rc.proj.radius[i]) { int lr[4]; splat_list_rect(rc.proj.rect + 4 * (size_t)i, lr); splat_bin_rect(&rc.proj.splat[i], lr, b); }
             binned += b[2] > b[0];
             brect_off += memcmp(b, rc.proj.brect + 4 * (size_t)i, sizeof b) != 0 || (b[2] > b[0] && rc.proj.dkey[i] != splat_key(&rc.proj.splat[i], (uint32_t)i));
         }

@@ -2,7 +2,8 @@
  *
  * Stages (names match diff-gaussian-rasterization; backward runs them in reverse):
  *   project   world Gaussians -> screen ellipses, colours from SH   (render_project.c)
- *   bin       ellipses -> per-tile lists sorted by depth (16x16 tiles) (render_bin.c)
+ *   bin       ellipses -> per-tile lists sorted by depth (32x16 tiles, each entry clipped
+ *             to its splat's 3-sigma rect of 16x16 reference tiles) (render_bin.c)
  *   blend     front-to-back alpha compositing per pixel              (render_blend_fwd.c,
  *             back to front in the backward, render_blend_bwd.c; the 8/16-lane pick: render_blend.c)
  * Forward saves what backward needs: per pixel the final T and the list position at
@@ -16,7 +17,24 @@
 #include "core.h"
 #include <string.h>
 
-#define TILE 16
+/* The reference's tile, TILE_REF x TILE_REF pixels: the reference draws a Gaussian only in
+ * the tiles its 3-sigma square meets (getRect), and project's rect is in these units. */
+#define TILE_REF 16
+/* The blend's tiles, TILE_W x TILE_H pixels, TILE_REF_K reference tiles side by side: bin
+ * lists each splat in the tiles its rect and its alpha >= 1/255 region meet, each list in
+ * depth order, and clips each entry's lanes to the reference tiles of its rect
+ * (RenderBins.eclip); so every pixel composites the reference's Gaussians in the
+ * reference's order. Wider tiles hold fewer entries (results/bench/README.md). */
+#ifndef TILE_W
+#ifdef TG_DOUBLE
+#define TILE_W 16               /* the double build's 4-lane vectors: 64 to a 16 x 16 tile, a span's bits */
+#else
+#define TILE_W 32
+#endif
+#endif
+#define TILE_H TILE_REF
+#define TILE_REF_K (TILE_W / TILE_REF)
+typedef char tile_w_is_1_to_8_reference_tiles[TILE_W % TILE_REF == 0 && TILE_REF_K >= 1 && TILE_REF_K <= 8 ? 1 : -1];
 /* the blend evaluates exp() of the falloff exponent floored here (render_blend.h, splat_G):
  * below it o exp(power) is far under 1/255, and the floor keeps the products normal floats */
 #define BLEND_POWER_FLOOR (-32)
@@ -104,7 +122,18 @@ static inline void splat_chord(Splat *s, real L, double det) {
     }
 }
 
-/* The tiles of a splat's rect r that its alpha >= 1/255 box (reach_x, reach_y) meets, into
+/* The blend's tiles that hold a part of the 3-sigma rect r (reference tiles): lr */
+static inline void splat_list_rect(const int *r, int *lr) {
+    lr[0] = r[0] / TILE_REF_K; lr[1] = r[1]; lr[2] = (r[2] + TILE_REF_K - 1) / TILE_REF_K; lr[3] = r[3];
+}
+/* The reference tiles of rect r (x0, x1) in blend tile column tx, as bits (bit j: the pixel
+ * columns TILE_W tx + TILE_REF j ..+ TILE_REF - 1): an entry's eclip */
+static inline uint8_t splat_ref_cols(int x0, int x1, int tx) {
+    int lo = x0 - TILE_REF_K * tx, hi = x1 - TILE_REF_K * tx;
+    lo = lo < 0 ? 0 : lo; hi = hi > TILE_REF_K ? TILE_REF_K : hi;
+    return hi > lo ? (uint8_t)(((1u << hi) - 1) & ~((1u << lo) - 1)) : 0;
+}
+/* The tiles of a splat's rect r (blend tiles: splat_list_rect) that its alpha >= 1/255 box (reach_x, reach_y) meets, into
  * b (x0,y0,x1,y1; all 0: none): the blend's box test (splat_span) rejects the others in
  * every pixel, so bin leaves them out. The same test with 1/4 px to spare (other
  * roundings); huge or infinite reaches clamp to the rect. Project writes it. */
@@ -112,9 +141,9 @@ static inline void splat_bin_rect(const Splat *s, const int *r, int *b) {
     b[0] = b[1] = b[2] = b[3] = 0;
     real ex = s->reach_x, ey = s->reach_y;
     if (!(ey >= 0)) return;
-    /* tile t's pixels [TILE t, TILE t + TILE - 1] meet [x - ex, x + ex] */
-    real fx0 = (s->x - ex - (TILE - 1) - (real)0.25) / TILE, fx1 = (s->x + ex + (real)0.25) / TILE + 1;
-    real fy0 = (s->y - ey - (TILE - 1) - (real)0.25) / TILE, fy1 = (s->y + ey + (real)0.25) / TILE + 1;
+    /* tile t's pixels [TILE_W t, TILE_W t + TILE_W - 1] meet [x - ex, x + ex] (rows likewise) */
+    real fx0 = (s->x - ex - (TILE_W - 1) - (real)0.25) / TILE_W, fx1 = (s->x + ex + (real)0.25) / TILE_W + 1;
+    real fy0 = (s->y - ey - (TILE_H - 1) - (real)0.25) / TILE_H, fy1 = (s->y + ey + (real)0.25) / TILE_H + 1;
     if (!(fx0 < r[2] && fx1 > r[0] && fy0 < r[3] && fy1 > r[1])) return;
     int x0 = fx0 <= r[0] ? r[0] : (int)R_CEIL(fx0), x1 = fx1 >= r[2] ? r[2] : (int)fx1;
     int y0 = fy0 <= r[1] ? r[1] : (int)R_CEIL(fy0), y1 = fy1 >= r[3] ? r[3] : (int)fy1;
@@ -123,7 +152,7 @@ static inline void splat_bin_rect(const Splat *s, const int *r, int *b) {
 }
 /* The tiles of the binned rect b that a splat's chords reach, tile row by tile row: a tile
  * left out is one where the blend's splat_span finds no lane. Tile row ty's pixel rows lie
- * in the band v = row - y in [TILE ty - y, TILE ty + TILE - y]; splat_span takes those
+ * in the band v = row - y in [TILE_H ty - y, TILE_H ty + TILE_H - y]; splat_span takes those
  * within the ellipse's y-extent |v| <= vm (widened for its float hh). There the chord's
  * left end is convex and its right end concave in v, so over the band they take their
  * extremes at the band's ends (clipped to +-vm) or at the ellipse's leftmost and rightmost
@@ -154,10 +183,10 @@ static inline void splat_bin_rows(const Splat *s, const int *b, BinRows *br) {
     if (!isfinite(vm) || !isfinite(xL) || !(fabs(y) + vm < 1e9)) return;
     /* splat_span's pads: SPLAT_PAD of its terms at their largest here, and the float
      * rounding of hh near 0 (sqrt of a relative 1e-6 of k) */
-    const double pad = 0.25 + SPLAT_PAD(fabs(x) + TILE * (b[2] + 1) + fabs(bb) * (fabs(y) + vm + TILE * b[3]) + ia * sqrt(k) + TILE)
+    const double pad = 0.25 + SPLAT_PAD(fabs(x) + TILE_W * (b[2] + 1) + fabs(bb) * (fabs(y) + vm + TILE_H * b[3]) + ia * sqrt(k) + TILE_W)
                      + 1e-3 * ia * sqrt(k);
     *br = (BinRows){ia, bb, k, det, x, y, vm, vL, xL, pad, 0, 0, 0};
-    splat_bin_edge(br, TILE * b[1] - y, &br->elo, &br->ehi);   /* the top of b's first tile row */
+    splat_bin_edge(br, TILE_H * b[1] - y, &br->elo, &br->ehi);   /* the top of b's first tile row */
 }
 /* The tile columns [*c0, *c1) of b reached in tile row ty (empty: *c0 = *c1). Called for b's
  * tile rows in order: br holds the chord's ends at the band's top edge and gets those at its
@@ -165,7 +194,7 @@ static inline void splat_bin_rows(const Splat *s, const int *b, BinRows *br) {
 static inline void splat_bin_cols(BinRows *br, const int *b, int ty, int *c0, int *c1) {
     *c0 = b[0]; *c1 = b[2];
     if (br->all) return;
-    double v0 = TILE * ty - br->y, v1 = v0 + TILE, lo, hi;
+    double v0 = TILE_H * ty - br->y, v1 = v0 + TILE_H, lo, hi;
     splat_bin_edge(br, v1, &lo, &hi);
     double l = br->elo < lo ? br->elo : lo, h = br->ehi > hi ? br->ehi : hi;
     br->elo = lo; br->ehi = hi;
@@ -173,8 +202,8 @@ static inline void splat_bin_cols(BinRows *br, const int *b, int ty, int *c0, in
     if (br->vL >= v0 && br->vL <= v1) l = br->xL;      /* the leftmost point */
     if (-br->vL >= v0 && -br->vL <= v1) h = -br->xL;   /* the rightmost */
     l += br->x - br->pad; h += br->x + br->pad;
-    /* tile tx's pixels [TILE tx, TILE tx + TILE - 1] meet [l, h] */
-    double f0 = ceil((l - (TILE - 1)) / TILE), f1 = floor(h / TILE) + 1;
+    /* tile tx's pixels [TILE_W tx, TILE_W tx + TILE_W - 1] meet [l, h] */
+    double f0 = ceil((l - (TILE_W - 1)) / TILE_W), f1 = floor(h / TILE_W) + 1;
     if (f0 > *c0) *c0 = f0 < *c1 ? (int)f0 : *c1;
     if (f1 < *c1) *c1 = f1 > *c0 ? (int)f1 : *c0;
 }
@@ -212,8 +241,8 @@ typedef struct {
     int ncap;
     Splat *splat;               /* [n] */
     int *radius;                /* [n] 0 = culled */
-    int *rect;                  /* [n,4] tile rect x0,y0,x1,y1 (exclusive) */
-    int *brect;                 /* [n,4] the tiles of rect that reach_x/y reach (splat_bin_rect), empty: none */
+    int *rect;                  /* [n,4] the 3-sigma rect x0,y0,x1,y1 (exclusive), reference tiles (TILE_REF) */
+    int *brect;                 /* [n,4] the blend tiles of rect that reach_x/y reach (splat_bin_rect), empty: none */
     uint32_t *bcount;           /* [n] the list entries of each splat (splat_bin_count) */
     uint64_t *dkey;             /* [n] bin's sort key (splat_key) where brect is not empty */
     uint8_t *clamped;           /* [n,3] colour clamped at 0 (gradient blocked) */
@@ -243,10 +272,12 @@ typedef struct {
      * r = goff[i] .. goff[i+1]-1, which the per-Gaussian sums read (bin fills both) */
     uint32_t *goff;             /* [n+1] */
     uint32_t *lpos;             /* [npairs] */
+    uint8_t *eclip;             /* [npairs] each entry's reference tiles within its splat's rect (splat_ref_cols;
+                                 * TILE_REF_K > 1): the blend evaluates only their lanes */
     real *drec;                 /* [npairs][9] dL/dsplat of each entry: x y ca cb cc o r g b (36 bytes a
                                  * Gaussian-tile pair: 10.6 MB for fern's 295k pairs at 100k Gaussians) */
     real *zrec;                 /* [npairs] dL/dz of each entry (a backward with a depth term) */
-    size_t npairs, pcap, kcap, ccap, pscap, gocap, lpcap, drcap, zrcap;
+    size_t npairs, pcap, kcap, ccap, pscap, gocap, lpcap, eccap, drcap, zrcap;
     uint64_t *sort_tmp;         /* scratch for sorting */
     size_t sort_cap;
 } RenderBins;

@@ -1,10 +1,12 @@
 /* render_bin.c - the render context and the bin stage of the 3DGS rasterizer, and the
  * full forward and backward (project, bin, blend: render.h).
  *
- * bin: every splat is listed in each 16x16 tile its 3-sigma rectangle touches, per tile
- * sorted by (depth, index), the order of the reference's (tile|depth) radix sort; tiles
- * that its alpha >= 1/255 region misses are left out (they would blend nothing). The
- * splats are then gathered in tile order so the blend streams them. */
+ * bin: every splat is listed in each blend tile (TILE_W x TILE_H, render.h) that its 3-sigma
+ * rect of 16x16 reference tiles touches, per tile sorted by (depth, index), the order of the
+ * reference's (tile|depth) radix sort, with the entry's reference tiles inside the rect
+ * (eclip: the blend evaluates only their lanes, so each pixel takes the reference's
+ * Gaussians); tiles that its alpha >= 1/255 region misses are left out (they would blend
+ * nothing). The splats are then gathered in tile order so the blend streams them. */
 #include "render.h"
 #include <omp.h>
 #include <stdlib.h>
@@ -30,7 +32,7 @@ void render_ctx_free(RenderCtx *c) {
     tg_free(c->proj.splat); tg_free(c->proj.radius); tg_free(c->proj.rect); tg_free(c->proj.brect); tg_free(c->proj.clamped);
     tg_free(c->bins.tile_start); tg_free(c->bins.list); tg_free(c->saved.T_final); tg_free(c->saved.n_contrib);
     tg_free(c->proj.dsplat); tg_free(c->bins.sort_tmp); tg_free(c->bins.keys); tg_free(c->bins.cursor); tg_free(c->bins.psplat); tg_free(c->saved.pvec); tg_free(c->saved.tile_kend); tg_free(c->bins.hist); tg_free(c->proj.dkey);
-    tg_free(c->bins.goff); tg_free(c->bins.lpos); tg_free(c->bins.drec); tg_free(c->proj.bcount); tg_free(c->saved.esig);
+    tg_free(c->bins.goff); tg_free(c->bins.lpos); tg_free(c->bins.eclip); tg_free(c->bins.drec); tg_free(c->proj.bcount); tg_free(c->saved.esig);
     tg_free(c->bins.zrec); tg_free(c->proj.dz);
     memset(c, 0, sizeof *c);
 }
@@ -51,7 +53,7 @@ static int ctx_reserve(RenderCtx *c, int n, int w, int h) {
         c->proj.ncap = (int)nc;
     }
     c->saved.w = w; c->saved.h = h;
-    c->bins.tw = (w + TILE - 1) / TILE; c->bins.th = (h + TILE - 1) / TILE;
+    c->bins.tw = (w + TILE_W - 1) / TILE_W; c->bins.th = (h + TILE_H - 1) / TILE_H;
     size_t tcap = (size_t)c->bins.tcap;
     if (render_grow((void **)&c->bins.tile_start, &tcap, (size_t)c->bins.tw * c->bins.th + 1, sizeof(uint32_t)) < 0) return -1;
     c->bins.tcap = (int)tcap;
@@ -124,10 +126,12 @@ static uint64_t *sort_keys_team(uint64_t *a, uint64_t *tmp, size_t n, size_t *hi
 
 /* bin's fill: Gaussian i's next entry in the tile whose cursor is cur, and its record (the
  * Gaussian's records in tile order) */
-static inline void bin_put(uint32_t *restrict list, uint32_t *restrict lpos, uint32_t *cur, uint32_t i, uint32_t *rec) {
+static inline void bin_put(uint32_t *restrict list, uint32_t *restrict lpos, uint8_t *restrict eclip, uint32_t *cur, uint32_t i,
+                           uint32_t *rec, uint8_t cols) {
     uint32_t q = (*cur)++;
     list[q] = i;
     lpos[(*rec)++] = q;
+    if (TILE_REF_K > 1) eclip[q] = cols;
 }
 /* The tile lists: every visible Gaussian is sorted once by (depth, index), then appended in
  * that order to the list of each tile its rect covers, so each list comes out in (depth,
@@ -174,6 +178,7 @@ int bin_tiles(RenderCtx *c, int n) {
                      render_grow((void **)&c->bins.psplat, &c->bins.pscap, total + 1, sizeof(Splat)) < 0 ||
                      render_grow((void **)&c->saved.pvec, &c->saved.pucap, total + 1, sizeof(uint64_t)) < 0 ||
                      render_grow((void **)&c->bins.lpos, &c->bins.lpcap, total + 1, sizeof(uint32_t)) < 0 ||
+                     (TILE_REF_K > 1 && render_grow((void **)&c->bins.eclip, &c->bins.eccap, total + 1, 1) < 0) ||
                      render_grow((void **)&c->bins.drec, &c->bins.drcap, 9 * (total + 1), sizeof(real)) < 0 ||
                      render_grow((void **)&c->bins.sort_tmp, &c->bins.sort_cap, nvis + 1, sizeof(uint64_t)) < 0)
                 fail = -1;
@@ -232,11 +237,15 @@ int bin_tiles(RenderCtx *c, int n) {
                 start[ntiles] = s;
             }
             uint32_t *restrict list = c->bins.list, *restrict lpos = c->bins.lpos, *restrict tcnt = cnt;
+            uint8_t *restrict eclip = c->bins.eclip;
             const uint32_t *goff = c->bins.goff;
             for (size_t j = j0; j < j1; j++) {
                 if (j + 16 < j1) __builtin_prefetch(goff + (uint32_t)keys[j + 16], 0, 3);
+                if (TILE_REF_K > 1 && j + 16 < j1) __builtin_prefetch(c->proj.rect + 4 * (size_t)(uint32_t)keys[j + 16], 0, 3);
                 uint32_t i = (uint32_t)keys[j], rec = goff[i];
                 const int16_t *r = srect[j];
+                /* the rect's reference columns (bin_put's eclip; a read only with wider tiles) */
+                const int rx0 = TILE_REF_K > 1 ? c->proj.rect[4 * (size_t)i] : 0, rx1 = TILE_REF_K > 1 ? c->proj.rect[4 * (size_t)i + 2] : 0;
                 if ((r[2] - r[0]) * (r[3] - r[1]) > c->bin_rows_min) {
                     const int b[4] = {r[0], r[1], r[2], r[3]};
                     BinRows br;
@@ -244,11 +253,11 @@ int bin_tiles(RenderCtx *c, int n) {
                     for (int ty = b[1]; ty < b[3]; ty++) {
                         int c0, c1;
                         splat_bin_cols(&br, b, ty, &c0, &c1);
-                        for (int tx = c0; tx < c1; tx++) bin_put(list, lpos, tcnt + ty * tw + tx, i, &rec);
+                        for (int tx = c0; tx < c1; tx++) bin_put(list, lpos, eclip, tcnt + ty * tw + tx, i, &rec, splat_ref_cols(rx0, rx1, tx));
                     }
                 } else
                     for (int ty = r[1]; ty < r[3]; ty++)
-                        for (int tx = r[0]; tx < r[2]; tx++) bin_put(list, lpos, tcnt + ty * tw + tx, i, &rec);
+                        for (int tx = r[0]; tx < r[2]; tx++) bin_put(list, lpos, eclip, tcnt + ty * tw + tx, i, &rec, splat_ref_cols(rx0, rx1, tx));
             }
             /* the splats in tile order (written in order: the blend then streams them) */
 #pragma omp barrier

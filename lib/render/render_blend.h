@@ -51,8 +51,8 @@
 #define BH 1
 #endif
 #define BW (VW / BH)
-#define NBX (TILE / BW)          /* column blocks */
-#define NBY (TILE / BH)          /* row blocks */
+#define NBX (TILE_W / BW)        /* column blocks */
+#define NBY (TILE_H / BH)        /* row blocks */
 #define PIX_X(p, l) ((p) / NBY * BW + (l) % BW)
 #define PIX_Y(p, l) ((p) % NBY * BH + (l) / BW)
 /* lane l's pixel in an image of width W, from lane 0's */
@@ -79,7 +79,23 @@ static inline vf ROWC(const real *a, int r) {
 }
 #endif
 
-#define NRV (TILE / VW)          /* vectors of rows */
+#define NRV (TILE_H / VW)        /* vectors of rows */
+_Static_assert(NVT <= 64, "a tile's lane vectors are the bits of a span mask (uint64_t)");
+
+/* The span bits of the reference tiles cols (an entry's eclip, render.h): reference tile j
+ * holds the column blocks [j TILE_REF / BW, (j + 1) TILE_REF / BW), so the bits of a run */
+static inline uint64_t span_ref_cols(unsigned cols) {
+#if TILE_REF_K == 1
+    (void)cols;
+    return ~0ull;
+#else
+    const int per = TILE_REF / BW * NBY;
+    const uint64_t one = per >= 64 ? ~0ull : (1ull << per) - 1;
+    uint64_t m = 0;
+    for (int j = 0; j < TILE_REF_K; j++) m |= (cols >> j & 1) ? one << (j * per) : 0;
+    return m;
+#endif
+}
 /* The falloff's row constants: at row r of the tile (dy = y - py), power = dx (-0.5 A dx +
  * b1[r]) + c0[r] with b1 = -B dy, c0 = -0.5 C dy^2 (the blend then spends two FMAs per
  * lane vector). All sixteen rows at once; dyo (NULL: not wanted) gets dy itself. */
@@ -113,13 +129,13 @@ static inline uint64_t splat_span(const Splat *s, int ox, int oy) {
         vf h = vsqrt(vmax(hh, (vf){0})) * ia, mid = xc - bv;
         /* the chord's pad covers the rounding of the pixel coordinates here and in the
          * blend (dx = x - px), relative to the terms' size */
-        vf pad = SPLAT_PAD((xc < 0 ? -xc : xc) + vabs(bv) + h + (real)TILE);
+        vf pad = SPLAT_PAD((xc < 0 ? -xc : xc) + vabs(bv) + h + (real)TILE_W);
         vf lo = mid - h - pad, hi = mid + h + pad;
         vi rows = hh >= 0;   /* within the ellipse's y-extent, inside the reach box */
         for (int q = 0; q < NBX; q++) {
             vi need = rows & (hi >= (real)(q * BW)) & (lo <= (real)(q * BW + BW - 1));
 #if BH == 1
-            m |= vmask(need) << (q * TILE + j * VW);
+            m |= vmask(need) << (q * TILE_H + j * VW);
 #else       /* the 16 rows' bits, four to a row block: bit r of the block's 4 if any of them */
             uint64_t b = vmask(need);
             b |= b >> 1; b |= b >> 2;

@@ -19,10 +19,10 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
                                                                       const DepthTerm *dz, const int has_bg, const int has_z) {
     int W = c->saved.w, H = c->saved.h, ntiles = c->bins.tw * c->bins.th;
     uint64_t bpairs = 0;
-    int ox = (t % c->bins.tw) * TILE, oy = (t / c->bins.tw) * TILE;
+    int ox = (t % c->bins.tw) * TILE_W, oy = (t / c->bins.tw) * TILE_H;
     if (t + 1 < ntiles) {   /* the next tile's pixel rows (this thread's next tile, mostly) */
-        int nx = ((t + 1) % c->bins.tw) * TILE, ny = ((t + 1) / c->bins.tw) * TILE;
-        for (int r = 0; r < TILE && ny + r < H; r++) {
+        int nx = ((t + 1) % c->bins.tw) * TILE_W, ny = ((t + 1) / c->bins.tw) * TILE_H;
+        for (int r = 0; r < TILE_H && ny + r < H; r++) {
             size_t i = (size_t)(ny + r) * W + nx;
             __builtin_prefetch(c->saved.T_final + i, 0, 3); __builtin_prefetch(c->saved.n_contrib + i, 0, 3);
             __builtin_prefetch(d_rgb + i, 0, 3); __builtin_prefetch(d_rgb + (size_t)W * H + i, 0, 3);
@@ -34,7 +34,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
     vf T[NVT], Tf[NVT], n0v[NVT], n1v[NVT], n2v[NVT];
     vf g0[NVT], g1[NVT], g2[NVT], bgTf[NVT], last[NVT], px[NBX];
     vf gz[NVT], ga[NVT], gs[NVT], n3v[NVT];   /* the depth term's dL/dD, dL/dA, dL/dS, and its channel behind */
-    const int full = ox + TILE <= W && oy + TILE <= H;
+    const int full = ox + TILE_W <= W && oy + TILE_H <= H;
     for (int v = 0; v < NVT; v++) {
         if (full) {   /* whole rows of a block's lanes: vector loads (the lane by lane path stalls on them) */
             size_t i = (size_t)(oy + PIX_Y(v, 0)) * W + ox + PIX_X(v, 0);
@@ -98,7 +98,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile_bwd(RenderCtx *
             /* two passes, as in the forward: the falloff and alpha of every vector (no
              * dependence on the pixel state), then 1/(1 - alpha) and the state updates */
             vf Gv[NVT], alv[NVT];
-            real b1r[TILE], c0r[TILE], dyr[TILE];         /* dyr: the sums' pass takes dy per row */
+            real b1r[TILE_H], c0r[TILE_H], dyr[TILE_H];         /* dyr: the sums' pass takes dy per row */
             splat_rows(s, oy, b1r, c0r, dyr);
             for (uint64_t sp = span; sp; sp &= sp - 1) {
                 int p = __builtin_ctzll(sp);

@@ -13,7 +13,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
     int W = c->saved.w, H = c->saved.h;
     uint64_t pairs = 0;
     {
-        int ox = (t % c->bins.tw) * TILE, oy = (t / c->bins.tw) * TILE;
+        int ox = (t % c->bins.tw) * TILE_W, oy = (t / c->bins.tw) * TILE_H;
         vf T[NVT], C0[NVT], C1[NVT], C2[NVT], D[NVT], S[NVT], last[NVT], px[NBX];
         uint32_t s0 = c->bins.tile_start[t], s1 = c->bins.tile_start[t + 1], kend = 0;
         vi act[NVT];
@@ -40,6 +40,8 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
                  * branch then waits for a value already computed, not for the chords */
                 uint32_t m = s1 - k < SPAN_CHUNK ? s1 - k : SPAN_CHUNK;
                 for (uint32_t j = 0; j < m; j++) spans[j] = splat_span(&c->bins.psplat[k + j], ox, oy);
+                if (TILE_REF_K > 1)   /* the lanes within the splat's 3-sigma rect */
+                    for (uint32_t j = 0; j < m; j++) spans[j] &= span_ref_cols(c->bins.eclip[k + j]);
             }
             if (k + 8 < s1) __builtin_prefetch(&c->bins.psplat[k + 8], 0, 3);   /* the record's first load stalled */
             const Splat *s = &c->bins.psplat[k];
@@ -47,7 +49,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
              * out: their alpha would be masked to 0, which composites nothing */
             uint64_t span = spans[(k - s0) % SPAN_CHUNK] & live;
             if (!span) continue;
-            real b1r[TILE], c0r[TILE];
+            real b1r[TILE_H], c0r[TILE_H];
             splat_rows(s, oy, b1r, c0r, NULL);
             uint64_t used = 0;
             const real gx = s->x, A = s->ca, o = s->o;
@@ -96,7 +98,7 @@ static inline __attribute__((always_inline)) uint64_t blend_tile(RenderCtx *c, i
             kend = used ? k - s0 + 1 : kend;
         }
         c->saved.tile_kend[t] = kend;
-        const int full = ox + TILE <= W && oy + TILE <= H;
+        const int full = ox + TILE_W <= W && oy + TILE_H <= H;
         for (int v = 0; v < NVT && full; v++) {   /* whole rows of a block's lanes: vector stores */
             size_t i = (size_t)(oy + PIX_Y(v, 0)) * W + ox + PIX_X(v, 0);
             vf r0 = C0[v] + T[v] * bg[0], r1 = C1[v] + T[v] * bg[1], r2 = C2[v] + T[v] * bg[2];

@@ -4,7 +4,8 @@
  * render_blend_bwd.c) to it. Slow; for tests only.
  *
  * Pixel (x, y) has its centre at (x, y) in screen coordinates (project's convention), and
- * takes its tile's list front to back: with dx = sx - x, dy = sy - y (sx, sy the splat's
+ * takes its tile's list front to back, the entries whose 3-sigma rect holds its reference tile
+ * (TILE_REF, render.h): with dx = sx - x, dy = sy - y (sx, sy the splat's
  * centre), power = -0.5 (ca dx^2 + cc dy^2) - cb dx dy; an entry with power > 0 is skipped;
  * alpha = min(0.99, o exp(power)), skipped when below 1/255; the pixel stops before the
  * entry that would take T under 1e-4; C = sum c alpha T + T_final bg. It computes in double
@@ -30,16 +31,23 @@ static double ref_alpha(const Splat *s, int x, int y, double *G, double *dx, dou
     return a < 1.0 / 255.0 ? 0 : a;
 }
 
+/* the reference draws Gaussian i only in the reference tiles of its 3-sigma rect */
+static int in_rect(const RenderCtx *c, uint32_t i, int x, int y) {
+    const int *r = c->proj.rect + 4 * (size_t)i;
+    return x / TILE_REF >= r[0] && x / TILE_REF < r[2] && y / TILE_REF >= r[1] && y / TILE_REF < r[3];
+}
+
 void blend_forward_ref(const RenderCtx *c, const real bg[3], real *rgb, real *alpha, real *T_final, uint32_t *n_contrib) {
     int W = c->saved.w, H = c->saved.h;
     size_t np = (size_t)W * H;
     for (int y = 0; y < H; y++)
         for (int x = 0; x < W; x++) {
-            int t = (y / TILE) * c->bins.tw + x / TILE;
+            int t = (y / TILE_H) * c->bins.tw + x / TILE_W;
             uint32_t s0 = c->bins.tile_start[t], s1 = c->bins.tile_start[t + 1], k = s0;
             double T = 1, C[3] = {0, 0, 0};
             for (; k < s1; k++) {
                 const Splat *s = &c->bins.psplat[k];
+                if (!in_rect(c, c->bins.list[k], x, y)) continue;
                 int cut;
                 double G, dx, dy, a = ref_alpha(s, x, y, &G, &dx, &dy, &cut);
                 if (a == 0) continue;
@@ -64,7 +72,7 @@ int blend_backward_ref(const RenderCtx *c, int n, const real bg[3], const real *
     if (!acc) return tg_err("out of memory");
     for (int y = 0; y < H; y++)
         for (int x = 0; x < W; x++) {
-            int t = (y / TILE) * c->bins.tw + x / TILE;
+            int t = (y / TILE_H) * c->bins.tw + x / TILE_W;
             uint32_t s0 = c->bins.tile_start[t];
             size_t i = (size_t)y * W + x;
             double g[3] = {d_rgb[i], d_rgb[np + i], d_rgb[2 * np + i]};
@@ -74,6 +82,7 @@ int blend_backward_ref(const RenderCtx *c, int n, const real bg[3], const real *
             double dbg = -T_final[i] * (bg[0] * g[0] + bg[1] * g[1] + bg[2] * g[2]);
             for (int64_t k = (int64_t)n_contrib[i] - 1; k >= 0; k--) {
                 const Splat *s = &c->bins.psplat[s0 + k];
+                if (!in_rect(c, c->bins.list[s0 + k], x, y)) continue;
                 int cut;
                 double G, dx, dy, a = ref_alpha(s, x, y, &G, &dx, &dy, &cut);
                 if (cut && at_cut) at_cut[c->bins.list[s0 + k]] = 1;

@@ -216,7 +216,7 @@ void project_backward(RenderCtx *c, const GaussIn *g, const Cam *cam, GaussGrad 
 }
 
 void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam) {
-    int tw = c->bins.tw, th = c->bins.th;
+    int tw = (cam->w + TILE_REF - 1) / TILE_REF, th = (cam->h + TILE_REF - 1) / TILE_REF;   /* the reference's grid */
     const real *R = cam->R;
 #pragma omp parallel for schedule(static) num_threads(c->threads)
     for (int i = 0; i < g->n; i++) {
@@ -247,8 +247,8 @@ void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         s->y = cam->fy * t[1] * iz + cam->cy - (real)0.5;
         if (!isfinite(s->x) || !isfinite(s->y)) continue;
         /* getRect of the reference: truncation toward zero, clamped to the grid */
-        int x0 = (int)((s->x - radius) / TILE), x1 = (int)((s->x + radius + TILE - 1) / TILE);
-        int y0 = (int)((s->y - radius) / TILE), y1 = (int)((s->y + radius + TILE - 1) / TILE);
+        int x0 = (int)((s->x - radius) / TILE_REF), x1 = (int)((s->x + radius + TILE_REF - 1) / TILE_REF);
+        int y0 = (int)((s->y - radius) / TILE_REF), y1 = (int)((s->y + radius + TILE_REF - 1) / TILE_REF);
         x0 = x0 < 0 ? 0 : x0 > tw ? tw : x0; x1 = x1 < 0 ? 0 : x1 > tw ? tw : x1;
         y0 = y0 < 0 ? 0 : y0 > th ? th : y0; y1 = y1 < 0 ? 0 : y1 > th ? th : y1;
         if ((x1 - x0) * (y1 - y0) == 0) continue;
@@ -274,7 +274,9 @@ void project_forward_scalar(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         s->depth = t[2];
         c->proj.radius[i] = radius;
         rect[0] = x0; rect[1] = y0; rect[2] = x1; rect[3] = y1;
-        splat_bin_rect(s, rect, brect);
+        int lr[4];
+        splat_list_rect(rect, lr);
+        splat_bin_rect(s, lr, brect);
         c->proj.bcount[i] = splat_bin_count(s, brect, c->bin_rows_min);
         c->proj.dkey[i] = splat_key(s, (uint32_t)i);
     }

@@ -169,7 +169,7 @@ static inline void sh_prefetch_block(const GaussIn *g, int blk) {
     for (int j = 0; j < 8 * SH_STRIDE * (int)sizeof(float); j += 64) __builtin_prefetch(a + j, 0, 3);
 }
 void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
-    const int tw = c->bins.tw, th = c->bins.th, nb = (g->n + 7) / 8;
+    const int tw = (cam->w + TILE_REF - 1) / TILE_REF, th = (cam->h + TILE_REF - 1) / TILE_REF, nb = (g->n + 7) / 8;   /* the reference's grid */
     const int K = (g->sh_degree + 1) * (g->sh_degree + 1), ng = (3 * K + 7) / 8;
     /* dynamic: a block's records do not depend on which thread writes them, and on a shared
      * machine one core can run slower than the other for a while */
@@ -199,8 +199,8 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         live &= finite8(sx) & finite8(sy);
         /* getRect: truncation toward zero, clamped to the grid */
         v8 rf = __builtin_convertvector(radius, v8);
-        v8i x0 = __builtin_convertvector((sx - rf) / TILE, v8i), x1 = __builtin_convertvector((sx + rf + TILE - 1) / TILE, v8i);
-        v8i y0 = __builtin_convertvector((sy - rf) / TILE, v8i), y1 = __builtin_convertvector((sy + rf + TILE - 1) / TILE, v8i);
+        v8i x0 = __builtin_convertvector((sx - rf) / TILE_REF, v8i), x1 = __builtin_convertvector((sx + rf + TILE_REF - 1) / TILE_REF, v8i);
+        v8i y0 = __builtin_convertvector((sy - rf) / TILE_REF, v8i), y1 = __builtin_convertvector((sy + rf + TILE_REF - 1) / TILE_REF, v8i);
 #define CLAMP8(v, hi) v = (v8i)_mm256_min_epi32(_mm256_max_epi32((__m256i)(v), _mm256_setzero_si256()), _mm256_set1_epi32(hi))
         CLAMP8(x0, tw); CLAMP8(x1, tw); CLAMP8(y0, th); CLAMP8(y1, th);
 #undef CLAMP8
@@ -251,9 +251,10 @@ void project_forward_v8(RenderCtx *c, const GaussIn *g, const Cam *cam) {
         v8i bx0, by0, bx1, by1;
         {
             v8 rxv = rx, ryv = ry;
-            v8 fx0 = (sx - rxv - (TILE - 1) - 0.25f) / TILE, fx1 = (sx + rxv + 0.25f) / TILE + 1;
-            v8 fy0 = (sy - ryv - (TILE - 1) - 0.25f) / TILE, fy1 = (sy + ryv + 0.25f) / TILE + 1;
-            v8 X0 = __builtin_convertvector(x0, v8), X1 = __builtin_convertvector(x1, v8);
+            v8 fx0 = (sx - rxv - (TILE_W - 1) - 0.25f) / TILE_W, fx1 = (sx + rxv + 0.25f) / TILE_W + 1;
+            v8 fy0 = (sy - ryv - (TILE_H - 1) - 0.25f) / TILE_H, fy1 = (sy + ryv + 0.25f) / TILE_H + 1;
+            /* the blend tiles of the rect (splat_list_rect) */
+            v8 X0 = __builtin_convertvector(x0 / TILE_REF_K, v8), X1 = __builtin_convertvector((x1 + TILE_REF_K - 1) / TILE_REF_K, v8);
             v8 Y0 = __builtin_convertvector(y0, v8), Y1 = __builtin_convertvector(y1, v8);
             v8i meet = (ryv >= 0) & (fx0 < X1) & (fx1 > X0) & (fy0 < Y1) & (fy1 > Y0);
             /* fx1 etc. may be huge or inf where they clamp: convert only the selected values */

@@ -6,7 +6,7 @@
 #include "render.h"
 #include <immintrin.h>
 
-#define NPIX (TILE * TILE)
+#define NPIX (TILE_W * TILE_H)
 /* Vectors of 32 bytes (8 floats; the double-precision test build: 4 doubles), or on
  * AVX-512 of 64 bytes, one per tile row (-DBLEND_VB32 keeps 32 there). */
 #if defined(__AVX512F__) && !defined(TG_DOUBLE) && !defined(BLEND_VB32)
