@@ -2,8 +2,9 @@
 # pipelines/identity.sh OLD_BIN NEW_BIN [WORK]: does a change leave behaviour alone? Both
 # binary folders train the same synthetic scene with every prior on (opacity entropy,
 # topology, SRB with graph labels, the GNN) at 1, 2 and 3 threads, render its test views
-# (PNG and EXR) and export its PLY; prints the SHA-256 of each output per binary and exits 1
-# when any differs. The scene and labels are made once, with OLD_BIN.
+# (PNG and EXR) and export its PLY, and NEW_BIN renders OLD_BIN's checkpoint too; prints the
+# SHA-256 of each output per binary and exits 1 when any differs. The scene and labels are
+# made once, with OLD_BIN.
 set -euo pipefail
 [ $# -ge 2 ] || { echo "usage: identity.sh OLD_BIN NEW_BIN [WORK]" >&2; exit 2; }
 old=$1 new=$2 w=${3:-$(mktemp -d)}
@@ -29,6 +30,14 @@ for th in 1 2 3; do
         a=$(sha256sum < "$w/old$th/$p" | cut -c1-16); c=$(sha256sum < "$w/new$th/$p" | cut -c1-16)
         [ "$a" = "$c" ] && s=same || { s=DIFFERS; fail=1; }
         echo "$th threads  $p  $a  $c  $s"
+    done
+    # the renderer alone: NEW_BIN renders OLD_BIN's checkpoint (same bits here, with other
+    # training bits above, is a change to the training's arithmetic only, not to the image)
+    "$new/eval-metrics" --scene "$w/s.scene" --ckpt "$w/old$th/m.ckpt" --renders "$w/new$th/ro" --exr --threads $th --out "$w/new$th/ro.json" > /dev/null
+    for f in $(cd "$w/old$th/r" && ls); do
+        a=$(sha256sum < "$w/old$th/r/$f" | cut -c1-16); c=$(sha256sum < "$w/new$th/ro/$f" | cut -c1-16)
+        [ "$a" = "$c" ] && s=same || { s=DIFFERS; fail=1; }
+        echo "$th threads  OLD's checkpoint rendered: r/$f  $a  $c  $s"
     done
 done
 exit $fail
