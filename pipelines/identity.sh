@@ -17,6 +17,13 @@ fi
 PRIORS=(--iters 400 --seed 5 --densify-from 100 --lambda-opacity 0.01 --topo-every 100 --topo-from 100
         --lambda-sem 1 --sem-from 200 --labels "$w/lab" --gnn-every 50 --gnn-from 300 --gnn-steps 5 --quiet)
 fail=0
+# compare LABEL A B: the SHA-256 of two outputs, one line; fail=1 when they differ
+compare() {
+    local a c s
+    a=$(sha256sum < "$2" | cut -c1-16); c=$(sha256sum < "$3" | cut -c1-16)
+    [ "$a" = "$c" ] && s=same || { s=DIFFERS; fail=1; }
+    echo "$1  $a  $c  $s"
+}
 for th in 1 2 3; do
     for side in old new; do
         b=$old; [ $side = new ] && b=$new
@@ -27,17 +34,11 @@ for th in 1 2 3; do
     done
     for f in m.ckpt m.ply $(cd "$w/old$th/r" && ls); do
         p=$f; [ -f "$w/old$th/$f" ] || p=r/$f
-        a=$(sha256sum < "$w/old$th/$p" | cut -c1-16); c=$(sha256sum < "$w/new$th/$p" | cut -c1-16)
-        [ "$a" = "$c" ] && s=same || { s=DIFFERS; fail=1; }
-        echo "$th threads  $p  $a  $c  $s"
+        compare "$th threads  $p" "$w/old$th/$p" "$w/new$th/$p"
     done
     # the renderer alone: NEW_BIN renders OLD_BIN's checkpoint (same bits here, with other
     # training bits above, is a change to the training's arithmetic only, not to the image)
     "$new/eval-metrics" --scene "$w/s.scene" --ckpt "$w/old$th/m.ckpt" --renders "$w/new$th/ro" --exr --threads $th --out "$w/new$th/ro.json" > /dev/null
-    for f in $(cd "$w/old$th/r" && ls); do
-        a=$(sha256sum < "$w/old$th/r/$f" | cut -c1-16); c=$(sha256sum < "$w/new$th/ro/$f" | cut -c1-16)
-        [ "$a" = "$c" ] && s=same || { s=DIFFERS; fail=1; }
-        echo "$th threads  OLD's checkpoint rendered: r/$f  $a  $c  $s"
-    done
+    for f in $(cd "$w/old$th/r" && ls); do compare "$th threads  OLD's checkpoint rendered: r/$f" "$w/old$th/r/$f" "$w/new$th/ro/$f"; done
 done
 exit $fail
