@@ -148,7 +148,7 @@ static void culling_check(void) {
                 double pw = -0.5 * (sp->ca * dx * dx + sp->cc * dy * dy) - sp->cb * dx * dy;
                 double a = fmin(0.99, sp->o * exp(pw)), got = alp[(size_t)y * cam.w + x];
                 const int *rt = rc.proj.rect;                     /* the reference draws only in its 3-sigma tile rect */
-                int intile = x / TILE_REF >= rt[0] && x / TILE_REF < rt[2] && y / TILE_REF >= rt[1] && y / TILE_REF < rt[3];
+                int intile = splat_rect_holds(rt, x, y);
                 if (!rc.proj.radius[0] || pw > 0 || !intile) a = 0;
                 if (fabs(a * 255 - 1) < 1e-4) { border++; continue; }
                 if (a < 1.0 / 255) a = 0;
@@ -281,8 +281,7 @@ static void significance_check(void) {
                 double T = 1;
                 for (uint32_t k = rc.bins.tile_start[t]; k < rc.bins.tile_start[t + 1]; k++) {
                     const Splat *p = &rc.bins.psplat[k];
-                    const int *rt = rc.proj.rect + 4 * (size_t)rc.bins.list[k];   /* its 3-sigma rect, reference tiles */
-                    if (x / TILE_REF < rt[0] || x / TILE_REF >= rt[2] || y / TILE_REF < rt[1] || y / TILE_REF >= rt[3]) continue;
+                    if (!splat_rect_holds(rc.proj.rect + 4 * (size_t)rc.bins.list[k], x, y)) continue;   /* its 3-sigma rect */
                     double dx = (double)p->x - x, dy = (double)p->y - y;
                     double power = -0.5 * (p->ca * dx * dx + p->cc * dy * dy) - p->cb * dx * dy;
                     if (power > 0) continue;

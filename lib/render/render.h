@@ -133,6 +133,10 @@ static inline uint8_t splat_ref_cols(int x0, int x1, int tx) {
     lo = lo < 0 ? 0 : lo; hi = hi > TILE_REF_K ? TILE_REF_K : hi;
     return hi > lo ? (uint8_t)(((1u << hi) - 1) & ~((1u << lo) - 1)) : 0;
 }
+/* pixel (x, y) lies in the 3-sigma rect r (reference tiles): the reference draws the splat there */
+static inline int splat_rect_holds(const int *r, int x, int y) {
+    return x / TILE_REF >= r[0] && x / TILE_REF < r[2] && y / TILE_REF >= r[1] && y / TILE_REF < r[3];
+}
 /* The tiles of a splat's rect r (blend tiles: splat_list_rect) that its alpha >= 1/255 box (reach_x, reach_y) meets, into
  * b (x0,y0,x1,y1; all 0: none): the blend's box test (splat_span) rejects the others in
  * every pixel, so bin leaves them out. The same test with 1/4 px to spare (other

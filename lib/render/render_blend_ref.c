@@ -32,10 +32,7 @@ static double ref_alpha(const Splat *s, int x, int y, double *G, double *dx, dou
 }
 
 /* the reference draws Gaussian i only in the reference tiles of its 3-sigma rect */
-static int in_rect(const RenderCtx *c, uint32_t i, int x, int y) {
-    const int *r = c->proj.rect + 4 * (size_t)i;
-    return x / TILE_REF >= r[0] && x / TILE_REF < r[2] && y / TILE_REF >= r[1] && y / TILE_REF < r[3];
-}
+static int in_rect(const RenderCtx *c, uint32_t i, int x, int y) { return splat_rect_holds(c->proj.rect + 4 * (size_t)i, x, y); }
 
 void blend_forward_ref(const RenderCtx *c, const real bg[3], real *rgb, real *alpha, real *T_final, uint32_t *n_contrib) {
     int W = c->saved.w, H = c->saved.h;
