@@ -965,19 +965,20 @@ static Cam co_camera(const Trainer *t, int it) {
     const uint64_t z = mix64(seed_it_key(&t->o, it) * 0x94D049BB133111EBULL + 0xC0C0C0C0ULL);
     const double u = (double)(z & 0xFFFFFFFFULL) / 4294967296.0;
     const double spread = t->o.opt.co_spread;
+    SceneImage m;
     if (spread > 0) {   /* training view k's rotation, its centre moved by r (cos a x + sin a y) */
         const uint64_t z2 = mix64(z + 0x9E3779B97F4A7C15ULL);
         const int k = (int)((z >> 32) % (uint64_t)t->n_train);
         const double r = sqrt(u) * spread * t->extent, a = 2 * M_PI * (double)(z2 >> 11) / 9007199254740992.0;
-        SceneImage m = t->scene.img[t->train_idx[k]];
+        m = t->scene.img[t->train_idx[k]];
         /* p_cam = R p + t: moving the centre by d in world moves t by -R d, and d = r (cos a R[0,:] + sin a R[1,:])
          * gives R d = (r cos a, r sin a, 0) */
         m.t[0] -= r * cos(a);
         m.t[1] -= r * sin(a);
-        return cam_scaled(scene_cam(&m), t->o.opt.co_factor);
+    } else {
+        const int k = (int)((z >> 32) % (uint64_t)(t->n_train - 1));
+        m = scene_cam_between(&t->scene.img[t->train_idx[k]], &t->scene.img[t->train_idx[k + 1]], u);
     }
-    const int k = (int)((z >> 32) % (uint64_t)(t->n_train - 1));
-    SceneImage m = scene_cam_between(&t->scene.img[t->train_idx[k]], &t->scene.img[t->train_idx[k + 1]], u);
     return cam_scaled(scene_cam(&m), t->o.opt.co_factor);
 }
 
